@@ -1,0 +1,2 @@
+//! Pipeline benchmark (in progress).
+fn main() {}

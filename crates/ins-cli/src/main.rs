@@ -1,0 +1,2 @@
+//! `ins-cli` entry point.
+fn main() {}

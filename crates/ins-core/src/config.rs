@@ -1,0 +1,676 @@
+//! The one typed configuration of the engine, loadable from TOML.
+//!
+//! `ins-cli config --default` prints [`Config::default`] as TOML; every field can
+//! be overridden in a file given with `--config`. Unknown fields are rejected with
+//! their name so that a typo never silently falls back to a default.
+//!
+//! ## Profiles: one default for the thesis device and foot-mounted sensors
+//! The thesis' SillyStatus thresholds (0.01 g, 2 °/s, 4 samples) were chosen for a
+//! hand-held unit at 86 Hz. A foot-mounted IMU never gets that quiet during a
+//! stance: on `xio_long_walk.csv` they find no still sample for 45 s at a stretch,
+//! while 0.05 g / 20 °/s find every stance. The detector therefore carries two
+//! threshold sets, [`DetectorConfig::handheld`] and [`DetectorConfig::foot`], and
+//! with `profile = "auto"` (the default) it starts on the hand-held set and
+//! switches, once and for the rest of the run, to the foot set the first time the
+//! motion shows foot dynamics: an angular rate above
+//! [`DetectorConfig::auto_foot_gyro_dps`] or a specific force above
+//! [`DetectorConfig::auto_foot_acc_g`]. A hand held unit essentially never turns
+//! that fast while walking; a foot swings past it at every step. The decision is
+//! causal and works the same live and in replay.
+
+use crate::units::{AxisMap, Units};
+use serde::{Deserialize, Serialize};
+
+/// Error loading a configuration.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The TOML text did not parse or named an unknown field.
+    #[error("configuration: {0}")]
+    Toml(#[from] toml::de::Error),
+    /// A value is out of its valid range.
+    #[error("configuration field `{field}`: {reason}")]
+    Invalid {
+        /// Dotted path of the field.
+        field: &'static str,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+/// Processing mode: the rows of the thesis' Table 7.1, plus `zupt`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// "Use only gyro": attitude from the calibrated gyroscope only, no state consequence.
+    Uog,
+    /// SillyStatus: when still, attitude recalculated from the accelerometer only.
+    Sillystatus,
+    /// ANN: when still, acceleration set to (0,0,1) g and velocity to zero.
+    Ann,
+    /// ANN&SillyStatus: ANN still → zero velocity; attitude from the accelerometer
+    /// only when both the ANN and SillyStatus say still.
+    AnnSillystatus,
+    /// SillyStatus detector with both consequences (attitude from the accelerometer
+    /// and zero velocity when still): the thesis' ANN&SillyStatus consequences with
+    /// the detector that needs no model. The best mode without a model, so the default.
+    #[default]
+    Zupt,
+}
+
+impl Mode {
+    /// All modes, in Table 7.1 order.
+    pub const ALL: [Mode; 5] = [
+        Mode::Uog,
+        Mode::Sillystatus,
+        Mode::Ann,
+        Mode::AnnSillystatus,
+        Mode::Zupt,
+    ];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Uog => "uog",
+            Mode::Sillystatus => "sillystatus",
+            Mode::Ann => "ann",
+            Mode::AnnSillystatus => "ann-sillystatus",
+            Mode::Zupt => "zupt",
+        }
+    }
+
+    /// Whether the mode needs a network model.
+    pub fn needs_model(self) -> bool {
+        matches!(self, Mode::Ann | Mode::AnnSillystatus)
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Mode::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| format!("unknown mode {s:?}; expected one of uog, sillystatus, ann, ann-sillystatus, zupt"))
+    }
+}
+
+/// Navigation frame of the outputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum NavFrame {
+    /// East-North-Up (the thesis' choice).
+    #[default]
+    Enu,
+    /// North-East-Down.
+    Ned,
+}
+
+/// Body-axis alignment applied to all three sensors after unit conversion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct AlignmentConfig {
+    /// Signed axis permutation, Fusion style (`PXPYPZ` identity, `PXNYNZ` for a z-down sensor).
+    pub body: AxisMap,
+}
+
+/// Where the local field strength used by the magnetometer gate comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FieldSource {
+    /// Measured as the mean field magnitude during the start-up calibration
+    /// (the thesis measured its reference "as an average value from long-term measurement").
+    #[default]
+    Startup,
+    /// [`CalibrationConfig::local_field_ut`] as configured.
+    Configured,
+}
+
+/// Calibration (sections 4.4 and 7.2.2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CalibrationConfig {
+    /// Length of the "hard" start-up calibration while still, seconds (thesis: 2 s).
+    pub startup_s: f64,
+    /// The start-up window restarts when the angular rate exceeds this, deg/s.
+    pub startup_gyro_limit_dps: f64,
+    /// Give up waiting for a quiet start-up window after this long, seconds, and
+    /// calibrate on the last window anyway.
+    pub startup_timeout_s: f64,
+    /// Accelerometer per-axis minimum seen while turning the unit (4.4.14–15), g.
+    pub acc_min: Option<[f64; 3]>,
+    /// Accelerometer per-axis maximum, g.
+    pub acc_max: Option<[f64; 3]>,
+    /// Magnetometer per-axis minimum, µT.
+    pub mag_min: Option<[f64; 3]>,
+    /// Magnetometer per-axis maximum, µT.
+    pub mag_max: Option<[f64; 3]>,
+    /// Local total field, µT (Tomanova, Brno, B.3: 489.151 mG).
+    pub local_field_ut: f64,
+    /// Where the field strength of the gate comes from.
+    pub local_field_source: FieldSource,
+    /// Magnetic declination, degrees, east positive (B.3: 4.21°).
+    pub declination_deg: f64,
+    /// Relative tolerance of the field-strength gate (6.1: ±8 %).
+    pub field_gate: f64,
+    /// "Soft" recalibration when still: re-estimate the gyro bias and normalise the acceleration.
+    pub soft: bool,
+    /// Minimum still duration before the gyro bias is re-estimated, seconds.
+    pub soft_min_still_s: f64,
+    /// A re-estimated gyro bias farther than this from the start-up bias is
+    /// rejected as motion, deg/s.
+    pub soft_max_bias_change_dps: f64,
+}
+
+impl Default for CalibrationConfig {
+    fn default() -> Self {
+        CalibrationConfig {
+            startup_s: 2.0,
+            startup_gyro_limit_dps: 10.0,
+            startup_timeout_s: 10.0,
+            acc_min: None,
+            acc_max: None,
+            mag_min: None,
+            mag_max: None,
+            local_field_ut: 48.9151,
+            local_field_source: FieldSource::Startup,
+            declination_deg: 4.21,
+            field_gate: 0.08,
+            soft: true,
+            soft_min_still_s: 1.0,
+            soft_max_bias_change_dps: 1.0,
+        }
+    }
+}
+
+/// One set of SillyStatus thresholds (6.3, 7.2.3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SillyThresholds {
+    /// `| |a| − 1 g |` must stay within this, g ("Acc limit").
+    pub acc_limit_g: f64,
+    /// `max |ω_i|` must stay within this, deg/s ("Gyro limit").
+    pub gyro_limit_dps: f64,
+    /// Consecutive samples inside both limits before the state becomes still ("Still limit").
+    pub still_limit: u32,
+    /// Look-ahead delay of 6.3 step 2, samples: a sample is still only if the
+    /// detector also says still for this many following samples.
+    pub lookahead: u32,
+}
+
+/// Threshold profile selection.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Profile {
+    /// Start hand-held, switch to foot on foot dynamics (see the module docs).
+    #[default]
+    Auto,
+    /// Always the hand-held (thesis) thresholds.
+    Handheld,
+    /// Always the foot-mounted thresholds.
+    Foot,
+}
+
+/// Motion-state detector settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetectorConfig {
+    /// Which threshold set is used.
+    pub profile: Profile,
+    /// The thesis' hand-held values: 0.01 g, 2 °/s, 4 samples.
+    pub handheld: SillyThresholds,
+    /// Foot-mounted values.
+    pub foot: SillyThresholds,
+    /// `auto` switches to `foot` once |ω| exceeds this, deg/s.
+    pub auto_foot_gyro_dps: f64,
+    /// `auto` switches to `foot` once |a| exceeds this, g.
+    pub auto_foot_acc_g: f64,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        DetectorConfig {
+            profile: Profile::Auto,
+            handheld: SillyThresholds {
+                acc_limit_g: 0.01,
+                gyro_limit_dps: 2.0,
+                still_limit: 4,
+                lookahead: 4,
+            },
+            foot: SillyThresholds {
+                acc_limit_g: 0.05,
+                gyro_limit_dps: 20.0,
+                still_limit: 4,
+                lookahead: 4,
+            },
+            auto_foot_gyro_dps: 250.0,
+            auto_foot_acc_g: 2.5,
+        }
+    }
+}
+
+/// Scalar linear Kalman filter constants (A = H = 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KalmanConstants {
+    /// Initial estimate covariance P₀.
+    pub p0: f64,
+    /// Process noise covariance Q.
+    pub q: f64,
+    /// Observation noise covariance R.
+    pub r: f64,
+}
+
+/// Network detector settings (6.4.1, 7.2.3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AnnConfig {
+    /// Model file (`.npz`), required by the `ann` and `ann-sillystatus` modes.
+    pub model: Option<String>,
+    /// "NN status boundary": filtered output below it means still (thesis: −0.99).
+    pub boundary: f64,
+    /// "KF for NN" constants (thesis experiments: P = 1, Q = 0.5, R = 2).
+    pub kf: KalmanConstants,
+}
+
+impl Default for AnnConfig {
+    fn default() -> Self {
+        AnnConfig {
+            model: None,
+            boundary: -0.99,
+            kf: KalmanConstants {
+                p0: 1.0,
+                q: 0.5,
+                r: 2.0,
+            },
+        }
+    }
+}
+
+/// Optional vector LKF (per axis, A = H = 1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VectorKfConfig {
+    /// Whether the filter runs.
+    pub enabled: bool,
+    /// Constants shared by the three axes.
+    pub kf: KalmanConstants,
+}
+
+/// Gyro low-pass with state-dependent alpha (6.4.5, formula 6.4.10).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GyroLowPassConfig {
+    /// α while still ("almost one").
+    pub alpha_still: f64,
+    /// α while moving ("smaller alpha", little delay); 0 passes the sample through.
+    pub alpha_moving: f64,
+}
+
+/// Sensor-data filters of 6.4.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FilterConfig {
+    /// Gyro low-pass.
+    pub gyro_lowpass: GyroLowPassConfig,
+    /// LKF on the ENU linear acceleration (6.4.2). Off by default: on foot-mounted
+    /// data its lag smears each stride (measured, see docs/configuration.md).
+    pub acc_kf: VectorKfConfig,
+    /// LKF on the calibrated magnetometer (7.2.2), smoothing the heading.
+    pub mag_kf: VectorKfConfig,
+}
+
+impl Default for FilterConfig {
+    fn default() -> Self {
+        FilterConfig {
+            gyro_lowpass: GyroLowPassConfig {
+                alpha_still: 0.9,
+                alpha_moving: 0.0,
+            },
+            acc_kf: VectorKfConfig {
+                enabled: false,
+                kf: KalmanConstants {
+                    p0: 1.0,
+                    q: 0.5,
+                    r: 2.0,
+                },
+            },
+            mag_kf: VectorKfConfig {
+                enabled: true,
+                kf: KalmanConstants {
+                    p0: 1.0,
+                    q: 0.5,
+                    r: 2.0,
+                },
+            },
+        }
+    }
+}
+
+/// When the magnetometer may set the heading.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MagHeading {
+    /// Only while still (the attitude is re-derived from the accelerometer then).
+    #[default]
+    Still,
+    /// Also while moving, replacing the gyro heading (6.2, last paragraph).
+    Always,
+    /// Never: heading from the gyroscope only.
+    Never,
+}
+
+/// Attitude settings (6.1, 6.2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AttitudeConfig {
+    /// Heading is left to the gyroscope when the body x axis is within this angle
+    /// of vertical (6.3: heading undefined with x up or down), degrees.
+    pub singular_limit_deg: f64,
+    /// When the magnetometer heading is used.
+    pub mag_heading: MagHeading,
+}
+
+impl Default for AttitudeConfig {
+    fn default() -> Self {
+        AttitudeConfig {
+            singular_limit_deg: 10.0,
+            mag_heading: MagHeading::Still,
+        }
+    }
+}
+
+/// Strapdown integration (7.1) and timing.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StrapdownConfig {
+    /// Gravity magnitude subtracted in the navigation frame, m/s².
+    pub gravity_mps2: f64,
+    /// A time step longer than this many nominal periods is a gap: it is counted
+    /// and integrated as one nominal period.
+    pub gap_periods: f64,
+    /// A gap longer than this, seconds, starts a fresh start-up calibration.
+    pub recalibrate_after_gap_s: f64,
+}
+
+impl Default for StrapdownConfig {
+    fn default() -> Self {
+        StrapdownConfig {
+            gravity_mps2: crate::STANDARD_GRAVITY,
+            gap_periods: 5.0,
+            recalibrate_after_gap_s: 1.0,
+        }
+    }
+}
+
+/// The whole configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Processing mode (Table 7.1).
+    pub mode: Mode,
+    /// Output navigation frame.
+    pub frame: NavFrame,
+    /// Raw-input unit constants.
+    pub units: Units,
+    /// Body-axis alignment.
+    pub alignment: AlignmentConfig,
+    /// Calibration.
+    pub calibration: CalibrationConfig,
+    /// Motion detector.
+    pub detector: DetectorConfig,
+    /// Network detector.
+    pub ann: AnnConfig,
+    /// Filters.
+    pub filters: FilterConfig,
+    /// Attitude.
+    pub attitude: AttitudeConfig,
+    /// Strapdown.
+    pub strapdown: StrapdownConfig,
+}
+
+impl Config {
+    /// Parse TOML text (fields not given keep their defaults) and validate.
+    pub fn from_toml(text: &str) -> Result<Config, ConfigError> {
+        let cfg: Config = toml::from_str(text)?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Render as TOML.
+    pub fn to_toml(&self) -> String {
+        // Serialising plain data structs cannot fail.
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Check ranges that serde cannot.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        fn check(ok: bool, field: &'static str, reason: &str) -> Result<(), ConfigError> {
+            if ok {
+                Ok(())
+            } else {
+                Err(ConfigError::Invalid {
+                    field,
+                    reason: reason.to_string(),
+                })
+            }
+        }
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        check(
+            pos(self.units.acc_g_per_lsb),
+            "units.acc_g_per_lsb",
+            "must be positive",
+        )?;
+        check(
+            pos(self.units.gyr_dps_per_lsb),
+            "units.gyr_dps_per_lsb",
+            "must be positive",
+        )?;
+        check(
+            pos(self.units.mag_gauss_per_lsb),
+            "units.mag_gauss_per_lsb",
+            "must be positive",
+        )?;
+        check(
+            pos(self.units.default_rate_hz),
+            "units.default_rate_hz",
+            "must be positive",
+        )?;
+        check(
+            self.alignment.body.is_rotation(),
+            "alignment.body",
+            "must be a rotation (a reflection makes the frame left-handed)",
+        )?;
+        check(
+            self.units.mag_axes.is_rotation(),
+            "units.mag_axes",
+            "must be a rotation",
+        )?;
+        let c = &self.calibration;
+        check(
+            c.startup_s.is_finite() && c.startup_s >= 0.0,
+            "calibration.startup_s",
+            "must be >= 0",
+        )?;
+        check(
+            pos(c.startup_gyro_limit_dps),
+            "calibration.startup_gyro_limit_dps",
+            "must be positive",
+        )?;
+        check(
+            c.startup_timeout_s.is_finite() && c.startup_timeout_s >= c.startup_s,
+            "calibration.startup_timeout_s",
+            "must be >= startup_s",
+        )?;
+        check(
+            pos(c.local_field_ut),
+            "calibration.local_field_ut",
+            "must be positive",
+        )?;
+        check(
+            c.declination_deg.is_finite() && c.declination_deg.abs() <= 180.0,
+            "calibration.declination_deg",
+            "must be within ±180",
+        )?;
+        check(
+            c.field_gate.is_finite() && c.field_gate > 0.0 && c.field_gate < 1.0,
+            "calibration.field_gate",
+            "must be in (0, 1)",
+        )?;
+        check(
+            c.soft_min_still_s.is_finite() && c.soft_min_still_s >= 0.0,
+            "calibration.soft_min_still_s",
+            "must be >= 0",
+        )?;
+        check(
+            pos(c.soft_max_bias_change_dps),
+            "calibration.soft_max_bias_change_dps",
+            "must be positive",
+        )?;
+        let minmax = |min: Option<[f64; 3]>, max: Option<[f64; 3]>, field| match (min, max) {
+            (None, None) => Ok(()),
+            (Some(lo), Some(hi)) => check(
+                lo.iter()
+                    .zip(hi.iter())
+                    .all(|(a, b)| a.is_finite() && b.is_finite() && b > a),
+                field,
+                "every max must exceed its min",
+            ),
+            _ => check(false, field, "min and max must be given together"),
+        };
+        minmax(c.acc_min, c.acc_max, "calibration.acc_min/acc_max")?;
+        minmax(c.mag_min, c.mag_max, "calibration.mag_min/mag_max")?;
+        for (t, name) in [
+            (&self.detector.handheld, "detector.handheld"),
+            (&self.detector.foot, "detector.foot"),
+        ] {
+            check(
+                pos(t.acc_limit_g) && pos(t.gyro_limit_dps),
+                name,
+                "limits must be positive",
+            )?;
+            check(t.still_limit >= 1, name, "still_limit must be at least 1")?;
+            check(
+                t.lookahead <= 1024,
+                name,
+                "lookahead must be at most 1024 samples",
+            )?;
+        }
+        check(
+            pos(self.detector.auto_foot_gyro_dps),
+            "detector.auto_foot_gyro_dps",
+            "must be positive",
+        )?;
+        check(
+            pos(self.detector.auto_foot_acc_g),
+            "detector.auto_foot_acc_g",
+            "must be positive",
+        )?;
+        for (k, name) in [
+            (&self.ann.kf, "ann.kf"),
+            (&self.filters.acc_kf.kf, "filters.acc_kf.kf"),
+            (&self.filters.mag_kf.kf, "filters.mag_kf.kf"),
+        ] {
+            check(
+                k.p0.is_finite() && k.p0 >= 0.0 && pos(k.q) && pos(k.r),
+                name,
+                "p0 >= 0, q > 0 and r > 0 required",
+            )?;
+        }
+        check(
+            self.ann.boundary.is_finite(),
+            "ann.boundary",
+            "must be finite",
+        )?;
+        let a = &self.filters.gyro_lowpass;
+        check(
+            (0.0..1.0).contains(&a.alpha_still),
+            "filters.gyro_lowpass.alpha_still",
+            "must be in [0, 1)",
+        )?;
+        check(
+            (0.0..1.0).contains(&a.alpha_moving),
+            "filters.gyro_lowpass.alpha_moving",
+            "must be in [0, 1)",
+        )?;
+        check(
+            self.attitude.singular_limit_deg.is_finite()
+                && (0.0..90.0).contains(&self.attitude.singular_limit_deg),
+            "attitude.singular_limit_deg",
+            "must be in [0, 90)",
+        )?;
+        check(
+            pos(self.strapdown.gravity_mps2),
+            "strapdown.gravity_mps2",
+            "must be positive",
+        )?;
+        check(
+            self.strapdown.gap_periods.is_finite() && self.strapdown.gap_periods > 1.0,
+            "strapdown.gap_periods",
+            "must exceed 1",
+        )?;
+        check(
+            pos(self.strapdown.recalibrate_after_gap_s),
+            "strapdown.recalibrate_after_gap_s",
+            "must be positive",
+        )?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_roundtrips_through_toml() {
+        let cfg = Config::default();
+        let text = cfg.to_toml();
+        let back = Config::from_toml(&text).unwrap();
+        assert_eq!(cfg, back);
+        assert!(text.contains("acc_limit_g = 0.01"));
+    }
+
+    #[test]
+    fn partial_file_keeps_defaults() {
+        let cfg = Config::from_toml("mode = \"uog\"\n[detector]\nprofile = \"foot\"\n").unwrap();
+        assert_eq!(cfg.mode, Mode::Uog);
+        assert_eq!(cfg.detector.profile, Profile::Foot);
+        assert_eq!(cfg.detector.handheld.gyro_limit_dps, 2.0);
+    }
+
+    #[test]
+    fn unknown_field_is_named() {
+        let err = Config::from_toml("[detector]\nacc_limt = 0.1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("acc_limt"), "{err}");
+    }
+
+    #[test]
+    fn invalid_values_are_named() {
+        let err = Config::from_toml("[calibration]\nfield_gate = 2.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("calibration.field_gate"), "{err}");
+        let err = Config::from_toml("[alignment]\nbody = \"PXPYNZ\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("alignment.body"), "{err}");
+        let err = Config::from_toml("[calibration]\nacc_min = [-1.0, -1.0, -1.0]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("acc_min"), "{err}");
+        let err = Config::from_toml("[alignment]\nbody = \"PXPX\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("PXPX"), "{err}");
+    }
+
+    #[test]
+    fn mode_names_roundtrip() {
+        for m in Mode::ALL {
+            assert_eq!(m.name().parse::<Mode>().unwrap(), m);
+        }
+        assert!("bogus".parse::<Mode>().is_err());
+    }
+}

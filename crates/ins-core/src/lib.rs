@@ -1,0 +1,42 @@
+//! `ins-core`: the pure algorithms of the `ins` inertial navigation engine.
+//!
+//! Nothing in this crate performs I/O, spawns threads or allocates per sample.
+//! Every algorithm is a value with a step method; [`engine::Engine::step`]
+//! composes them into the processing chain of the thesis' *Tracker*
+//! (Tejmlová 2017, chapters 4, 6, 7 and Table 7.1):
+//!
+//! ```text
+//! RawSample --units--> Sample --alignment--> calibration --> motion detector
+//!     --> look-ahead delay --> attitude (accelerometer when still, gyro when moving,
+//!         magnetometer heading) --> ENU acceleration --> strapdown (ZUPT) --> Output
+//! ```
+//!
+//! Module map (one concept per module):
+//! - [`types`]: raw and physical samples, engine output.
+//! - [`units`]: LSB to physical units, signed axis permutations ([`units::AxisMap`]).
+//! - [`config`]: the one typed configuration, loadable from TOML.
+//! - [`calibration`]: min/max offset and scale, start-up ("hard") and still ("soft") calibration.
+//! - [`attitude`]: quaternion attitude from the accelerometer, magnetometer heading, gyro integration.
+//! - [`filters`]: scalar and vector linear Kalman filters, low-pass, moving average, thresholding.
+//! - [`motion`]: motion-state detectors (SillyStatus) and the look-ahead delay.
+//! - [`strapdown`]: gravity removal, velocity and position integration, zero-velocity updates.
+//! - [`timing`]: sample time from timestamps with gap and duplicate handling.
+//! - [`engine`]: the per-sample pipeline and the modes of Table 7.1.
+
+pub mod attitude;
+pub mod calibration;
+pub mod config;
+pub mod engine;
+pub mod filters;
+pub mod motion;
+pub mod strapdown;
+pub mod timing;
+pub mod types;
+pub mod units;
+
+pub use config::Config;
+
+pub use types::{Output, RawSample, Sample};
+
+/// Standard gravity, m/s² (the thesis' list of abbreviations: 9.80665 m s⁻²).
+pub const STANDARD_GRAVITY: f64 = 9.806_65;

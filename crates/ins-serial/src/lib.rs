@@ -1,0 +1,1 @@
+//! `ins-serial`: everything that turns bytes into samples.
