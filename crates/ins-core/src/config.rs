@@ -192,9 +192,6 @@ pub struct SillyThresholds {
     pub gyro_limit_dps: f64,
     /// Consecutive samples inside both limits before the state becomes still ("Still limit").
     pub still_limit: u32,
-    /// Look-ahead delay of 6.3 step 2, samples: a sample is still only if the
-    /// detector also says still for this many following samples.
-    pub lookahead: u32,
 }
 
 /// Threshold profile selection.
@@ -224,6 +221,11 @@ pub struct DetectorConfig {
     pub auto_foot_gyro_dps: f64,
     /// `auto` switches to `foot` once |a| exceeds this, g.
     pub auto_foot_acc_g: f64,
+    /// Look-ahead delay of 6.3 step 2, samples: a sample counts as still only if
+    /// the detector also says still for this many following samples, so the
+    /// filter and network lag never lets the accelerometer set the attitude of a
+    /// unit that already moves. Outputs are delayed by as many samples.
+    pub lookahead: u32,
 }
 
 impl Default for DetectorConfig {
@@ -234,16 +236,15 @@ impl Default for DetectorConfig {
                 acc_limit_g: 0.01,
                 gyro_limit_dps: 2.0,
                 still_limit: 4,
-                lookahead: 4,
             },
             foot: SillyThresholds {
                 acc_limit_g: 0.05,
                 gyro_limit_dps: 20.0,
                 still_limit: 4,
-                lookahead: 4,
             },
             auto_foot_gyro_dps: 250.0,
             auto_foot_acc_g: 2.5,
+            lookahead: 4,
         }
     }
 }
@@ -549,12 +550,12 @@ impl Config {
                 "limits must be positive",
             )?;
             check(t.still_limit >= 1, name, "still_limit must be at least 1")?;
-            check(
-                t.lookahead <= 1024,
-                name,
-                "lookahead must be at most 1024 samples",
-            )?;
         }
+        check(
+            self.detector.lookahead <= 1024,
+            "detector.lookahead",
+            "must be at most 1024 samples",
+        )?;
         check(
             pos(self.detector.auto_foot_gyro_dps),
             "detector.auto_foot_gyro_dps",

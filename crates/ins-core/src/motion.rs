@@ -1,1 +1,315 @@
-//! (in progress)
+//! Motion-state detectors: SillyStatus (6.3), the network detector wrapper
+//! (scalar LKF + "NN status boundary", 6.4.1 and 7.2.3) and the look-ahead delay
+//! of 6.3 step 2.
+
+use crate::config::{DetectorConfig, KalmanConstants, Profile, SillyThresholds};
+use crate::filters::{ScalarKalman, below_boundary};
+use crate::types::Sample;
+use nalgebra::Vector3;
+
+/// One detector decision.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Detection {
+    /// True when the detector judges the unit still.
+    pub still: bool,
+    /// Raw score (network output), when the detector has one.
+    pub raw: Option<f64>,
+    /// Filtered score, when the detector has one.
+    pub filtered: Option<f64>,
+}
+
+/// A per-sample motion-state detector. Implementations are pure state machines:
+/// `push` must not allocate or block.
+pub trait MotionDetector: Send {
+    /// Feed one calibrated body-frame sample (gyro bias removed).
+    fn push(&mut self, sample: &Sample) -> Detection;
+    /// Forget all history (after a recalibration or a gap).
+    fn reset(&mut self);
+}
+
+/// A model producing a score per sample, −1 for still and +1 for moving as the
+/// thesis' networks (5.2). The TDNN implements it.
+pub trait ScoreModel: Send {
+    /// Feed one calibrated sample, get the raw output.
+    fn push(&mut self, sample: &Sample) -> f64;
+    /// Forget the delay line.
+    fn reset(&mut self);
+}
+
+/// The thesis' network state decision: raw output → scalar LKF → hard limit at
+/// the boundary (still when the filtered output is below it).
+pub struct NetworkDetector {
+    model: Box<dyn ScoreModel>,
+    kf: ScalarKalman,
+    boundary: f64,
+}
+
+impl NetworkDetector {
+    /// Wrap a score model.
+    pub fn new(model: Box<dyn ScoreModel>, kf: KalmanConstants, boundary: f64) -> Self {
+        NetworkDetector { model, kf: ScalarKalman::new(kf), boundary }
+    }
+}
+
+impl MotionDetector for NetworkDetector {
+    fn push(&mut self, sample: &Sample) -> Detection {
+        let raw = self.model.push(sample);
+        let filtered = self.kf.update(raw);
+        Detection { still: below_boundary(filtered, self.boundary), raw: Some(raw), filtered: Some(filtered) }
+    }
+
+    fn reset(&mut self) {
+        self.model.reset();
+        self.kf.reset();
+    }
+}
+
+/// SillyStatus (6.3, formulas 6.3.1–6.3.2): still when `| |a| − 1 g |` stays within
+/// the acceleration limit and the largest absolute angular rate within the gyro
+/// limit for `still_limit` consecutive samples.
+///
+/// The thesis writes δ_gyr = max(gyr_x, gyr_y, gyr_z); a fast negative rotation
+/// would then pass as still, so the absolute values are compared (the physics).
+/// With [`Profile::Auto`] the thresholds switch from the hand-held to the foot
+/// set on foot dynamics (see [`crate::config`]).
+#[derive(Debug, Clone)]
+pub struct SillyStatus {
+    cfg: DetectorConfig,
+    active: SillyThresholds,
+    switched_at: Option<u64>,
+    count: u32,
+    seen: u64,
+}
+
+impl SillyStatus {
+    /// New detector from the configuration.
+    pub fn new(cfg: &DetectorConfig) -> Self {
+        let active = match cfg.profile {
+            Profile::Foot => cfg.foot,
+            Profile::Auto | Profile::Handheld => cfg.handheld,
+        };
+        SillyStatus { cfg: cfg.clone(), active, switched_at: None, count: 0, seen: 0 }
+    }
+
+    /// Thresholds in use now.
+    pub fn thresholds(&self) -> SillyThresholds {
+        self.active
+    }
+
+    /// Sample index at which `auto` switched to the foot profile, if it did.
+    pub fn switched_to_foot_at(&self) -> Option<u64> {
+        self.switched_at
+    }
+
+    /// Whether the foot thresholds are in use.
+    pub fn is_foot(&self) -> bool {
+        self.cfg.profile == Profile::Foot || self.switched_at.is_some()
+    }
+
+    /// Whether a single sample lies inside the limits.
+    #[inline]
+    pub fn within_limits(&self, gyr_dps: &Vector3<f64>, acc_g: &Vector3<f64>) -> bool {
+        let d_acc = (acc_g.norm() - 1.0).abs();
+        let d_gyr = gyr_dps.amax();
+        d_acc <= self.active.acc_limit_g && d_gyr <= self.active.gyro_limit_dps
+    }
+
+    /// Feed one sample, get the decision.
+    #[inline]
+    pub fn push_vectors(&mut self, gyr_dps: &Vector3<f64>, acc_g: &Vector3<f64>) -> bool {
+        self.seen += 1;
+        if self.cfg.profile == Profile::Auto
+            && self.switched_at.is_none()
+            && (gyr_dps.norm() > self.cfg.auto_foot_gyro_dps || acc_g.norm() > self.cfg.auto_foot_acc_g)
+        {
+            self.switched_at = Some(self.seen - 1);
+            self.active = self.cfg.foot;
+        }
+        if self.within_limits(gyr_dps, acc_g) {
+            self.count = self.count.saturating_add(1);
+        } else {
+            self.count = 0;
+        }
+        self.count >= self.active.still_limit
+    }
+}
+
+impl MotionDetector for SillyStatus {
+    fn push(&mut self, sample: &Sample) -> Detection {
+        Detection { still: self.push_vectors(&sample.gyr_dps, &sample.acc_g), raw: None, filtered: None }
+    }
+
+    fn reset(&mut self) {
+        self.count = 0;
+    }
+}
+
+/// The look-ahead delay of 6.3 step 2: items wait `n` samples; an item leaves
+/// marked still only if it and the `n` items after it were all judged still.
+/// Whenever the state changes to moving, the samples just before the change are
+/// therefore already processed as moving, which removes the detector's lag.
+///
+/// Up to two decisions are carried per item (the mode's detector and SillyStatus),
+/// each delayed the same way. The ring is allocated once.
+#[derive(Debug, Clone)]
+pub struct LookAhead<T: Copy> {
+    n: usize,
+    ring: Vec<Option<(T, [bool; 2])>>,
+    head: usize,
+    len: usize,
+    /// Number of items pushed so far.
+    pushed: u64,
+    /// Index of the last item with a moving decision, per channel.
+    last_moving: [Option<u64>; 2],
+}
+
+impl<T: Copy> LookAhead<T> {
+    /// Delay of `n` samples.
+    pub fn new(n: usize) -> Self {
+        LookAhead { n, ring: vec![None; n + 1], head: 0, len: 0, pushed: 0, last_moving: [None, None] }
+    }
+
+    /// The delay in samples.
+    pub fn delay(&self) -> usize {
+        self.n
+    }
+
+    /// Items waiting.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// True when nothing waits.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Push an item with its instantaneous decisions; returns the item leaving
+    /// the delay line with its delayed decisions, once `n` items wait.
+    #[inline]
+    pub fn push(&mut self, item: T, still: [bool; 2]) -> Option<(T, [bool; 2])> {
+        let idx = self.pushed;
+        for c in 0..2 {
+            if !still[c] {
+                self.last_moving[c] = Some(idx);
+            }
+        }
+        let cap = self.ring.len();
+        let slot = (self.head + self.len) % cap;
+        self.ring[slot] = Some((item, still));
+        self.len += 1;
+        self.pushed += 1;
+        if self.len > self.n { self.pop() } else { None }
+    }
+
+    /// Drain one waiting item at the end of a stream: the future is unknown, so
+    /// the item is still only if it and every item after it still waiting are.
+    pub fn finish(&mut self) -> Option<(T, [bool; 2])> {
+        if self.len == 0 { None } else { self.pop() }
+    }
+
+    fn pop(&mut self) -> Option<(T, [bool; 2])> {
+        let idx = self.pushed - self.len as u64;
+        let (item, _) = self.ring[self.head].take()?;
+        self.head = (self.head + 1) % self.ring.len();
+        self.len -= 1;
+        let delayed = [0, 1].map(|c| self.last_moving[c].is_none_or(|m| m < idx));
+        Some((item, delayed))
+    }
+
+    /// Drop everything waiting (after a reset).
+    pub fn clear(&mut self) {
+        for s in &mut self.ring {
+            *s = None;
+        }
+        self.head = 0;
+        self.len = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(x: f64, y: f64, z: f64) -> Vector3<f64> {
+        Vector3::new(x, y, z)
+    }
+
+    #[test]
+    fn sillystatus_needs_still_limit_consecutive_samples() {
+        let cfg = DetectorConfig { profile: Profile::Handheld, ..Default::default() };
+        let mut s = SillyStatus::new(&cfg);
+        let g = v(0.0, 0.0, 1.0);
+        let decisions: Vec<bool> = (0..6).map(|_| s.push_vectors(&v(0.5, -0.5, 0.1), &g)).collect();
+        assert_eq!(decisions, [false, false, false, true, true, true]);
+        // one sample out of range resets the count
+        assert!(!s.push_vectors(&v(0.0, -2.5, 0.0), &g), "negative rate beyond the limit is motion");
+        assert!(!s.push_vectors(&v(0.0, 0.0, 0.0), &v(0.0, 0.0, 1.02)));
+        for _ in 0..3 {
+            assert!(!s.push_vectors(&v(0.0, 0.0, 0.0), &g));
+        }
+        assert!(s.push_vectors(&v(0.0, 0.0, 0.0), &g));
+    }
+
+    #[test]
+    fn auto_profile_switches_on_foot_dynamics_once() {
+        let mut s = SillyStatus::new(&DetectorConfig::default());
+        assert!(!s.is_foot());
+        let g = v(0.0, 0.0, 1.0);
+        for _ in 0..10 {
+            s.push_vectors(&v(5.0, 0.0, 0.0), &g);
+        }
+        assert!(!s.is_foot());
+        s.push_vectors(&v(300.0, 0.0, 0.0), &g);
+        assert_eq!(s.switched_to_foot_at(), Some(10));
+        assert_eq!(s.thresholds().gyro_limit_dps, 20.0);
+        let d: Vec<bool> = (0..4).map(|_| s.push_vectors(&v(5.0, 0.0, 0.0), &v(0.0, 0.0, 1.03))).collect();
+        assert_eq!(d, [false, false, false, true]);
+    }
+
+    #[test]
+    fn lookahead_marks_samples_before_motion_as_moving() {
+        let mut la = LookAhead::new(2);
+        let states = [true, true, true, true, false, true, true, true];
+        let mut out = vec![];
+        for (i, &s) in states.iter().enumerate() {
+            if let Some((item, d)) = la.push(i, [s, true]) {
+                out.push((item, d[0]));
+            }
+        }
+        while let Some((item, d)) = la.finish() {
+            out.push((item, d[0]));
+        }
+        let items: Vec<usize> = out.iter().map(|x| x.0).collect();
+        assert_eq!(items, (0..8).collect::<Vec<_>>());
+        let still: Vec<bool> = out.iter().map(|x| x.1).collect();
+        // items 2 and 3 see the motion at 4 within their look-ahead of 2
+        assert_eq!(still, [true, true, false, false, false, true, true, true]);
+    }
+
+    #[test]
+    fn lookahead_zero_is_transparent() {
+        let mut la = LookAhead::new(0);
+        assert_eq!(la.push(7, [false, true]), Some((7, [false, true])));
+        assert_eq!(la.push(8, [true, true]), Some((8, [true, true])));
+        assert_eq!(la.finish(), None);
+    }
+
+    struct Const(f64);
+    impl ScoreModel for Const {
+        fn push(&mut self, _: &Sample) -> f64 {
+            self.0
+        }
+        fn reset(&mut self) {}
+    }
+
+    #[test]
+    fn network_detector_filters_and_applies_boundary() {
+        let mut d = NetworkDetector::new(Box::new(Const(-1.0)), KalmanConstants { p0: 1.0, q: 0.5, r: 2.0 }, -0.99);
+        let det = d.push(&Sample::default());
+        assert_eq!(det.raw, Some(-1.0));
+        assert!(det.still);
+        let mut d = NetworkDetector::new(Box::new(Const(-0.9)), KalmanConstants { p0: 1.0, q: 0.5, r: 2.0 }, -0.99);
+        assert!(!d.push(&Sample::default()).still);
+    }
+}

@@ -1,0 +1,583 @@
+//! The per-sample pipeline of the thesis' Tracker and the modes of Table 7.1.
+//!
+//! [`Engine::step`] takes one [`Sample`] and, once the look-ahead delay is
+//! filled, returns the [`Output`] of the sample `lookahead` places earlier.
+//! [`Engine::finish`] drains the delay line at the end of a stream, so a replay
+//! gets exactly one output per accepted input sample, in order.
+//!
+//! Stage A (on arrival): body alignment, min/max calibration, timing, start-up
+//! calibration, gyro bias removal, gyro low-pass, magnetometer LKF, detectors.
+//! Stage B (after the look-ahead): attitude, soft recalibration, gravity
+//! removal, ENU acceleration LKF, zero-velocity update, strapdown.
+//!
+//! | mode | still → | moving → |
+//! |---|---|---|
+//! | `uog` | nothing (gyro attitude) | gyro attitude |
+//! | `sillystatus` | attitude from the accelerometer | gyro attitude |
+//! | `ann` | acceleration (0,0,1) g, velocity 0 | gyro attitude |
+//! | `ann-sillystatus` | velocity 0; attitude from the accelerometer if SillyStatus agrees | gyro attitude |
+//! | `zupt` | attitude from the accelerometer, velocity 0 (SillyStatus) | gyro attitude |
+//!
+//! When the attitude is re-derived from the accelerometer, the tilt comes from
+//! the mean specific force of the current still period (the start-up
+//! calibration's averaging applied to every still period, which keeps sensor
+//! noise out of the tilt), and the sample's specific force is taken to be
+//! exactly gravity, as the thesis' per-sample derotation makes it.
+
+use crate::attitude;
+use crate::calibration::{MinMax, SoftCalibration, StartupCalibration};
+use crate::config::{Config, FieldSource, MagHeading, Mode};
+use crate::filters::{LowPass, VectorKalman};
+use crate::motion::{LookAhead, MotionDetector, NetworkDetector, SillyStatus};
+use crate::strapdown::{Strapdown, linear_acceleration};
+use crate::timing::{StepKind, Timing};
+use crate::types::{Output, Sample};
+use nalgebra::{UnitQuaternion, Vector3};
+
+/// Errors building an engine.
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    /// The mode needs a network model and none was given.
+    #[error("mode `{0}` needs a network model: set `ann.model` in the configuration or pass --model")]
+    ModelRequired(&'static str),
+    /// The configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
+}
+
+/// Counters of a run, for summaries and live readouts.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EngineStats {
+    /// Samples accepted by [`Engine::step`].
+    pub samples_in: u64,
+    /// Samples refused because a value was not finite.
+    pub rejected_nonfinite: u64,
+    /// Outputs produced.
+    pub outputs: u64,
+    /// Outputs marked still.
+    pub still_outputs: u64,
+    /// Time steps that did not advance.
+    pub duplicates: u64,
+    /// Gaps in the timestamps.
+    pub gaps: u64,
+    /// Longest gap, seconds.
+    pub longest_gap_s: f64,
+    /// Start-up calibrations completed (1 + recalibrations after gaps or requests).
+    pub calibrations: u64,
+    /// Start-up windows restarted because the unit moved.
+    pub startup_restarts: u64,
+    /// Start-up calibrations accepted after the timeout without a quiet window.
+    pub startup_timeouts: u64,
+    /// Gyro bias re-estimates applied by the soft recalibration.
+    pub soft_updates: u64,
+    /// Gyro bias re-estimates rejected as motion.
+    pub soft_rejected: u64,
+    /// Still samples whose heading came from the magnetometer.
+    pub mag_heading_updates: u64,
+    /// Samples whose field failed the strength gate.
+    pub mag_gate_rejections: u64,
+    /// Samples in the singular attitude (x axis vertical).
+    pub singular_samples: u64,
+    /// Input index where the `auto` profile switched to the foot thresholds.
+    pub foot_profile_since: Option<u64>,
+    /// Current estimate of the sample rate, Hz.
+    pub rate_hz: f64,
+}
+
+/// What waits in the look-ahead delay line.
+#[derive(Debug, Clone, Copy)]
+struct Pending {
+    index: u64,
+    time_s: f64,
+    dt: f64,
+    /// Gyro after alignment, before bias removal (for the soft calibration).
+    gyr_uncorrected: Vector3<f64>,
+    /// Gyro with bias removed and low-pass applied, deg/s.
+    gyr: Vector3<f64>,
+    acc: Vector3<f64>,
+    mag_filtered: Option<Vector3<f64>>,
+    calibrating: bool,
+    provisional: UnitQuaternion<f64>,
+    init: Option<Init>,
+    nn_raw: Option<f64>,
+    nn_filtered: Option<f64>,
+    reset_position: bool,
+    zero_velocity: bool,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Init {
+    attitude: UnitQuaternion<f64>,
+    field_ut: Option<f64>,
+}
+
+/// The engine: one per stream.
+pub struct Engine {
+    cfg: Config,
+    acc_cal: Option<MinMax>,
+    mag_cal: Option<MinMax>,
+    timing: Timing,
+    startup: StartupCalibration,
+    startup_done: bool,
+    soft: SoftCalibration,
+    gyro_bias: Vector3<f64>,
+    startup_bias: Vector3<f64>,
+    gyro_lpf: LowPass,
+    mag_kf: Option<VectorKalman>,
+    acc_kf: Option<VectorKalman>,
+    silly: SillyStatus,
+    network: Option<NetworkDetector>,
+    lookahead: LookAhead<Pending>,
+    last_detector_still: bool,
+    next_index: u64,
+    want_recalibration: bool,
+    want_position_reset: bool,
+    // stage B
+    q: UnitQuaternion<f64>,
+    nav: Strapdown,
+    local_field: Option<f64>,
+    still_acc_sum: Vector3<f64>,
+    still_n: u64,
+    in_attitude_reset: bool,
+    soft_still: bool,
+    stats: EngineStats,
+}
+
+impl Engine {
+    /// Build an engine for a mode that needs no model.
+    pub fn new(cfg: Config) -> Result<Engine, EngineError> {
+        if cfg.mode.needs_model() {
+            return Err(EngineError::ModelRequired(cfg.mode.name()));
+        }
+        Self::build(cfg, None)
+    }
+
+    /// Build an engine with a network detector (any mode; the ANN modes need one).
+    pub fn with_network(cfg: Config, network: NetworkDetector) -> Result<Engine, EngineError> {
+        Self::build(cfg, Some(network))
+    }
+
+    fn build(cfg: Config, network: Option<NetworkDetector>) -> Result<Engine, EngineError> {
+        cfg.validate()?;
+        let c = &cfg.calibration;
+        let acc_cal = match (c.acc_min, c.acc_max) {
+            (Some(lo), Some(hi)) => MinMax::new(lo, hi, 1.0),
+            _ => None,
+        };
+        let mag_cal = match (c.mag_min, c.mag_max) {
+            (Some(lo), Some(hi)) => MinMax::new(lo, hi, c.local_field_ut),
+            _ => None,
+        };
+        let kf = |v: crate::config::VectorKfConfig| v.enabled.then(|| VectorKalman::new(v.kf));
+        Ok(Engine {
+            acc_cal,
+            mag_cal,
+            timing: Timing::new(cfg.strapdown.gap_periods),
+            startup: StartupCalibration::new(c.startup_s, c.startup_gyro_limit_dps, c.startup_timeout_s),
+            startup_done: false,
+            soft: SoftCalibration::new(c.soft_min_still_s, c.soft_max_bias_change_dps),
+            gyro_bias: Vector3::zeros(),
+            startup_bias: Vector3::zeros(),
+            gyro_lpf: LowPass::new(),
+            mag_kf: kf(cfg.filters.mag_kf),
+            acc_kf: kf(cfg.filters.acc_kf),
+            silly: SillyStatus::new(&cfg.detector),
+            network,
+            lookahead: LookAhead::new(cfg.detector.lookahead as usize),
+            last_detector_still: false,
+            next_index: 0,
+            want_recalibration: false,
+            want_position_reset: false,
+            q: UnitQuaternion::identity(),
+            nav: Strapdown::new(),
+            local_field: None,
+            still_acc_sum: Vector3::zeros(),
+            still_n: 0,
+            in_attitude_reset: false,
+            soft_still: false,
+            stats: EngineStats::default(),
+            cfg,
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> EngineStats {
+        let mut s = self.stats;
+        let t = self.timing.stats();
+        s.duplicates = t.duplicates;
+        s.gaps = t.gaps;
+        s.longest_gap_s = t.longest_gap_s;
+        s.startup_restarts += self.startup.restarts();
+        s.soft_updates = self.soft.updates();
+        s.soft_rejected = self.soft.rejected();
+        s.foot_profile_since = self.silly.switched_to_foot_at();
+        s.rate_hz = self.timing.rate_hz().unwrap_or(0.0);
+        s
+    }
+
+    /// Current gyro bias estimate, deg/s.
+    pub fn gyro_bias(&self) -> Vector3<f64> {
+        self.gyro_bias
+    }
+
+    /// The look-ahead delay in samples.
+    pub fn delay(&self) -> usize {
+        self.lookahead.delay()
+    }
+
+    /// Ask for a new start-up ("hard") calibration from the next sample on: the
+    /// unit must be held still for the calibration time. As in the thesis (7.2.2)
+    /// position and velocity are reset and the attitude is recomputed.
+    pub fn request_recalibration(&mut self) {
+        self.want_recalibration = true;
+        self.want_position_reset = true;
+    }
+
+    /// Reset position and velocity to zero at the next sample.
+    pub fn reset_position(&mut self) {
+        self.want_position_reset = true;
+    }
+
+    /// Tell the engine the stream was interrupted (device lost): the next sample
+    /// starts a fresh start-up calibration and integrates no time across the gap.
+    pub fn mark_gap(&mut self) {
+        self.timing.restart();
+        self.want_recalibration = true;
+    }
+
+    fn restart_calibration(&mut self) {
+        let c = &self.cfg.calibration;
+        self.stats.startup_restarts += self.startup.restarts();
+        self.startup = StartupCalibration::new(c.startup_s, c.startup_gyro_limit_dps, c.startup_timeout_s);
+        self.startup_done = false;
+        self.silly.reset();
+        if let Some(n) = self.network.as_mut() {
+            n.reset();
+        }
+        self.gyro_lpf.reset();
+    }
+
+    /// Process one sample. Returns the output of the sample `delay()` places
+    /// earlier once the delay line is full; `None` before that and for a sample
+    /// with a non-finite value (counted in [`EngineStats::rejected_nonfinite`]).
+    pub fn step(&mut self, sample: &Sample) -> Option<Output> {
+        let finite = sample.time_s.is_finite()
+            && sample.gyr_dps.iter().all(|v| v.is_finite())
+            && sample.acc_g.iter().all(|v| v.is_finite())
+            && sample.mag_ut.is_none_or(|m| m.iter().all(|v| v.is_finite()));
+        if !finite {
+            self.stats.rejected_nonfinite += 1;
+            return None;
+        }
+        let pending = self.stage_a(sample);
+        let still = [self.last_detector_still, pending.1];
+        let (item, delayed) = self.lookahead.push(pending.0, still)?;
+        Some(self.stage_b(&item, delayed))
+    }
+
+    /// Drain the delay line at the end of a stream; call until it returns `None`.
+    pub fn finish(&mut self) -> Option<Output> {
+        let (item, delayed) = self.lookahead.finish()?;
+        Some(self.stage_b(&item, delayed))
+    }
+
+    /// Stage A; returns the pending item and the SillyStatus decision.
+    fn stage_a(&mut self, s: &Sample) -> (Pending, bool) {
+        self.stats.samples_in += 1;
+        let index = self.next_index;
+        self.next_index += 1;
+        let body = self.cfg.alignment.body;
+        let gyr_aligned = body.apply(&s.gyr_dps);
+        let mut acc = body.apply(&s.acc_g);
+        if let Some(c) = &self.acc_cal {
+            acc = c.apply(&acc);
+        }
+        let mag = s.mag_ut.map(|m| {
+            let m = body.apply(&m);
+            match &self.mag_cal {
+                Some(c) => c.apply(&m),
+                None => m,
+            }
+        });
+
+        let (dt, kind, raw_dt) = self.timing.step(s.time_s);
+        let mut zero_velocity = false;
+        if kind == StepKind::Gap && raw_dt > self.cfg.strapdown.recalibrate_after_gap_s {
+            self.want_recalibration = true;
+            zero_velocity = true;
+        }
+        let reset_position = std::mem::take(&mut self.want_position_reset);
+        if std::mem::take(&mut self.want_recalibration) {
+            self.restart_calibration();
+            zero_velocity = true;
+        }
+
+        let mut init = None;
+        let mut calibrating = !self.startup_done;
+        let mut provisional = self.q;
+        if calibrating {
+            if let Some(r) = self.startup.push(s.time_s, &gyr_aligned, &acc, mag.as_ref()) {
+                self.startup_done = true;
+                self.stats.calibrations += 1;
+                if r.timed_out {
+                    self.stats.startup_timeouts += 1;
+                }
+                self.gyro_bias = r.gyro_bias_dps;
+                self.startup_bias = r.gyro_bias_dps;
+                let field = match self.cfg.calibration.local_field_source {
+                    FieldSource::Startup => r.field_strength_ut,
+                    FieldSource::Configured => Some(self.cfg.calibration.local_field_ut),
+                };
+                let flat = attitude::remove_yaw(&attitude::tilt_from_accel(&r.acc_mean_g));
+                let decl = self.cfg.calibration.declination_deg.to_radians();
+                let yaw = r
+                    .mag_mean_ut
+                    .filter(|m| field.is_some_and(|f| attitude::field_passes_gate(m, f, self.cfg.calibration.field_gate)))
+                    .filter(|_| !attitude::x_axis_vertical(&flat, self.cfg.attitude.singular_limit_deg))
+                    .and_then(|m| attitude::yaw_from_mag(&flat, &m, decl))
+                    .unwrap_or(0.0);
+                let q0 = attitude::with_yaw(&flat, yaw);
+                init = Some(Init { attitude: q0, field_ut: field });
+                provisional = q0;
+                calibrating = true; // this last window sample still reports as calibrating
+            } else if let Some(m) = self.startup.acc_mean() {
+                provisional = attitude::remove_yaw(&attitude::tilt_from_accel(&m));
+            }
+        }
+
+        let gyr_corrected = gyr_aligned - self.gyro_bias;
+        let alpha = if self.last_detector_still {
+            self.cfg.filters.gyro_lowpass.alpha_still
+        } else {
+            self.cfg.filters.gyro_lowpass.alpha_moving
+        };
+        let gyr = self.gyro_lpf.update(&gyr_corrected, alpha);
+        let mag_filtered = match (mag, self.mag_kf.as_mut()) {
+            (Some(m), Some(kf)) => Some(kf.update(&m)),
+            (m, _) => m,
+        };
+
+        let detector_input = Sample { time_s: s.time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
+        let silly = self.silly.push_vectors(&gyr_corrected, &acc);
+        let (nn_raw, nn_filtered, nn_still) = match self.network.as_mut() {
+            Some(n) => {
+                let d = n.push(&detector_input);
+                (d.raw, d.filtered, d.still)
+            }
+            None => (None, None, silly),
+        };
+        self.last_detector_still = match self.cfg.mode {
+            Mode::Ann | Mode::AnnSillystatus => nn_still,
+            Mode::Uog | Mode::Sillystatus | Mode::Zupt => silly,
+        };
+
+        let pending = Pending {
+            index,
+            time_s: s.time_s,
+            dt,
+            gyr_uncorrected: gyr_aligned,
+            gyr,
+            acc,
+            mag_filtered,
+            calibrating,
+            provisional,
+            init,
+            nn_raw,
+            nn_filtered,
+            reset_position,
+            zero_velocity,
+        };
+        (pending, silly)
+    }
+
+    /// Stage B: navigation of a delayed sample with its look-ahead decisions
+    /// `[mode detector, SillyStatus]`.
+    fn stage_b(&mut self, p: &Pending, delayed: [bool; 2]) -> Output {
+        let [detector_still, silly_still] = delayed;
+        if p.reset_position {
+            self.nav.reset();
+        }
+        if p.zero_velocity {
+            self.nav.zero_velocity();
+        }
+        if let Some(init) = p.init {
+            self.q = init.attitude;
+            self.local_field = init.field_ut;
+            self.nav.zero_velocity();
+            self.in_attitude_reset = false;
+            self.soft_still = false;
+            if let Some(kf) = self.acc_kf.as_mut() {
+                kf.reset();
+            }
+        }
+        if p.calibrating {
+            self.stats.outputs += 1;
+            self.stats.still_outputs += 1;
+            return Output {
+                index: p.index,
+                time_s: p.time_s,
+                position_m: self.nav.position,
+                velocity_mps: self.nav.velocity,
+                acc_nav_mps2: Vector3::zeros(),
+                acc_nav_filtered_mps2: Vector3::zeros(),
+                attitude: if p.init.is_some() { self.q } else { p.provisional },
+                gyr_dps: p.gyr,
+                acc_g: p.acc,
+                mag_ut: p.mag_filtered,
+                still: true,
+                silly_still,
+                nn_raw: p.nn_raw,
+                nn_filtered: p.nn_filtered,
+                mag_heading_used: false,
+                calibrating: true,
+            };
+        }
+
+        let mode = self.cfg.mode;
+        let (attitude_reset, zero_velocity) = match mode {
+            Mode::Uog => (false, false),
+            Mode::Sillystatus => (silly_still, false),
+            Mode::Ann => (false, detector_still),
+            Mode::AnnSillystatus => (detector_still && silly_still, detector_still),
+            Mode::Zupt => (silly_still, silly_still),
+        };
+        let state_still = match mode {
+            Mode::Uog | Mode::Sillystatus | Mode::Zupt => silly_still,
+            Mode::Ann | Mode::AnnSillystatus => detector_still,
+        };
+
+        // soft recalibration of the gyro bias over SillyStatus still periods
+        if self.cfg.calibration.soft {
+            if silly_still {
+                self.soft.push_still(&p.gyr_uncorrected, p.dt);
+                self.soft_still = true;
+            } else if self.soft_still {
+                self.soft_still = false;
+                if let Some(b) = self.soft.end_still(&self.startup_bias) {
+                    self.gyro_bias = b;
+                }
+            }
+        }
+
+        let singular = attitude::x_axis_vertical(&self.q, self.cfg.attitude.singular_limit_deg);
+        if singular {
+            self.stats.singular_samples += 1;
+        }
+        let decl = self.cfg.calibration.declination_deg.to_radians();
+        let gate = self.cfg.calibration.field_gate;
+        let gated_mag = p
+            .mag_filtered
+            .filter(|m| match self.local_field {
+                Some(f) => {
+                    let ok = attitude::field_passes_gate(m, f, gate);
+                    if !ok {
+                        self.stats.mag_gate_rejections += 1;
+                    }
+                    ok
+                }
+                None => false,
+            });
+        let mut mag_heading_used = false;
+        let acc_for_nav;
+        if attitude_reset {
+            if !self.in_attitude_reset {
+                self.in_attitude_reset = true;
+                self.still_acc_sum = Vector3::zeros();
+                self.still_n = 0;
+            }
+            self.still_acc_sum += p.acc;
+            self.still_n += 1;
+            let mean = self.still_acc_sum / self.still_n as f64;
+            if singular {
+                self.q = attitude::correct_tilt(&self.q, &mean);
+            } else {
+                let flat = attitude::remove_yaw(&attitude::tilt_from_accel(&mean));
+                let mag_yaw = if self.cfg.attitude.mag_heading == MagHeading::Never {
+                    None
+                } else {
+                    gated_mag.and_then(|m| attitude::yaw_from_mag(&flat, &m, decl))
+                };
+                let yaw = match mag_yaw {
+                    Some(y) => {
+                        mag_heading_used = true;
+                        self.stats.mag_heading_updates += 1;
+                        y
+                    }
+                    None => attitude::yaw_of(&self.q),
+                };
+                self.q = attitude::with_yaw(&flat, yaw);
+            }
+            // the still sample's specific force is taken as exactly gravity
+            acc_for_nav = self.q.inverse() * Vector3::z();
+        } else {
+            self.in_attitude_reset = false;
+            let omega = p.gyr.map(f64::to_radians);
+            self.q = attitude::integrate_gyro(&self.q, &omega, p.dt);
+            if self.cfg.attitude.mag_heading == MagHeading::Always && !singular {
+                let flat = attitude::remove_yaw(&self.q);
+                if let Some(y) = gated_mag.and_then(|m| attitude::yaw_from_mag(&flat, &m, decl)) {
+                    self.q = attitude::with_yaw(&flat, y);
+                    mag_heading_used = true;
+                }
+            }
+            acc_for_nav = p.acc;
+        }
+
+        let a_nav = linear_acceleration(&self.q, &acc_for_nav, self.cfg.strapdown.gravity_mps2);
+        let mut a_used = match self.acc_kf.as_mut() {
+            Some(kf) => kf.update(&a_nav),
+            None => a_nav,
+        };
+        if zero_velocity {
+            a_used = Vector3::zeros();
+            self.nav.zero_velocity();
+        } else {
+            self.nav.step(&a_used, p.dt);
+        }
+
+        self.stats.outputs += 1;
+        if state_still {
+            self.stats.still_outputs += 1;
+        }
+        Output {
+            index: p.index,
+            time_s: p.time_s,
+            position_m: self.nav.position,
+            velocity_mps: self.nav.velocity,
+            acc_nav_mps2: a_nav,
+            acc_nav_filtered_mps2: a_used,
+            attitude: self.q,
+            gyr_dps: p.gyr,
+            acc_g: p.acc,
+            mag_ut: p.mag_filtered,
+            still: state_still,
+            silly_still,
+            nn_raw: p.nn_raw,
+            nn_filtered: p.nn_filtered,
+            mag_heading_used,
+            calibrating: false,
+        }
+    }
+}
+
+/// Run a whole recording through a fresh engine, collecting every output.
+pub fn run_all<'a>(engine: &mut Engine, samples: impl IntoIterator<Item = &'a Sample>) -> Vec<Output> {
+    let mut out = Vec::new();
+    for s in samples {
+        if let Some(o) = engine.step(s) {
+            out.push(o);
+        }
+    }
+    while let Some(o) = engine.finish() {
+        out.push(o);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests;

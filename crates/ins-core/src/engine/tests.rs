@@ -1,0 +1,233 @@
+//! Engine tests on synthetic recordings whose truth is known by construction.
+
+use super::*;
+use crate::config::Profile;
+use std::f64::consts::FRAC_PI_2;
+
+/// Small deterministic noise source (xorshift), so tests need no rand crate.
+struct Noise(u64);
+impl Noise {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+    fn vec(&mut self, amp: f64) -> Vector3<f64> {
+        Vector3::new(self.next(), self.next(), self.next()) * amp
+    }
+}
+
+fn still_sample(t: f64, bias: Vector3<f64>, noise: &mut Noise, q: &UnitQuaternion<f64>) -> Sample {
+    Sample {
+        time_s: t,
+        gyr_dps: bias + noise.vec(0.05),
+        acc_g: q.inverse() * Vector3::z() + noise.vec(0.002),
+        mag_ut: None,
+        button: None,
+    }
+}
+
+fn cfg(mode: Mode) -> Config {
+    Config { mode, ..Config::default() }
+}
+
+#[test]
+fn still_recording_stays_at_origin_and_recovers_bias() {
+    let bias = Vector3::new(0.4, -0.3, 0.25);
+    let q = UnitQuaternion::from_euler_angles(0.1, -0.05, 0.7);
+    let mut noise = Noise(7);
+    let samples: Vec<Sample> = (0..86 * 120).map(|k| still_sample(k as f64 / 86.0, bias, &mut noise, &q)).collect();
+
+    let mut e = Engine::new(cfg(Mode::Zupt)).unwrap();
+    let out = run_all(&mut e, &samples);
+    assert_eq!(out.len(), samples.len(), "one output per input");
+    assert!(out.iter().enumerate().all(|(i, o)| o.index == i as u64));
+    let last = out.last().unwrap();
+    assert!(last.position_m.norm() < 1e-3, "still on the table drifted {:?}", last.position_m);
+    assert!((e.gyro_bias() - bias).norm() < 0.01, "bias {:?}", e.gyro_bias());
+    // tilt is right: gravity maps to up
+    assert!(((last.attitude * (q.inverse() * Vector3::z())) - Vector3::z()).norm() < 0.01);
+    assert!(e.stats().still_outputs as f64 > 0.9 * samples.len() as f64);
+
+    // the same data without zero-velocity updates drifts: the test can fail
+    let mut uog = Engine::new(cfg(Mode::Uog)).unwrap();
+    let drift = run_all(&mut uog, &samples).last().unwrap().position_m.norm();
+    assert!(drift > 10.0 * last.position_m.norm().max(1e-4), "UOG should drift, got {drift}");
+}
+
+/// Level unit: still 3 s, accelerate along body x at +3 m/s² for 0.5 s, −3 m/s²
+/// for 0.5 s (0.75 m; a gentler push changes |a| by less than SillyStatus' 0.01 g), still 2 s, then turn left 90° in place over 1 s, still 3 s,
+/// then the same push again (now along North).
+fn push_and_turn(rate: f64) -> (Vec<Sample>, Vector3<f64>) {
+    let mut noise = Noise(99);
+    let g = crate::STANDARD_GRAVITY;
+    let mut samples = vec![];
+    let mut t = 0.0;
+    let mut yaw: f64 = 0.0;
+    let dt = 1.0 / rate;
+    let mut push = |samples: &mut Vec<Sample>, t: &mut f64, yaw: f64, dur: f64, ax: f64, wz: f64| {
+        let n = (dur * rate).round() as usize;
+        for _ in 0..n {
+            let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw);
+            let _ = q;
+            samples.push(Sample {
+                time_s: *t,
+                gyr_dps: Vector3::new(0.0, 0.0, wz) + noise.vec(0.05),
+                acc_g: Vector3::new(ax / g, 0.0, 1.0) + noise.vec(0.001),
+                mag_ut: None,
+                button: None,
+            });
+            *t += dt;
+        }
+    };
+    push(&mut samples, &mut t, yaw, 3.0, 0.0, 0.0);
+    push(&mut samples, &mut t, yaw, 0.5, 3.0, 0.0);
+    push(&mut samples, &mut t, yaw, 0.5, -3.0, 0.0);
+    push(&mut samples, &mut t, yaw, 2.0, 0.0, 0.0);
+    push(&mut samples, &mut t, yaw, 1.0, 0.0, 90.0);
+    yaw += FRAC_PI_2;
+    push(&mut samples, &mut t, yaw, 3.0, 0.0, 0.0);
+    push(&mut samples, &mut t, yaw, 0.5, 3.0, 0.0);
+    push(&mut samples, &mut t, yaw, 0.5, -3.0, 0.0);
+    push(&mut samples, &mut t, yaw, 2.0, 0.0, 0.0);
+    // initial yaw is 0 (body x = East) without a magnetometer
+    (samples, Vector3::new(0.75, 0.75, 0.0))
+}
+
+#[test]
+fn push_and_turn_lands_where_it_should() {
+    for rate in [86.0, 400.0] {
+        let (samples, truth) = push_and_turn(rate);
+        let mut c = cfg(Mode::Zupt);
+        c.detector.profile = Profile::Handheld;
+        let mut e = Engine::new(c).unwrap();
+        let out = run_all(&mut e, &samples);
+        let last = out.last().unwrap();
+        let err = (last.position_m - truth).norm();
+        // discretisation: the pushes start and stop within one sample, worth v·dt ≈ 1.5 m/s / rate each
+        let tol = 2.0 * 1.5 / rate;
+        assert!(err < tol, "rate {rate}: final {:?} vs {truth:?} (err {err})", last.position_m);
+        assert!(last.still);
+        assert!((attitude::yaw_of(&last.attitude) - FRAC_PI_2).abs() < 0.02);
+        assert!(out.iter().any(|o| !o.still), "motion must be detected");
+    }
+}
+
+#[test]
+fn lookahead_keeps_the_sample_before_motion_moving() {
+    let (samples, _) = push_and_turn(100.0);
+    let mut c = cfg(Mode::Zupt);
+    c.detector.profile = Profile::Handheld;
+    c.detector.lookahead = 0;
+    let no_la = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
+    c.detector.lookahead = 6;
+    let la = run_all(&mut Engine::new(c).unwrap(), &samples);
+    assert_eq!(no_la.len(), la.len());
+    let first_moving = |o: &[Output]| o.iter().position(|x| !x.still && !x.calibrating).unwrap();
+    assert_eq!(first_moving(&no_la) - first_moving(&la), 6);
+}
+
+#[test]
+fn thesis_modes_differ_as_table_7_1_says() {
+    let (samples, _) = push_and_turn(100.0);
+    let base = |m| {
+        let mut c = cfg(m);
+        c.detector.profile = Profile::Handheld;
+        run_all(&mut Engine::new(c).unwrap(), &samples)
+    };
+    // SillyStatus mode never resets the velocity: an integration error carries on
+    let silly = base(Mode::Sillystatus);
+    let zupt = base(Mode::Zupt);
+    let uog = base(Mode::Uog);
+    let speed_end = |o: &[Output]| o.last().unwrap().velocity_mps.norm();
+    assert_eq!(speed_end(&zupt), 0.0);
+    assert!(speed_end(&uog) > speed_end(&zupt));
+    // in sillystatus mode a still sample's linear acceleration is exactly zero
+    let still_acc = silly.iter().filter(|o| o.silly_still && !o.calibrating).map(|o| o.acc_nav_mps2.norm());
+    assert!(still_acc.fold(0.0, f64::max) < 1e-9);
+    assert!(matches!(Engine::new(cfg(Mode::Ann)), Err(EngineError::ModelRequired("ann"))));
+    assert!(matches!(Engine::new(cfg(Mode::AnnSillystatus)), Err(EngineError::ModelRequired(_))));
+}
+
+#[test]
+fn magnetometer_sets_initial_heading_with_declination() {
+    // unit level, body x pointing to azimuth 40° (true); Brno field, declination 4.21° E
+    let decl = 4.21f64.to_radians();
+    let az = 40f64.to_radians();
+    let yaw_true = FRAC_PI_2 - az;
+    let q = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw_true)
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.1);
+    let incl = 65.4184f64.to_radians();
+    let f_enu = Vector3::new(incl.cos() * decl.sin(), incl.cos() * decl.cos(), -incl.sin()) * 48.9;
+    let mut noise = Noise(3);
+    let samples: Vec<Sample> = (0..500)
+        .map(|k| {
+            let mut s = still_sample(k as f64 / 100.0, Vector3::zeros(), &mut noise, &q);
+            s.mag_ut = Some(q.inverse() * f_enu + noise.vec(0.2));
+            s
+        })
+        .collect();
+    let out = run_all(&mut Engine::new(Config::default()).unwrap(), &samples);
+    let last = out.last().unwrap();
+    assert!(last.mag_heading_used);
+    let az_est = attitude::azimuth_from_yaw(attitude::yaw_of(&last.attitude));
+    assert!((az_est - az).abs() < 0.02, "azimuth {} vs {}", az_est.to_degrees(), az.to_degrees());
+
+    // a disturbed field fails the gate: heading stays at the gyro's
+    let disturbed: Vec<Sample> =
+        samples.iter().map(|s| Sample { mag_ut: s.mag_ut.map(|m| m * 1.3), ..*s }).collect();
+    let mut e = Engine::new(Config::default()).unwrap();
+    let mut c = e.config().clone();
+    c.calibration.local_field_source = FieldSource::Configured;
+    e = Engine::new(c).unwrap();
+    let out = run_all(&mut e, &disturbed);
+    assert!(!out.iter().any(|o| o.mag_heading_used));
+    assert!(e.stats().mag_gate_rejections > 0);
+}
+
+#[test]
+fn gaps_duplicates_and_nonfinite_samples_are_handled() {
+    let q = UnitQuaternion::identity();
+    let mut noise = Noise(5);
+    let mut samples: Vec<Sample> = (0..400).map(|k| still_sample(k as f64 / 100.0, Vector3::zeros(), &mut noise, &q)).collect();
+    samples[300].time_s = samples[299].time_s; // duplicate
+    for s in samples.iter_mut().skip(350) {
+        s.time_s += 5.0; // a 5 s gap
+    }
+    samples[10].acc_g.x = f64::NAN;
+    let mut e = Engine::new(Config::default()).unwrap();
+    let out = run_all(&mut e, &samples);
+    assert_eq!(out.len(), 399);
+    let st = e.stats();
+    assert_eq!((st.duplicates, st.gaps, st.rejected_nonfinite), (1, 1, 1));
+    assert_eq!(st.calibrations, 1, "the gap restarts calibration, which needs 2 s more data");
+    assert!(out.last().unwrap().calibrating);
+    let worst = out.iter().map(|o| o.position_m.norm()).fold(0.0, f64::max);
+    assert!(worst < 1e-4, "still data moved {worst} m");
+}
+
+#[test]
+fn recalibration_request_resets_position() {
+    let (samples, _) = push_and_turn(100.0);
+    let mut c = cfg(Mode::Zupt);
+    c.detector.profile = Profile::Handheld;
+    let mut e = Engine::new(c).unwrap();
+    let mut last = None;
+    for (k, s) in samples.iter().enumerate() {
+        if k == 700 {
+            e.request_recalibration();
+        }
+        if let Some(o) = e.step(s) {
+            last = Some(o);
+        }
+    }
+    while let Some(o) = e.finish() {
+        last = Some(o);
+    }
+    let last = last.unwrap();
+    assert_eq!(e.stats().calibrations, 2);
+    // position was reset after the first push: only the second push (0.75 m) remains,
+    // heading re-initialised to 0 (East) since there is no magnetometer, so it lands on East
+    assert!((last.position_m - Vector3::new(0.75, 0.0, 0.0)).norm() < 0.02, "{:?}", last.position_m);
+}
