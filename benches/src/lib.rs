@@ -1,1 +1,79 @@
-//! Benchmark helpers.
+//! Shared inputs for the criterion benchmarks.
+//!
+//! Benchmarks prefer the real foot-mounted recording
+//! `../shared/data/xio_long_walk.csv` and fall back to a deterministic synthetic
+//! walk (alternating still and swing phases at 400 Hz) when it is absent.
+
+use ins_core::Sample;
+use ins_core::units::Units;
+use nalgebra::Vector3;
+use std::path::PathBuf;
+
+/// Location of the shared data folder beside the repository.
+pub fn shared_data() -> PathBuf {
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data"))
+}
+
+/// `n` samples of a deterministic synthetic walk at 400 Hz: 0.6 s stance, 0.5 s swing.
+pub fn synthetic_walk(n: usize) -> Vec<Sample> {
+    let rate = 400.0;
+    (0..n)
+        .map(|k| {
+            let t = k as f64 / rate;
+            let phase = t % 1.1;
+            let (gyr, acc) = if phase < 0.6 {
+                (Vector3::new(0.1, -0.05, 0.02), Vector3::new(0.0, 0.0, 1.0))
+            } else {
+                let s = ((phase - 0.6) / 0.5 * std::f64::consts::PI).sin();
+                (Vector3::new(20.0 * s, 300.0 * s, 5.0 * s), Vector3::new(1.5 * s, 0.1 * s, 1.0 + 0.8 * s))
+            };
+            Sample { time_s: t, gyr_dps: gyr, acc_g: acc, mag_ut: None, button: None }
+        })
+        .collect()
+}
+
+/// Samples of `xio_long_walk.csv` repeated (with continuing time) up to `n`, or
+/// the synthetic walk when the file is not there.
+pub fn walk_samples(n: usize) -> Vec<Sample> {
+    let path = shared_data().join("xio_long_walk.csv");
+    let Ok(rec) = ins_serial::read_file(&path, ins_serial::Format::Csv, &Units::default()) else {
+        eprintln!("bench input: {} not found, using a synthetic walk", path.display());
+        return synthetic_walk(n);
+    };
+    let base: Vec<Sample> = rec.samples().copied().collect();
+    let span = base.last().map_or(0.0, |s| s.time_s) + 0.0025;
+    (0..n)
+        .map(|k| {
+            let rep = k / base.len();
+            let mut s = base[k % base.len()];
+            s.time_s += rep as f64 * span;
+            s
+        })
+        .collect()
+}
+
+/// The same samples as Arduino lines (thesis firmware format, with millis).
+pub fn arduino_lines(samples: &[Sample]) -> Vec<String> {
+    let units = Units::default();
+    samples
+        .iter()
+        .map(|s| {
+            let mut s2 = *s;
+            s2.mag_ut.get_or_insert(Vector3::new(20.0, 5.0, -44.0));
+            let r = units.to_raw(&s2, Some((s.time_s * 1000.0) as u32));
+            format!(
+                "{} {} {} {} {} {} {} {} {} {} 0 ",
+                r.mag[0],
+                r.mag[1],
+                r.mag[2],
+                r.gyr[0],
+                r.gyr[1],
+                r.gyr[2],
+                r.acc[0],
+                r.acc[1],
+                r.acc[2],
+                r.millis.unwrap_or(0)
+            )
+        })
+        .collect()
+}

@@ -1,2 +1,15 @@
-//! `ins-cli` entry point.
-fn main() {}
+//! `ins-cli`: the command line of the `ins` inertial navigation engine.
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = ins_cli::Cli::parse();
+    match ins_cli::run(cli) {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -31,7 +31,7 @@ use std::f64::consts::FRAC_PI_2;
 pub fn tilt_from_accel(acc: &Vector3<f64>) -> UnitQuaternion<f64> {
     let up = Vector3::z();
     let n = acc.norm();
-    if !(n > 0.0) || !n.is_finite() {
+    if n.is_nan() || n <= 0.0 || !n.is_finite() {
         return UnitQuaternion::identity();
     }
     UnitQuaternion::rotation_between(acc, &up).unwrap_or_else(|| {
@@ -87,7 +87,7 @@ pub fn correct_tilt(q: &UnitQuaternion<f64>, acc: &Vector3<f64>) -> UnitQuaterni
 pub fn yaw_from_mag(q_flat: &UnitQuaternion<f64>, mag: &Vector3<f64>, declination_rad: f64) -> Option<f64> {
     let m = q_flat * mag;
     let h = m.x.hypot(m.y);
-    if !(h > 1e-9 * m.norm().max(1e-300)) {
+    if h.is_nan() || h <= 1e-9 * m.norm().max(1e-300) {
         return None;
     }
     let azimuth = m.y.atan2(m.x) + declination_rad;
@@ -132,7 +132,8 @@ mod tests {
     use proptest::prelude::*;
 
     fn arb_quat() -> impl Strategy<Value = UnitQuaternion<f64>> {
-        (-3.1f64..3.1, -1.5f64..1.5, -3.1f64..3.1).prop_map(|(r, p, y)| UnitQuaternion::from_euler_angles(r, p, y))
+        (-3.1f64..3.1, -1.5f64..1.5, -3.1f64..3.1)
+            .prop_map(|(r, p, y)| UnitQuaternion::from_euler_angles(r, p, y))
     }
 
     proptest! {

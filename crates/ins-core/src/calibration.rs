@@ -28,7 +28,7 @@ impl MinMax {
     pub fn new(min: [f64; 3], max: [f64; 3], target: f64) -> Option<Self> {
         let lo = Vector3::from(min);
         let hi = Vector3::from(max);
-        if (0..3).any(|i| !(hi[i] > lo[i])) {
+        if (0..3).any(|i| hi[i].is_nan() || lo[i].is_nan() || hi[i] <= lo[i]) {
             return None;
         }
         Some(MinMax { offset: (hi + lo) / 2.0, half_range: (hi - lo) / 2.0, target })
@@ -66,14 +66,19 @@ pub struct StartupResult {
     pub samples: u64,
     /// True when the window never got quiet and timed out.
     pub timed_out: bool,
+    /// True when motion cut the window short after its minimum length.
+    pub shortened: bool,
 }
 
-/// The "hard" start-up calibration: averages while the unit is still. The window
-/// restarts whenever the angular rate exceeds the limit, and is accepted anyway
-/// after the timeout.
+/// The "hard" start-up calibration: averages while the unit is still. When the
+/// angular rate exceeds the limit, a window that already lasted `min_s` is
+/// accepted as it is (a recording that starts with one quiet second and then
+/// walks keeps that second); a shorter one restarts. After the timeout the
+/// window is accepted whatever it holds.
 #[derive(Debug, Clone)]
 pub struct StartupCalibration {
     duration_s: f64,
+    min_s: f64,
     gyro_limit_dps: f64,
     timeout_s: f64,
     first_t: Option<f64>,
@@ -85,13 +90,16 @@ pub struct StartupCalibration {
     n: u64,
     n_mag: u64,
     restarts: u64,
+    last_t: f64,
 }
 
 impl StartupCalibration {
-    /// New calibration window.
-    pub fn new(duration_s: f64, gyro_limit_dps: f64, timeout_s: f64) -> Self {
+    /// New calibration window: `duration_s` wanted, `min_s` accepted when motion
+    /// interrupts it.
+    pub fn new(duration_s: f64, min_s: f64, gyro_limit_dps: f64, timeout_s: f64) -> Self {
         StartupCalibration {
             duration_s,
+            min_s: min_s.min(duration_s),
             gyro_limit_dps,
             timeout_s,
             first_t: None,
@@ -103,6 +111,7 @@ impl StartupCalibration {
             n: 0,
             n_mag: 0,
             restarts: 0,
+            last_t: 0.0,
         }
     }
 
@@ -137,12 +146,17 @@ impl StartupCalibration {
         let first = *self.first_t.get_or_insert(t);
         let timed_out = t - first >= self.timeout_s;
         if gyr_dps.amax() > self.gyro_limit_dps && !timed_out {
+            let long_enough = self.window_t.is_some_and(|w| self.n > 1 && self.last_t - w >= self.min_s);
+            if long_enough {
+                return Some(self.result(false, true));
+            }
             if self.n > 0 {
                 self.restarts += 1;
             }
             self.clear_window();
             return None;
         }
+        self.last_t = t;
         let start = *self.window_t.get_or_insert(t);
         self.gyr += gyr_dps;
         self.acc += acc_g;
@@ -156,16 +170,21 @@ impl StartupCalibration {
         if !complete {
             return None;
         }
+        Some(self.result(timed_out && t - start < self.duration_s, false))
+    }
+
+    fn result(&self, timed_out: bool, shortened: bool) -> StartupResult {
         let n = self.n as f64;
         let nm = self.n_mag as f64;
-        Some(StartupResult {
+        StartupResult {
             gyro_bias_dps: self.gyr / n,
             acc_mean_g: self.acc / n,
             mag_mean_ut: (self.n_mag > 0).then(|| self.mag / nm),
             field_strength_ut: (self.n_mag > 0).then(|| self.field / nm),
             samples: self.n,
-            timed_out: timed_out && t - start < self.duration_s,
-        })
+            timed_out,
+            shortened,
+        }
     }
 }
 
@@ -285,7 +304,7 @@ mod tests {
 
     #[test]
     fn startup_recovers_gyro_bias_and_restarts_on_motion() {
-        let mut c = StartupCalibration::new(2.0, 10.0, 10.0);
+        let mut c = StartupCalibration::new(2.0, 1.0, 10.0, 10.0);
         let bias = Vector3::new(0.3, -0.2, 0.1);
         let g = Vector3::new(0.0, 0.0, 1.0);
         let mut t = 0.0;
@@ -313,8 +332,21 @@ mod tests {
     }
 
     #[test]
+    fn startup_keeps_a_long_enough_window_cut_by_motion() {
+        let mut c = StartupCalibration::new(2.0, 1.0, 10.0, 10.0);
+        let bias = Vector3::new(0.3, -0.2, 0.1);
+        for k in 0..120 {
+            assert!(c.push(f64::from(k) * 0.01, &bias, &Vector3::z(), None).is_none());
+        }
+        let r = c.push(1.2, &Vector3::new(200.0, 0.0, 0.0), &Vector3::z(), None).expect("1.19 s is enough");
+        assert!(r.shortened);
+        assert_eq!(r.samples, 120);
+        assert!((r.gyro_bias_dps - bias).norm() < 1e-12);
+    }
+
+    #[test]
     fn startup_times_out_on_endless_motion() {
-        let mut c = StartupCalibration::new(2.0, 10.0, 3.0);
+        let mut c = StartupCalibration::new(2.0, 1.0, 10.0, 3.0);
         let mut done = None;
         for k in 0..1000 {
             let t = f64::from(k) * 0.01;

@@ -59,13 +59,7 @@ pub enum Mode {
 
 impl Mode {
     /// All modes, in Table 7.1 order.
-    pub const ALL: [Mode; 5] = [
-        Mode::Uog,
-        Mode::Sillystatus,
-        Mode::Ann,
-        Mode::AnnSillystatus,
-        Mode::Zupt,
-    ];
+    pub const ALL: [Mode; 5] = [Mode::Uog, Mode::Sillystatus, Mode::Ann, Mode::AnnSillystatus, Mode::Zupt];
 
     /// The command-line name.
     pub fn name(self) -> &'static str {
@@ -87,10 +81,9 @@ impl Mode {
 impl std::str::FromStr for Mode {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Mode::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| format!("unknown mode {s:?}; expected one of uog, sillystatus, ann, ann-sillystatus, zupt"))
+        Mode::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
+            format!("unknown mode {s:?}; expected one of uog, sillystatus, ann, ann-sillystatus, zupt")
+        })
     }
 }
 
@@ -131,7 +124,10 @@ pub enum FieldSource {
 pub struct CalibrationConfig {
     /// Length of the "hard" start-up calibration while still, seconds (thesis: 2 s).
     pub startup_s: f64,
-    /// The start-up window restarts when the angular rate exceeds this, deg/s.
+    /// Motion (angular rate above `startup_gyro_limit_dps`) before this much quiet
+    /// time restarts the start-up window; after it, the window is accepted as is, s.
+    pub startup_min_s: f64,
+    /// The start-up window is interrupted when the angular rate exceeds this, deg/s.
     pub startup_gyro_limit_dps: f64,
     /// Give up waiting for a quiet start-up window after this long, seconds, and
     /// calibrate on the last window anyway.
@@ -165,6 +161,7 @@ impl Default for CalibrationConfig {
     fn default() -> Self {
         CalibrationConfig {
             startup_s: 2.0,
+            startup_min_s: 0.5,
             startup_gyro_limit_dps: 10.0,
             startup_timeout_s: 10.0,
             acc_min: None,
@@ -232,16 +229,8 @@ impl Default for DetectorConfig {
     fn default() -> Self {
         DetectorConfig {
             profile: Profile::Auto,
-            handheld: SillyThresholds {
-                acc_limit_g: 0.01,
-                gyro_limit_dps: 2.0,
-                still_limit: 4,
-            },
-            foot: SillyThresholds {
-                acc_limit_g: 0.05,
-                gyro_limit_dps: 20.0,
-                still_limit: 4,
-            },
+            handheld: SillyThresholds { acc_limit_g: 0.01, gyro_limit_dps: 2.0, still_limit: 4 },
+            foot: SillyThresholds { acc_limit_g: 0.05, gyro_limit_dps: 20.0, still_limit: 4 },
             auto_foot_gyro_dps: 250.0,
             auto_foot_acc_g: 2.5,
             lookahead: 4,
@@ -275,15 +264,7 @@ pub struct AnnConfig {
 
 impl Default for AnnConfig {
     fn default() -> Self {
-        AnnConfig {
-            model: None,
-            boundary: -0.99,
-            kf: KalmanConstants {
-                p0: 1.0,
-                q: 0.5,
-                r: 2.0,
-            },
-        }
+        AnnConfig { model: None, boundary: -0.99, kf: KalmanConstants { p0: 1.0, q: 0.5, r: 2.0 } }
     }
 }
 
@@ -323,26 +304,9 @@ pub struct FilterConfig {
 impl Default for FilterConfig {
     fn default() -> Self {
         FilterConfig {
-            gyro_lowpass: GyroLowPassConfig {
-                alpha_still: 0.9,
-                alpha_moving: 0.0,
-            },
-            acc_kf: VectorKfConfig {
-                enabled: false,
-                kf: KalmanConstants {
-                    p0: 1.0,
-                    q: 0.5,
-                    r: 2.0,
-                },
-            },
-            mag_kf: VectorKfConfig {
-                enabled: true,
-                kf: KalmanConstants {
-                    p0: 1.0,
-                    q: 0.5,
-                    r: 2.0,
-                },
-            },
+            gyro_lowpass: GyroLowPassConfig { alpha_still: 0.9, alpha_moving: 0.0 },
+            acc_kf: VectorKfConfig { enabled: false, kf: KalmanConstants { p0: 1.0, q: 0.5, r: 2.0 } },
+            mag_kf: VectorKfConfig { enabled: true, kf: KalmanConstants { p0: 1.0, q: 0.5, r: 2.0 } },
         }
     }
 }
@@ -373,10 +337,7 @@ pub struct AttitudeConfig {
 
 impl Default for AttitudeConfig {
     fn default() -> Self {
-        AttitudeConfig {
-            singular_limit_deg: 10.0,
-            mag_heading: MagHeading::Still,
-        }
+        AttitudeConfig { singular_limit_deg: 10.0, mag_heading: MagHeading::Still }
     }
 }
 
@@ -446,67 +407,33 @@ impl Config {
     /// Check ranges that serde cannot.
     pub fn validate(&self) -> Result<(), ConfigError> {
         fn check(ok: bool, field: &'static str, reason: &str) -> Result<(), ConfigError> {
-            if ok {
-                Ok(())
-            } else {
-                Err(ConfigError::Invalid {
-                    field,
-                    reason: reason.to_string(),
-                })
-            }
+            if ok { Ok(()) } else { Err(ConfigError::Invalid { field, reason: reason.to_string() }) }
         }
         let pos = |v: f64| v.is_finite() && v > 0.0;
-        check(
-            pos(self.units.acc_g_per_lsb),
-            "units.acc_g_per_lsb",
-            "must be positive",
-        )?;
-        check(
-            pos(self.units.gyr_dps_per_lsb),
-            "units.gyr_dps_per_lsb",
-            "must be positive",
-        )?;
-        check(
-            pos(self.units.mag_gauss_per_lsb),
-            "units.mag_gauss_per_lsb",
-            "must be positive",
-        )?;
-        check(
-            pos(self.units.default_rate_hz),
-            "units.default_rate_hz",
-            "must be positive",
-        )?;
+        check(pos(self.units.acc_g_per_lsb), "units.acc_g_per_lsb", "must be positive")?;
+        check(pos(self.units.gyr_dps_per_lsb), "units.gyr_dps_per_lsb", "must be positive")?;
+        check(pos(self.units.mag_gauss_per_lsb), "units.mag_gauss_per_lsb", "must be positive")?;
+        check(pos(self.units.default_rate_hz), "units.default_rate_hz", "must be positive")?;
         check(
             self.alignment.body.is_rotation(),
             "alignment.body",
             "must be a rotation (a reflection makes the frame left-handed)",
         )?;
-        check(
-            self.units.mag_axes.is_rotation(),
-            "units.mag_axes",
-            "must be a rotation",
-        )?;
+        check(self.units.mag_axes.is_rotation(), "units.mag_axes", "must be a rotation")?;
         let c = &self.calibration;
+        check(c.startup_s.is_finite() && c.startup_s >= 0.0, "calibration.startup_s", "must be >= 0")?;
         check(
-            c.startup_s.is_finite() && c.startup_s >= 0.0,
-            "calibration.startup_s",
-            "must be >= 0",
+            c.startup_min_s.is_finite() && c.startup_min_s >= 0.0 && c.startup_min_s <= c.startup_s,
+            "calibration.startup_min_s",
+            "must be in [0, startup_s]",
         )?;
-        check(
-            pos(c.startup_gyro_limit_dps),
-            "calibration.startup_gyro_limit_dps",
-            "must be positive",
-        )?;
+        check(pos(c.startup_gyro_limit_dps), "calibration.startup_gyro_limit_dps", "must be positive")?;
         check(
             c.startup_timeout_s.is_finite() && c.startup_timeout_s >= c.startup_s,
             "calibration.startup_timeout_s",
             "must be >= startup_s",
         )?;
-        check(
-            pos(c.local_field_ut),
-            "calibration.local_field_ut",
-            "must be positive",
-        )?;
+        check(pos(c.local_field_ut), "calibration.local_field_ut", "must be positive")?;
         check(
             c.declination_deg.is_finite() && c.declination_deg.abs() <= 180.0,
             "calibration.declination_deg",
@@ -522,17 +449,11 @@ impl Config {
             "calibration.soft_min_still_s",
             "must be >= 0",
         )?;
-        check(
-            pos(c.soft_max_bias_change_dps),
-            "calibration.soft_max_bias_change_dps",
-            "must be positive",
-        )?;
+        check(pos(c.soft_max_bias_change_dps), "calibration.soft_max_bias_change_dps", "must be positive")?;
         let minmax = |min: Option<[f64; 3]>, max: Option<[f64; 3]>, field| match (min, max) {
             (None, None) => Ok(()),
             (Some(lo), Some(hi)) => check(
-                lo.iter()
-                    .zip(hi.iter())
-                    .all(|(a, b)| a.is_finite() && b.is_finite() && b > a),
+                lo.iter().zip(hi.iter()).all(|(a, b)| a.is_finite() && b.is_finite() && b > a),
                 field,
                 "every max must exceed its min",
             ),
@@ -540,32 +461,15 @@ impl Config {
         };
         minmax(c.acc_min, c.acc_max, "calibration.acc_min/acc_max")?;
         minmax(c.mag_min, c.mag_max, "calibration.mag_min/mag_max")?;
-        for (t, name) in [
-            (&self.detector.handheld, "detector.handheld"),
-            (&self.detector.foot, "detector.foot"),
-        ] {
-            check(
-                pos(t.acc_limit_g) && pos(t.gyro_limit_dps),
-                name,
-                "limits must be positive",
-            )?;
+        for (t, name) in
+            [(&self.detector.handheld, "detector.handheld"), (&self.detector.foot, "detector.foot")]
+        {
+            check(pos(t.acc_limit_g) && pos(t.gyro_limit_dps), name, "limits must be positive")?;
             check(t.still_limit >= 1, name, "still_limit must be at least 1")?;
         }
-        check(
-            self.detector.lookahead <= 1024,
-            "detector.lookahead",
-            "must be at most 1024 samples",
-        )?;
-        check(
-            pos(self.detector.auto_foot_gyro_dps),
-            "detector.auto_foot_gyro_dps",
-            "must be positive",
-        )?;
-        check(
-            pos(self.detector.auto_foot_acc_g),
-            "detector.auto_foot_acc_g",
-            "must be positive",
-        )?;
+        check(self.detector.lookahead <= 1024, "detector.lookahead", "must be at most 1024 samples")?;
+        check(pos(self.detector.auto_foot_gyro_dps), "detector.auto_foot_gyro_dps", "must be positive")?;
+        check(pos(self.detector.auto_foot_acc_g), "detector.auto_foot_acc_g", "must be positive")?;
         for (k, name) in [
             (&self.ann.kf, "ann.kf"),
             (&self.filters.acc_kf.kf, "filters.acc_kf.kf"),
@@ -577,17 +481,9 @@ impl Config {
                 "p0 >= 0, q > 0 and r > 0 required",
             )?;
         }
-        check(
-            self.ann.boundary.is_finite(),
-            "ann.boundary",
-            "must be finite",
-        )?;
+        check(self.ann.boundary.is_finite(), "ann.boundary", "must be finite")?;
         let a = &self.filters.gyro_lowpass;
-        check(
-            (0.0..1.0).contains(&a.alpha_still),
-            "filters.gyro_lowpass.alpha_still",
-            "must be in [0, 1)",
-        )?;
+        check((0.0..1.0).contains(&a.alpha_still), "filters.gyro_lowpass.alpha_still", "must be in [0, 1)")?;
         check(
             (0.0..1.0).contains(&a.alpha_moving),
             "filters.gyro_lowpass.alpha_moving",
@@ -599,11 +495,7 @@ impl Config {
             "attitude.singular_limit_deg",
             "must be in [0, 90)",
         )?;
-        check(
-            pos(self.strapdown.gravity_mps2),
-            "strapdown.gravity_mps2",
-            "must be positive",
-        )?;
+        check(pos(self.strapdown.gravity_mps2), "strapdown.gravity_mps2", "must be positive")?;
         check(
             self.strapdown.gap_periods.is_finite() && self.strapdown.gap_periods > 1.0,
             "strapdown.gap_periods",
@@ -641,29 +533,19 @@ mod tests {
 
     #[test]
     fn unknown_field_is_named() {
-        let err = Config::from_toml("[detector]\nacc_limt = 0.1\n")
-            .unwrap_err()
-            .to_string();
+        let err = Config::from_toml("[detector]\nacc_limt = 0.1\n").unwrap_err().to_string();
         assert!(err.contains("acc_limt"), "{err}");
     }
 
     #[test]
     fn invalid_values_are_named() {
-        let err = Config::from_toml("[calibration]\nfield_gate = 2.0\n")
-            .unwrap_err()
-            .to_string();
+        let err = Config::from_toml("[calibration]\nfield_gate = 2.0\n").unwrap_err().to_string();
         assert!(err.contains("calibration.field_gate"), "{err}");
-        let err = Config::from_toml("[alignment]\nbody = \"PXPYNZ\"\n")
-            .unwrap_err()
-            .to_string();
+        let err = Config::from_toml("[alignment]\nbody = \"PXPYNZ\"\n").unwrap_err().to_string();
         assert!(err.contains("alignment.body"), "{err}");
-        let err = Config::from_toml("[calibration]\nacc_min = [-1.0, -1.0, -1.0]\n")
-            .unwrap_err()
-            .to_string();
+        let err = Config::from_toml("[calibration]\nacc_min = [-1.0, -1.0, -1.0]\n").unwrap_err().to_string();
         assert!(err.contains("acc_min"), "{err}");
-        let err = Config::from_toml("[alignment]\nbody = \"PXPX\"\n")
-            .unwrap_err()
-            .to_string();
+        let err = Config::from_toml("[alignment]\nbody = \"PXPX\"\n").unwrap_err().to_string();
         assert!(err.contains("PXPX"), "{err}");
     }
 

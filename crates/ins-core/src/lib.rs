@@ -35,6 +35,7 @@ pub mod types;
 pub mod units;
 
 pub use config::Config;
+pub use engine::Engine;
 
 pub use types::{Output, RawSample, Sample};
 

@@ -189,9 +189,9 @@ impl<T: Copy> LookAhead<T> {
     #[inline]
     pub fn push(&mut self, item: T, still: [bool; 2]) -> Option<(T, [bool; 2])> {
         let idx = self.pushed;
-        for c in 0..2 {
-            if !still[c] {
-                self.last_moving[c] = Some(idx);
+        for (last, &s) in self.last_moving.iter_mut().zip(&still) {
+            if !s {
+                *last = Some(idx);
             }
         }
         let cap = self.ring.len();
@@ -305,11 +305,13 @@ mod tests {
 
     #[test]
     fn network_detector_filters_and_applies_boundary() {
-        let mut d = NetworkDetector::new(Box::new(Const(-1.0)), KalmanConstants { p0: 1.0, q: 0.5, r: 2.0 }, -0.99);
+        let mut d =
+            NetworkDetector::new(Box::new(Const(-1.0)), KalmanConstants { p0: 1.0, q: 0.5, r: 2.0 }, -0.99);
         let det = d.push(&Sample::default());
         assert_eq!(det.raw, Some(-1.0));
         assert!(det.still);
-        let mut d = NetworkDetector::new(Box::new(Const(-0.9)), KalmanConstants { p0: 1.0, q: 0.5, r: 2.0 }, -0.99);
+        let mut d =
+            NetworkDetector::new(Box::new(Const(-0.9)), KalmanConstants { p0: 1.0, q: 0.5, r: 2.0 }, -0.99);
         assert!(!d.push(&Sample::default()).still);
     }
 }

@@ -77,12 +77,7 @@ pub struct Timing {
 impl Timing {
     /// New timing stage; `gap_periods` as in [`crate::config::StrapdownConfig`].
     pub fn new(gap_periods: f64) -> Self {
-        Timing {
-            last_t: None,
-            nominal_dt: None,
-            gap_periods,
-            stats: TimingStats::default(),
-        }
+        Timing { last_t: None, nominal_dt: None, gap_periods, stats: TimingStats::default() }
     }
 
     /// Current estimate of the sample period, seconds.
@@ -114,7 +109,7 @@ impl Timing {
             return (0.0, StepKind::First, 0.0);
         };
         let raw = t - last;
-        if !(raw > 0.0) || !raw.is_finite() {
+        if raw.is_nan() || raw <= 0.0 || !raw.is_finite() {
             self.stats.duplicates += 1;
             // keep the later of the two times so a reordered sample does not rewind the clock
             return (0.0, StepKind::Duplicate, 0.0);
@@ -134,11 +129,7 @@ impl Timing {
                 // slow running mean of accepted steps (time constant ~ 64 samples);
                 // a single odd first step is outvoted quickly because a short first
                 // step shrinks the estimate and long later ones are not gaps yet
-                let w = if self.stats.samples < 64 {
-                    1.0 / self.stats.samples as f64
-                } else {
-                    1.0 / 64.0
-                };
+                let w = if self.stats.samples < 64 { 1.0 / self.stats.samples as f64 } else { 1.0 / 64.0 };
                 self.nominal_dt = Some(nom + w * (raw - nom));
                 (raw, StepKind::Normal, raw)
             }

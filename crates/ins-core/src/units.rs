@@ -31,13 +31,9 @@ pub struct AxisMap {
 
 impl AxisMap {
     /// Identity (`PXPYPZ`).
-    pub const IDENTITY: AxisMap = AxisMap {
-        axes: [(0, 1), (1, 1), (2, 1)],
-    };
+    pub const IDENTITY: AxisMap = AxisMap { axes: [(0, 1), (1, 1), (2, 1)] };
     /// The thesis' magnetometer remap (7.2.1): x ← +y, y ← −x, z ← +z.
-    pub const THESIS_MAG: AxisMap = AxisMap {
-        axes: [(1, 1), (0, -1), (2, 1)],
-    };
+    pub const THESIS_MAG: AxisMap = AxisMap { axes: [(1, 1), (0, -1), (2, 1)] };
 
     /// Apply to a vector.
     #[inline]
@@ -52,11 +48,7 @@ impl AxisMap {
     /// Apply to raw integers, widening to f64.
     #[inline]
     pub fn apply_raw(&self, v: &[i16; 3]) -> Vector3<f64> {
-        self.apply(&Vector3::new(
-            f64::from(v[0]),
-            f64::from(v[1]),
-            f64::from(v[2]),
-        ))
+        self.apply(&Vector3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2])))
     }
 
     /// The permutation as a rotation (or reflection) matrix.
@@ -96,10 +88,7 @@ impl FromStr for AxisMap {
     type Err = AxisMapError;
 
     fn from_str(text: &str) -> Result<Self, Self::Err> {
-        let err = |reason| AxisMapError {
-            text: text.to_string(),
-            reason,
-        };
+        let err = |reason| AxisMapError { text: text.to_string(), reason };
         let cleaned: String = text.chars().filter(|c| !c.is_whitespace()).collect();
         let chars: Vec<char> = cleaned.to_ascii_uppercase().chars().collect();
         if chars.len() != 6 {
@@ -181,13 +170,7 @@ impl Units {
         let acc = AxisMap::IDENTITY.apply_raw(&raw.acc) * self.acc_g_per_lsb;
         let gyr = AxisMap::IDENTITY.apply_raw(&raw.gyr) * self.gyr_dps_per_lsb;
         let mag = self.mag_axes.apply_raw(&raw.mag) * (self.mag_gauss_per_lsb * UT_PER_GAUSS);
-        Sample {
-            time_s,
-            gyr_dps: gyr,
-            acc_g: acc,
-            mag_ut: Some(mag),
-            button: raw.button,
-        }
+        Sample { time_s, gyr_dps: gyr, acc_g: acc, mag_ut: Some(mag), button: raw.button }
     }
 
     /// Inverse of [`Units::to_sample`] with rounding and saturation to i16: the
@@ -230,10 +213,7 @@ mod tests {
     #[test]
     fn parses_fusion_names_and_signs() {
         let m: AxisMap = "PXNYNZ".parse().unwrap();
-        assert_eq!(
-            m.apply(&Vector3::new(1.0, 2.0, 3.0)),
-            Vector3::new(1.0, -2.0, -3.0)
-        );
+        assert_eq!(m.apply(&Vector3::new(1.0, 2.0, 3.0)), Vector3::new(1.0, -2.0, -3.0));
         let m2: AxisMap = "+x -y -z".parse().unwrap();
         assert_eq!(m, m2);
         assert_eq!(m.to_string(), "PXNYNZ");
@@ -248,10 +228,7 @@ mod tests {
     fn thesis_magnetometer_remap() {
         // 7.2.1: mag.x = raw[1], mag.y = -raw[0], mag.z = raw[2]
         let u = Units::default();
-        let raw = RawSample {
-            mag: [6842, -3421, 684],
-            ..Default::default()
-        };
+        let raw = RawSample { mag: [6842, -3421, 684], ..Default::default() };
         let s = u.to_sample(&raw, 0.0);
         let mag = s.mag_ut.unwrap();
         assert!((mag[0] - (-50.0)).abs() < 1e-9);
@@ -262,11 +239,7 @@ mod tests {
     #[test]
     fn thesis_sensitivities() {
         let u = Units::default();
-        let raw = RawSample {
-            acc: [16393, 0, -16393],
-            gyr: [0, 1000, 0],
-            ..Default::default()
-        };
+        let raw = RawSample { acc: [16393, 0, -16393], gyr: [0, 1000, 0], ..Default::default() };
         let s = u.to_sample(&raw, 0.0);
         assert!((s.acc_g[0] - 1.0).abs() < 1e-4);
         assert!((s.acc_g[2] + 1.0).abs() < 1e-4);

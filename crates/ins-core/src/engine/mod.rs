@@ -173,7 +173,12 @@ impl Engine {
             acc_cal,
             mag_cal,
             timing: Timing::new(cfg.strapdown.gap_periods),
-            startup: StartupCalibration::new(c.startup_s, c.startup_gyro_limit_dps, c.startup_timeout_s),
+            startup: StartupCalibration::new(
+                c.startup_s,
+                c.startup_min_s,
+                c.startup_gyro_limit_dps,
+                c.startup_timeout_s,
+            ),
             startup_done: false,
             soft: SoftCalibration::new(c.soft_min_still_s, c.soft_max_bias_change_dps),
             gyro_bias: Vector3::zeros(),
@@ -253,7 +258,12 @@ impl Engine {
     fn restart_calibration(&mut self) {
         let c = &self.cfg.calibration;
         self.stats.startup_restarts += self.startup.restarts();
-        self.startup = StartupCalibration::new(c.startup_s, c.startup_gyro_limit_dps, c.startup_timeout_s);
+        self.startup = StartupCalibration::new(
+            c.startup_s,
+            c.startup_min_s,
+            c.startup_gyro_limit_dps,
+            c.startup_timeout_s,
+        );
         self.startup_done = false;
         self.silly.reset();
         if let Some(n) = self.network.as_mut() {
@@ -337,7 +347,11 @@ impl Engine {
                 let decl = self.cfg.calibration.declination_deg.to_radians();
                 let yaw = r
                     .mag_mean_ut
-                    .filter(|m| field.is_some_and(|f| attitude::field_passes_gate(m, f, self.cfg.calibration.field_gate)))
+                    .filter(|m| {
+                        field.is_some_and(|f| {
+                            attitude::field_passes_gate(m, f, self.cfg.calibration.field_gate)
+                        })
+                    })
                     .filter(|_| !attitude::x_axis_vertical(&flat, self.cfg.attitude.singular_limit_deg))
                     .and_then(|m| attitude::yaw_from_mag(&flat, &m, decl))
                     .unwrap_or(0.0);
@@ -362,7 +376,8 @@ impl Engine {
             (m, _) => m,
         };
 
-        let detector_input = Sample { time_s: s.time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
+        let detector_input =
+            Sample { time_s: s.time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
         let silly = self.silly.push_vectors(&gyr_corrected, &acc);
         let (nn_raw, nn_filtered, nn_still) = match self.network.as_mut() {
             Some(n) => {
@@ -470,18 +485,16 @@ impl Engine {
         }
         let decl = self.cfg.calibration.declination_deg.to_radians();
         let gate = self.cfg.calibration.field_gate;
-        let gated_mag = p
-            .mag_filtered
-            .filter(|m| match self.local_field {
-                Some(f) => {
-                    let ok = attitude::field_passes_gate(m, f, gate);
-                    if !ok {
-                        self.stats.mag_gate_rejections += 1;
-                    }
-                    ok
+        let gated_mag = p.mag_filtered.filter(|m| match self.local_field {
+            Some(f) => {
+                let ok = attitude::field_passes_gate(m, f, gate);
+                if !ok {
+                    self.stats.mag_gate_rejections += 1;
                 }
-                None => false,
-            });
+                ok
+            }
+            None => false,
+        });
         let mut mag_heading_used = false;
         let acc_for_nav;
         if attitude_reset {

@@ -37,7 +37,8 @@ fn still_recording_stays_at_origin_and_recovers_bias() {
     let bias = Vector3::new(0.4, -0.3, 0.25);
     let q = UnitQuaternion::from_euler_angles(0.1, -0.05, 0.7);
     let mut noise = Noise(7);
-    let samples: Vec<Sample> = (0..86 * 120).map(|k| still_sample(k as f64 / 86.0, bias, &mut noise, &q)).collect();
+    let samples: Vec<Sample> =
+        (0..86 * 120).map(|k| still_sample(k as f64 / 86.0, bias, &mut noise, &q)).collect();
 
     let mut e = Engine::new(cfg(Mode::Zupt)).unwrap();
     let out = run_all(&mut e, &samples);
@@ -190,7 +191,8 @@ fn magnetometer_sets_initial_heading_with_declination() {
 fn gaps_duplicates_and_nonfinite_samples_are_handled() {
     let q = UnitQuaternion::identity();
     let mut noise = Noise(5);
-    let mut samples: Vec<Sample> = (0..400).map(|k| still_sample(k as f64 / 100.0, Vector3::zeros(), &mut noise, &q)).collect();
+    let mut samples: Vec<Sample> =
+        (0..400).map(|k| still_sample(k as f64 / 100.0, Vector3::zeros(), &mut noise, &q)).collect();
     samples[300].time_s = samples[299].time_s; // duplicate
     for s in samples.iter_mut().skip(350) {
         s.time_s += 5.0; // a 5 s gap

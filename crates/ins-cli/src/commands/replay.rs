@@ -1,0 +1,210 @@
+//! `ins-cli replay`: run the engine over a recording.
+
+use super::EngineArgs;
+use crate::trajectory::{NavigationSummary, SummaryBuilder, TrajectoryWriter};
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use ins_core::Engine;
+use ins_core::engine::EngineStats;
+use ins_serial::{Format, Recording};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufWriter, IsTerminal};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Arguments of `ins-cli replay`.
+#[derive(Debug, clap::Args)]
+pub struct ReplayArgs {
+    /// Recording: Arduino raw lines or a CSV with a header naming units.
+    pub input: PathBuf,
+    /// Input format.
+    #[arg(long, default_value = "auto", value_name = "auto|arduino|csv")]
+    pub format: Format,
+    /// Trajectory CSV to write (one row per input sample).
+    #[arg(long, short = 'o', value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Run summary (JSON) to write.
+    #[arg(long, value_name = "FILE")]
+    pub summary: Option<PathBuf>,
+    /// Print nothing but errors.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+    /// Engine options.
+    #[command(flatten)]
+    pub engine: EngineArgs,
+}
+
+/// The JSON summary of a replay.
+#[derive(Debug, Serialize)]
+pub struct ReplaySummary {
+    /// The input as given.
+    pub input: String,
+    /// Format it was read as.
+    pub format: String,
+    /// Mode that ran.
+    pub mode: String,
+    /// Data lines read (accepted samples).
+    pub samples_read: u64,
+    /// Lines rejected in total.
+    pub lines_rejected: u64,
+    /// Lines rejected by reason.
+    pub rejected_by_reason: BTreeMap<String, u64>,
+    /// Navigation results.
+    pub navigation: NavigationSummary,
+    /// Engine counters.
+    pub engine: EngineCounters,
+    /// Wall time of the engine loop (reading excluded), s.
+    pub engine_wall_s: f64,
+}
+
+/// Engine counters for the summary.
+#[derive(Debug, Serialize)]
+pub struct EngineCounters {
+    /// Samples refused for non-finite values.
+    pub rejected_nonfinite: u64,
+    /// Duplicated timestamps.
+    pub duplicates: u64,
+    /// Gaps.
+    pub gaps: u64,
+    /// Longest gap, s.
+    pub longest_gap_s: f64,
+    /// Start-up calibrations.
+    pub calibrations: u64,
+    /// Start-up windows restarted by motion.
+    pub startup_restarts: u64,
+    /// Soft gyro-bias updates.
+    pub soft_updates: u64,
+    /// Still samples whose heading came from the magnetometer.
+    pub mag_heading_updates: u64,
+    /// Input index at which the auto profile switched to the foot thresholds.
+    pub foot_profile_since: Option<u64>,
+    /// Estimated sample rate, Hz.
+    pub rate_hz: f64,
+    /// Look-ahead delay, samples.
+    pub lookahead: usize,
+}
+
+impl EngineCounters {
+    fn new(s: &EngineStats, lookahead: usize) -> Self {
+        EngineCounters {
+            rejected_nonfinite: s.rejected_nonfinite,
+            duplicates: s.duplicates,
+            gaps: s.gaps,
+            longest_gap_s: s.longest_gap_s,
+            calibrations: s.calibrations,
+            startup_restarts: s.startup_restarts,
+            soft_updates: s.soft_updates,
+            mag_heading_updates: s.mag_heading_updates,
+            foot_profile_since: s.foot_profile_since,
+            rate_hz: s.rate_hz,
+            lookahead,
+        }
+    }
+}
+
+fn progress(len: u64, quiet: bool) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() || len < 200_000 {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(len);
+    if let Ok(style) =
+        ProgressStyle::with_template("{spinner} replay [{bar:40}] {pos}/{len} samples ({per_sec}, {eta})")
+    {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar
+}
+
+/// Run the command.
+pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
+    let cfg = args.engine.load()?;
+    let rec: Recording = ins_serial::read_file(&args.input, args.format, &cfg.units)?;
+    replay(&rec, cfg, &args)
+}
+
+/// Replay an already-read recording with the options of `args` (its `input` is
+/// only used for the summary).
+pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyhow::Result<ExitCode> {
+    if !args.quiet && !rec.rejected_counts.is_empty() {
+        eprintln!("{}: {}", rec.source, rec.rejected_counts);
+        for r in rec.rejected.iter().take(5) {
+            eprintln!("  {}: {r}", rec.source);
+        }
+    }
+    let frame = cfg.frame;
+    let mode = cfg.mode;
+    let mut engine = Engine::new(cfg).with_context(|| format!("cannot replay {}", rec.source))?;
+
+    let mut writer = match &args.out {
+        Some(p) => Some(TrajectoryWriter::new(
+            BufWriter::new(File::create(p).with_context(|| format!("cannot create {}", p.display()))?),
+            frame,
+        )?),
+        None => None,
+    };
+    let mut summary = SummaryBuilder::default();
+    let bar = progress(rec.len() as u64, args.quiet);
+    let started = Instant::now();
+    let mut emit = |o: &ins_core::Output| -> anyhow::Result<()> {
+        summary.push(o);
+        if let Some(w) = writer.as_mut() {
+            w.write(o)?;
+        }
+        Ok(())
+    };
+    for (k, s) in rec.samples().enumerate() {
+        if let Some(o) = engine.step(s) {
+            emit(&o)?;
+        }
+        if k % 4096 == 0 {
+            bar.set_position(k as u64);
+        }
+    }
+    while let Some(o) = engine.finish() {
+        emit(&o)?;
+    }
+    let engine_wall_s = started.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    if let Some(w) = writer {
+        w.finish().context("cannot write the trajectory")?;
+    }
+
+    let nav = summary.navigation();
+    let stats = engine.stats();
+    let report = ReplaySummary {
+        input: rec.source.clone(),
+        format: rec.format.to_string(),
+        mode: mode.name().to_string(),
+        samples_read: rec.len() as u64,
+        lines_rejected: rec.rejected_counts.total(),
+        rejected_by_reason: rec.rejected_counts.iter().map(|(r, n)| (r.to_string(), n)).collect(),
+        navigation: nav,
+        engine: EngineCounters::new(&stats, engine.delay()),
+        engine_wall_s,
+    };
+    if let Some(p) = &args.summary {
+        let f = File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
+        serde_json::to_writer_pretty(BufWriter::new(f), &report)?;
+    }
+    if !args.quiet {
+        let n = &report.navigation;
+        println!(
+            "{}: {} samples ({} rejected), {:.1} s, mode {}",
+            report.input, report.samples_read, report.lines_rejected, n.duration_s, report.mode
+        );
+        println!(
+            "final position E {:.3} N {:.3} U {:.3} m; 2D path {:.2} m; start-to-end {:.3} m ({:.2} % of path); still {:.1} %",
+            n.final_position_m[0],
+            n.final_position_m[1],
+            n.final_position_m[2],
+            n.path_length_2d_m,
+            n.final_error_2d_m,
+            n.loop_error_percent_of_path,
+            100.0 * n.still_fraction
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,37 @@
+//! The `ins-cli` command line: thin translation from arguments and files to the
+//! `ins-core` engine and the `ins-serial` readers. One module per subcommand.
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+pub mod commands;
+pub mod trajectory;
+
+/// Real-time inertial navigation from 9-DOF IMU data (thesis: Tejmlová 2017).
+#[derive(Debug, Parser)]
+#[command(name = "ins-cli", version, about, long_about = None)]
+pub struct Cli {
+    /// The command to run.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run the engine over a recording and write the trajectory.
+    Replay(commands::replay::ReplayArgs),
+    /// Print or check the configuration.
+    Config(commands::config::ConfigArgs),
+    /// Replay the embedded default recording (a real foot-mounted walk).
+    Demo(commands::demo::DemoArgs),
+}
+
+/// Run a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Replay(a) => commands::replay::run(a),
+        Command::Config(a) => commands::config::run(a),
+        Command::Demo(a) => commands::demo::run(a),
+    }
+}
