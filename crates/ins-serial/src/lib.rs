@@ -1,1 +1,3 @@
 //! `ins-serial`: everything that turns bytes into samples.
+
+pub mod arduino;
