@@ -1,3 +1,4 @@
 //! `ins-serial`: everything that turns bytes into samples.
 
 pub mod arduino;
+pub mod format;
