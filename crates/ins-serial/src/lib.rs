@@ -1,4 +1,5 @@
 //! `ins-serial`: everything that turns bytes into samples.
 
 pub mod arduino;
+pub mod csv;
 pub mod format;
