@@ -373,6 +373,11 @@ impl<R: BufRead> SampleReader<R> {
             self.buf = p.bytes;
             return Ok(Some((p.line, p.len)));
         }
+        self.read_new_line()
+    }
+
+    /// The next line from the source itself, bypassing read-ahead lines.
+    fn read_new_line(&mut self) -> Result<Option<(u64, usize)>, ReadError> {
         match read_bounded_line(&mut self.reader, &mut self.buf, READ_CAP) {
             Ok(Some(len)) => {
                 self.lines += 1;
@@ -422,7 +427,7 @@ impl<R: BufRead> SampleReader<R> {
     /// CSV: skip blank lines, parse the header.
     fn read_header(&mut self) -> Result<(), ReadError> {
         loop {
-            let Some((line, len)) = self.next_line()? else {
+            let Some((line, len)) = self.read_new_line()? else {
                 return Err(self.no_valid_sample());
             };
             if len == self.buf.len() && is_blank(&self.buf) {
@@ -463,7 +468,7 @@ impl<R: BufRead> SampleReader<R> {
     fn detect(&mut self) -> Result<(), ReadError> {
         let mut first_nonblank: Option<(u64, String)> = None;
         loop {
-            let Some((line, len)) = self.next_line()? else {
+            let Some((line, len)) = self.read_new_line()? else {
                 return match first_nonblank {
                     None => {
                         self.reject_pending_blank_lines();
