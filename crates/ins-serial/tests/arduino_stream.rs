@@ -21,7 +21,10 @@ fn nine_ten_and_eleven_fields_with_firmware_whitespace() {
     assert_eq!(reader.format(), Format::Arduino);
     assert!(reader.counts().is_empty());
     assert_eq!(recs.len(), 4);
-    assert_eq!(recs.iter().map(|r| r.line).collect::<Vec<_>>(), [1, 2, 3, 4]);
+    assert_eq!(
+        recs.iter().map(|r| r.line).collect::<Vec<_>>(),
+        [1, 2, 3, 4]
+    );
     let raw: Vec<_> = recs.iter().map(|r| r.raw.unwrap()).collect();
     assert_eq!(raw[0].millis, None);
     assert_eq!((raw[1].millis, raw[1].button), (Some(1000), None));
@@ -52,10 +55,7 @@ fn time_from_millis_and_from_the_nominal_rate() {
     assert_eq!(t, [0.0, 1.0 / 86.0, 2.0 / 86.0, 3.0 / 86.0]);
 
     // across the 32-bit wrap of millis()
-    let input = format!(
-        "0 0 0 0 0 0 0 0 0 {}\n0 0 0 0 0 0 0 0 0 6\n",
-        u32::MAX - 3
-    );
+    let input = format!("0 0 0 0 0 0 0 0 0 {}\n0 0 0 0 0 0 0 0 0 6\n", u32::MAX - 3);
     let (recs, _) = records(input.as_bytes(), Format::Arduino);
     assert!((recs[1].sample.time_s - 0.010).abs() < 1e-12);
 }
@@ -120,9 +120,20 @@ fn every_good_line_survives_garbage_and_counts_are_exact() {
         rec.rejected[0].to_string(),
         "line 51: expected 9, 10 or 11 fields, found 2"
     );
-    let not_integer = rec.rejected.iter().find(|r| r.reason == "not_integer").unwrap();
-    assert_eq!(not_integer.message, "field 10 (millis) is not an integer: \"x\"");
-    let too_long = rec.rejected.iter().find(|r| r.reason == "too_long").unwrap();
+    let not_integer = rec
+        .rejected
+        .iter()
+        .find(|r| r.reason == "not_integer")
+        .unwrap();
+    assert_eq!(
+        not_integer.message,
+        "field 10 (millis) is not an integer: \"x\""
+    );
+    let too_long = rec
+        .rejected
+        .iter()
+        .find(|r| r.reason == "too_long")
+        .unwrap();
     assert_eq!(too_long.message, "line too long: 400 bytes (limit 256)");
 }
 
@@ -156,8 +167,13 @@ fn auto_detection_reads_past_junk_at_the_start_of_a_stream() {
     assert_eq!(reader.counts().get("not_utf8"), 1);
     assert_eq!(reader.counts().get("empty"), 1);
 
-    let e = SampleReader::with_name(&b"hello\nworld\n"[..], "x.log", Format::Auto, Units::default())
-        .unwrap_err();
+    let e = SampleReader::with_name(
+        &b"hello\nworld\n"[..],
+        "x.log",
+        Format::Auto,
+        Units::default(),
+    )
+    .unwrap_err();
     assert!(matches!(e, ReadError::UnknownFormat { line: 1, .. }));
     assert!(
         e.to_string()
@@ -168,8 +184,13 @@ fn auto_detection_reads_past_junk_at_the_start_of_a_stream() {
 
 #[test]
 fn no_valid_sample_is_an_error_naming_the_source() {
-    let e = read_all(&b"12 34\n\n"[..], "<stdin>", Format::Arduino, &Units::default())
-        .unwrap_err();
+    let e = read_all(
+        &b"12 34\n\n"[..],
+        "<stdin>",
+        Format::Arduino,
+        &Units::default(),
+    )
+    .unwrap_err();
     assert_eq!(
         e.to_string(),
         "<stdin>: no valid sample in 2 lines; 2 lines rejected (1 empty, 1 field_count); \

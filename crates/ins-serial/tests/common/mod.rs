@@ -13,8 +13,14 @@ pub fn shared_data(test: &str) -> Option<PathBuf> {
         return Some(dir);
     }
     if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("{test}: CI=true but the shared data directory {} is missing", dir.display());
+        panic!(
+            "{test}: CI=true but the shared data directory {} is missing",
+            dir.display()
+        );
     }
-    eprintln!("SKIP: {test}: shared data directory {} not found", dir.display());
+    eprintln!(
+        "SKIP: {test}: shared data directory {} not found",
+        dir.display()
+    );
     None
 }
