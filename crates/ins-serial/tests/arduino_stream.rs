@@ -1,6 +1,9 @@
 //! Arduino lines through the streaming reader: field counts, terminators,
 //! garbage, timing, auto-detection.
 
+// clippy.toml allows unwrap in #[test] functions only; the helpers here are test code too.
+#![allow(clippy::unwrap_used)]
+
 use ins_core::units::Units;
 use ins_serial::{Format, ReadError, Record, SampleReader, read_all};
 use proptest::prelude::*;

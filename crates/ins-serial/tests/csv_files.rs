@@ -1,5 +1,8 @@
 //! CSV recordings: real files from `../shared/data`, header errors, bad rows.
 
+// clippy.toml allows unwrap in #[test] functions only; the helpers here are test code too.
+#![allow(clippy::unwrap_used)]
+
 mod common;
 
 use ins_core::units::Units;
