@@ -22,10 +22,8 @@ use ins_core::RawSample;
 pub const MAX_LINE_BYTES: usize = 256;
 
 /// Names of the fields in the order the firmware sends them.
-pub const FIELD_NAMES: [&str; 11] = [
-    "mag_x", "mag_y", "mag_z", "gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z", "millis",
-    "button",
-];
+pub const FIELD_NAMES: [&str; 11] =
+    ["mag_x", "mag_y", "mag_z", "gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z", "millis", "button"];
 
 /// Longest field text kept in an error message, in characters.
 const MAX_TEXT_IN_ERROR: usize = 24;
@@ -106,9 +104,7 @@ pub fn parse_bytes(line: &[u8]) -> Result<RawSample, LineError> {
     if line.len() > MAX_LINE_BYTES {
         return Err(LineError::TooLong { len: line.len() });
     }
-    let text = std::str::from_utf8(line).map_err(|e| LineError::NotUtf8 {
-        valid_up_to: e.valid_up_to(),
-    })?;
+    let text = std::str::from_utf8(line).map_err(|e| LineError::NotUtf8 { valid_up_to: e.valid_up_to() })?;
     parse_fields(text)
 }
 
@@ -164,11 +160,7 @@ fn parse_fields(text: &str) -> Result<RawSample, LineError> {
     } else {
         None
     };
-    let button = if count == 11 {
-        Some(integer_field(fields[10], 10, 0, 1)? == 1)
-    } else {
-        None
-    };
+    let button = if count == 11 { Some(integer_field(fields[10], 10, 0, 1)? == 1) } else { None };
     Ok(RawSample {
         mag: [sensors[0], sensors[1], sensors[2]],
         gyr: [sensors[3], sensors[4], sensors[5]],
@@ -188,10 +180,7 @@ fn shorten(text: &str) -> String {
 
 /// True when `text` is an optional sign followed by one or more ASCII digits.
 pub(crate) fn is_integer_syntax(text: &str) -> bool {
-    let digits = text
-        .strip_prefix('-')
-        .or_else(|| text.strip_prefix('+'))
-        .unwrap_or(text);
+    let digits = text.strip_prefix('-').or_else(|| text.strip_prefix('+')).unwrap_or(text);
     !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit())
 }
 
@@ -199,21 +188,12 @@ pub(crate) fn is_integer_syntax(text: &str) -> bool {
 fn integer_field(text: &str, i: usize, min: i64, max: i64) -> Result<i64, LineError> {
     let name = FIELD_NAMES[i];
     if !is_integer_syntax(text) {
-        return Err(LineError::NotInteger {
-            index: i + 1,
-            name,
-            text: shorten(text),
-        });
+        return Err(LineError::NotInteger { index: i + 1, name, text: shorten(text) });
     }
     // The syntax is valid, so a parse failure can only be an i64 overflow.
     match text.parse::<i64>() {
         Ok(v) if (min..=max).contains(&v) => Ok(v),
-        _ => Err(LineError::OutOfRange {
-            name,
-            value: shorten(text),
-            min,
-            max,
-        }),
+        _ => Err(LineError::OutOfRange { name, value: shorten(text), min, max }),
     }
 }
 
@@ -265,10 +245,7 @@ mod tests {
         assert_eq!(r.acc[2], 5);
         let e = parse_line("0 0 0 0 32768 0 0 0 0").unwrap_err();
         assert_eq!(e.reason(), "out_of_range");
-        assert_eq!(
-            e.to_string(),
-            "field gyr_y out of range: 32768 (allowed -32768..=32767)"
-        );
+        assert_eq!(e.to_string(), "field gyr_y out of range: 32768 (allowed -32768..=32767)");
         let e = parse_line("0 0 0 0 0 0 0 0 -32769").unwrap_err();
         assert!(matches!(e, LineError::OutOfRange { name: "acc_z", .. }));
         // far beyond i64
@@ -284,24 +261,9 @@ mod tests {
         let e = parse_line(&format!("{NINE} -1")).unwrap_err();
         assert!(matches!(e, LineError::OutOfRange { name: "millis", .. }));
         let e = parse_line(&format!("{NINE} 5 2")).unwrap_err();
-        assert!(matches!(
-            e,
-            LineError::OutOfRange {
-                name: "button",
-                min: 0,
-                max: 1,
-                ..
-            }
-        ));
+        assert!(matches!(e, LineError::OutOfRange { name: "button", min: 0, max: 1, .. }));
         let e = parse_line(&format!("{NINE} 5 yes")).unwrap_err();
-        assert!(matches!(
-            e,
-            LineError::NotInteger {
-                index: 11,
-                name: "button",
-                ..
-            }
-        ));
+        assert!(matches!(e, LineError::NotInteger { index: 11, name: "button", .. }));
     }
 
     #[test]
@@ -322,41 +284,23 @@ mod tests {
             let e = parse_bytes(line).unwrap_err();
             assert_eq!(e.reason(), reason, "{line:?}: {e}");
         }
+        assert_eq!(parse_line("12 34").unwrap_err(), LineError::FieldCount { count: 2 });
         assert_eq!(
-            parse_line("12 34").unwrap_err(),
-            LineError::FieldCount { count: 2 }
-        );
-        assert_eq!(
-            parse_line("1 2 3 4 5 6 7 8 9 x 11")
-                .unwrap_err()
-                .to_string(),
+            parse_line("1 2 3 4 5 6 7 8 9 x 11").unwrap_err().to_string(),
             "field 10 (millis) is not an integer: \"x\""
         );
         assert_eq!(
             parse_line("1 2 3 4 y 6 7 8 9").unwrap_err(),
-            LineError::NotInteger {
-                index: 5,
-                name: "gyr_y",
-                text: "y".into()
-            }
+            LineError::NotInteger { index: 5, name: "gyr_y", text: "y".into() }
         );
-        assert_eq!(
-            parse_line(&"9".repeat(400)).unwrap_err(),
-            LineError::TooLong { len: 400 }
-        );
+        assert_eq!(parse_line(&"9".repeat(400)).unwrap_err(), LineError::TooLong { len: 400 });
         // the limit is on the content, not the terminator
         let exactly = format!("{NINE}{}\r\n", " ".repeat(MAX_LINE_BYTES - NINE.len()));
         assert!(parse_line(&exactly).is_ok());
     }
 
     fn raw_line(r: &RawSample) -> String {
-        let mut s: Vec<String> = r
-            .mag
-            .iter()
-            .chain(&r.gyr)
-            .chain(&r.acc)
-            .map(i16::to_string)
-            .collect();
+        let mut s: Vec<String> = r.mag.iter().chain(&r.gyr).chain(&r.acc).map(i16::to_string).collect();
         if let Some(m) = r.millis {
             s.push(m.to_string());
             if let Some(b) = r.button {

@@ -188,21 +188,9 @@ const ACC_UNITS: &str = "(g), (m/s^2) or (m/s²)";
 const MAG_UNITS: &str = "(uT), (µT), (G) or (gauss)";
 const TIME_UNITS: &str = "(s) or (ms)";
 
-const CANONICAL_GYR: [&str; 3] = [
-    "Gyroscope X (deg/s)",
-    "Gyroscope Y (deg/s)",
-    "Gyroscope Z (deg/s)",
-];
-const CANONICAL_ACC: [&str; 3] = [
-    "Accelerometer X (g)",
-    "Accelerometer Y (g)",
-    "Accelerometer Z (g)",
-];
-const CANONICAL_MAG: [&str; 3] = [
-    "Magnetometer X (uT)",
-    "Magnetometer Y (uT)",
-    "Magnetometer Z (uT)",
-];
+const CANONICAL_GYR: [&str; 3] = ["Gyroscope X (deg/s)", "Gyroscope Y (deg/s)", "Gyroscope Z (deg/s)"];
+const CANONICAL_ACC: [&str; 3] = ["Accelerometer X (g)", "Accelerometer Y (g)", "Accelerometer Z (g)"];
+const CANONICAL_MAG: [&str; 3] = ["Magnetometer X (uT)", "Magnetometer Y (uT)", "Magnetometer Z (uT)"];
 
 /// Split a column name into its lower-cased, whitespace-normalised base and unit.
 fn split_name(name: &str) -> (String, Option<String>) {
@@ -211,11 +199,7 @@ fn split_name(name: &str) -> (String, Option<String>) {
         (Some(open), true) => (&name[..open], Some(name[open + 1..name.len() - 1].trim())),
         _ => (name, None),
     };
-    let base = base
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
-        .to_lowercase();
+    let base = base.split_whitespace().collect::<Vec<_>>().join(" ").to_lowercase();
     (base, unit.map(str::to_lowercase))
 }
 
@@ -340,11 +324,8 @@ impl Columns {
             return Err(HeaderError::TooLong { len: line.len() });
         }
         let line = line.strip_prefix('\u{feff}').unwrap_or(line);
-        let names: Vec<String> = split_fields(line)
-            .ok_or(HeaderError::BadQuoting)?
-            .into_iter()
-            .map(Cow::into_owned)
-            .collect();
+        let names: Vec<String> =
+            split_fields(line).ok_or(HeaderError::BadQuoting)?.into_iter().map(Cow::into_owned).collect();
 
         let mut time = None;
         let mut gyr = [None; 3];
@@ -354,16 +335,12 @@ impl Columns {
         for (index, name) in names.iter().enumerate() {
             let (base, unit) = split_name(name);
             let Some(q) = quantity(&base) else { continue };
-            let factor =
-                scale(q, unit.as_deref()).map_err(|expected| HeaderError::UnknownUnit {
-                    column: name.clone(),
-                    unit: unit.clone().unwrap_or_default(),
-                    expected,
-                })?;
-            let col = Col {
-                index,
-                scale: factor,
-            };
+            let factor = scale(q, unit.as_deref()).map_err(|expected| HeaderError::UnknownUnit {
+                column: name.clone(),
+                unit: unit.clone().unwrap_or_default(),
+                expected,
+            })?;
+            let col = Col { index, scale: factor };
             let slot: &mut Option<Col> = match q {
                 Quantity::Time => &mut time,
                 Quantity::Gyr(a) => &mut gyr[a],
@@ -380,16 +357,10 @@ impl Columns {
             *slot = Some(col);
         }
 
-        let missing = |column: &'static str| HeaderError::MissingColumn {
-            column,
-            found: list_names(&names),
-        };
+        let missing = |column: &'static str| HeaderError::MissingColumn { column, found: list_names(&names) };
         let time = time.ok_or_else(|| missing("Time (s)"))?;
         let axes = |cols: [Option<Col>; 3], canonical: [&'static str; 3]| {
-            let mut out = [Col {
-                index: 0,
-                scale: 1.0,
-            }; 3];
+            let mut out = [Col { index: 0, scale: 1.0 }; 3];
             for a in 0..3 {
                 out[a] = cols[a].ok_or_else(|| missing(canonical[a]))?;
             }
@@ -397,19 +368,8 @@ impl Columns {
         };
         let gyr = axes(gyr, CANONICAL_GYR)?;
         let acc = axes(acc, CANONICAL_ACC)?;
-        let mag = if mag.iter().any(Option::is_some) {
-            Some(axes(mag, CANONICAL_MAG)?)
-        } else {
-            None
-        };
-        Ok(Columns {
-            time,
-            gyr,
-            acc,
-            mag,
-            button: button.map(|c| c.index),
-            names,
-        })
+        let mag = if mag.iter().any(Option::is_some) { Some(axes(mag, CANONICAL_MAG)?) } else { None };
+        Ok(Columns { time, gyr, acc, mag, button: button.map(|c| c.index), names })
     }
 
     /// Column names as written in the header (trimmed, unquoted).
@@ -432,9 +392,8 @@ impl Columns {
         if line.len() > MAX_ROW_BYTES {
             return Err(RowError::TooLong { len: line.len() });
         }
-        let text = std::str::from_utf8(line).map_err(|e| RowError::NotUtf8 {
-            valid_up_to: e.valid_up_to(),
-        })?;
+        let text =
+            std::str::from_utf8(line).map_err(|e| RowError::NotUtf8 { valid_up_to: e.valid_up_to() })?;
         self.parse_row(text)
     }
 
@@ -450,25 +409,17 @@ impl Columns {
         }
         let fields = split_fields(line).ok_or(RowError::BadQuoting)?;
         if fields.len() != self.names.len() {
-            return Err(RowError::FieldCount {
-                count: fields.len(),
-                expected: self.names.len(),
-            });
+            return Err(RowError::FieldCount { count: fields.len(), expected: self.names.len() });
         }
         let number = |index: usize| -> Result<f64, RowError> {
             let text = &fields[index];
             let column = || self.names[index].clone();
-            let v: f64 = text.parse().map_err(|_| RowError::NotANumber {
-                column: column(),
-                text: shorten(text),
-            })?;
+            let v: f64 =
+                text.parse().map_err(|_| RowError::NotANumber { column: column(), text: shorten(text) })?;
             if v.is_finite() {
                 Ok(v)
             } else {
-                Err(RowError::NotFinite {
-                    column: column(),
-                    text: shorten(text),
-                })
+                Err(RowError::NotFinite { column: column(), text: shorten(text) })
             }
         };
         let vector = |cols: &[Col; 3]| -> Result<Vector3<f64>, RowError> {
@@ -496,23 +447,13 @@ impl Columns {
                 }
             }
         };
-        Ok(Sample {
-            time_s,
-            gyr_dps,
-            acc_g,
-            mag_ut,
-            button,
-        })
+        Ok(Sample { time_s, gyr_dps, acc_g, mag_ut, button })
     }
 }
 
 /// `"a", "b", ...` for an error message.
 fn list_names(names: &[String]) -> String {
-    let mut out: Vec<String> = names
-        .iter()
-        .take(MAX_NAMES_IN_ERROR)
-        .map(|n| format!("{n:?}"))
-        .collect();
+    let mut out: Vec<String> = names.iter().take(MAX_NAMES_IN_ERROR).map(|n| format!("{n:?}")).collect();
     if names.len() > MAX_NAMES_IN_ERROR {
         out.push(format!("... ({} columns)", names.len()));
     }
@@ -532,9 +473,7 @@ mod tests {
         assert_eq!(c.names().len(), 7);
         assert!(!c.has_magnetometer() && !c.has_button());
         let s = c
-            .parse_row(
-                "0.007531643,0.04228127,-0.7108852,-0.1710764,-0.4918555,0.2376524,0.8331317\r\n",
-            )
+            .parse_row("0.007531643,0.04228127,-0.7108852,-0.1710764,-0.4918555,0.2376524,0.8331317\r\n")
             .unwrap();
         assert_eq!(s.time_s, 0.007531643);
         assert_eq!(s.gyr_dps, Vector3::new(0.04228127, -0.7108852, -0.1710764));
@@ -553,16 +492,10 @@ mod tests {
         assert_eq!(s.gyr_dps, Vector3::new(2.0, 3.0, 4.0));
         assert_eq!(s.acc_g, Vector3::new(5.0, 6.0, 1.0));
         assert_eq!(s.button, Some(true));
-        assert_eq!(
-            c.parse_row("1,2,3,x,4,5,6,7,0").unwrap().button,
-            Some(false)
-        );
+        assert_eq!(c.parse_row("1,2,3,x,4,5,6,7,0").unwrap().button, Some(false));
         let e = c.parse_row("1,2,3,x,4,5,6,7,2").unwrap_err();
         assert_eq!(e.reason(), "out_of_range");
-        assert_eq!(
-            e.to_string(),
-            "column \"button\" must be 0 or 1, found \"2\""
-        );
+        assert_eq!(e.to_string(), "column \"button\" must be 0 or 1, found \"2\"");
     }
 
     #[test]
@@ -589,42 +522,25 @@ mod tests {
     #[test]
     fn header_errors() {
         let e = Columns::parse_header(&XIO.replace(",Gyroscope Y (deg/s)", "")).unwrap_err();
-        assert!(matches!(
-            e,
-            HeaderError::MissingColumn {
-                column: "Gyroscope Y (deg/s)",
-                ..
-            }
-        ));
+        assert!(matches!(e, HeaderError::MissingColumn { column: "Gyroscope Y (deg/s)", .. }));
         assert!(
-            e.to_string()
-                .starts_with("missing column \"Gyroscope Y (deg/s)\" in header [\"Time (s)\", "),
+            e.to_string().starts_with("missing column \"Gyroscope Y (deg/s)\" in header [\"Time (s)\", "),
             "{e}"
         );
         let e = Columns::parse_header(&XIO.replace("Time (s)", "t")).unwrap_err();
         assert!(e.to_string().starts_with("missing column \"Time (s)\""));
         let e = Columns::parse_header(&format!("{XIO},Magnetometer X (uT)")).unwrap_err();
-        assert!(matches!(
-            e,
-            HeaderError::MissingColumn {
-                column: "Magnetometer Y (uT)",
-                ..
-            }
-        ));
+        assert!(matches!(e, HeaderError::MissingColumn { column: "Magnetometer Y (uT)", .. }));
         let e = Columns::parse_header(&XIO.replace("(deg/s)", "(rpm)")).unwrap_err();
         assert_eq!(
             e.to_string(),
             "column \"Gyroscope X (rpm)\" has unit \"rpm\"; expected (deg/s), (dps), (°/s) or (rad/s)"
         );
-        let e = Columns::parse_header(&XIO.replace("Accelerometer X (g)", "Accelerometer X"))
-            .unwrap_err();
+        let e = Columns::parse_header(&XIO.replace("Accelerometer X (g)", "Accelerometer X")).unwrap_err();
         assert!(matches!(e, HeaderError::UnknownUnit { ref unit, .. } if unit.is_empty()));
         let e = Columns::parse_header(&format!("{XIO},gyroscope x (rad/s)")).unwrap_err();
         assert!(matches!(e, HeaderError::DuplicateColumn { .. }));
-        assert_eq!(
-            Columns::parse_header("\"Time (s),Gyro").unwrap_err(),
-            HeaderError::BadQuoting
-        );
+        assert_eq!(Columns::parse_header("\"Time (s),Gyro").unwrap_err(), HeaderError::BadQuoting);
     }
 
     #[test]
@@ -648,14 +564,8 @@ mod tests {
             c.parse_row("1,2,3,x,5,6,7").unwrap_err().to_string(),
             "column \"Gyroscope Z (deg/s)\" is not a number: \"x\""
         );
-        assert_eq!(
-            c.parse_row("1,2").unwrap_err().to_string(),
-            "expected 7 fields, found 2"
-        );
-        assert_eq!(
-            c.parse_row_bytes(b"1,2,\xff,4,5,6,7").unwrap_err().reason(),
-            "not_utf8"
-        );
+        assert_eq!(c.parse_row("1,2").unwrap_err().to_string(), "expected 7 fields, found 2");
+        assert_eq!(c.parse_row_bytes(b"1,2,\xff,4,5,6,7").unwrap_err().reason(), "not_utf8");
         let long = format!("{}\n", "1".repeat(MAX_ROW_BYTES + 1));
         assert_eq!(c.parse_row(&long).unwrap_err().reason(), "too_long");
         // quoted numbers are fine

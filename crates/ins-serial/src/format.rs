@@ -85,10 +85,7 @@ mod tests {
         assert_eq!(" CSV ".parse::<Format>(), Ok(Format::Csv));
         assert_eq!("Arduino".parse::<Format>(), Ok(Format::Arduino));
         let e = "mcap".parse::<Format>().unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "unknown input format \"mcap\" (expected auto, arduino or csv)"
-        );
+        assert_eq!(e.to_string(), "unknown input format \"mcap\" (expected auto, arduino or csv)");
         assert_eq!(Format::default(), Format::Auto);
     }
 
@@ -96,14 +93,8 @@ mod tests {
     fn detection() {
         let csv = b"Time (s),Gyroscope X (deg/s),Gyroscope Y (deg/s)\r\n";
         assert_eq!(Format::detect(csv), Some(Format::Csv));
-        assert_eq!(
-            Format::detect("\u{feff}time,gyr".as_bytes()),
-            Some(Format::Csv)
-        );
-        assert_eq!(
-            Format::detect(b"-30 1047 -2810 1 -9 6 17 -335 16346 0 0 \r\n"),
-            Some(Format::Arduino)
-        );
+        assert_eq!(Format::detect("\u{feff}time,gyr".as_bytes()), Some(Format::Csv));
+        assert_eq!(Format::detect(b"-30 1047 -2810 1 -9 6 17 -335 16346 0 0 \r\n"), Some(Format::Arduino));
         assert_eq!(Format::detect(b"6 17 -335\t16346"), Some(Format::Arduino));
         for undecided in [
             &b""[..],

@@ -136,13 +136,7 @@ struct ArduinoClock {
 
 impl ArduinoClock {
     fn new(rate_hz: f64) -> Self {
-        ArduinoClock {
-            unwrap: MillisUnwrap::new(),
-            rate_hz,
-            origin: None,
-            anchor_s: None,
-            since_anchor: 0,
-        }
+        ArduinoClock { unwrap: MillisUnwrap::new(), rate_hz, origin: None, anchor_s: None, since_anchor: 0 }
     }
 
     fn time(&mut self, raw: &RawSample) -> f64 {
@@ -189,11 +183,7 @@ struct PendingLine {
 
 /// Read one line into `buf` without its `\n` (and a `\r` before it), keeping at
 /// most `cap` bytes. Returns the full length of the line, or `None` at the end.
-fn read_bounded_line<R: BufRead>(
-    reader: &mut R,
-    buf: &mut Vec<u8>,
-    cap: usize,
-) -> io::Result<Option<usize>> {
+fn read_bounded_line<R: BufRead>(reader: &mut R, buf: &mut Vec<u8>, cap: usize) -> io::Result<Option<usize>> {
     buf.clear();
     let mut len = 0usize;
     let mut last = None;
@@ -291,10 +281,7 @@ impl<R: BufRead> SampleReader<R> {
         let name = name.into();
         let rate = units.default_rate_hz;
         if format != Format::Csv && !(rate.is_finite() && rate > 0.0) {
-            return Err(ReadError::InvalidRate {
-                name,
-                rate_hz: rate,
-            });
+            return Err(ReadError::InvalidRate { name, rate_hz: rate });
         }
         let mut this = SampleReader {
             reader,
@@ -384,21 +371,13 @@ impl<R: BufRead> SampleReader<R> {
                 Ok(Some((self.lines, len)))
             }
             Ok(None) => Ok(None),
-            Err(error) => Err(ReadError::Io {
-                name: self.name.clone(),
-                line: self.lines + 1,
-                error,
-            }),
+            Err(error) => Err(ReadError::Io { name: self.name.clone(), line: self.lines + 1, error }),
         }
     }
 
     fn reject(&mut self, line: u64, reason: &'static str, message: String) {
         self.counts.add(reason);
-        let r = Rejected {
-            line,
-            reason,
-            message,
-        };
+        let r = Rejected { line, reason, message };
         if self.first.len() < FIRST_REJECTIONS {
             self.first.push(r.clone());
         }
@@ -444,9 +423,7 @@ impl<R: BufRead> SampleReader<R> {
         let parsed = if len > csv::MAX_ROW_BYTES {
             Err(HeaderError::TooLong { len })
         } else {
-            std::str::from_utf8(&self.buf)
-                .map_err(|_| HeaderError::NotUtf8)
-                .and_then(Columns::parse_header)
+            std::str::from_utf8(&self.buf).map_err(|_| HeaderError::NotUtf8).and_then(Columns::parse_header)
         };
         match parsed {
             Ok(columns) => {
@@ -454,11 +431,7 @@ impl<R: BufRead> SampleReader<R> {
                 self.format = Format::Csv;
                 Ok(())
             }
-            Err(error) => Err(ReadError::Header {
-                name: self.name.clone(),
-                line,
-                error,
-            }),
+            Err(error) => Err(ReadError::Header { name: self.name.clone(), line, error }),
         }
     }
 
@@ -487,11 +460,7 @@ impl<R: BufRead> SampleReader<R> {
                 self.push_pending(line, len);
                 continue;
             }
-            let decided = if complete {
-                Format::detect(&self.buf)
-            } else {
-                None
-            };
+            let decided = if complete { Format::detect(&self.buf) } else { None };
             match decided {
                 Some(Format::Csv) if first_nonblank.is_none() => {
                     self.reject_pending_blank_lines();
@@ -522,26 +491,16 @@ impl<R: BufRead> SampleReader<R> {
     }
 
     fn push_pending(&mut self, line: u64, len: usize) {
-        self.pending.push_back(PendingLine {
-            line,
-            bytes: std::mem::take(&mut self.buf),
-            len,
-        });
+        self.pending.push_back(PendingLine { line, bytes: std::mem::take(&mut self.buf), len });
     }
 
     /// Parse the line in `self.buf`.
-    fn parse_current(
-        &mut self,
-        len: usize,
-    ) -> Result<(Sample, Option<RawSample>), (&'static str, String)> {
+    fn parse_current(&mut self, len: usize) -> Result<(Sample, Option<RawSample>), (&'static str, String)> {
         let complete = len == self.buf.len();
         match &mut self.parser {
             Parser::Arduino(clock) => {
-                let parsed = if complete {
-                    arduino::parse_bytes(&self.buf)
-                } else {
-                    Err(LineError::TooLong { len })
-                };
+                let parsed =
+                    if complete { arduino::parse_bytes(&self.buf) } else { Err(LineError::TooLong { len }) };
                 match parsed {
                     Ok(raw) => {
                         let t = clock.time(&raw);
@@ -556,9 +515,7 @@ impl<R: BufRead> SampleReader<R> {
                 } else {
                     Err(RowError::TooLong { len })
                 };
-                parsed
-                    .map(|s| (s, None))
-                    .map_err(|e| (e.reason(), e.to_string()))
+                parsed.map(|s| (s, None)).map_err(|e| (e.reason(), e.to_string()))
             }
         }
     }
@@ -632,10 +589,7 @@ mod tests {
     }
 
     fn raw(millis: Option<u32>) -> RawSample {
-        RawSample {
-            millis,
-            ..Default::default()
-        }
+        RawSample { millis, ..Default::default() }
     }
 
     #[test]
@@ -691,10 +645,7 @@ mod tests {
         assert_eq!(c.to_string(), "1 line rejected (1 not_utf8)");
         c.add("field_count");
         c.add("field_count");
-        assert_eq!(
-            c.to_string(),
-            "3 lines rejected (2 field_count, 1 not_utf8)"
-        );
+        assert_eq!(c.to_string(), "3 lines rejected (2 field_count, 1 not_utf8)");
         assert_eq!((c.get("field_count"), c.get("other"), c.total()), (2, 0, 3));
     }
 
@@ -716,27 +667,18 @@ mod tests {
 
     #[test]
     fn io_error_names_source_and_line_and_ends_iteration() {
-        let src = io::BufReader::new(FailAfter {
-            data: b"1 2 3 4 5 6 7 8 9\n",
-        });
-        let mut r =
-            SampleReader::with_name(src, "/dev/ttyACM0", Format::Auto, Units::default()).unwrap();
+        let src = io::BufReader::new(FailAfter { data: b"1 2 3 4 5 6 7 8 9\n" });
+        let mut r = SampleReader::with_name(src, "/dev/ttyACM0", Format::Auto, Units::default()).unwrap();
         assert!(r.next().unwrap().is_ok());
         let e = r.next().unwrap().unwrap_err();
-        assert_eq!(
-            e.to_string(),
-            "/dev/ttyACM0: line 2: read error: cable pulled"
-        );
+        assert_eq!(e.to_string(), "/dev/ttyACM0: line 2: read error: cable pulled");
         assert_eq!(e.source_name(), "/dev/ttyACM0");
         assert!(r.next().is_none());
     }
 
     #[test]
     fn invalid_rate() {
-        let units = Units {
-            default_rate_hz: 0.0,
-            ..Units::default()
-        };
+        let units = Units { default_rate_hz: 0.0, ..Units::default() };
         let e = SampleReader::new(&b""[..], Format::Arduino, units).unwrap_err();
         assert!(matches!(e, ReadError::InvalidRate { .. }));
     }

@@ -64,14 +64,6 @@ pub fn read_all<R: BufRead>(
 /// `"missing.csv: No such file or directory (os error 2)"`.
 pub fn read_file(path: &Path, format: Format, units: &Units) -> Result<Recording, ReadError> {
     let name = path.display().to_string();
-    let file = File::open(path).map_err(|error| ReadError::Open {
-        name: name.clone(),
-        error,
-    })?;
-    read_all(
-        BufReader::with_capacity(64 * 1024, file),
-        name,
-        format,
-        units,
-    )
+    let file = File::open(path).map_err(|error| ReadError::Open { name: name.clone(), error })?;
+    read_all(BufReader::with_capacity(64 * 1024, file), name, format, units)
 }

@@ -24,10 +24,7 @@ fn nine_ten_and_eleven_fields_with_firmware_whitespace() {
     assert_eq!(reader.format(), Format::Arduino);
     assert!(reader.counts().is_empty());
     assert_eq!(recs.len(), 4);
-    assert_eq!(
-        recs.iter().map(|r| r.line).collect::<Vec<_>>(),
-        [1, 2, 3, 4]
-    );
+    assert_eq!(recs.iter().map(|r| r.line).collect::<Vec<_>>(), [1, 2, 3, 4]);
     let raw: Vec<_> = recs.iter().map(|r| r.raw.unwrap()).collect();
     assert_eq!(raw[0].millis, None);
     assert_eq!((raw[1].millis, raw[1].button), (Some(1000), None));
@@ -88,9 +85,7 @@ fn garbage_fixture(good: usize, every: usize) -> (Vec<u8>, Vec<(u64, u32)>, [usi
         }
         let millis = 1000 + 10 * k as u32;
         let v = k as i16;
-        out.extend_from_slice(
-            format!("{v} -{v} 3 4 5 6 7 8 16000 {millis} {}\r\n", k % 2).as_bytes(),
-        );
+        out.extend_from_slice(format!("{v} -{v} 3 4 5 6 7 8 16000 {millis} {}\r\n", k % 2).as_bytes());
         line += 1;
         expected.push((line, millis));
     }
@@ -119,24 +114,10 @@ fn every_good_line_survives_garbage_and_counts_are_exact() {
     // the first junk line comes after 50 good lines
     assert_eq!(rec.rejected[0].line, 51);
     assert_eq!(rec.rejected[0].reason, "field_count");
-    assert_eq!(
-        rec.rejected[0].to_string(),
-        "line 51: expected 9, 10 or 11 fields, found 2"
-    );
-    let not_integer = rec
-        .rejected
-        .iter()
-        .find(|r| r.reason == "not_integer")
-        .unwrap();
-    assert_eq!(
-        not_integer.message,
-        "field 10 (millis) is not an integer: \"x\""
-    );
-    let too_long = rec
-        .rejected
-        .iter()
-        .find(|r| r.reason == "too_long")
-        .unwrap();
+    assert_eq!(rec.rejected[0].to_string(), "line 51: expected 9, 10 or 11 fields, found 2");
+    let not_integer = rec.rejected.iter().find(|r| r.reason == "not_integer").unwrap();
+    assert_eq!(not_integer.message, "field 10 (millis) is not an integer: \"x\"");
+    let too_long = rec.rejected.iter().find(|r| r.reason == "too_long").unwrap();
     assert_eq!(too_long.message, "line too long: 400 bytes (limit 256)");
 }
 
@@ -148,10 +129,7 @@ fn lines_around_a_bad_one_are_all_delivered() {
                   1 2 3 4 5 6 7 8 9 30 0\n";
     let (recs, reader) = records(input, Format::Arduino);
     assert_eq!(recs.iter().map(|r| r.line).collect::<Vec<_>>(), [1, 4]);
-    let rejected: Vec<_> = reader
-        .recent_rejections()
-        .map(|r| (r.line, r.reason))
-        .collect();
+    let rejected: Vec<_> = reader.recent_rejections().map(|r| (r.line, r.reason)).collect();
     assert_eq!(rejected, [(2, "out_of_range"), (3, "empty")]);
     assert_eq!(
         reader.first_rejections()[0].message,
@@ -170,40 +148,22 @@ fn auto_detection_reads_past_junk_at_the_start_of_a_stream() {
     assert_eq!(reader.counts().get("not_utf8"), 1);
     assert_eq!(reader.counts().get("empty"), 1);
 
-    let e = SampleReader::with_name(
-        &b"hello\nworld\n"[..],
-        "x.log",
-        Format::Auto,
-        Units::default(),
-    )
-    .unwrap_err();
+    let e =
+        SampleReader::with_name(&b"hello\nworld\n"[..], "x.log", Format::Auto, Units::default()).unwrap_err();
     assert!(matches!(e, ReadError::UnknownFormat { line: 1, .. }));
-    assert!(
-        e.to_string()
-            .starts_with("x.log: cannot detect the input format: line 1 (\"hello\")"),
-        "{e}"
-    );
+    assert!(e.to_string().starts_with("x.log: cannot detect the input format: line 1 (\"hello\")"), "{e}");
 }
 
 #[test]
 fn no_valid_sample_is_an_error_naming_the_source() {
-    let e = read_all(
-        &b"12 34\n\n"[..],
-        "<stdin>",
-        Format::Arduino,
-        &Units::default(),
-    )
-    .unwrap_err();
+    let e = read_all(&b"12 34\n\n"[..], "<stdin>", Format::Arduino, &Units::default()).unwrap_err();
     assert_eq!(
         e.to_string(),
         "<stdin>: no valid sample in 2 lines; 2 lines rejected (1 empty, 1 field_count); \
          first: line 1: expected 9, 10 or 11 fields, found 2"
     );
     let e = read_all(&b""[..], "<stdin>", Format::Auto, &Units::default()).unwrap_err();
-    assert_eq!(
-        e.to_string(),
-        "<stdin>: no valid sample in 0 lines; no line rejected"
-    );
+    assert_eq!(e.to_string(), "<stdin>: no valid sample in 0 lines; no line rejected");
 }
 
 proptest! {

@@ -3,8 +3,6 @@
 // clippy.toml allows unwrap in #[test] functions only; the helpers here are test code too.
 #![allow(clippy::unwrap_used)]
 
-mod common;
-
 use ins_core::units::Units;
 use ins_serial::{Format, ReadError, read_all, read_file};
 use std::io::Write;
@@ -15,16 +13,13 @@ const XIO_HEADER: &str = "Time (s),Gyroscope X (deg/s),Gyroscope Y (deg/s),Gyros
 fn temp_file(name: &str, content: &[u8]) -> (tempfile::TempDir, std::path::PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join(name);
-    std::fs::File::create(&path)
-        .unwrap()
-        .write_all(content)
-        .unwrap();
+    std::fs::File::create(&path).unwrap().write_all(content).unwrap();
     (dir, path)
 }
 
 #[test]
 fn xio_short_walk() {
-    let Some(data) = common::shared_data("xio_short_walk") else {
+    let Some(data) = ins_tests::shared_data("xio_short_walk") else {
         return;
     };
     let path = data.join("xio_short_walk.csv");
@@ -49,15 +44,10 @@ fn xio_short_walk() {
 
 #[test]
 fn fusion_sensor_data_has_a_magnetometer() {
-    let Some(data) = common::shared_data("fusion_sensor_data") else {
+    let Some(data) = ins_tests::shared_data("fusion_sensor_data") else {
         return;
     };
-    let rec = read_file(
-        &data.join("fusion_sensor_data.csv"),
-        Format::Csv,
-        &Units::default(),
-    )
-    .unwrap();
+    let rec = read_file(&data.join("fusion_sensor_data.csv"), Format::Csv, &Units::default()).unwrap();
     assert_eq!(rec.len(), 13514);
     assert!(rec.rejected_counts.is_empty());
     assert!(rec.samples().all(|s| s.mag_ut.is_some()));
@@ -72,7 +62,7 @@ fn fusion_sensor_data_has_a_magnetometer() {
 
 #[test]
 fn pyshoe_trial_reads_completely() {
-    let Some(data) = common::shared_data("pyshoe_trial") else {
+    let Some(data) = ins_tests::shared_data("pyshoe_trial") else {
         return;
     };
     let path = data.join("pyshoe_vicon/2017-11-22-11-22-03_imu.csv");
@@ -85,17 +75,9 @@ fn pyshoe_trial_reads_completely() {
 
 #[test]
 fn missing_file_names_the_path() {
-    let e = read_file(
-        std::path::Path::new("missing.csv"),
-        Format::Auto,
-        &Units::default(),
-    )
-    .unwrap_err();
+    let e = read_file(std::path::Path::new("missing.csv"), Format::Auto, &Units::default()).unwrap_err();
     assert!(matches!(e, ReadError::Open { .. }));
-    assert!(
-        e.to_string().starts_with("missing.csv: No such file"),
-        "{e}"
-    );
+    assert!(e.to_string().starts_with("missing.csv: No such file"), "{e}");
 }
 
 #[test]
@@ -149,10 +131,7 @@ fn bad_rows_are_rejected_with_line_numbers_and_the_rest_kept() {
         rec.rejected_counts.to_string(),
         "6 lines rejected (1 empty, 1 field_count, 1 not_a_number, 2 not_finite, 1 not_utf8)"
     );
-    assert_eq!(
-        rec.rejected[1].to_string(),
-        "line 4: column \"Gyroscope Z (deg/s)\" is not a number: \"x\""
-    );
+    assert_eq!(rec.rejected[1].to_string(), "line 4: column \"Gyroscope Z (deg/s)\" is not a number: \"x\"");
 }
 
 #[test]
@@ -173,29 +152,14 @@ fn unit_conversions_through_the_reader() {
 
 #[test]
 fn header_only_or_all_bad_is_no_valid_sample() {
-    let e = read_all(
-        format!("{XIO_HEADER}\n1,2\n").as_bytes(),
-        "short.csv",
-        Format::Csv,
-        &Units::default(),
-    )
-    .unwrap_err();
+    let e = read_all(format!("{XIO_HEADER}\n1,2\n").as_bytes(), "short.csv", Format::Csv, &Units::default())
+        .unwrap_err();
     assert_eq!(
         e.to_string(),
         "short.csv: no valid sample in 2 lines; 1 line rejected (1 field_count); \
          first: line 2: expected 7 fields, found 2"
     );
     // explicit CSV on Arduino data: the first line is not a usable header
-    let e = read_all(
-        &b"1 2 3 4 5 6 7 8 9\n"[..],
-        "a.log",
-        Format::Csv,
-        &Units::default(),
-    )
-    .unwrap_err();
-    assert!(
-        e.to_string()
-            .starts_with("a.log: line 1: missing column \"Time (s)\""),
-        "{e}"
-    );
+    let e = read_all(&b"1 2 3 4 5 6 7 8 9\n"[..], "a.log", Format::Csv, &Units::default()).unwrap_err();
+    assert!(e.to_string().starts_with("a.log: line 1: missing column \"Time (s)\""), "{e}");
 }
