@@ -25,6 +25,8 @@ pub enum Command {
     Config(commands::config::ConfigArgs),
     /// Replay the embedded default recording (a real foot-mounted walk).
     Demo(commands::demo::DemoArgs),
+    /// Accuracy on recordings with (pyshoe layout) or without truth.
+    Eval(commands::eval::EvalArgs),
 }
 
 /// Run a parsed command line.
@@ -33,5 +35,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Replay(a) => commands::replay::run(a),
         Command::Config(a) => commands::config::run(a),
         Command::Demo(a) => commands::demo::run(a),
+        Command::Eval(a) => commands::eval::run(a),
     }
 }

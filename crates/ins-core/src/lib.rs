@@ -27,6 +27,7 @@ pub mod attitude;
 pub mod calibration;
 pub mod config;
 pub mod engine;
+pub mod eval;
 pub mod filters;
 pub mod motion;
 pub mod strapdown;

@@ -257,7 +257,7 @@ fn scale(q: Quantity, unit: Option<&str>) -> Result<f64, &'static str> {
 }
 
 /// Split a line into trimmed fields; `None` when quoting is broken.
-fn split_fields(line: &str) -> Option<Vec<Cow<'_, str>>> {
+pub(crate) fn split_fields(line: &str) -> Option<Vec<Cow<'_, str>>> {
     if !line.contains('"') {
         return Some(line.split(',').map(|f| Cow::Borrowed(f.trim())).collect());
     }
@@ -303,7 +303,7 @@ fn split_fields(line: &str) -> Option<Vec<Cow<'_, str>>> {
 }
 
 /// Strip one trailing `\n` or `\r\n`.
-fn strip_terminator(line: &str) -> &str {
+pub(crate) fn strip_terminator(line: &str) -> &str {
     let line = line.strip_suffix('\n').unwrap_or(line);
     line.strip_suffix('\r').unwrap_or(line)
 }

@@ -51,6 +51,7 @@ pub mod error;
 pub mod format;
 pub mod reader;
 pub mod recording;
+pub mod truth;
 
 pub use error::ReadError;
 pub use format::Format;

@@ -2,6 +2,7 @@
 
 pub mod config;
 pub mod demo;
+pub mod eval;
 pub mod replay;
 
 use anyhow::Context;
@@ -62,4 +63,10 @@ impl EngineArgs {
         cfg.validate()?;
         Ok(cfg)
     }
+}
+
+/// Build the engine for a configuration (the place where network models will be
+/// loaded for the ANN modes).
+pub fn build_engine(_args: &EngineArgs, cfg: Config) -> anyhow::Result<ins_core::Engine> {
+    Ok(ins_core::Engine::new(cfg)?)
 }

@@ -4,7 +4,6 @@ use super::EngineArgs;
 use crate::trajectory::{NavigationSummary, SummaryBuilder, TrajectoryWriter};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
-use ins_core::Engine;
 use ins_core::engine::EngineStats;
 use ins_serial::{Format, Recording};
 use serde::Serialize;
@@ -136,7 +135,8 @@ pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyh
     }
     let frame = cfg.frame;
     let mode = cfg.mode;
-    let mut engine = Engine::new(cfg).with_context(|| format!("cannot replay {}", rec.source))?;
+    let mut engine =
+        super::build_engine(&args.engine, cfg).with_context(|| format!("cannot replay {}", rec.source))?;
 
     let mut writer = match &args.out {
         Some(p) => Some(TrajectoryWriter::new(

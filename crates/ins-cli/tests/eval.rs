@@ -1,0 +1,105 @@
+//! `ins-cli eval` on real pyshoe trials, cross-checked against the independent
+//! evaluator `../shared/tools/ins_eval.py` on the same trajectory.
+
+// Test helpers outside #[test] functions may unwrap too.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use ins_tests::{TempDir, shared_data};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_ins-cli");
+
+/// `python3` with numpy, or `None` (skipping outside CI).
+fn python_with_numpy(test: &str) -> Option<String> {
+    let ok = Command::new("python3").args(["-c", "import numpy"]).output().is_ok_and(|o| o.status.success());
+    if ok {
+        return Some("python3".into());
+    }
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("{test}: CI=true needs python3 with numpy (the .ci/run venv provides it)");
+    }
+    eprintln!("SKIP {test}: python3 with numpy not available");
+    None
+}
+
+#[test]
+fn eval_agrees_with_the_independent_evaluator() {
+    let Some(data) = shared_data("eval_agrees_with_the_independent_evaluator") else { return };
+    let Some(py) = python_with_numpy("eval_agrees_with_the_independent_evaluator") else { return };
+    let dir = TempDir::new("eval").unwrap();
+    let trials = ["2017-11-22-11-22-03", "2018-02-22-10-08-52"];
+    for t in trials {
+        for kind in ["imu", "truth"] {
+            let f = format!("{t}_{kind}.csv");
+            std::fs::copy(data.join("pyshoe_vicon").join(&f), dir.path().join(&f)).unwrap();
+        }
+    }
+    std::fs::copy(
+        data.join("pyshoe_vicon/pyshoe_published_errors.json"),
+        dir.path().join("pyshoe_published_errors.json"),
+    )
+    .unwrap();
+    let json = dir.path().join("eval.json");
+    let out = Command::new(BIN).arg("eval").arg(dir.path()).arg("--json").arg(&json).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("mean over 2 recordings"), "{stdout}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let results = v["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2);
+
+    for (r, t) in results.iter().zip(trials) {
+        assert_eq!(r["name"], t);
+        assert!(r["published"]["shoe_armse_2d_m"].as_f64().is_some());
+        // the same trajectory through the independent evaluator
+        let traj = dir.path().join(format!("{t}_traj.csv"));
+        let status = Command::new(BIN)
+            .args(["replay", "--quiet", "--out"])
+            .arg(&traj)
+            .arg(dir.path().join(format!("{t}_imu.csv")))
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let truth = dir.path().join(format!("{t}_truth.csv"));
+        let tool = ins_tests::repo_root().join("../shared/tools/ins_eval.py");
+        let run = |what: &str| -> serde_json::Value {
+            let o = Command::new(&py).arg(&tool).arg(what).arg(&traj).arg(&truth).output().unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            serde_json::from_slice(&o.stdout).unwrap()
+        };
+        let a = run("armse");
+        let d = run("detector");
+        // the evaluator rounds to 4 decimals; our trajectory CSV rounds positions to 1 µm
+        for (ours, theirs) in [
+            (&r["armse"]["armse_2d_m"], &a["armse_2d_m"]),
+            (&r["armse"]["armse_3d_m"], &a["armse_3d_m"]),
+            (&r["armse"]["final_error_2d_m"], &a["final_error_2d_m"]),
+            (&r["detector"]["f1"], &d["f1"]),
+            (&r["detector"]["false_still_of_moving"], &d["false_still_of_moving"]),
+        ] {
+            let (x, y) = (ours.as_f64().unwrap(), theirs.as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-4, "{t}: ours {x} vs evaluator {y}");
+        }
+    }
+}
+
+#[test]
+fn eval_reports_loop_error_without_truth() {
+    let Some(data) = shared_data("eval_reports_loop_error_without_truth") else { return };
+    let dir = TempDir::new("evalloop").unwrap();
+    let json = dir.path().join("eval.json");
+    let out = Command::new(BIN)
+        .arg("eval")
+        .arg(data.join("xio_short_walk.csv"))
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let r = &v["results"][0];
+    assert!(r["armse"].is_null());
+    let l = r["loop_"]["loop_error_2d_m"].as_f64().unwrap();
+    let p = r["loop_"]["path_length_2d_m"].as_f64().unwrap();
+    assert!(p > 20.0 && l < 0.05 * p);
+}

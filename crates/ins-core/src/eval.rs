@@ -1,0 +1,223 @@
+//! Accuracy metrics, computed exactly as the independent evaluator
+//! `../shared/tools/ins_eval.py` does so that both agree on the same trajectory:
+//!
+//! - [`loop_metrics`]: closed-loop error `|p_end − p_start|` (2D, 3D) and the 2D path length.
+//! - [`armse`]: pyshoe's ARMSE-2D/3D against a per-sample truth: both tracks are
+//!   shifted to start at the origin, the estimate is rotated about the start so
+//!   its heading matches the truth at the first sample 0.8 m from the start
+//!   (pyshoe's `align_plots`), then the per-sample RMS over the coordinates is
+//!   averaged over samples.
+//! - [`detector_metrics`]: agreement of still labels with a truth column:
+//!   precision, recall, F1 and the dangerous error, the share of truly moving
+//!   samples called still.
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+/// Closed-loop figures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LoopMetrics {
+    /// Horizontal distance between the last and the first position, m.
+    pub loop_error_2d_m: f64,
+    /// 3D distance, m.
+    pub loop_error_3d_m: f64,
+    /// Horizontal path length, m.
+    pub path_length_2d_m: f64,
+}
+
+/// Closed-loop error and path length of a trajectory.
+pub fn loop_metrics(p: &[Vector3<f64>]) -> LoopMetrics {
+    let (Some(first), Some(last)) = (p.first(), p.last()) else {
+        return LoopMetrics { loop_error_2d_m: 0.0, loop_error_3d_m: 0.0, path_length_2d_m: 0.0 };
+    };
+    let d = last - first;
+    let path = p.windows(2).map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y)).sum();
+    LoopMetrics { loop_error_2d_m: d.x.hypot(d.y), loop_error_3d_m: d.norm(), path_length_2d_m: path }
+}
+
+/// pyshoe's ARMSE figures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ArmseMetrics {
+    /// Mean over samples of the 2D RMS error after heading alignment, m.
+    pub armse_2d_m: f64,
+    /// The same with the vertical coordinate, m.
+    pub armse_3d_m: f64,
+    /// Horizontal error at the last sample, m.
+    pub final_error_2d_m: f64,
+}
+
+/// Linear interpolation of `v` sampled at `t` (increasing) onto `at`, holding the
+/// end values outside (numpy's `interp`).
+pub fn interp(t: &[f64], v: &[f64], at: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(at.len());
+    let mut j = 0;
+    for &x in at {
+        if t.is_empty() {
+            out.push(f64::NAN);
+            continue;
+        }
+        if x <= t[0] {
+            out.push(v[0]);
+            continue;
+        }
+        if x >= t[t.len() - 1] {
+            out.push(v[v.len() - 1]);
+            continue;
+        }
+        while j + 1 < t.len() && t[j + 1] < x {
+            j += 1;
+        }
+        while j > 0 && t[j] > x {
+            j -= 1;
+        }
+        let (t0, t1) = (t[j], t[j + 1]);
+        let w = if t1 > t0 { (x - t0) / (t1 - t0) } else { 0.0 };
+        out.push(v[j] + w * (v[j + 1] - v[j]));
+    }
+    out
+}
+
+fn resample(t: &[f64], p: &[Vector3<f64>], at: &[f64]) -> Vec<Vector3<f64>> {
+    let col = |k: usize| interp(t, &p.iter().map(|v| v[k]).collect::<Vec<_>>(), at);
+    let (x, y, z) = (col(0), col(1), col(2));
+    (0..at.len()).map(|i| Vector3::new(x[i], y[i], z[i])).collect()
+}
+
+/// pyshoe's ARMSE of an estimated track (`est_t`, `est_p`) against the truth
+/// (`gt_t`, `gt_p`). The estimate is resampled onto the truth times when the
+/// lengths differ.
+pub fn armse(
+    est_t: &[f64],
+    est_p: &[Vector3<f64>],
+    gt_t: &[f64],
+    gt_p: &[Vector3<f64>],
+) -> Option<ArmseMetrics> {
+    if gt_p.len() < 2 || est_p.len() < 2 {
+        return None;
+    }
+    let est = if est_p.len() != gt_p.len() { resample(est_t, est_p, gt_t) } else { est_p.to_vec() };
+    let e0 = est[0];
+    let g0 = gt_p[0];
+    let est: Vec<Vector3<f64>> = est.iter().map(|v| v - e0).collect();
+    let gt: Vec<Vector3<f64>> = gt_p.iter().map(|v| v - g0).collect();
+    // d[i] = distance from the start of est[i + 1]; the evaluator then indexes est[ind]
+    let d: Vec<f64> = est[1..].iter().map(|v| v.x.hypot(v.y)).collect();
+    let ind = d.iter().position(|&x| x >= 0.8).unwrap_or_else(|| 300.min(est.len() - 1));
+    let (v1, v2) = (est[ind], gt[ind]);
+    let ang = v2.y.atan2(v2.x) - v1.y.atan2(v1.x);
+    let (s, c) = ang.sin_cos();
+    let mut sum2 = 0.0;
+    let mut sum3 = 0.0;
+    let mut last = 0.0;
+    for (e, g) in est.iter().zip(&gt) {
+        let x = c * e.x - s * e.y - g.x;
+        let y = s * e.x + c * e.y - g.y;
+        let z = e.z - g.z;
+        sum2 += ((x * x + y * y) / 2.0).sqrt();
+        sum3 += ((x * x + y * y + z * z) / 3.0).sqrt();
+        last = x.hypot(y);
+    }
+    let n = est.len() as f64;
+    Some(ArmseMetrics { armse_2d_m: sum2 / n, armse_3d_m: sum3 / n, final_error_2d_m: last })
+}
+
+/// Detector agreement with a truth label.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DetectorMetrics {
+    /// Of the samples called still, the share truly still.
+    pub precision: f64,
+    /// Of the truly still samples, the share called still.
+    pub recall: f64,
+    /// Harmonic mean of precision and recall.
+    pub f1: f64,
+    /// Share of truly moving samples called still (the thesis' unacceptable error).
+    pub false_still_of_moving: f64,
+}
+
+/// Compare still labels (`est_still` at `est_t`) with a truth label column
+/// (`truth` at `truth_t`, still when > 0.5); resampled onto the truth times when
+/// the lengths differ.
+pub fn detector_metrics(
+    est_t: &[f64],
+    est_still: &[bool],
+    truth_t: &[f64],
+    truth: &[f64],
+) -> DetectorMetrics {
+    let est: Vec<bool> = if est_still.len() != truth.len() {
+        let as_f: Vec<f64> = est_still.iter().map(|&b| f64::from(u8::from(b))).collect();
+        interp(est_t, &as_f, truth_t).into_iter().map(|x| x > 0.5).collect()
+    } else {
+        est_still.to_vec()
+    };
+    let (mut tp, mut fp, mut fn_, mut moving) = (0.0, 0.0, 0.0, 0.0);
+    for (&e, &t) in est.iter().zip(truth) {
+        let t = t > 0.5;
+        match (e, t) {
+            (true, true) => tp += 1.0,
+            (true, false) => fp += 1.0,
+            (false, true) => fn_ += 1.0,
+            (false, false) => {}
+        }
+        if !t {
+            moving += 1.0;
+        }
+    }
+    let precision = tp / f64::max(tp + fp, 1.0);
+    let recall = tp / f64::max(tp + fn_, 1.0);
+    let f1 = 2.0 * precision * recall / f64::max(precision + recall, 1e-12);
+    DetectorMetrics { precision, recall, f1, false_still_of_moving: fp / f64::max(moving, 1.0) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn loop_of_a_square() {
+        let p: Vec<Vector3<f64>> =
+            [[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 4.0, 0.0], [0.0, 4.0, 0.0], [0.1, 0.0, 0.2]]
+                .iter()
+                .map(|a| Vector3::from(*a))
+                .collect();
+        let m = loop_metrics(&p);
+        assert!((m.loop_error_2d_m - 0.1).abs() < 1e-12);
+        assert!((m.loop_error_3d_m - (0.01f64 + 0.04).sqrt()).abs() < 1e-12);
+        assert!((m.path_length_2d_m - (12.0 + (0.01f64 + 16.0).sqrt())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn armse_is_zero_for_a_rotated_copy_and_grows_with_error() {
+        let t: Vec<f64> = (0..400).map(|k| k as f64 * 0.01).collect();
+        let gt: Vec<Vector3<f64>> = t.iter().map(|&s| Vector3::new(s, 0.5 * s * s, 0.1 * s)).collect();
+        let rot = nalgebra::Rotation3::from_axis_angle(&Vector3::z_axis(), 1.1);
+        let est: Vec<Vector3<f64>> = gt.iter().map(|v| rot * v + Vector3::new(5.0, -2.0, 1.0)).collect();
+        let m = armse(&t, &est, &t, &gt).unwrap();
+        assert!(m.armse_2d_m < 1e-9 && m.final_error_2d_m < 1e-9, "{m:?}");
+        // a vertical error of 0.3 m on every sample but the first (the start is the origin of both)
+        let off: Vec<Vector3<f64>> = gt
+            .iter()
+            .enumerate()
+            .map(|(k, v)| v + Vector3::new(0.0, 0.0, if k > 0 { 0.3 } else { 0.0 }))
+            .collect();
+        let m = armse(&t, &off, &t, &gt).unwrap();
+        assert!(m.armse_2d_m < 1e-9);
+        assert!((m.armse_3d_m - 399.0 / 400.0 * 0.3 / 3f64.sqrt()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn detector_counts() {
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let est = [true, true, false, false, true];
+        let truth = [1.0, 0.0, 1.0, 0.0, 1.0];
+        let m = detector_metrics(&t, &est, &t, &truth);
+        assert!((m.precision - 2.0 / 3.0).abs() < 1e-12);
+        assert!((m.recall - 2.0 / 3.0).abs() < 1e-12);
+        assert!((m.false_still_of_moving - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn interp_matches_numpy_semantics() {
+        let y = interp(&[0.0, 1.0, 2.0], &[0.0, 10.0, 0.0], &[-1.0, 0.5, 1.0, 1.5, 3.0]);
+        assert_eq!(y, vec![0.0, 5.0, 10.0, 5.0, 0.0]);
+    }
+}
