@@ -52,14 +52,19 @@ pub enum Mode {
     AnnSillystatus,
     /// SillyStatus detector with both consequences (attitude from the accelerometer
     /// and zero velocity when still): the thesis' ANN&SillyStatus consequences with
-    /// the detector that needs no model. The best mode without a model, so the default.
-    #[default]
+    /// the detector that needs no model.
     Zupt,
+    /// Error-state Kalman filter (`crate::kalman`) with zero-velocity,
+    /// zero-angular-rate and magnetometer-heading updates whenever the detector
+    /// chosen in `[eskf] detector` says still.
+    #[default]
+    Eskf,
 }
 
 impl Mode {
     /// All modes, in Table 7.1 order.
-    pub const ALL: [Mode; 5] = [Mode::Uog, Mode::Sillystatus, Mode::Ann, Mode::AnnSillystatus, Mode::Zupt];
+    pub const ALL: [Mode; 6] =
+        [Mode::Uog, Mode::Sillystatus, Mode::Ann, Mode::AnnSillystatus, Mode::Zupt, Mode::Eskf];
 
     /// The command-line name.
     pub fn name(self) -> &'static str {
@@ -69,10 +74,12 @@ impl Mode {
             Mode::Ann => "ann",
             Mode::AnnSillystatus => "ann-sillystatus",
             Mode::Zupt => "zupt",
+            Mode::Eskf => "eskf",
         }
     }
 
-    /// Whether the mode needs a network model.
+    /// Whether the mode itself needs a network model (for `eskf` it depends on
+    /// the detector: see [`Config::needs_model`]).
     pub fn needs_model(self) -> bool {
         matches!(self, Mode::Ann | Mode::AnnSillystatus)
     }
@@ -82,7 +89,7 @@ impl std::str::FromStr for Mode {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         Mode::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
-            format!("unknown mode {s:?}; expected one of uog, sillystatus, ann, ann-sillystatus, zupt")
+            format!("unknown mode {s:?}; expected one of uog, sillystatus, ann, ann-sillystatus, zupt, eskf")
         })
     }
 }
@@ -364,6 +371,29 @@ impl Default for StrapdownConfig {
     }
 }
 
+/// Which detector drives the updates of the `eskf` mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum EskfDetector {
+    /// SillyStatus (with the threshold profile of `[detector]`).
+    #[default]
+    Sillystatus,
+    /// The network (needs `ann.model`).
+    Ann,
+    /// Both must say still.
+    AnnSillystatus,
+}
+
+/// The `eskf` mode: filter noise settings and its detector.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct EskfModeConfig {
+    /// Detector whose still decision triggers the updates.
+    pub detector: EskfDetector,
+    /// Filter settings.
+    pub filter: crate::kalman::EskfConfig,
+}
+
 /// The whole configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -388,6 +418,8 @@ pub struct Config {
     pub attitude: AttitudeConfig,
     /// Strapdown.
     pub strapdown: StrapdownConfig,
+    /// Error-state Kalman filter of the `eskf` mode.
+    pub eskf: EskfModeConfig,
 }
 
 impl Config {
@@ -396,6 +428,13 @@ impl Config {
         let cfg: Config = toml::from_str(text)?;
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// Whether this configuration needs a network model.
+    pub fn needs_model(&self) -> bool {
+        self.mode.needs_model()
+            || (self.mode == Mode::Eskf
+                && matches!(self.eskf.detector, EskfDetector::Ann | EskfDetector::AnnSillystatus))
     }
 
     /// Render as TOML.

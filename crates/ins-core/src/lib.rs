@@ -29,6 +29,7 @@ pub mod config;
 pub mod engine;
 pub mod eval;
 pub mod filters;
+pub mod kalman;
 pub mod motion;
 pub mod strapdown;
 pub mod timing;

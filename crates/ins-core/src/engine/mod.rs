@@ -26,8 +26,9 @@
 
 use crate::attitude;
 use crate::calibration::{MinMax, SoftCalibration, StartupCalibration};
-use crate::config::{Config, FieldSource, MagHeading, Mode};
+use crate::config::{Config, EskfDetector, FieldSource, MagHeading, Mode};
 use crate::filters::{LowPass, VectorKalman};
+use crate::kalman::Eskf;
 use crate::motion::{LookAhead, MotionDetector, NetworkDetector, SillyStatus};
 use crate::strapdown::{Strapdown, linear_acceleration};
 use crate::timing::{StepKind, Timing};
@@ -140,13 +141,14 @@ pub struct Engine {
     still_n: u64,
     in_attitude_reset: bool,
     soft_still: bool,
+    eskf: Option<Eskf>,
     stats: EngineStats,
 }
 
 impl Engine {
     /// Build an engine for a mode that needs no model.
     pub fn new(cfg: Config) -> Result<Engine, EngineError> {
-        if cfg.mode.needs_model() {
+        if cfg.needs_model() {
             return Err(EngineError::ModelRequired(cfg.mode.name()));
         }
         Self::build(cfg, None)
@@ -200,6 +202,7 @@ impl Engine {
             still_n: 0,
             in_attitude_reset: false,
             soft_still: false,
+            eskf: None,
             stats: EngineStats::default(),
             cfg,
         })
@@ -389,6 +392,11 @@ impl Engine {
         self.last_detector_still = match self.cfg.mode {
             Mode::Ann | Mode::AnnSillystatus => nn_still,
             Mode::Uog | Mode::Sillystatus | Mode::Zupt => silly,
+            Mode::Eskf => match self.cfg.eskf.detector {
+                EskfDetector::Sillystatus => silly,
+                EskfDetector::Ann => nn_still,
+                EskfDetector::AnnSillystatus => nn_still && silly,
+            },
         };
 
         let pending = Pending {
@@ -416,11 +424,29 @@ impl Engine {
         let [detector_still, silly_still] = delayed;
         if p.reset_position {
             self.nav.reset();
+            if let Some(f) = self.eskf.as_mut() {
+                f.reset_position();
+            }
         }
         if p.zero_velocity {
             self.nav.zero_velocity();
+            if let Some(f) = self.eskf.as_mut() {
+                f.v = Vector3::zeros();
+            }
         }
         if let Some(init) = p.init {
+            if self.cfg.mode == Mode::Eskf {
+                match self.eskf.as_mut() {
+                    Some(f) => f.reset_attitude(init.attitude),
+                    None => {
+                        self.eskf = Some(Eskf::new(
+                            self.cfg.eskf.filter,
+                            init.attitude,
+                            self.cfg.strapdown.gravity_mps2,
+                        ))
+                    }
+                }
+            }
             self.q = init.attitude;
             self.local_field = init.field_ut;
             self.nav.zero_velocity();
@@ -453,6 +479,9 @@ impl Engine {
             };
         }
 
+        if self.cfg.mode == Mode::Eskf {
+            return self.stage_b_eskf(p, detector_still, silly_still);
+        }
         let mode = self.cfg.mode;
         let (attitude_reset, zero_velocity) = match mode {
             Mode::Uog => (false, false),
@@ -460,13 +489,15 @@ impl Engine {
             Mode::Ann => (false, detector_still),
             Mode::AnnSillystatus => (detector_still && silly_still, detector_still),
             Mode::Zupt => (silly_still, silly_still),
+            Mode::Eskf => (false, false),
         };
         let state_still = match mode {
             Mode::Uog | Mode::Sillystatus | Mode::Zupt => silly_still,
-            Mode::Ann | Mode::AnnSillystatus => detector_still,
+            Mode::Ann | Mode::AnnSillystatus | Mode::Eskf => detector_still,
         };
 
         // soft recalibration of the gyro bias over SillyStatus still periods
+        // (the eskf mode estimates the bias in the filter instead)
         if self.cfg.calibration.soft {
             if silly_still {
                 self.soft.push_still(&p.gyr_uncorrected, p.dt);
@@ -484,17 +515,7 @@ impl Engine {
             self.stats.singular_samples += 1;
         }
         let decl = self.cfg.calibration.declination_deg.to_radians();
-        let gate = self.cfg.calibration.field_gate;
-        let gated_mag = p.mag_filtered.filter(|m| match self.local_field {
-            Some(f) => {
-                let ok = attitude::field_passes_gate(m, f, gate);
-                if !ok {
-                    self.stats.mag_gate_rejections += 1;
-                }
-                ok
-            }
-            None => false,
-        });
+        let gated_mag = self.gated_mag(p);
         let mut mag_heading_used = false;
         let acc_for_nav;
         if attitude_reset {
@@ -569,6 +590,86 @@ impl Engine {
             acc_g: p.acc,
             mag_ut: p.mag_filtered,
             still: state_still,
+            silly_still,
+            nn_raw: p.nn_raw,
+            nn_filtered: p.nn_filtered,
+            mag_heading_used,
+            calibrating: false,
+        }
+    }
+}
+
+impl Engine {
+    /// The sample's filtered field if it passes the strength gate (counted otherwise).
+    fn gated_mag(&mut self, p: &Pending) -> Option<Vector3<f64>> {
+        let m = p.mag_filtered?;
+        let f = self.local_field?;
+        let ok = attitude::field_passes_gate(&m, f, self.cfg.calibration.field_gate);
+        if !ok {
+            self.stats.mag_gate_rejections += 1;
+        }
+        ok.then_some(m)
+    }
+
+    /// Stage B of the `eskf` mode: propagate, and when still apply the zero-velocity,
+    /// zero-angular-rate and heading updates.
+    fn stage_b_eskf(&mut self, p: &Pending, still: bool, silly_still: bool) -> Output {
+        let g = self.cfg.strapdown.gravity_mps2;
+        let gated = self.gated_mag(p);
+        let decl = self.cfg.calibration.declination_deg.to_radians();
+        let limit = self.cfg.attitude.singular_limit_deg;
+        let mag_heading = self.cfg.attitude.mag_heading;
+        let zaru = self.cfg.eskf.filter.zaru && p.gyr.amax() < self.cfg.eskf.filter.zaru_max_dps;
+        let q0 = self.q;
+        let f = self.eskf.get_or_insert_with(|| Eskf::new(self.cfg.eskf.filter, q0, g));
+        let w_b = p.gyr.map(f64::to_radians);
+        let a = f.predict(&(p.acc * g), &w_b, p.dt);
+        let singular = attitude::x_axis_vertical(&f.q, limit);
+        let use_mag = match mag_heading {
+            MagHeading::Never => false,
+            MagHeading::Still => still,
+            MagHeading::Always => true,
+        };
+        let mut mag_heading_used = false;
+        if use_mag && !singular {
+            if let Some(yaw) =
+                gated.and_then(|m| attitude::yaw_from_mag(&attitude::remove_yaw(&f.q), &m, decl))
+            {
+                f.heading(yaw);
+                mag_heading_used = true;
+            }
+        }
+        if still {
+            f.zupt();
+            if zaru {
+                f.zaru(&w_b);
+            }
+        }
+        f.inject();
+        let (pos, vel, q) = (f.p, f.v, f.q);
+        self.q = q;
+        if singular {
+            self.stats.singular_samples += 1;
+        }
+        if mag_heading_used {
+            self.stats.mag_heading_updates += 1;
+        }
+        self.stats.outputs += 1;
+        if still {
+            self.stats.still_outputs += 1;
+        }
+        Output {
+            index: p.index,
+            time_s: p.time_s,
+            position_m: pos,
+            velocity_mps: vel,
+            acc_nav_mps2: a,
+            acc_nav_filtered_mps2: if still { Vector3::zeros() } else { a },
+            attitude: q,
+            gyr_dps: p.gyr,
+            acc_g: p.acc,
+            mag_ut: p.mag_filtered,
+            still,
             silly_still,
             nn_raw: p.nn_raw,
             nn_filtered: p.nn_filtered,
