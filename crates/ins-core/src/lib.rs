@@ -22,6 +22,7 @@
 //! - [`strapdown`]: gravity removal, velocity and position integration, zero-velocity updates.
 //! - [`timing`]: sample time from timestamps with gap and duplicate handling.
 //! - [`engine`]: the per-sample pipeline and the modes of Table 7.1.
+//! - [`sim`]: a seeded simulator of the thesis device (trajectories of chapter 8, sensor errors, firmware view).
 
 pub mod attitude;
 pub mod calibration;
@@ -29,6 +30,7 @@ pub mod config;
 pub mod engine;
 pub mod filters;
 pub mod motion;
+pub mod sim;
 pub mod strapdown;
 pub mod timing;
 pub mod types;
