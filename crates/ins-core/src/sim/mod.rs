@@ -102,6 +102,8 @@ pub struct SimConfig {
     /// Distance of the hand-held unit in front of the walker's vertical axis, m
     /// (the unit sweeps an arc when the walker turns).
     pub lever_arm_m: f64,
+    /// Multiplies the hand tremor amplitudes (1 = the documented levels, 0 = no tremor).
+    pub tremor_scale: f64,
     /// Sensor sensitivities and magnetometer remap of the firmware view.
     pub units: Units,
 }
@@ -117,6 +119,7 @@ impl SimConfig {
             errors: SensorErrors::default(),
             timing: TimingModel::default(),
             lever_arm_m: if scenario.hand_held() { 0.3 } else { 0.0 },
+            tremor_scale: 1.0,
             units: Units::default(),
         }
     }
@@ -159,7 +162,10 @@ impl SimConfig {
         if !(t.jitter_ms.is_finite() && t.jitter_ms >= 0.0 && t.jitter_ms * 4.0 < 1000.0 / self.rate_hz) {
             return bad("timing.jitter_ms", "must be finite, ≥ 0 and under a quarter of the period");
         }
-        if !(t.acc_gyr_odr_hz.is_finite() && t.acc_gyr_odr_hz > 0.0 && t.mag_odr_hz.is_finite() && t.mag_odr_hz > 0.0)
+        if !(t.acc_gyr_odr_hz.is_finite()
+            && t.acc_gyr_odr_hz > 0.0
+            && t.mag_odr_hz.is_finite()
+            && t.mag_odr_hz > 0.0)
         {
             return bad("timing.*_odr_hz", "must be finite and positive");
         }
@@ -168,6 +174,9 @@ impl SimConfig {
         }
         if !(self.lever_arm_m.is_finite() && self.lever_arm_m.abs() <= 2.0) {
             return bad("lever_arm_m", "must be finite, at most 2 m");
+        }
+        if !(self.tremor_scale.is_finite() && (0.0..=20.0).contains(&self.tremor_scale)) {
+            return bad("tremor_scale", "must be finite, between 0 and 20");
         }
         let e = &self.errors;
         for (name, s) in [("errors.acc", &e.acc), ("errors.gyr", &e.gyr), ("errors.mag", &e.mag)] {
@@ -244,6 +253,7 @@ impl Simulator {
         let trajectory = Trajectory::new(
             &script,
             cfg.scenario.hand_held(),
+            cfg.tremor_scale,
             cfg.lever_arm_m,
             cfg.scenario.tilt_deg(),
             &mut rng_traj,
@@ -385,7 +395,8 @@ impl Iterator for Simulator {
             button: Some(truth.button),
         };
         let ms = ((t0 + off_millis) * 1000.0).floor();
-        let millis = u32::try_from(ms as u64 % (1u64 << 32)).unwrap_or(0).wrapping_add(self.cfg.timing.start_millis);
+        let millis =
+            u32::try_from(ms as u64 % (1u64 << 32)).unwrap_or(0).wrapping_add(self.cfg.timing.start_millis);
         let raw = self.cfg.units.to_raw(&measured, Some(millis));
         let period = 1.0 / self.cfg.rate_hz;
         let jitter = self.timing.gauss(self.cfg.timing.jitter_ms * 1e-3);

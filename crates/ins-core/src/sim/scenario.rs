@@ -106,7 +106,12 @@ impl Scenario {
             }
             Scenario::Fluent => {
                 let mut s = Script::new(30.0);
-                s.still(10.0).walk(24.0, 30, 16.5).turn(180.0, 2.0).walk(24.0, 30, 16.5).turn(180.0, 2.0).still(10.0);
+                s.still(10.0)
+                    .walk(24.0, 30, 16.5)
+                    .turn(180.0, 2.0)
+                    .walk(24.0, 30, 16.5)
+                    .turn(180.0, 2.0)
+                    .still(10.0);
                 s
             }
             Scenario::Shaking => {

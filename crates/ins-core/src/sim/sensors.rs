@@ -110,8 +110,12 @@ pub struct SensorErrors {
 
 impl SensorErrors {
     /// No errors at all (quantisation and saturation remain).
-    pub const IDEAL: SensorErrors =
-        SensorErrors { acc: SensorSpec::IDEAL, gyr: SensorSpec::IDEAL, mag: SensorSpec::IDEAL, earth_rate: false };
+    pub const IDEAL: SensorErrors = SensorErrors {
+        acc: SensorSpec::IDEAL,
+        gyr: SensorSpec::IDEAL,
+        mag: SensorSpec::IDEAL,
+        earth_rate: false,
+    };
 
     /// The default: datasheet noise and instability, with the residual bias,
     /// scale and misalignment of a unit after the thesis' min/max calibration

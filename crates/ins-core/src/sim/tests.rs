@@ -28,8 +28,9 @@ fn names_round_trip() {
 #[test]
 fn still_on_the_table_reads_one_g_and_the_site_field() {
     // ideal sensors: only quantisation (and the i16 view) remains
-    let sim = Simulator::new(SimConfig::new(Scenario::Table).with_duration(10.0).with_errors(SensorErrors::IDEAL))
-        .unwrap();
+    let sim =
+        Simulator::new(SimConfig::new(Scenario::Table).with_duration(10.0).with_errors(SensorErrors::IDEAL))
+            .unwrap();
     let g = sim.gravity_g();
     assert!((g - 1.000_22).abs() < 5e-5, "local gravity {g} g");
     let u = Units::default();
@@ -52,7 +53,8 @@ fn still_on_the_table_reads_one_g_and_the_site_field() {
         let truth = s[0].truth;
         let f = truth.attitude.inverse() * Vector3::z() * g;
         let drift = 4.0 * 3f64.sqrt() * e.acc.instability_sigma;
-        let bound = ((acc.matrix - nalgebra::Matrix3::identity()) * f).norm() + acc.bias.norm() + drift + 1e-4;
+        let bound =
+            ((acc.matrix - nalgebra::Matrix3::identity()) * f).norm() + acc.bias.norm() + drift + 1e-4;
         let m_acc = s.iter().map(|x| u.to_sample(&x.raw, 0.0).acc_g.norm()).sum::<f64>() / s.len() as f64;
         assert!((m_acc - g).abs() < bound, "seed {seed}: mean |acc| {m_acc} g, allowed ±{bound}");
         assert!((m_acc - 1.0).abs() < 0.01, "within the SillyStatus acc limit of the thesis: {m_acc}");
@@ -103,7 +105,8 @@ fn the_firmware_view_is_exact_quantisation_and_saturation() {
             }
         }
         if scenario == Scenario::Shaking {
-            let saturated = s.iter().filter(|x| x.raw.acc.iter().any(|&a| a == i16::MAX || a == i16::MIN)).count();
+            let saturated =
+                s.iter().filter(|x| x.raw.acc.iter().any(|&a| a == i16::MAX || a == i16::MIN)).count();
             assert!(saturated > 10, "shaking saturates the ±2 g accelerometer: {saturated}");
             for x in s.iter().filter(|x| x.measured.acc_g.abs().max() > 2.0) {
                 let k = x.measured.acc_g.iamax();
@@ -150,7 +153,8 @@ fn timing_is_86_hz_with_integer_millis() {
 #[test]
 fn step_and_stop_presses_the_button_for_every_step_and_turn() {
     let s = run(SimConfig::new(Scenario::StepAndStop));
-    let presses = s.windows(2).filter(|w| w[1].raw.button == Some(true) && w[0].raw.button == Some(false)).count();
+    let presses =
+        s.windows(2).filter(|w| w[1].raw.button == Some(true) && w[0].raw.button == Some(false)).count();
     assert_eq!(presses, 40 + 8, "40 steps and 8 corner turns");
     for x in &s {
         assert_eq!(x.raw.button, Some(!x.truth.still));

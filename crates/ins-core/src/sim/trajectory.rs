@@ -41,9 +41,14 @@ pub struct Truth {
 enum Motion {
     Still,
     /// Walk `distance` metres straight ahead in `steps` steps.
-    Walk { distance: f64, steps: u32 },
+    Walk {
+        distance: f64,
+        steps: u32,
+    },
     /// Turn on the spot by `delta` radians of yaw (negative = clockwise = right).
-    Turn { delta: f64 },
+    Turn {
+        delta: f64,
+    },
     /// Shake the unit vigorously in place.
     Shake,
 }
@@ -80,23 +85,39 @@ struct HandMotion {
     ang: [Wave; 3],
 }
 
-/// Tremor displacement amplitude per line, m (acceleration ≈ 0.03 m/s² per line at 10 Hz).
-const TREMOR_POS_M: f64 = 8e-6;
-/// Tremor rotation amplitude per line, rad (≈ 0.35 °/s per line at 10 Hz).
-const TREMOR_ANG_RAD: f64 = 1e-4;
+/// Tremor displacement amplitude per line, m (acceleration ≈ 0.05 m/s² per
+/// line at 10 Hz). Chosen with [`TREMOR_ANG_RAD`] so that the thesis' SillyStatus
+/// limits (0.01 g, 2 °/s) are crossed now and then in the hand, as observed in 8.2.
+const TREMOR_POS_M: f64 = 12e-6;
+/// Tremor rotation amplitude per line, rad (≈ 0.5 °/s per line at 10 Hz).
+const TREMOR_ANG_RAD: f64 = 1.5e-4;
 /// Sway displacement amplitude per line, m.
 const SWAY_POS_M: f64 = 2e-3;
 /// Sway rotation amplitude per line, rad.
 const SWAY_ANG_RAD: f64 = 2e-3;
 
 impl HandMotion {
-    fn new(rng: &mut Rng) -> HandMotion {
+    fn new(rng: &mut Rng, tremor_scale: f64) -> HandMotion {
         let mut wave = |tremor: f64, sway: f64| {
-            let mut line = |a: f64, lo: f64, hi: f64| (a, lo + (hi - lo) * rng.uniform(), TAU * rng.uniform());
-            Wave { parts: [line(tremor, 8.0, 12.0), line(tremor, 8.0, 12.0), line(sway, 0.1, 0.4), line(sway, 0.1, 0.4)] }
+            let tremor = tremor * tremor_scale;
+            let mut line =
+                |a: f64, lo: f64, hi: f64| (a, lo + (hi - lo) * rng.uniform(), TAU * rng.uniform());
+            Wave {
+                parts: [
+                    line(tremor, 8.0, 12.0),
+                    line(tremor, 8.0, 12.0),
+                    line(sway, 0.1, 0.4),
+                    line(sway, 0.1, 0.4),
+                ],
+            }
         };
-        let pos = [wave(TREMOR_POS_M, SWAY_POS_M), wave(TREMOR_POS_M, SWAY_POS_M), wave(TREMOR_POS_M, SWAY_POS_M)];
-        let ang = [wave(TREMOR_ANG_RAD, SWAY_ANG_RAD), wave(TREMOR_ANG_RAD, SWAY_ANG_RAD), wave(TREMOR_ANG_RAD, SWAY_ANG_RAD)];
+        let pos =
+            [wave(TREMOR_POS_M, SWAY_POS_M), wave(TREMOR_POS_M, SWAY_POS_M), wave(TREMOR_POS_M, SWAY_POS_M)];
+        let ang = [
+            wave(TREMOR_ANG_RAD, SWAY_ANG_RAD),
+            wave(TREMOR_ANG_RAD, SWAY_ANG_RAD),
+            wave(TREMOR_ANG_RAD, SWAY_ANG_RAD),
+        ];
         HandMotion { pos, ang }
     }
 }
@@ -187,14 +208,22 @@ pub struct Trajectory {
 }
 
 impl Trajectory {
-    /// Build from a script. `hand_held` adds tremor and sway (seeded by `rng`).
-    pub(crate) fn new(script: &Script, hand_held: bool, lever_m: f64, tilt_deg: [f64; 2], rng: &mut Rng) -> Trajectory {
+    /// Build from a script. `hand_held` adds sway and tremor (the tremor's
+    /// amplitudes multiplied by `tremor_scale`), seeded by `rng`.
+    pub(crate) fn new(
+        script: &Script,
+        hand_held: bool,
+        tremor_scale: f64,
+        lever_m: f64,
+        tilt_deg: [f64; 2],
+        rng: &mut Rng,
+    ) -> Trajectory {
         let mut tr = Trajectory {
             segments: script.segments.clone(),
             end_pos: script.pos,
             end_yaw: script.yaw,
             end_t: script.t,
-            hand: hand_held.then(|| HandMotion::new(rng)),
+            hand: hand_held.then(|| HandMotion::new(rng, tremor_scale)),
             lever: [lever_m, 0.0],
             tilt: [tilt_deg[0].to_radians(), tilt_deg[1].to_radians()],
             origin: Vector3::zeros(),
@@ -233,7 +262,8 @@ impl Trajectory {
                 let r = (1.0 / n).min(0.5);
                 let e = envelope(tau, r);
                 let phase = tau * (TAU * n);
-                let along = progress(tau, r) * distance + e * phase.sin() * (distance * STEP_SURGE / (TAU * n));
+                let along =
+                    progress(tau, r) * distance + e * phase.sin() * (distance * STEP_SURGE / (TAU * n));
                 let lateral = e * (tau * (PI * n)).sin() * STEP_SWAY_M;
                 let (c, s) = (seg.yaw.cos(), seg.yaw.sin());
                 walker[0] = walker[0] + along * c - lateral * s;
@@ -265,11 +295,8 @@ impl Trajectory {
         }
         let (c, s) = (yaw.cos(), yaw.sin());
         let [lf, ll] = self.lever;
-        let mut pos = [
-            walker[0] + c * lf - s * ll + extra[0],
-            walker[1] + s * lf + c * ll + extra[1],
-            extra[2],
-        ];
+        let mut pos =
+            [walker[0] + c * lf - s * ll + extra[0], walker[1] + s * lf + c * ll + extra[1], extra[2]];
         let mut euler = [Jet::c(self.tilt[0]) + wobble[0], Jet::c(self.tilt[1]) + wobble[1], yaw + wobble[2]];
         if let Some(h) = &self.hand {
             let tj = Jet { v: t, d: 1.0, dd: 0.0 };
@@ -322,7 +349,7 @@ mod tests {
     #[test]
     fn double_differentiated_position_is_the_acceleration() {
         let mut rng = Rng::new(1, 0);
-        let tr = Trajectory::new(&walk_script(), true, 0.3, [-1.7, -5.9], &mut rng);
+        let tr = Trajectory::new(&walk_script(), true, 1.0, 0.3, [-1.7, -5.9], &mut rng);
         let h = 2e-5;
         let mut t = 0.05;
         while t < tr.scripted_end_s() + 1.0 {
@@ -330,11 +357,19 @@ mod tests {
             let v = (p.position - m.position) / (2.0 * h);
             let a = (p.position - 2.0 * z.position + m.position) / (h * h);
             assert!((v - z.velocity).norm() < 1e-6 * (1.0 + v.norm()), "v at {t}: {v} vs {}", z.velocity);
-            assert!((a - z.acceleration).norm() < 2e-3 * (1.0 + a.norm()), "a at {t}: {a} vs {}", z.acceleration);
+            assert!(
+                (a - z.acceleration).norm() < 2e-3 * (1.0 + a.norm()),
+                "a at {t}: {a} vs {}",
+                z.acceleration
+            );
             // the body rate integrates the attitude: q(t+h) ≈ q(t-h) ⊗ exp(ω 2h)
             let dq = m.attitude.inverse() * p.attitude;
             let w = dq.scaled_axis() / (2.0 * h);
-            assert!((w - z.angular_rate).norm() < 1e-5 * (1.0 + w.norm()), "ω at {t}: {w} vs {}", z.angular_rate);
+            assert!(
+                (w - z.angular_rate).norm() < 1e-5 * (1.0 + w.norm()),
+                "ω at {t}: {w} vs {}",
+                z.angular_rate
+            );
             t += 0.0137;
         }
     }
@@ -349,7 +384,7 @@ mod tests {
             s.walk(4.0, 5, 5.0).turn(90.0, 1.5);
         }
         s.still(1.0);
-        let tr = Trajectory::new(&s, false, 0.3, [0.0, 0.0], &mut rng);
+        let tr = Trajectory::new(&s, false, 1.0, 0.3, [0.0, 0.0], &mut rng);
         let b = tr.at(6.0 - 1e-9).position;
         // B = A + 4 m at azimuth 30° (Table 8.7: 3.464 N, 2.000 E)
         assert!((b - Vector3::new(2.0, 3.464_101_6, 0.0)).norm() < 1e-6, "{b}");
