@@ -170,6 +170,55 @@ fn parse_fields(text: &str) -> Result<RawSample, LineError> {
     })
 }
 
+/// Format a sample exactly as the thesis firmware prints it, terminator included.
+///
+/// Section 4.2's firmware appends `String(value, DEC) + " "` for each of the nine
+/// sensor values and for `millis()`, then `"1"` (pressed) or `"0"` without a
+/// space, and sends the line with `Serial.println`, i.e. ending in `\r\n`:
+///
+/// ```text
+/// -30 1047 -2810 1 -9 6 17 -335 16346 1234 1\r\n
+/// ```
+///
+/// Appendix D's firmware (no `millis`, no button) prints the nine values, each
+/// followed by a space, and `"\n"`. A sample with `millis` but no button gets
+/// `millis` and a space before `\r\n`. The button cannot be sent without
+/// `millis` (the parser would read it as `millis`), so it is then left out.
+/// [`parse_line`] reads every output back to the same sample.
+///
+/// ```
+/// use ins_core::RawSample;
+/// let raw = RawSample { mag: [-30, 1047, -2810], gyr: [1, -9, 6], acc: [17, -335, 16346],
+///                       millis: Some(1234), button: Some(true) };
+/// let line = ins_serial::arduino::format_line(&raw);
+/// assert_eq!(line, "-30 1047 -2810 1 -9 6 17 -335 16346 1234 1\r\n");
+/// assert_eq!(ins_serial::arduino::parse_line(&line), Ok(raw));
+/// ```
+pub fn format_line(raw: &RawSample) -> String {
+    let mut line = String::with_capacity(80);
+    for v in raw.mag.iter().chain(&raw.gyr).chain(&raw.acc) {
+        line.push_str(&v.to_string());
+        line.push(' ');
+    }
+    match (raw.millis, raw.button) {
+        (None, _) => line.push('\n'),
+        (Some(ms), button) => {
+            line.push_str(&ms.to_string());
+            line.push(' ');
+            if let Some(b) = button {
+                line.push(if b { '1' } else { '0' });
+            }
+            line.push_str("\r\n");
+        }
+    }
+    line
+}
+
+/// Write one line as [`format_line`] does.
+pub fn write_line(out: &mut impl std::io::Write, raw: &RawSample) -> std::io::Result<()> {
+    out.write_all(format_line(raw).as_bytes())
+}
+
 /// Shorten `text` to at most [`MAX_TEXT_IN_ERROR`] characters for a message.
 fn shorten(text: &str) -> String {
     match text.char_indices().nth(MAX_TEXT_IN_ERROR) {
@@ -299,15 +348,17 @@ mod tests {
         assert!(parse_line(&exactly).is_ok());
     }
 
-    fn raw_line(r: &RawSample) -> String {
-        let mut s: Vec<String> = r.mag.iter().chain(&r.gyr).chain(&r.acc).map(i16::to_string).collect();
-        if let Some(m) = r.millis {
-            s.push(m.to_string());
-            if let Some(b) = r.button {
-                s.push(u8::from(b).to_string());
-            }
-        }
-        s.join(" ") + " \r\n"
+    #[test]
+    fn format_matches_both_firmware_versions() {
+        let mut raw = parse_line(NINE).unwrap();
+        assert_eq!(format_line(&raw), format!("{NINE} \n"));
+        raw.millis = Some(10);
+        assert_eq!(format_line(&raw), format!("{NINE} 10 \r\n"));
+        raw.button = Some(false);
+        assert_eq!(format_line(&raw), format!("{NINE} 10 0\r\n"));
+        let mut out = Vec::new();
+        write_line(&mut out, &raw).unwrap();
+        assert_eq!(out, format!("{NINE} 10 0\r\n").into_bytes());
     }
 
     proptest! {
@@ -335,7 +386,8 @@ mod tests {
                                         button in any::<Option<bool>>()) {
             let button = millis.and(button);
             let raw = RawSample { mag, gyr, acc, millis, button };
-            prop_assert_eq!(parse_line(&raw_line(&raw)), Ok(raw));
+            prop_assert_eq!(parse_line(&format_line(&raw)), Ok(raw));
+            prop_assert_eq!(parse_bytes(format_line(&raw).as_bytes()), Ok(raw));
         }
     }
 }
