@@ -25,6 +25,8 @@ pub enum Command {
     Config(commands::config::ConfigArgs),
     /// Replay the embedded default recording (a real foot-mounted walk).
     Demo(commands::demo::DemoArgs),
+    /// Write a simulated recording of the thesis device (Arduino lines) and its ground truth.
+    Simulate(commands::simulate::SimulateArgs),
 }
 
 /// Run a parsed command line.
@@ -33,5 +35,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Replay(a) => commands::replay::run(a),
         Command::Config(a) => commands::config::run(a),
         Command::Demo(a) => commands::demo::run(a),
+        Command::Simulate(a) => commands::simulate::run(a),
     }
 }

@@ -3,6 +3,7 @@
 pub mod config;
 pub mod demo;
 pub mod replay;
+pub mod simulate;
 
 use anyhow::Context;
 use ins_core::Config;
