@@ -4,6 +4,7 @@ pub mod config;
 pub mod demo;
 pub mod eval;
 pub mod replay;
+pub mod simulate;
 
 use anyhow::Context;
 use ins_core::Config;
