@@ -30,6 +30,7 @@ pub mod engine;
 pub mod filters;
 pub mod motion;
 pub mod strapdown;
+pub mod tdnn;
 pub mod timing;
 pub mod types;
 pub mod units;
