@@ -5,12 +5,11 @@
 //! to a multiple of [`LANES`], zero padded; `hpad` = H rounded up to [`ROWS`]).
 //! A window is `stride` contiguous floats, oldest tap first.
 //!
-//! The same generic code is compiled twice: once for the build's baseline target
-//! (SSE2 on x86-64) and, on x86-64, once more inside `#[target_feature(enable =
-//! "avx2,fma")]` functions chosen at run time when the CPU has them. That is where
-//! this module needs `unsafe`: calling a `target_feature` function is only sound
-//! on a CPU that has the features, which [`Kernel::detect`] checks once. The
-//! kernel bodies themselves are safe Rust (slices, bounds-checked indexing).
+//! Two variants: portable safe Rust for the build's baseline target (SSE2 on
+//! x86-64), and on x86-64 an AVX2+FMA variant chosen at run time when the CPU
+//! has it (module `avx2`, the one place of the crate that needs `unsafe`; its
+//! comment says why). The transfer functions are the same safe code compiled
+//! inside a `#[target_feature]` function.
 
 /// Floats per vector chunk (one AVX register).
 pub(crate) const LANES: usize = 8;
@@ -58,35 +57,52 @@ impl Madd for Split {
     }
 }
 
-/// Fused `a·b + c`, one rounding; only used where the FMA feature is enabled.
-#[cfg(target_arch = "x86_64")]
-struct Fused;
-#[cfg(target_arch = "x86_64")]
-impl Madd for Fused {
-    #[inline(always)]
-    fn madd(a: f32, b: f32, c: f32) -> f32 {
-        a.mul_add(b, c)
-    }
-}
-
 #[inline(always)]
 fn hsum(v: &[f32; LANES]) -> f32 {
     ((v[0] + v[4]) + (v[1] + v[5])) + ((v[2] + v[6]) + (v[3] + v[7]))
 }
 
+/// One chunk of [`LANES`] weights for each of `R` rows: the unit the kernels
+/// stream through, so the inner loops index fixed-size arrays only.
+pub(crate) type Block<const R: usize> = [[f32; LANES]; R];
+
+/// Lay out `hpad × stride` row-major weights as `hpad/R` groups of
+/// `stride/LANES` blocks (group-major, then chunk).
+pub(crate) fn blocks<const R: usize>(w: &[f32], hpad: usize, stride: usize) -> Vec<Block<R>> {
+    let chunks = stride / LANES;
+    let mut out = vec![[[0f32; LANES]; R]; hpad / R * chunks];
+    for (g, group) in out.chunks_exact_mut(chunks).enumerate() {
+        for (i, b) in group.iter_mut().enumerate() {
+            for (r, lane) in b.iter_mut().enumerate() {
+                let o = (g * R + r) * stride + i * LANES;
+                lane.copy_from_slice(&w[o..o + LANES]);
+            }
+        }
+    }
+    out
+}
+
+#[inline(always)]
+fn lanes(x: &[f32]) -> &[f32; LANES] {
+    // `x` comes from `chunks_exact(LANES)`: the conversion cannot fail and
+    // compiles to nothing; the fallback only keeps this panic-free.
+    const ZERO: [f32; LANES] = [0.0; LANES];
+    x.try_into().unwrap_or(&ZERO)
+}
+
 /// `z[r] = w[r]·x` for every padded row: one window, [`ROWS`] rows at a time,
 /// one accumulator vector per row.
 #[inline(always)]
-fn step_generic<M: Madd>(w: &[f32], stride: usize, x: &[f32], z: &mut [f32]) {
+fn step_generic<M: Madd>(w: &[Block<ROWS>], stride: usize, x: &[f32], z: &mut [f32]) {
+    let chunks = stride / LANES;
     let x = &x[..stride];
-    for (wg, zg) in w.chunks_exact(ROWS * stride).zip(z.chunks_exact_mut(ROWS)) {
+    for (wg, zg) in w.chunks_exact(chunks).zip(z.chunks_exact_mut(ROWS)) {
         let mut acc = [[0f32; LANES]; ROWS];
-        for (i, xc) in x.chunks_exact(LANES).enumerate() {
-            let o = i * LANES;
-            for (r, a) in acc.iter_mut().enumerate() {
-                let wc = &wg[r * stride + o..r * stride + o + LANES];
+        for (xc, b) in x.chunks_exact(LANES).zip(wg) {
+            let xc = lanes(xc);
+            for (a, wr) in acc.iter_mut().zip(b) {
                 for l in 0..LANES {
-                    a[l] = M::madd(wc[l], xc[l], a[l]);
+                    a[l] = M::madd(wr[l], xc[l], a[l]);
                 }
             }
         }
@@ -98,11 +114,12 @@ fn step_generic<M: Madd>(w: &[f32], stride: usize, x: &[f32], z: &mut [f32]) {
 
 /// Hidden sums for `n` consecutive windows of `p` that start `cp` floats apart:
 /// `z[t·hpad + r] = w[r]·p[t·cp ..][..stride]`. [`BATCH_ROWS`] rows × [`BATCH_T`]
-/// samples share each load.
-#[inline(always)]
+/// samples share each load. `ws` is the [`ROWS`] layout for the tail samples.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn batch_generic<M: Madd>(
-    w: &[f32],
+    wb: &[Block<BATCH_ROWS>],
+    ws: &[Block<ROWS>],
     stride: usize,
     hpad: usize,
     p: &[f32],
@@ -110,123 +127,260 @@ fn batch_generic<M: Madd>(
     n: usize,
     z: &mut [f32],
 ) {
+    let chunks = stride / LANES;
     let full = n / BATCH_T * BATCH_T;
     let mut t0 = 0;
     while t0 < full {
-        let xs: [&[f32]; BATCH_T] = std::array::from_fn(|j| &p[(t0 + j) * cp..(t0 + j) * cp + stride]);
-        for (g, wg) in w.chunks_exact(BATCH_ROWS * stride).enumerate() {
+        let x0 = &p[t0 * cp..t0 * cp + stride];
+        let x1 = &p[(t0 + 1) * cp..(t0 + 1) * cp + stride];
+        let x2 = &p[(t0 + 2) * cp..(t0 + 2) * cp + stride];
+        let zt = &mut z[t0 * hpad..(t0 + BATCH_T) * hpad];
+        for (g, wg) in wb.chunks_exact(chunks).enumerate() {
             let mut acc = [[[0f32; LANES]; BATCH_T]; BATCH_ROWS];
-            for i in 0..stride / LANES {
-                let o = i * LANES;
-                let xc: [&[f32]; BATCH_T] = std::array::from_fn(|j| &xs[j][o..o + LANES]);
-                for (r, ar) in acc.iter_mut().enumerate() {
-                    let wc = &wg[r * stride + o..r * stride + o + LANES];
-                    for (a, xj) in ar.iter_mut().zip(xc.iter()) {
+            for (((c0, c1), c2), b) in
+                x0.chunks_exact(LANES).zip(x1.chunks_exact(LANES)).zip(x2.chunks_exact(LANES)).zip(wg)
+            {
+                let xs = [lanes(c0), lanes(c1), lanes(c2)];
+                for (ar, wr) in acc.iter_mut().zip(b) {
+                    for (a, xj) in ar.iter_mut().zip(xs) {
                         for l in 0..LANES {
-                            a[l] = M::madd(wc[l], xj[l], a[l]);
+                            a[l] = M::madd(wr[l], xj[l], a[l]);
                         }
                     }
                 }
             }
             for (r, ar) in acc.iter().enumerate() {
                 for (j, a) in ar.iter().enumerate() {
-                    z[(t0 + j) * hpad + g * BATCH_ROWS + r] = hsum(a);
+                    zt[j * hpad + g * BATCH_ROWS + r] = hsum(a);
                 }
             }
         }
         t0 += BATCH_T;
     }
     for t in full..n {
-        step_generic::<M>(w, stride, &p[t * cp..t * cp + stride], &mut z[t * hpad..(t + 1) * hpad]);
+        step_generic::<M>(ws, stride, &p[t * cp..t * cp + stride], &mut z[t * hpad..(t + 1) * hpad]);
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[allow(unsafe_code)]
 mod avx2 {
-    //! The AVX2+FMA instantiations. `unsafe` only because calling a
-    //! `#[target_feature]` function requires the caller to guarantee the CPU
-    //! features; [`super::Kernel::detect`] established that before any
-    //! [`super::Kernel::Avx2Fma`] exists.
+    //! AVX2+FMA kernels with `core::arch` intrinsics. Written by hand because
+    //! LLVM's SLP vectoriser turns the portable multi-row loops inside out
+    //! (broadcasting inputs and gathering weights across rows), which measured
+    //! 10× slower than this. `unsafe` for two reasons only: the intrinsics and
+    //! the `#[target_feature]` functions may only run on a CPU with AVX2 and FMA,
+    //! which [`super::Kernel::detect`] checked before any
+    //! [`super::Kernel::Avx2Fma`] exists; and unaligned vector loads read through
+    //! a pointer, always from a slice of exactly [`LANES`] floats (a
+    //! `chunks_exact(LANES)` item or a `[f32; LANES]`).
     use super::*;
+    use std::arch::x86_64::*;
 
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn step(w: &[f32], stride: usize, x: &[f32], z: &mut [f32]) {
-        step_generic::<Fused>(w, stride, x, z)
+    #[inline(always)]
+    unsafe fn load(x: &[f32; LANES]) -> __m256 {
+        // SAFETY: reads the 8 floats of `x`.
+        unsafe { _mm256_loadu_ps(x.as_ptr()) }
     }
 
+    #[inline(always)]
+    unsafe fn hsum(v: __m256) -> f32 {
+        // SAFETY: register-only intrinsics; AVX2 is present (module comment).
+        unsafe {
+            let s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
+            let s = _mm_add_ps(s, _mm_movehl_ps(s, s));
+            let s = _mm_add_ss(s, _mm_shuffle_ps::<1>(s, s));
+            _mm_cvtss_f32(s)
+        }
+    }
+
+    /// `R` rows (the first `R` of each block) against one window.
+    #[inline(always)]
+    unsafe fn step_rows<const R: usize>(wg: &[Block<ROWS>], x: &[f32], zg: &mut [f32]) {
+        // SAFETY: AVX2+FMA present (caller); loads only through `load` (8 floats).
+        unsafe {
+            let mut acc = [_mm256_setzero_ps(); R];
+            for (xc, b) in x.chunks_exact(LANES).zip(wg) {
+                let xv = load(lanes(xc));
+                for (a, wr) in acc.iter_mut().zip(b) {
+                    *a = _mm256_fmadd_ps(load(wr), xv, *a);
+                }
+            }
+            for (zr, a) in zg.iter_mut().zip(acc) {
+                *zr = hsum(a);
+            }
+        }
+    }
+
+    /// Hidden sums of the first `h` rows (the padding rows are left alone).
     #[target_feature(enable = "avx2,fma")]
-    #[allow(clippy::too_many_arguments)]
-    pub(super) unsafe fn batch(
-        w: &[f32],
-        stride: usize,
+    unsafe fn step(w: &[Block<ROWS>], h: usize, stride: usize, x: &[f32], z: &mut [f32]) {
+        let chunks = stride / LANES;
+        let x = &x[..stride];
+        for (g, (wg, zg)) in w.chunks_exact(chunks).zip(z.chunks_exact_mut(ROWS)).enumerate() {
+            // SAFETY: AVX2+FMA present.
+            unsafe {
+                match h.saturating_sub(g * ROWS).min(ROWS) {
+                    8 => step_rows::<8>(wg, x, zg),
+                    7 => step_rows::<7>(wg, x, zg),
+                    6 => step_rows::<6>(wg, x, zg),
+                    5 => step_rows::<5>(wg, x, zg),
+                    4 => step_rows::<4>(wg, x, zg),
+                    3 => step_rows::<3>(wg, x, zg),
+                    2 => step_rows::<2>(wg, x, zg),
+                    1 => step_rows::<1>(wg, x, zg),
+                    _ => {}
+                }
+            }
+        }
+    }
+
+    /// `R` rows (the first `R` of each block) against [`BATCH_T`] windows;
+    /// `z[j·hpad + r]` receives window `j`, row `r`.
+    #[inline(always)]
+    unsafe fn batch_rows<const R: usize>(
+        wg: &[Block<BATCH_ROWS>],
+        xs: [&[f32]; BATCH_T],
         hpad: usize,
-        p: &[f32],
-        cp: usize,
-        n: usize,
         z: &mut [f32],
     ) {
-        batch_generic::<Fused>(w, stride, hpad, p, cp, n, z)
+        // SAFETY: AVX2+FMA present (caller); loads only through `load` (8 floats).
+        unsafe {
+            let mut acc = [[_mm256_setzero_ps(); BATCH_T]; R];
+            for (((c0, c1), c2), b) in xs[0]
+                .chunks_exact(LANES)
+                .zip(xs[1].chunks_exact(LANES))
+                .zip(xs[2].chunks_exact(LANES))
+                .zip(wg)
+            {
+                let xv = [load(lanes(c0)), load(lanes(c1)), load(lanes(c2))];
+                for (ar, wr) in acc.iter_mut().zip(b) {
+                    let wv = load(wr);
+                    for (a, x) in ar.iter_mut().zip(xv) {
+                        *a = _mm256_fmadd_ps(wv, x, *a);
+                    }
+                }
+            }
+            for (r, ar) in acc.iter().enumerate() {
+                for (j, a) in ar.iter().enumerate() {
+                    z[j * hpad + r] = hsum(*a);
+                }
+            }
+        }
     }
 
     #[target_feature(enable = "avx2,fma")]
-    pub(super) unsafe fn activate(f: super::super::Transfer, z: &mut [f64]) {
+    unsafe fn batch(w: &Weights, p: &[f32], cp: usize, n: usize, z: &mut [f32]) {
+        let (stride, hpad) = (w.stride, w.hpad);
+        let chunks = stride / LANES;
+        let full = n / BATCH_T * BATCH_T;
+        let mut t0 = 0;
+        while t0 < full {
+            let x0 = &p[t0 * cp..t0 * cp + stride];
+            let x1 = &p[(t0 + 1) * cp..(t0 + 1) * cp + stride];
+            let x2 = &p[(t0 + 2) * cp..(t0 + 2) * cp + stride];
+            let zt = &mut z[t0 * hpad..(t0 + BATCH_T) * hpad];
+            for (g, wg) in w.batch.chunks_exact(chunks).enumerate() {
+                let zg = &mut zt[g * BATCH_ROWS..];
+                // SAFETY: AVX2+FMA present.
+                unsafe {
+                    match w.h.saturating_sub(g * BATCH_ROWS).min(BATCH_ROWS) {
+                        4 => batch_rows::<4>(wg, [x0, x1, x2], hpad, zg),
+                        3 => batch_rows::<3>(wg, [x0, x1, x2], hpad, zg),
+                        2 => batch_rows::<2>(wg, [x0, x1, x2], hpad, zg),
+                        1 => batch_rows::<1>(wg, [x0, x1, x2], hpad, zg),
+                        _ => {}
+                    }
+                }
+            }
+            t0 += BATCH_T;
+        }
+        for t in full..n {
+            // SAFETY: as above.
+            unsafe {
+                step(&w.step, w.h, stride, &p[t * cp..t * cp + stride], &mut z[t * hpad..(t + 1) * hpad])
+            }
+        }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn activate(f: super::super::Transfer, z: &mut [f64]) {
         super::activate_generic(f, z)
     }
 
-    /// Dispatch helpers: sound because `Kernel::Avx2Fma` is only constructed by
-    /// `Kernel::detect` after `is_x86_feature_detected!("avx2")` and `("fma")`.
-    pub(super) fn step_checked(w: &[f32], stride: usize, x: &[f32], z: &mut [f32]) {
-        // SAFETY: see the function comment: the CPU has AVX2 and FMA.
-        unsafe { step(w, stride, x, z) }
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn hidden(f: super::super::Transfer, z: &mut [f32], b: &[f32]) {
+        super::hidden_generic(f, z, b)
     }
 
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn batch_checked(
-        w: &[f32],
-        stride: usize,
-        hpad: usize,
-        p: &[f32],
-        cp: usize,
-        n: usize,
-        z: &mut [f32],
-    ) {
-        // SAFETY: the CPU has AVX2 and FMA (see `step_checked`).
-        unsafe { batch(w, stride, hpad, p, cp, n, z) }
+    pub(super) fn hidden_checked(f: super::super::Transfer, z: &mut [f32], b: &[f32]) {
+        // SAFETY: the CPU has AVX2 and FMA (see above).
+        unsafe { hidden(f, z, b) }
+    }
+
+    // Dispatch helpers: sound because `Kernel::Avx2Fma` is only constructed by
+    // `Kernel::detect` after `is_x86_feature_detected!("avx2")` and `("fma")`.
+
+    pub(super) fn step_checked(w: &Weights, x: &[f32], z: &mut [f32]) {
+        // SAFETY: the CPU has AVX2 and FMA (see above).
+        unsafe { step(&w.step, w.h, w.stride, x, z) }
+    }
+
+    pub(super) fn batch_checked(w: &Weights, p: &[f32], cp: usize, n: usize, z: &mut [f32]) {
+        // SAFETY: the CPU has AVX2 and FMA (see above).
+        unsafe { batch(w, p, cp, n, z) }
     }
 
     pub(super) fn activate_checked(f: super::super::Transfer, z: &mut [f64]) {
-        // SAFETY: the CPU has AVX2 and FMA (see `step_checked`).
+        // SAFETY: the CPU has AVX2 and FMA (see above).
         unsafe { activate(f, z) }
     }
 }
 
 /// Hidden sums of one window (`x.len() ≥ stride`, `z.len() = hpad`).
 #[inline]
-pub(crate) fn step(kernel: Kernel, w: &[f32], stride: usize, x: &[f32], z: &mut [f32]) {
+pub(crate) fn step(kernel: Kernel, w: &Weights, x: &[f32], z: &mut [f32]) {
     match kernel {
-        Kernel::Portable => step_generic::<Split>(w, stride, x, z),
+        Kernel::Portable => step_generic::<Split>(&w.step, w.stride, x, z),
         #[cfg(target_arch = "x86_64")]
-        Kernel::Avx2Fma => avx2::step_checked(w, stride, x, z),
+        Kernel::Avx2Fma => avx2::step_checked(w, x, z),
     }
 }
 
 /// Hidden sums of `n` windows `cp` floats apart (`p.len() ≥ (n−1)·cp + stride`).
-#[allow(clippy::too_many_arguments)] // a kernel: plain slices and sizes
-pub(crate) fn batch(
-    kernel: Kernel,
-    w: &[f32],
-    stride: usize,
-    hpad: usize,
-    p: &[f32],
-    cp: usize,
-    n: usize,
-    z: &mut [f32],
-) {
+pub(crate) fn batch(kernel: Kernel, w: &Weights, p: &[f32], cp: usize, n: usize, z: &mut [f32]) {
     match kernel {
-        Kernel::Portable => batch_generic::<Split>(w, stride, hpad, p, cp, n, z),
+        Kernel::Portable => batch_generic::<Split>(&w.batch, &w.step, w.stride, w.hpad, p, cp, n, z),
         #[cfg(target_arch = "x86_64")]
-        Kernel::Avx2Fma => avx2::batch_checked(w, stride, hpad, p, cp, n, z),
+        Kernel::Avx2Fma => avx2::batch_checked(w, p, cp, n, z),
+    }
+}
+
+/// Hidden weights in both kernel layouts.
+#[derive(Debug, Clone)]
+pub(crate) struct Weights {
+    /// Row stride in floats (multiple of [`LANES`]).
+    pub(crate) stride: usize,
+    /// Hidden rows.
+    pub(crate) h: usize,
+    /// Padded hidden rows (multiple of [`ROWS`]).
+    pub(crate) hpad: usize,
+    /// [`ROWS`]-row blocks for the single-sample kernel.
+    pub(crate) step: Vec<Block<ROWS>>,
+    /// [`BATCH_ROWS`]-row blocks for the batch kernel.
+    pub(crate) batch: Vec<Block<BATCH_ROWS>>,
+}
+
+impl Weights {
+    /// From `hpad × stride` row-major weights.
+    pub(crate) fn new(w: &[f32], h: usize, hpad: usize, stride: usize) -> Weights {
+        Weights {
+            stride,
+            h,
+            hpad,
+            step: blocks::<ROWS>(w, hpad, stride),
+            batch: blocks::<BATCH_ROWS>(w, hpad, stride),
+        }
     }
 }
 
@@ -238,6 +392,70 @@ pub(crate) fn activate(kernel: Kernel, f: super::Transfer, z: &mut [f64]) {
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2Fma => avx2::activate_checked(f, z),
     }
+}
+
+/// Hidden layer: `z ← f(z + b)` for each `b.len()`-sized row of `z`, in `f32`.
+#[inline]
+pub(crate) fn hidden(kernel: Kernel, f: super::Transfer, z: &mut [f32], b: &[f32]) {
+    match kernel {
+        Kernel::Portable => hidden_generic(f, z, b),
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2Fma => avx2::hidden_checked(f, z, b),
+    }
+}
+
+#[inline(always)]
+fn hidden_generic(f: super::Transfer, z: &mut [f32], b: &[f32]) {
+    use super::Transfer;
+    for row in z.chunks_exact_mut(b.len()) {
+        for (v, bi) in row.iter_mut().zip(b) {
+            *v += bi;
+        }
+        match f {
+            Transfer::Tansig => row.iter_mut().for_each(|v| *v = tanh_f32(*v)),
+            Transfer::Logsig => row.iter_mut().for_each(|v| *v = 0.5 * tanh_f32(0.5 * *v) + 0.5),
+            Transfer::Purelin => {}
+            Transfer::Hardlims => row.iter_mut().for_each(|v| *v = if *v >= 0.0 { 1.0 } else { -1.0 }),
+            Transfer::Softmax => {
+                let mut d: [f64; 1] = [0.0];
+                // not reachable: validation allows softmax in the output layer only
+                f.apply(&mut d);
+            }
+        }
+    }
+}
+
+/// `tanh` in `f32` as a rational function (the minimax approximation Eigen and
+/// TensorFlow use: odd degree-13 numerator, even degree-6 denominator, clamped at
+/// ±7.9053), absolute error below 1e-6; vectorises (no libm call, one division).
+/// NaN in → NaN out.
+#[inline(always)]
+pub(crate) fn tanh_f32(x: f32) -> f32 {
+    const A1: f32 = 4.893_524_5e-3;
+    const A3: f32 = 6.372_619_3e-4;
+    const A5: f32 = 1.485_722_4e-5;
+    const A7: f32 = 5.122_297e-8;
+    const A9: f32 = -8.604_672e-11;
+    const A11: f32 = 2.000_188e-13;
+    const A13: f32 = -2.760_768_5e-16;
+    const B0: f32 = 4.893_525e-3;
+    const B2: f32 = 2.268_434_6e-3;
+    const B4: f32 = 1.185_347e-4;
+    const B6: f32 = 1.198_258_4e-6;
+    let x = x.clamp(-7.905_311, 7.905_311);
+    let x2 = x * x;
+    let mut p = A13;
+    p = p * x2 + A11;
+    p = p * x2 + A9;
+    p = p * x2 + A7;
+    p = p * x2 + A5;
+    p = p * x2 + A3;
+    p = p * x2 + A1;
+    let mut q = B6;
+    q = q * x2 + B4;
+    q = q * x2 + B2;
+    q = q * x2 + B0;
+    x * p / q
 }
 
 #[inline(always)]
@@ -313,6 +531,14 @@ mod tests {
         assert!(worst_exp < 1e-14, "exp {worst_exp}");
         assert!(worst_tanh < 1e-14, "tanh {worst_tanh}");
         assert!(worst_logsig < 1e-14, "logsig {worst_logsig}");
+        let mut worst_f32: f64 = 0.0;
+        for i in -400_000..=400_000 {
+            let x = i as f32 * 5e-5;
+            worst_f32 = worst_f32.max((tanh_f32(x) as f64 - (x as f64).tanh()).abs());
+        }
+        assert!(worst_f32 < 1e-6, "tanh_f32 {worst_f32}");
+        assert_eq!(tanh_f32(100.0), 1.0);
+        assert!(tanh_f32(f32::NAN).is_nan());
         assert!(exp_fast(f64::NAN).is_nan());
         assert!(tanh_fast(f64::NAN).is_nan());
         assert_eq!(tanh_fast(1e300), 1.0);
@@ -328,11 +554,12 @@ mod tests {
         let n = 8;
         let mut zb = vec![0f32; n * hpad];
         let mut zs = vec![0f32; hpad];
+        let wts = Weights::new(&w, hpad, hpad, stride);
         let variants = [Kernel::Portable, Kernel::detect()];
         for k in variants {
-            batch(k, &w, stride, hpad, &p, 2, n, &mut zb);
+            batch(k, &wts, &p, 2, n, &mut zb);
             for t in 0..n {
-                step(k, &w, stride, &p[t * 2..], &mut zs);
+                step(k, &wts, &p[t * 2..], &mut zs);
                 for r in 0..hpad {
                     let exact: f64 =
                         (0..stride).map(|i| w[r * stride + i] as f64 * p[t * 2 + i] as f64).sum();

@@ -1,6 +1,6 @@
 //! [`TdnnModel`]: a validated [`TdnnSpec`] with weights laid out for the kernel.
 
-use super::kernel::{self, Kernel, LANES, ROWS};
+use super::kernel::{self, Kernel, LANES, ROWS, Weights};
 use super::spec::{Channel, TdnnSpec, Transfer};
 use super::{TdnnError, TdnnState};
 use std::sync::Arc;
@@ -41,10 +41,11 @@ pub struct TdnnModel {
     pub(crate) keep: Vec<usize>,
     /// Per kept channel `(xmin, gain)` of the input `mapminmax`, with `ymin`.
     pub(crate) in_map: Option<(Vec<(f64, f64)>, f64)>,
-    /// `hpad × stride` weights, window order (oldest tap first), zero padded.
-    pub(crate) w: Vec<f32>,
+    /// `hpad × stride` weights, window order (oldest tap first), zero padded,
+    /// in the kernels' block layouts.
+    pub(crate) w: Weights,
     /// Hidden biases, padded to `hpad` with zeros.
-    pub(crate) b1: Vec<f64>,
+    pub(crate) b1: Vec<f32>,
     /// `LW`, `Kp × H` row-major.
     pub(crate) lw: Vec<f64>,
     pub(crate) b2: Vec<f64>,
@@ -83,8 +84,10 @@ impl TdnnModel {
                 }
             }
         }
-        let mut b1 = vec![0.0; hpad];
-        b1[..h].copy_from_slice(spec.b1.as_slice());
+        let mut b1 = vec![0f32; hpad];
+        for (d, s) in b1.iter_mut().zip(spec.b1.iter()) {
+            *d = *s as f32;
+        }
         let lw = (0..kp).flat_map(|r| (0..h).map(move |i| (r, i))).map(|(r, i)| spec.lw[(r, i)]).collect();
         let fb = spec.feedback.as_ref().map(|f| FeedbackLayout {
             delays: f.delays.clone(),
@@ -107,7 +110,7 @@ impl TdnnModel {
             stride,
             keep: spec.input_keep.clone(),
             in_map: map_layout(&spec.input_map),
-            w,
+            w: Weights::new(&w, h, hpad, stride),
             b1,
             lw,
             b2: spec.b2.as_slice().to_vec(),
@@ -181,11 +184,11 @@ impl TdnnModel {
 
     /// Output layer and postprocessing: `a` (hidden activations, `hpad`) → `y` (`K`).
     #[inline]
-    pub(crate) fn output_layer(&self, a: &[f64], n2: &mut [f64], y: &mut [f64]) {
+    pub(crate) fn output_layer(&self, a: &[f32], n2: &mut [f64], y: &mut [f64]) {
         let a = &a[..self.h];
         for (r, n) in n2.iter_mut().enumerate() {
             let row = &self.lw[r * self.h..(r + 1) * self.h];
-            *n = self.b2[r] + row.iter().zip(a).map(|(w, x)| w * x).sum::<f64>();
+            *n = self.b2[r] + row.iter().zip(a).map(|(w, x)| w * f64::from(*x)).sum::<f64>();
         }
         kernel::activate(self.kernel, self.spec.output_transfer, n2);
         if let Some((m, ymin)) = &self.out_map {
@@ -240,7 +243,6 @@ impl TdnnModel {
         // frames: `hist` history frames then up to BLOCK new ones, then kernel slack
         let mut p = vec![0f32; (hist + BLOCK) * cp + self.stride];
         let mut z = vec![0f32; BLOCK * self.hpad];
-        let mut a = vec![0f64; BLOCK * self.hpad];
         let mut n2 = vec![0f64; self.kp];
         let first = &inputs[..self.c];
         for f in 0..hist {
@@ -257,14 +259,11 @@ impl TdnnModel {
                     p[(hist + t) * cp + j] = self.pre(j, x[ch]) as f32;
                 }
             }
-            kernel::batch(self.kernel, &self.w, self.stride, self.hpad, &p, cp, b, &mut z);
-            for (ai, (zi, bi)) in a.iter_mut().zip(z.iter().zip(self.b1.iter().cycle())).take(b * self.hpad) {
-                *ai = f64::from(*zi) + bi;
-            }
-            kernel::activate(self.kernel, self.spec.hidden_transfer, &mut a[..b * self.hpad]);
+            kernel::batch(self.kernel, &self.w, &p, cp, b, &mut z);
+            kernel::hidden(self.kernel, self.spec.hidden_transfer, &mut z[..b * self.hpad], &self.b1);
             for t in 0..b {
                 let y = &mut out[(t0 + t) * self.k..(t0 + t + 1) * self.k];
-                self.output_layer(&a[t * self.hpad..(t + 1) * self.hpad], &mut n2, y);
+                self.output_layer(&z[t * self.hpad..(t + 1) * self.hpad], &mut n2, y);
             }
             // keep the last `hist` frames as the next block's history
             p.copy_within(b * cp..(b + hist) * cp, 0);

@@ -15,8 +15,8 @@ pub struct TdnnState {
     ring: Vec<f32>,
     slot: usize,
     primed: bool,
+    /// Hidden sums, then activations (`hpad`).
     z: Vec<f32>,
-    a: Vec<f64>,
     n2: Vec<f64>,
     y: Vec<f64>,
     /// Processed fed-back outputs, `ring × K`, zero initially.
@@ -34,7 +34,6 @@ impl TdnnState {
             slot: 0,
             primed: false,
             z: vec![0.0; m.hpad],
-            a: vec![0.0; m.hpad],
             n2: vec![0.0; m.kp],
             y: vec![0.0; m.k],
             fb_ring: vec![0.0; fb_len],
@@ -87,26 +86,25 @@ impl TdnnState {
             self.primed = true;
         }
         let start = (self.slot + 1) * cp;
-        kernel::step(m.kernel, &m.w, m.stride, &self.ring[start..start + m.stride], &mut self.z);
+        kernel::step(m.kernel, &m.w, &self.ring[start..start + m.stride], &mut self.z);
         self.slot = if self.slot + 1 == taps { 0 } else { self.slot + 1 };
-        for ((a, z), b) in self.a.iter_mut().zip(&self.z).zip(&m.b1) {
-            *a = f64::from(*z) + b;
-        }
         if let Some(fb) = &m.fb {
             let (k, ring) = (m.k, fb.ring);
             let cols = fb.delays.len() * k;
-            for (r, a) in self.a[..m.h].iter_mut().enumerate() {
+            for (r, z) in self.z[..m.h].iter_mut().enumerate() {
                 let row = &fb.fw[r * cols..(r + 1) * cols];
+                let mut acc = 0.0;
                 for (j, &d) in fb.delays.iter().enumerate() {
                     let frame = (self.fb_pos + ring - d) % ring;
                     for q in 0..k {
-                        *a += row[j * k + q] * self.fb_ring[frame * k + q];
+                        acc += row[j * k + q] * self.fb_ring[frame * k + q];
                     }
                 }
+                *z = (f64::from(*z) + acc) as f32;
             }
         }
-        kernel::activate(m.kernel, m.spec().hidden_transfer, &mut self.a);
-        m.output_layer(&self.a, &mut self.n2, &mut self.y);
+        kernel::hidden(m.kernel, m.spec().hidden_transfer, &mut self.z, &m.b1);
+        m.output_layer(&self.z, &mut self.n2, &mut self.y);
         if let Some(fb) = &m.fb {
             let k = m.k;
             let dst = &mut self.fb_ring[self.fb_pos * k..(self.fb_pos + 1) * k];
