@@ -8,6 +8,8 @@
 //! The model is also written to `<target>/tdnn_bench_model.npz` for
 //! `benches/peer_tdnn.py`, which runs the same network in numpy and onnxruntime.
 
+#![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn`
+
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use ins_core::tdnn::{Channel, MapMinMax, TdnnModel, TdnnSpec, Transfer};
 use nalgebra::{DMatrix, DVector};

@@ -2,6 +2,8 @@
 //! of tools/tdnn_reference.py (float64 numpy), MATLAB's layout and preprocessing,
 //! bad model files.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // a test crate: helpers outside #[test] fns too
+
 use ins_core::tdnn::{Channel, TdnnError, TdnnModel, TdnnSpec, Transfer};
 use std::collections::BTreeMap;
 use std::io::{Cursor, Read, Write};
