@@ -27,6 +27,7 @@ pub mod attitude;
 pub mod calibration;
 pub mod config;
 pub mod engine;
+pub mod eval;
 pub mod filters;
 pub mod motion;
 pub mod strapdown;
@@ -36,6 +37,7 @@ pub mod types;
 pub mod units;
 
 pub use config::Config;
+pub use engine::Engine;
 
 pub use types::{Output, RawSample, Sample};
 
