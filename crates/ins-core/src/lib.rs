@@ -34,6 +34,7 @@ pub mod kalman;
 pub mod motion;
 pub mod sim;
 pub mod strapdown;
+pub mod tdnn;
 pub mod timing;
 pub mod types;
 pub mod units;
