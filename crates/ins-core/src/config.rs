@@ -35,6 +35,14 @@ pub enum ConfigError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A dotted key given to [`Config::set`] or [`Config::reset`] cannot be used.
+    #[error("configuration key `{key}`: {reason}")]
+    Key {
+        /// The key as given.
+        key: String,
+        /// What is wrong with it or its value.
+        reason: String,
+    },
 }
 
 /// Processing mode: the rows of the thesis' Table 7.1, plus `zupt`.
@@ -404,6 +412,87 @@ impl Config {
         toml::to_string_pretty(self).unwrap_or_default()
     }
 
+    /// The value at a dotted key (`"mode"`, `"detector.foot.acc_limit_g"`; `""`
+    /// for the whole configuration) as TOML. `None` when the key names no field,
+    /// or an optional field that is unset (TOML has no null).
+    pub fn get(&self, key: &str) -> Option<toml::Value> {
+        let mut v = toml::Value::try_from(self).ok()?;
+        for part in key.split('.').filter(|p| !p.is_empty()) {
+            v = v.as_table_mut()?.remove(part)?;
+        }
+        Some(v)
+    }
+
+    /// Set the field at a dotted key. A table merges into the section it names
+    /// (fields it leaves out keep their values). The result is validated; on an
+    /// error `self` is unchanged and the error names the key or field.
+    ///
+    /// ```
+    /// let mut cfg = ins_core::Config::default();
+    /// cfg.set("detector.profile", "foot".into()).unwrap();
+    /// cfg.set("calibration", toml::toml! { startup_s = 3 }.into()).unwrap();
+    /// assert_eq!(cfg.calibration.startup_s, 3.0);
+    /// assert!(cfg.set("detector.acc_limt", 0.1.into()).unwrap_err().to_string().contains("acc_limt"));
+    /// ```
+    pub fn set(&mut self, key: &str, value: toml::Value) -> Result<(), ConfigError> {
+        self.edit(key, Some(value))
+    }
+
+    /// Put the field (or section) at a dotted key back to its default; optional
+    /// fields become unset.
+    pub fn reset(&mut self, key: &str) -> Result<(), ConfigError> {
+        self.edit(key, None)
+    }
+
+    fn edit(&mut self, key: &str, value: Option<toml::Value>) -> Result<(), ConfigError> {
+        fn merge(into: &mut toml::Value, value: toml::Value) {
+            match (into, value) {
+                (toml::Value::Table(t), toml::Value::Table(v)) => {
+                    for (k, x) in v {
+                        match t.get_mut(&k) {
+                            Some(slot) => merge(slot, x),
+                            None => {
+                                t.insert(k, x);
+                            }
+                        }
+                    }
+                }
+                (slot, v) => *slot = v,
+            }
+        }
+        let err = |reason: String| ConfigError::Key { key: key.to_string(), reason };
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(err("empty key part".into()));
+        }
+        let mut root = toml::Value::try_from(&*self).map_err(|e| err(e.to_string()))?;
+        let (last, parents) = parts.split_last().ok_or_else(|| err("empty key".into()))?;
+        let mut table = &mut root;
+        for (i, p) in parents.iter().enumerate() {
+            let t = table
+                .as_table_mut()
+                .ok_or_else(|| err(format!("`{}` is not a section", parts[..i].join("."))))?;
+            table = t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        }
+        let t =
+            table.as_table_mut().ok_or_else(|| err(format!("`{}` is not a section", parents.join("."))))?;
+        match value {
+            Some(v) => match t.get_mut(*last) {
+                Some(slot) => merge(slot, v),
+                None => {
+                    t.insert(last.to_string(), v);
+                }
+            },
+            None => {
+                t.remove(*last);
+            }
+        }
+        let cfg: Config = root.try_into().map_err(|e: toml::de::Error| err(e.message().to_string()))?;
+        cfg.validate()?;
+        *self = cfg;
+        Ok(())
+    }
+
     /// Check ranges that serde cannot.
     pub fn validate(&self) -> Result<(), ConfigError> {
         fn check(ok: bool, field: &'static str, reason: &str) -> Result<(), ConfigError> {
@@ -547,6 +636,41 @@ mod tests {
         assert!(err.contains("acc_min"), "{err}");
         let err = Config::from_toml("[alignment]\nbody = \"PXPX\"\n").unwrap_err().to_string();
         assert!(err.contains("PXPX"), "{err}");
+    }
+
+    #[test]
+    fn get_set_reset_by_dotted_key() {
+        let mut cfg = Config::default();
+        assert_eq!(cfg.get("mode"), Some(toml::Value::from("zupt")));
+        assert_eq!(cfg.get("detector.foot.still_limit"), Some(toml::Value::from(4)));
+        assert_eq!(cfg.get("calibration.acc_min"), None);
+        assert_eq!(cfg.get("bogus"), None);
+        assert!(cfg.get("").is_some_and(|v| v.is_table()));
+        cfg.set("mode", "uog".into()).unwrap();
+        cfg.set("calibration.acc_min", toml::Value::try_from([-1.0, -1.0, -1.0]).unwrap()).unwrap_err();
+        assert_eq!(cfg.calibration.acc_min, None, "an invalid set leaves the configuration unchanged");
+        let mut t = toml::Table::new();
+        t.insert("acc_min".into(), toml::Value::try_from([-1.0, -1.0, -1.0]).unwrap());
+        t.insert("acc_max".into(), toml::Value::try_from([1.0, 1.0, 1.0]).unwrap());
+        cfg.set("calibration", t.into()).unwrap();
+        assert_eq!(cfg.calibration.acc_max, Some([1.0; 3]));
+        assert_eq!(cfg.calibration.startup_s, 2.0, "a table merges");
+        cfg.set("detector.foot.acc_limit_g", 1.into()).unwrap();
+        assert_eq!(cfg.detector.foot.acc_limit_g, 1.0);
+        let e = cfg.set("detector.lookahead", "x".into()).unwrap_err().to_string();
+        assert!(e.starts_with("configuration key `detector.lookahead`"), "{e}");
+        let e = cfg.set("detector.foot.bogus", 1.into()).unwrap_err().to_string();
+        assert!(e.contains("bogus"), "{e}");
+        let e = cfg.set("mode.x", 1.into()).unwrap_err().to_string();
+        assert!(e.contains("`mode` is not a section"), "{e}");
+        let e = cfg.set("detector.lookahead", 5000.into()).unwrap_err().to_string();
+        assert!(e.contains("detector.lookahead"), "{e}");
+        cfg.reset("calibration.acc_min").unwrap_err();
+        cfg.reset("calibration").unwrap();
+        assert_eq!(cfg.calibration, CalibrationConfig::default());
+        cfg.reset("mode").unwrap();
+        assert_eq!(cfg.mode, Mode::Zupt);
+        assert!(cfg.set("", 1.into()).is_err());
     }
 
     #[test]
