@@ -22,8 +22,10 @@
 //! - [`strapdown`]: gravity removal, velocity and position integration, zero-velocity updates.
 //! - [`timing`]: sample time from timestamps with gap and duplicate handling.
 //! - [`engine`]: the per-sample pipeline and the modes of Table 7.1.
+//! - [`batch`]: whole arrays (columns) through the engine, for analysis tools and bindings.
 
 pub mod attitude;
+pub mod batch;
 pub mod calibration;
 pub mod config;
 pub mod engine;
