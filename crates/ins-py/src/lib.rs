@@ -1,1 +1,35 @@
-//! Python bindings (in progress).
+//! `ins_py._ins`: the Python bindings of the `ins` engine.
+//!
+//! Thin by rule: every `#[pyclass]` wraps one core type and each method
+//! delegates to `ins-core` or `ins-serial`. What lives here is conversion only:
+//! numpy arrays to checked [`ins_core::batch::Columns`] (zero-copy for
+//! C-contiguous float64 arrays), core columns to numpy arrays (moved, not
+//! copied), TOML values to Python objects, and core errors to the exception
+//! classes of [`errors`]. Batch work releases the GIL.
+//!
+//! Modules mirror the Python API: [`errors`], [`config`], [`io`] (`read`),
+//! [`engine`] (`Engine`, `Output`, `Trajectory`), [`replay`].
+
+use pyo3::prelude::*;
+
+pub mod arrays;
+pub mod config;
+pub mod engine;
+pub mod errors;
+pub mod io;
+pub mod replay;
+
+/// The native module `ins_py._ins`; `ins_py` re-exports everything.
+#[pymodule]
+fn _ins(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    m.add_class::<config::Config>()?;
+    m.add_class::<io::Recording>()?;
+    m.add_function(wrap_pyfunction!(io::read, m)?)?;
+    m.add_class::<engine::Engine>()?;
+    m.add_class::<engine::Output>()?;
+    m.add_class::<engine::Trajectory>()?;
+    m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
+    Ok(())
+}
