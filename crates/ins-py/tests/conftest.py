@@ -1,0 +1,75 @@
+"""Shared fixtures: the repository, the real recordings in ``../shared/data``
+(skipped with a reason when absent, a failure under ``CI=true``), the
+``ins-cli`` binary, and small synthetic inputs."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ins_py
+
+REPO = Path(__file__).resolve().parents[3]
+EXCERPT = REPO / "data" / "xio_short_walk_excerpt.csv"
+IN_CI = os.environ.get("CI") == "true"
+
+
+def _need(what: str, found: Path | None) -> Path:
+    """Return ``found``, or skip with a visible reason (fail under CI=true)."""
+    if found is not None:
+        return found
+    if IN_CI:
+        pytest.fail(f"{what} is missing, and CI=true requires it")
+    pytest.skip(f"{what} not found")
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    """``../shared/data`` beside the repository root."""
+    d = REPO.parent / "shared" / "data"
+    return _need(f"{d} (clone without ../shared)", d if d.is_dir() else None)
+
+
+@pytest.fixture(scope="session")
+def ins_cli() -> Path:
+    """The ``ins-cli`` binary: ``$INS_CLI``, else ``$CARGO_TARGET_DIR`` or the
+    repository's ``target/`` (``cargo test``/``cargo build`` put it there)."""
+    if os.environ.get("INS_CLI"):
+        return Path(os.environ["INS_CLI"])
+    targets = [Path(os.environ["CARGO_TARGET_DIR"])] if os.environ.get("CARGO_TARGET_DIR") else []
+    targets.append(REPO / "target")
+    for t in targets:
+        for profile in ("release", "debug"):
+            exe = t / profile / "ins-cli"
+            if exe.is_file():
+                return exe
+    found = shutil.which("ins-cli")
+    return _need("the ins-cli binary (run `cargo build -p ins-cli` or set INS_CLI)", Path(found) if found else None)
+
+
+@pytest.fixture(scope="session")
+def excerpt() -> ins_py.Recording:
+    """The embedded foot-mounted walk excerpt (in the repository, always there)."""
+    return ins_py.read(EXCERPT)
+
+
+def still_then_walk(n: int = 2000, rate: float = 100.0, seed: int = 0):
+    """Synthetic arrays: 3 s still, then alternating motion; float64, C order."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / rate
+    moving = (t > 3.0) & ((t * 2).astype(int) % 2 == 0)
+    gyr = rng.normal(0.0, 0.05, (n, 3))
+    gyr[moving] += rng.normal(0.0, 60.0, (int(moving.sum()), 3))
+    acc = np.tile([0.0, 0.0, 1.0], (n, 1)) + rng.normal(0.0, 0.002, (n, 3))
+    acc[moving] += rng.normal(0.0, 0.3, (int(moving.sum()), 3))
+    mag = np.tile([20.0, 5.0, -40.0], (n, 1)) + rng.normal(0.0, 0.1, (n, 3))
+    return t, gyr, acc, mag
+
+
+@pytest.fixture()
+def walk():
+    return still_then_walk()
