@@ -29,6 +29,7 @@ pub mod batch;
 pub mod calibration;
 pub mod config;
 pub mod engine;
+pub mod eval;
 pub mod filters;
 pub mod motion;
 pub mod strapdown;
