@@ -142,6 +142,7 @@ pub struct Engine {
     in_attitude_reset: bool,
     soft_still: bool,
     eskf: Option<Eskf>,
+    detector_input: Sample,
     stats: EngineStats,
 }
 
@@ -203,6 +204,7 @@ impl Engine {
             in_attitude_reset: false,
             soft_still: false,
             eskf: None,
+            detector_input: Sample::default(),
             stats: EngineStats::default(),
             cfg,
         })
@@ -226,6 +228,14 @@ impl Engine {
         s.foot_profile_since = self.silly.switched_to_foot_at();
         s.rate_hz = self.timing.rate_hz().unwrap_or(0.0);
         s
+    }
+
+    /// What the detectors saw for the most recent sample passed to [`Engine::step`]:
+    /// the aligned, calibrated sample with the current gyro bias removed. A
+    /// trainer collects these so that a network learns from exactly the inputs it
+    /// gets in operation.
+    pub fn last_detector_input(&self) -> &Sample {
+        &self.detector_input
     }
 
     /// Current gyro bias estimate, deg/s.
@@ -381,6 +391,7 @@ impl Engine {
 
         let detector_input =
             Sample { time_s: s.time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
+        self.detector_input = detector_input;
         let silly = self.silly.push_vectors(&gyr_corrected, &acc);
         let (nn_raw, nn_filtered, nn_still) = match self.network.as_mut() {
             Some(n) => {

@@ -164,3 +164,22 @@ pub(crate) fn shape_str(shape: &[u64]) -> String {
         _ => format!("({})", shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
     }
 }
+
+/// The thesis' network decision for a model: the model's scorer (resampling to
+/// the model's rate) wrapped with the "KF for NN" and the "NN status boundary"
+/// of `ann` (6.4.1, 7.2.3). The one constructor the CLI and the bindings share.
+pub fn network_detector(
+    model: std::sync::Arc<TdnnModel>,
+    ann: &crate::config::AnnConfig,
+) -> crate::motion::NetworkDetector {
+    crate::motion::NetworkDetector::new(Box::new(TdnnScorer::new(model)), ann.kf, ann.boundary)
+}
+
+/// An engine for `cfg` with `model` as its network detector.
+pub fn engine_with_model(
+    cfg: crate::config::Config,
+    model: std::sync::Arc<TdnnModel>,
+) -> Result<crate::engine::Engine, crate::engine::EngineError> {
+    let detector = network_detector(model, &cfg.ann);
+    crate::engine::Engine::with_network(cfg, detector)
+}
