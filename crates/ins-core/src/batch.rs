@@ -90,7 +90,16 @@ fn check_len<T>(name: &'static str, v: &[T], n: usize, cols: usize) -> Result<()
     Err(InputError::Shape { name, expected, got })
 }
 
-fn check_finite(name: &'static str, v: &[f64], cols: usize) -> Result<(), InputError> {
+/// Check that every value of a row-major `(N, cols)` array is finite; the error
+/// names the array and the row of the first NaN or infinity.
+///
+/// ```
+/// use ins_core::batch::check_finite;
+/// assert!(check_finite("X", &[1.0, 2.0, 3.0, 4.0], 2).is_ok());
+/// let e = check_finite("X", &[1.0, 2.0, f64::NAN, 4.0], 2).unwrap_err();
+/// assert_eq!(e.to_string(), "X: row 1 holds a non-finite value (NaN)");
+/// ```
+pub fn check_finite(name: &'static str, v: &[f64], cols: usize) -> Result<(), InputError> {
     match v.iter().position(|x| !x.is_finite()) {
         None => Ok(()),
         Some(k) => Err(InputError::NonFinite { name, row: k / cols, value: v[k] }),

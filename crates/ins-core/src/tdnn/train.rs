@@ -137,6 +137,20 @@ pub enum StopReason {
     Cancelled,
 }
 
+impl StopReason {
+    /// Snake-case name for reports: `epochs`, `goal`, `validation_fails`,
+    /// `min_grad`, `cancelled`.
+    pub fn name(self) -> &'static str {
+        match self {
+            StopReason::Epochs => "epochs",
+            StopReason::Goal => "goal",
+            StopReason::ValidationFails => "validation_fails",
+            StopReason::MinGrad => "min_grad",
+            StopReason::Cancelled => "cancelled",
+        }
+    }
+}
+
 /// Results of one split.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SplitReport {
@@ -652,6 +666,7 @@ mod tests {
         assert_eq!(ra.stop, StopReason::Epochs);
         let (_, rc) = train(&rec, &cfg, |p| p.epoch < 2).unwrap();
         assert_eq!((rc.epochs, rc.stop), (2, StopReason::Cancelled));
+        assert_eq!((ra.stop.name(), rc.stop.name()), ("epochs", "cancelled"));
         let (x2, t2) = synthetic(300, 5);
         let recs = [Recording { inputs: &x, targets: &t }, Recording { inputs: &x2, targets: &t2 }];
         let cfg = TrainConfig {
