@@ -9,7 +9,7 @@ import ins_py
 
 def test_defaults_are_the_thesis_values():
     c = ins_py.Config()
-    assert c.mode == "zupt"
+    assert c.mode == "eskf"
     assert c["detector.handheld"] == {"acc_limit_g": 0.01, "gyro_limit_dps": 2.0, "still_limit": 4}
     assert c["calibration.startup_s"] == 2.0
     assert c["calibration.declination_deg"] == 4.21
@@ -38,7 +38,7 @@ def test_dotted_keys_get_set_reset():
     assert c.get("calibration.acc_min", "unset") == "unset"
     c.mode = "sillystatus"
     c["mode"] = None
-    assert c.mode == "zupt"
+    assert c.mode == "eskf"
     with pytest.raises(KeyError):
         c["detector.nope"]
 
