@@ -5,6 +5,7 @@ use crate::arrays::{self, array, c_order, flat};
 use crate::config::Config;
 use crate::errors::{EngineError, engine_error, input_error};
 use crate::io::Recording;
+use crate::tdnn::TdnnModel;
 use ins_core::batch::{self, Columns};
 use ins_core::engine::EngineStats;
 use nalgebra::Vector3;
@@ -38,7 +39,12 @@ pub fn stats_dict<'py>(py: Python<'py>, s: &EngineStats) -> PyResult<Bound<'py, 
 
 /// The navigation engine: one per stream.
 ///
-/// ``Engine(config=None)`` builds an engine for ``config`` (default: ``Config()``).
+/// ``Engine(config=None, model=None)`` builds an engine for ``config`` (default:
+/// ``Config()``). ``model`` (a ``TdnnModel`` or the path of a model file; else
+/// the file named by the configuration's ``ann.model``, relative to the working
+/// directory) is the network detector: the ``ann`` and ``ann-sillystatus``
+/// modes and ``eskf`` with ``eskf.detector = "ann"`` need one (``ModelError``
+/// without); in the other modes it only fills ``nn_raw`` / ``nn_filtered``.
 /// ``step`` feeds one sample (streaming); ``process`` feeds whole numpy arrays
 /// with the GIL released and returns a ``Trajectory``. Outputs are delayed by
 /// ``delay`` samples (the SillyStatus look-ahead); ``finish`` drains them.
@@ -88,10 +94,23 @@ impl Engine {
 #[pymethods]
 impl Engine {
     #[new]
-    #[pyo3(signature = (config=None))]
-    pub(crate) fn new(config: Option<&Config>) -> PyResult<Self> {
+    #[pyo3(signature = (config=None, model=None))]
+    pub(crate) fn new(
+        py: Python<'_>,
+        config: Option<&Config>,
+        model: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         let cfg = config.map(|c| c.inner.clone()).unwrap_or_default();
-        Ok(Engine { inner: Mutex::new(ins_core::Engine::new(cfg).map_err(engine_error)?) })
+        let model = match (model, &cfg.ann.model) {
+            (Some(m), _) => Some(TdnnModel::from_arg(m)?),
+            (None, Some(path)) => Some(TdnnModel::read(py, path.into())?.inner),
+            (None, None) => None,
+        };
+        let engine = match model {
+            Some(m) => ins_core::tdnn::engine_with_model(cfg, m),
+            None => ins_core::Engine::new(cfg),
+        };
+        Ok(Engine { inner: Mutex::new(engine.map_err(engine_error)?) })
     }
 
     /// Feed one sample: ``time`` in s, ``gyroscope`` (deg/s), ``accelerometer`` (g)

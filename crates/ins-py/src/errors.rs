@@ -6,8 +6,8 @@
 //! ├── ReadError            ins_serial::ReadError, I/O errors reading a file
 //! │   └── MissingFileError also a FileNotFoundError: the file does not exist
 //! ├── EngineError          an engine that cannot run (e.g. busy after a panic)
-//! ├── ModelError           EngineError::ModelRequired (and, later, model files)
-//! └── InputError           ins_core::batch::InputError: shapes, dtypes, NaN
+//! ├── ModelError           EngineError::ModelRequired, ins_core::tdnn::TdnnError (model files)
+//! └── InputError           ins_core::batch::InputError: shapes, dtypes, NaN; training data
 //! ```
 //!
 //! Every exception carries the core error's message unchanged.
@@ -35,7 +35,7 @@ pyo3::create_exception!(
     ins_py,
     ModelError,
     InsError,
-    "A network model is missing or invalid (the `ann` modes need one)."
+    "A network model is missing or invalid: the `ann` modes without one, or a model file that cannot be used (the message names the array)."
 );
 pyo3::create_exception!(
     ins_py,
@@ -124,4 +124,21 @@ pub fn engine_error(e: ins_core::engine::EngineError) -> PyErr {
 /// A batch input error.
 pub fn input_error(e: ins_core::batch::InputError) -> PyErr {
     InputError::new_err(e.to_string())
+}
+
+/// A model file that cannot be used: `ModelError` with the source and the
+/// core's message, which names the array (`"m.npz: IW: expected shape …"`).
+pub fn model_error(source: &str, e: ins_core::tdnn::TdnnError) -> PyErr {
+    ModelError::new_err(format!("{source}: {e}"))
+}
+
+/// A training error: bad training data (`inputs`, `targets`) is an `InputError`,
+/// settings that make no valid network a `ConfigError`.
+pub fn train_error(e: ins_core::tdnn::TdnnError) -> PyErr {
+    match &e {
+        ins_core::tdnn::TdnnError::Invalid { array: "inputs" | "targets", .. } => {
+            InputError::new_err(e.to_string())
+        }
+        _ => ConfigError::new_err(e.to_string()),
+    }
 }

@@ -8,7 +8,8 @@
 //! classes of [`errors`]. Batch work releases the GIL.
 //!
 //! Modules mirror the Python API: [`errors`], [`config`], [`io`] (`read`),
-//! [`engine`] (`Engine`, `Output`, `Trajectory`), [`replay`].
+//! [`engine`] (`Engine`, `Output`, `Trajectory`), [`replay`], [`tdnn`]
+//! (`TdnnModel`, `train`), [`simulate`] (`simulate`, `Simulation`).
 
 use pyo3::prelude::*;
 
@@ -18,6 +19,8 @@ pub mod engine;
 pub mod errors;
 pub mod io;
 pub mod replay;
+pub mod simulate;
+pub mod tdnn;
 
 /// The native module `ins_py._ins`; `ins_py` re-exports everything.
 #[pymodule]
@@ -31,5 +34,9 @@ fn _ins(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<engine::Output>()?;
     m.add_class::<engine::Trajectory>()?;
     m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
+    m.add_class::<tdnn::TdnnModel>()?;
+    m.add_function(wrap_pyfunction!(tdnn::train, m)?)?;
+    m.add_class::<simulate::Simulation>()?;
+    m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     Ok(())
 }

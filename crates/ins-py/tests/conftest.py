@@ -73,3 +73,37 @@ def still_then_walk(n: int = 2000, rate: float = 100.0, seed: int = 0):
 @pytest.fixture()
 def walk():
     return still_then_walk()
+
+
+TDNN_FIXTURES = REPO / "crates" / "ins-core" / "tests" / "fixtures" / "tdnn"
+
+
+def labelled(n: int = 1200, seed: int = 3):
+    """Synthetic training data as in ins-core's trainer test: still = small
+    noise around 1 g, moving = a swing; inputs (N, 6) gyr deg/s + acc g, targets
+    (N,) -1 still / +1 moving, in stretches of 60 samples."""
+    rng = np.random.default_rng(seed)
+    i = np.arange(n)
+    moving = (i // 60) % 2 == 1
+    s = np.sin(i * 0.3)
+    a = np.where(moving, 40.0 * s, 0.0)
+    x = np.column_stack([
+        a + rng.normal(0, 1, n), 0.5 * a + rng.normal(0, 1, n), rng.normal(0, 1, n),
+        0.01 * rng.normal(size=n), 0.01 * rng.normal(size=n), 1.0 + 0.3 * s * moving + 0.01 * rng.normal(size=n),
+    ])
+    return x, np.where(moving, 1.0, -1.0)
+
+
+def sim_training_pair(sim):
+    """(inputs, targets) of a Simulation: the thesis' six channels, labels from the button."""
+    return np.column_stack([sim.gyroscope, sim.accelerometer]), np.where(sim.button, 1.0, -1.0)
+
+
+@pytest.fixture(scope="session")
+def sim_model() -> ins_py.TdnnModel:
+    """A small detector trained in well under a second on a simulated walk with
+    stops (thesis labelling: the button is pressed while moving)."""
+    sim = ins_py.simulate("discontinuous", seed=1)
+    model, _ = ins_py.train([sim_training_pair(sim)], delays=list(range(0, 21, 2)), hidden=6,
+                            epochs=15, learning_rate=3e-3)
+    return model

@@ -296,3 +296,56 @@ def test_one_million_samples_through_process(excerpt):
     assert len(traj) == n
     limit = float(os.environ.get("INS_PY_BENCH_LIMIT_S", "6.0"))
     assert wall < limit
+
+
+# --- Engine(config, model=...) ----------------------------------------------
+
+ANN = {"boundary": -0.7}  # the tiny sim_model is less sure than the thesis' network (-0.99)
+
+
+@pytest.mark.parametrize("mode", ["ann", "ann-sillystatus"])
+def test_ann_modes_run_with_a_model(sim_model, mode):
+    sim = ins_py.simulate("discontinuous", seed=2)
+    traj = ins_py.Engine(ins_py.Config(mode=mode, ann=ANN), model=sim_model).process(**sim.inputs())
+    assert len(traj) == len(sim)
+    assert np.isfinite(traj.nn_raw).all() and np.isfinite(traj.nn_filtered).all()
+    assert (traj.still == sim.truth_still).mean() > 0.9, "the network finds the stops"
+    if mode == "ann-sillystatus":
+        err = np.hypot(*(traj.position[-1, :2] - sim.truth_position[-1, :2]))
+        assert err < 1.0, f"final error {err:.2f} m"
+
+
+def test_eskf_with_the_ann_detector_and_models_in_other_modes(sim_model, walk):
+    cfg = ins_py.Config(mode="eskf", eskf={"detector": "ann"}, ann=ANN)
+    with pytest.raises(ins_py.ModelError, match="needs a network model"):
+        ins_py.Engine(cfg)
+    traj = process(ins_py.Engine(cfg, model=sim_model), *walk)
+    assert np.isfinite(traj.nn_raw).all()
+    # any mode takes a model: the network's outputs come along
+    zupt = process(ins_py.Engine(ins_py.Config(mode="zupt"), model=sim_model), *walk)
+    assert np.isfinite(zupt.nn_filtered).all()
+    np.testing.assert_array_equal(zupt.position, process(ins_py.Engine(ins_py.Config(mode="zupt")), *walk).position)
+
+
+def test_model_as_a_path_or_from_the_configuration(sim_model, walk, tmp_path):
+    path = tmp_path / "m.npz"
+    sim_model.save(path)
+    a = process(ins_py.Engine(ins_py.Config(mode="ann"), model=sim_model), *walk)
+    b = process(ins_py.Engine(ins_py.Config(mode="ann"), model=str(path)), *walk)
+    c = process(ins_py.Engine(ins_py.Config(mode="ann", ann={"model": str(path)})), *walk)
+    np.testing.assert_array_equal(a.nn_raw, b.nn_raw)
+    np.testing.assert_array_equal(a.position, c.position)
+    with pytest.raises(ins_py.MissingFileError, match="absent.npz"):
+        ins_py.Engine(ins_py.Config(mode="ann", ann={"model": str(tmp_path / "absent.npz")}))
+    with pytest.raises(ins_py.InputError, match="model: expected a TdnnModel"):
+        ins_py.Engine(ins_py.Config(mode="ann"), model=3)
+
+
+def test_streaming_with_a_model_equals_process(sim_model, walk):
+    t, g, a, m = walk
+    cfg = ins_py.Config(mode="ann-sillystatus", ann=ANN)
+    batch = process(ins_py.Engine(cfg, model=sim_model), t, g, a, m)
+    e = ins_py.Engine(cfg, model=sim_model)
+    outs = [o for k in range(len(t)) if (o := e.step(t[k], g[k], a[k], m[k])) is not None] + e.finish()
+    np.testing.assert_array_equal(np.array([o.nn_raw for o in outs]), batch.nn_raw)
+    np.testing.assert_array_equal(np.array([o.position for o in outs]), batch.position)

@@ -86,3 +86,14 @@ def test_replay_errors(tmp_path):
         ins_py.replay(EXCERPT, mode="ann-sillystatus")
     with pytest.raises(ins_py.ConfigError):
         ins_py.replay(EXCERPT, frobnicate=1)
+
+
+def test_replay_with_a_model(sim_model, tmp_path):
+    sim = ins_py.simulate("step-and-stop", duration_s=20.0, seed=4)
+    a = ins_py.replay(sim, mode="ann-sillystatus", model=sim_model, ann={"boundary": -0.7})
+    sim_model.save(tmp_path / "m.npz")
+    b = ins_py.replay(sim, ins_py.Config(mode="ann-sillystatus", ann={"boundary": -0.7}), model=tmp_path / "m.npz")
+    assert np.isfinite(a.nn_raw).all()
+    np.testing.assert_array_equal(a.position, b.position)
+    with pytest.raises(ins_py.ModelError):
+        ins_py.replay(sim, mode="ann")

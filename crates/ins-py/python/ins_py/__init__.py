@@ -9,6 +9,11 @@ only converts. The main entries:
 - ``Engine(config)`` with ``step(...)`` (streaming) and ``process(...)`` (whole
   arrays, GIL released) -> ``Trajectory`` of numpy arrays (``to_pandas()``);
 - ``replay(path, ...)`` the one-liner equivalent of ``ins-cli replay``;
+- ``TdnnModel.load(path)`` the thesis' motion-state network: batch ``predict(X)``,
+  ``save``; ``Engine(config, model=m)`` for the ``ann`` modes;
+- ``train(recordings, ...)`` -> ``(TdnnModel, report)``, the trainer of ``ins-cli train``;
+- ``simulate(scenario, ...)`` -> ``Simulation``: a simulated ``Recording`` of the
+  thesis device with the raw lines and the ground truth (``ins-cli simulate``);
 - exceptions: ``InsError`` and its subclasses ``ConfigError``, ``ReadError``
   (``MissingFileError``, also a ``FileNotFoundError``), ``EngineError``,
   ``ModelError``, ``InputError``.
@@ -26,10 +31,14 @@ from ins_py._ins import (
     Output,
     ReadError,
     Recording,
+    Simulation,
+    TdnnModel,
     Trajectory,
     __version__,
     read,
     replay,
+    simulate,
+    train,
 )
 
 __all__ = [
@@ -44,8 +53,12 @@ __all__ = [
     "Output",
     "ReadError",
     "Recording",
+    "Simulation",
+    "TdnnModel",
     "Trajectory",
     "__version__",
     "read",
     "replay",
+    "simulate",
+    "train",
 ]

@@ -1,7 +1,8 @@
 """Type stubs of the native module ``ins_py._ins`` (re-exported by ``ins_py``)."""
 
 from os import PathLike
-from typing import Any, Literal, final
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, Literal, TypedDict, final
 
 import numpy as np
 import numpy.typing as npt
@@ -11,6 +12,7 @@ __version__: str
 F64 = npt.NDArray[np.float64]
 Bool = npt.NDArray[np.bool_]
 U64 = npt.NDArray[np.uint64]
+I64 = npt.NDArray[np.int64]
 Path = str | PathLike[str]
 Vec3 = tuple[float, float, float]
 ArrayLike3 = npt.ArrayLike
@@ -31,7 +33,7 @@ class EngineError(InsError):
     """The engine cannot run."""
 
 class ModelError(InsError):
-    """A network model is missing or invalid (the `ann` modes need one)."""
+    """A network model is missing or invalid: the `ann` modes without one, or a model file that cannot be used (the message names the array)."""
 
 class InputError(InsError):
     """Input arrays of the wrong type, dtype or shape, or holding NaN or infinity."""
@@ -60,7 +62,6 @@ class Config:
     def __copy__(self) -> Config: ...
     def __deepcopy__(self, memo: Any) -> Config: ...
 
-@final
 class Recording:
     """A recording read by ``read``: samples in physical units as numpy arrays."""
 
@@ -90,6 +91,8 @@ class Recording:
     def rejected_counts(self) -> dict[str, int]: ...
     @property
     def rejected(self) -> list[tuple[int, str, str]]: ...
+    def inputs(self) -> dict[str, Any]:
+        """The keyword arguments of ``Engine.process``: ``engine.process(**rec.inputs())``."""
     def __len__(self) -> int: ...
 
 def read(path: Path, format: Literal["auto", "arduino", "csv"] = "auto", config: Config | None = None) -> Recording:
@@ -189,7 +192,8 @@ class Trajectory:
 class Engine:
     """The navigation engine: one per stream."""
 
-    def __init__(self, config: Config | None = None) -> None: ...
+    def __init__(self, config: Config | None = None, model: TdnnModel | Path | None = None) -> None:
+        """``model`` (else the configuration's ``ann.model``) is the network of the ``ann`` modes."""
     def step(
         self,
         time: float,
@@ -227,7 +231,134 @@ def replay(
     config: Config | None = None,
     *,
     format: Literal["auto", "arduino", "csv"] = "auto",
+    model: TdnnModel | Path | None = None,
     **overrides: Any,
 ) -> Trajectory:
-    """Replay a recording through a new Engine(config), as ``ins-cli replay``."""
+    """Replay a recording through a new Engine(config, model), as ``ins-cli replay``."""
+
+Channel = Literal[
+    "gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z", "gyr_norm", "acc_norm", "acc_dev", "gyr_absmax",
+    "mag_x", "mag_y", "mag_z", "mag_norm",
+]
+TransferName = Literal["tansig", "logsig", "purelin", "hardlims", "softmax"]
+
+@final
+class TdnnModel:
+    """A trained time-delay neural network, the thesis' motion-state detector."""
+
+    @staticmethod
+    def load(path: Path) -> TdnnModel:
+        """Read a .npz model file; ModelError names the array when it cannot be used."""
+    @staticmethod
+    def from_bytes(data: bytes) -> TdnnModel: ...
+    def save(self, path: Path) -> None: ...
+    def to_bytes(self) -> bytes: ...
+    def predict(self, X: F64) -> F64:
+        """(N, C) float64 in the order of ``channels`` -> (N, outputs); GIL released."""
+    @property
+    def channels(self) -> list[Channel]: ...
+    @property
+    def sample_rate_hz(self) -> float: ...
+    @property
+    def outputs(self) -> int: ...
+    @property
+    def hidden(self) -> int: ...
+    @property
+    def taps(self) -> int: ...
+    @property
+    def delays(self) -> list[int]: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def score_index(self) -> int: ...
+    def __eq__(self, other: object) -> bool: ...
+
+class _Split(TypedDict):
+    samples: int
+    mse: float
+    confusion: list[list[int]]
+
+class _History(TypedDict):
+    train_mse: F64
+    validation_mse: F64
+
+class _TrainReport(TypedDict):
+    epochs: int
+    best_epoch: int
+    stop: Literal["epochs", "goal", "validation_fails", "min_grad", "cancelled"]
+    train: _Split
+    validation: _Split
+    test: _Split
+    history: _History
+
+class _Progress(TypedDict):
+    epoch: int
+    epochs: int
+    train_mse: float
+    validation_mse: float
+    validation_fails: int
+
+def train(
+    recordings: Sequence[tuple[F64, F64] | Mapping[str, F64]],
+    *,
+    channels: Sequence[Channel] | None = None,
+    sample_rate_hz: float | None = None,
+    hidden: int | None = None,
+    delays: Sequence[int] | None = None,
+    hidden_transfer: TransferName | None = None,
+    output_transfer: TransferName | None = None,
+    division: Literal["random", "block"] | Mapping[str, Sequence[int]] | None = None,
+    ratios: tuple[float, float, float] | None = None,
+    epochs: int | None = None,
+    goal: float | None = None,
+    max_fail: int | None = None,
+    min_grad: float | None = None,
+    learning_rate: float | None = None,
+    batch_size: int | None = None,
+    seed: int | None = None,
+    boundary: float | None = None,
+    name: str | None = None,
+    progress: Callable[[_Progress], bool | None] | None = None,
+) -> tuple[TdnnModel, _TrainReport]:
+    """Train a TDNN on (inputs, targets) arrays with the trainer of ``ins-cli train``."""
+
+Scenario = Literal["table", "hand", "step-and-stop", "discontinuous", "fluent", "shaking"]
+
+@final
+class Simulation(Recording):
+    """A simulated recording: read() of the ``ins-cli simulate`` lines, the raw lines and the ground truth."""
+
+    @property
+    def raw(self) -> I64:
+        """(N, 11): mag x y z, gyr x y z, acc x y z (LSB), millis, button."""
+    @property
+    def truth_time(self) -> F64: ...
+    @property
+    def truth_position(self) -> F64:
+        """ENU, m, from the start (N, 3)."""
+    @property
+    def truth_velocity(self) -> F64: ...
+    @property
+    def truth_quaternion(self) -> F64:
+        """w x y z, body to ENU (N, 4)."""
+    @property
+    def truth_still(self) -> Bool: ...
+    @property
+    def scenario(self) -> Scenario: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def duration_s(self) -> float: ...
+
+def simulate(
+    scenario: Scenario,
+    *,
+    rate_hz: float = 86.0,
+    seed: int = 1,
+    duration_s: float | None = None,
+    errors: Literal["calibrated", "datasheet", "ideal"] = "calibrated",
+    tremor: float = 1.0,
+    config: Config | None = None,
+) -> Simulation:
+    """Simulate the thesis device in an experiment of chapter 8 (``ins-cli simulate``)."""
 
