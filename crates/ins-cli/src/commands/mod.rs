@@ -5,6 +5,7 @@ pub mod demo;
 pub mod eval;
 pub mod replay;
 pub mod simulate;
+pub mod train;
 
 use anyhow::Context;
 use ins_core::Config;
@@ -26,6 +27,9 @@ pub struct EngineArgs {
     /// Body-axis alignment, Fusion style (e.g. PXNYNZ for a z-down sensor).
     #[arg(long, value_name = "MAP")]
     pub align: Option<ins_core::units::AxisMap>,
+    /// Network model (`.npz`) for the ANN modes; overrides `ann.model`.
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
 }
 
 fn parse_mode(s: &str) -> Result<Mode, String> {
@@ -66,8 +70,28 @@ impl EngineArgs {
     }
 }
 
-/// Build the engine for a configuration (the place where network models will be
-/// loaded for the ANN modes).
-pub fn build_engine(_args: &EngineArgs, cfg: Config) -> anyhow::Result<ins_core::Engine> {
-    Ok(ins_core::Engine::new(cfg)?)
+/// The network model named by `--model` or `ann.model`, if any.
+pub fn load_model(
+    args: &EngineArgs,
+    cfg: &Config,
+) -> anyhow::Result<Option<std::sync::Arc<ins_core::tdnn::TdnnModel>>> {
+    let path = match (&args.model, &cfg.ann.model) {
+        (Some(p), _) => p.clone(),
+        (None, Some(p)) => PathBuf::from(p),
+        (None, None) => return Ok(None),
+    };
+    let file = std::fs::File::open(&path).with_context(|| format!("cannot open model {}", path.display()))?;
+    let model = ins_core::tdnn::TdnnModel::from_npz(std::io::BufReader::new(file))
+        .with_context(|| format!("model {}", path.display()))?;
+    Ok(Some(std::sync::Arc::new(model)))
+}
+
+/// Build the engine for a configuration, with the network model when one is
+/// given (`--model`, `ann.model`); the ANN modes fail with a clear message
+/// without one.
+pub fn build_engine(args: &EngineArgs, cfg: Config) -> anyhow::Result<ins_core::Engine> {
+    Ok(match load_model(args, &cfg)? {
+        Some(model) => ins_core::tdnn::engine_with_model(cfg, model)?,
+        None => ins_core::Engine::new(cfg)?,
+    })
 }

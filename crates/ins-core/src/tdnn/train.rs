@@ -682,3 +682,78 @@ mod tests {
         assert!(train(&[], &TrainConfig::default(), |_| true).is_err());
     }
 }
+
+/// Training inputs at the model's rate: the channels of `samples` (calibrated,
+/// as [`crate::engine::Engine::last_detector_input`] gives them) on the tick grid
+/// of [`super::TdnnScorer`] (ticks every `1/rate_hz` s from the first sample,
+/// channel values linearly interpolated between the samples around each tick),
+/// and the still labels (`true` = still) at the same ticks as targets: −1 still,
+/// +1 moving (the thesis' convention, 5.2), taken from the nearer sample.
+///
+/// Returns `(inputs N×C row-major, targets N×1)`. Samples must have increasing
+/// times; a sample whose time does not advance is skipped, as the scorer does.
+pub fn resample_for_training(
+    samples: &[crate::types::Sample],
+    still: &[bool],
+    channels: &[Channel],
+    rate_hz: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let c = channels.len();
+    let mut inputs = Vec::new();
+    let mut targets = Vec::new();
+    if samples.is_empty() || samples.len() != still.len() || !(rate_hz > 0.0) {
+        return (inputs, targets);
+    }
+    let dt = 1.0 / rate_hz;
+    let t0 = samples[0].time_s;
+    let mut tick = 0u64;
+    let mut prev: Option<(f64, Vec<f64>, bool)> = None;
+    for (s, &st) in samples.iter().zip(still) {
+        let cur: Vec<f64> = channels.iter().map(|ch| ch.extract(s)).collect();
+        let t = s.time_s;
+        match &prev {
+            None => {
+                inputs.extend_from_slice(&cur);
+                targets.push(if st { -1.0 } else { 1.0 });
+                tick = 1;
+            }
+            Some((pt, pv, pst)) if t > *pt => loop {
+                let tau = t0 + tick as f64 * dt;
+                if tau > t {
+                    break;
+                }
+                let a = ((tau - pt) / (t - pt)).clamp(0.0, 1.0);
+                inputs.extend((0..c).map(|j| pv[j] + a * (cur[j] - pv[j])));
+                let label = if a < 0.5 { *pst } else { st };
+                targets.push(if label { -1.0 } else { 1.0 });
+                tick += 1;
+            },
+            Some(_) => continue,
+        }
+        prev = Some((t, cur, st));
+    }
+    (inputs, targets)
+}
+
+#[cfg(test)]
+mod resample_tests {
+    use super::*;
+    use crate::types::Sample;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn resampling_halves_a_200_hz_stream_to_100_hz() {
+        let samples: Vec<Sample> = (0..10)
+            .map(|k| Sample {
+                time_s: k as f64 * 0.005,
+                gyr_dps: Vector3::new(k as f64, 0.0, 0.0),
+                acc_g: Vector3::z(),
+                ..Default::default()
+            })
+            .collect();
+        let still: Vec<bool> = (0..10).map(|k| k < 5).collect();
+        let (x, y) = resample_for_training(&samples, &still, &[Channel::GyrX], 100.0);
+        assert_eq!(x, vec![0.0, 2.0, 4.0, 6.0, 8.0]);
+        assert_eq!(y, vec![-1.0, -1.0, -1.0, 1.0, 1.0]);
+    }
+}
