@@ -701,7 +701,7 @@ pub fn resample_for_training(
     let c = channels.len();
     let mut inputs = Vec::new();
     let mut targets = Vec::new();
-    if samples.is_empty() || samples.len() != still.len() || !(rate_hz > 0.0) {
+    if samples.is_empty() || samples.len() != still.len() || rate_hz.is_nan() || rate_hz <= 0.0 {
         return (inputs, targets);
     }
     let dt = 1.0 / rate_hz;
