@@ -28,7 +28,7 @@ pub enum Command {
     /// Accuracy on recordings with (pyshoe layout) or without truth.
     Eval(commands::eval::EvalArgs),
     /// Train a TDNN motion-state detector from labelled recordings.
-    Train(commands::train::TrainArgs),
+    Train(Box<commands::train::TrainArgs>),
     /// Write a simulated recording of the thesis device (Arduino lines) and its ground truth.
     Simulate(commands::simulate::SimulateArgs),
 }
@@ -40,7 +40,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Config(a) => commands::config::run(a),
         Command::Demo(a) => commands::demo::run(a),
         Command::Eval(a) => commands::eval::run(a),
-        Command::Train(a) => commands::train::run(a),
+        Command::Train(a) => commands::train::run(*a),
         Command::Simulate(a) => commands::simulate::run(a),
     }
 }
