@@ -97,3 +97,13 @@ def test_replay_with_a_model(sim_model, tmp_path):
     np.testing.assert_array_equal(a.position, b.position)
     with pytest.raises(ins_py.ModelError):
         ins_py.replay(sim, mode="ann")
+
+
+@pytest.mark.parametrize("mode", ["ann", "ann-sillystatus"])
+def test_replay_with_a_model_equals_cli(ins_cli, sim_model, tmp_path, mode):
+    model = tmp_path / "m.npz"
+    sim_model.save(model)
+    rows, summary = cli_replay(ins_cli, EXCERPT, tmp_path, "--mode", mode, "--model", str(model))
+    traj = ins_py.replay(EXCERPT, mode=mode, model=ins_py.TdnnModel.load(model))
+    assert np.isfinite(traj.nn_raw).all()
+    assert_same_as_cli(traj, rows, summary)
