@@ -750,6 +750,30 @@ pub fn resample_for_training(
     (inputs, targets)
 }
 
+/// Training data for one labelled recording exactly as `ins-cli train` prepares
+/// it: the samples run through an engine for `cfg` in the `zupt` mode, so that
+/// the network learns from the calibrated inputs it sees in operation
+/// ([`crate::engine::Engine::last_detector_input`]), then
+/// [`resample_for_training`] to `rate_hz` with `still` (`true` = still) as labels.
+pub fn engine_training_data(
+    cfg: &crate::config::Config,
+    samples: &[crate::types::Sample],
+    still: &[bool],
+    channels: &[Channel],
+    rate_hz: f64,
+) -> Result<(Vec<f64>, Vec<f64>), crate::engine::EngineError> {
+    let mut engine =
+        crate::engine::Engine::new(crate::config::Config { mode: crate::config::Mode::Zupt, ..cfg.clone() })?;
+    let det: Vec<crate::types::Sample> = samples
+        .iter()
+        .map(|s| {
+            engine.step(s);
+            *engine.last_detector_input()
+        })
+        .collect();
+    Ok(resample_for_training(&det, still, channels, rate_hz))
+}
+
 #[cfg(test)]
 mod resample_tests {
     use super::*;
@@ -770,5 +794,29 @@ mod resample_tests {
         let (x, y) = resample_for_training(&samples, &still, &[Channel::GyrX], 100.0);
         assert_eq!(x, vec![0.0, 2.0, 4.0, 6.0, 8.0]);
         assert_eq!(y, vec![-1.0, -1.0, -1.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn engine_training_data_is_calibrated() {
+        // still, with a gyro bias of 1 deg/s: the start-up calibration removes it
+        let samples: Vec<Sample> = (0..1000)
+            .map(|k| Sample {
+                time_s: k as f64 / 100.0,
+                gyr_dps: Vector3::new(1.0, 0.0, 0.0),
+                acc_g: Vector3::z(),
+                ..Default::default()
+            })
+            .collect();
+        let still = vec![true; samples.len()];
+        let cfg = crate::config::Config::default();
+        let (x, y) = engine_training_data(&cfg, &samples, &still, &[Channel::GyrX], 100.0).unwrap();
+        assert_eq!((x.len(), y.len()), (1000, 1000));
+        assert!(x[900..].iter().all(|g| g.abs() < 1e-9), "bias removed: {}", x[999]);
+        assert!(y.iter().all(|t| *t == -1.0));
+        let ann = crate::config::Config { mode: crate::config::Mode::Ann, ..cfg };
+        assert!(
+            engine_training_data(&ann, &samples, &still, &[Channel::GyrX], 100.0).is_ok(),
+            "runs as zupt"
+        );
     }
 }
