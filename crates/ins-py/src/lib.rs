@@ -36,6 +36,7 @@ fn _ins(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
     m.add_class::<tdnn::TdnnModel>()?;
     m.add_function(wrap_pyfunction!(tdnn::train, m)?)?;
+    m.add_function(wrap_pyfunction!(tdnn::training_data, m)?)?;
     m.add_class::<simulate::Simulation>()?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     Ok(())

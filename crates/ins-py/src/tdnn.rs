@@ -2,8 +2,12 @@
 //! and `train` (`ins_core::tdnn::train::train` on numpy arrays).
 
 use crate::arrays::{self, array, c_order, flat};
-use crate::errors::{ConfigError, InputError, ModelError, input_error, io_error, model_error, train_error};
-use ins_core::batch::check_finite;
+use crate::config::Config;
+use crate::errors::{
+    ConfigError, InputError, ModelError, engine_error, input_error, io_error, model_error, train_error,
+};
+use crate::io::Recording;
+use ins_core::batch::{Columns, check_finite};
 use ins_core::tdnn::train::{self as core_train, Division, Progress, SplitReport, TrainConfig};
 use ins_core::tdnn::{Channel, Transfer};
 use numpy::{PyArray2, PyUntypedArray, PyUntypedArrayMethods};
@@ -188,6 +192,83 @@ impl TdnnModel {
     }
 }
 
+/// Channel names, or the thesis' six.
+fn channel_list(channels: Option<Vec<String>>) -> PyResult<Vec<Channel>> {
+    match channels {
+        Some(names) => names
+            .iter()
+            .map(|s| s.parse::<Channel>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| ConfigError::new_err(e.to_string())),
+        None => Ok(TrainConfig::default().channels),
+    }
+}
+
+/// `(inputs (M, C), targets (M,))` as numpy arrays.
+type TrainingData<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, numpy::PyArray1<f64>>);
+
+/// Training data from a ``Recording`` exactly as ``ins-cli train`` prepares it:
+/// the samples run through an engine for ``config`` (default ``Config()``; in
+/// the ``zupt`` mode whatever its mode), so the network learns from the
+/// calibrated inputs it sees in operation, then resampled to ``rate_hz``
+/// (default 86) on the detector's tick grid. ``still`` is the (N,) bool label,
+/// ``True`` = still; by default the thesis' labelling, ``~recording.button``
+/// (pressed while moving). Returns ``(inputs, targets)``: ``(M, C)`` in the order
+/// of ``channels`` (default the thesis' six) and ``(M,)`` −1 still / +1 moving,
+/// ready for ``train([(inputs, targets), ...], channels=..., sample_rate_hz=...)``.
+#[pyfunction]
+#[pyo3(signature = (recording, still=None, *, config=None, channels=None, rate_hz=None))]
+pub fn training_data<'py>(
+    py: Python<'py>,
+    recording: &Recording,
+    still: Option<&Bound<'py, PyAny>>,
+    config: Option<&Config>,
+    channels: Option<Vec<String>>,
+    rate_hz: Option<f64>,
+) -> PyResult<TrainingData<'py>> {
+    let channels = channel_list(channels)?;
+    let rate = rate_hz.unwrap_or(TrainConfig::default().sample_rate_hz);
+    let cfg = config.map(|c| c.inner.clone()).unwrap_or_default();
+    let n = recording.len;
+    let t = array::<f64>("time", recording.time.bind(py).as_any(), Some(n), None)?;
+    let g = array::<f64>("gyroscope", recording.gyroscope.bind(py).as_any(), Some(n), Some(3))?;
+    let a = array::<f64>("accelerometer", recording.accelerometer.bind(py).as_any(), Some(n), Some(3))?;
+    let m = recording
+        .magnetometer
+        .as_ref()
+        .map(|m| array::<f64>("magnetometer", m.bind(py).as_any(), Some(n), Some(3)))
+        .transpose()?;
+    let b = recording
+        .button
+        .as_ref()
+        .map(|b| array::<bool>("button", b.bind(py).as_any(), Some(n), None))
+        .transpose()?;
+    let labels = match still {
+        Some(s) => {
+            array::<bool>("still", s, Some(n), None)?.as_array().iter().copied().collect::<Vec<bool>>()
+        }
+        None => {
+            b.as_ref().map(|b| b.as_array().iter().map(|pressed| !pressed).collect()).ok_or_else(|| {
+                InputError::new_err("still: the recording has no button column to label from; pass still=")
+            })?
+        }
+    };
+    let (t, g, a) = (c_order(t.as_array()), c_order(g.as_array()), c_order(a.as_array()));
+    let m = m.as_ref().map(|m| c_order(m.as_array()));
+    let b = b.as_ref().map(|b| c_order(b.as_array()));
+    let c = channels.len();
+    let (x, y) = py.detach(|| -> PyResult<_> {
+        let cols = Columns::new(flat(&t), flat(&g), flat(&a), m.as_ref().map(flat), b.as_ref().map(flat))
+            .map_err(input_error)?;
+        let samples: Vec<ins_core::Sample> = cols.samples().collect();
+        core_train::engine_training_data(&cfg, &samples, &labels, &channels, rate).map_err(engine_error)
+    })?;
+    if y.is_empty() {
+        return Err(InputError::new_err("training_data: no sample to train on"));
+    }
+    Ok((arrays::matrix(py, x, c)?, arrays::vector(py, y)))
+}
+
 /// `ConfigError` for a bad training setting.
 fn setting(name: &str, what: impl std::fmt::Display) -> PyErr {
     ConfigError::new_err(format!("{name}: {what}"))
@@ -343,14 +424,7 @@ pub fn train<'py>(
 ) -> PyResult<(TdnnModel, Bound<'py, PyDict>)> {
     let d = TrainConfig::default();
     let cfg = TrainConfig {
-        channels: match channels {
-            Some(names) => names
-                .iter()
-                .map(|s| s.parse::<Channel>())
-                .collect::<Result<_, _>>()
-                .map_err(|e| ConfigError::new_err(e.to_string()))?,
-            None => d.channels,
-        },
+        channels: channel_list(channels)?,
         sample_rate_hz: sample_rate_hz.unwrap_or(d.sample_rate_hz),
         input_delays: delays.unwrap_or(d.input_delays),
         hidden: hidden.unwrap_or(d.hidden),

@@ -2,7 +2,9 @@
 and train (a tiny network learns still vs moving; reports; bad inputs)."""
 
 import io
+import json
 import pickle
+import subprocess
 import threading
 import time
 
@@ -10,6 +12,7 @@ import numpy as np
 import pytest
 
 import ins_py
+from conftest import EXCERPT as EXCERPT_PATH
 from conftest import TDNN_FIXTURES, labelled
 
 FIXTURES = ["matlab", "small", "narx", "softmax"]
@@ -278,3 +281,42 @@ def test_model_from_a_buffer():
     model, x, _ = fixture("softmax")
     buf = io.BytesIO(model.to_bytes())
     assert ins_py.TdnnModel.from_bytes(buf.getvalue()).predict(x).shape == (len(x), 2)
+
+
+# --- training_data: the inputs of ins-cli train ----------------------------
+
+
+def test_training_data_from_a_recording():
+    sim = ins_py.simulate("discontinuous", seed=2)
+    x, t = ins_py.training_data(sim)
+    assert x.shape[1] == 6 and x.dtype == np.float64 and t.shape == (x.shape[0],)
+    assert abs(x.shape[0] - len(sim)) < 0.05 * len(sim), "86 Hz lines at the model's 86 Hz"
+    assert set(np.unique(t)) == {-1.0, 1.0}
+    assert abs((t > 0).mean() - sim.button.mean()) < 0.02, "labels from the button (pressed = moving)"
+    x2, t2 = ins_py.training_data(sim, sim.truth_still, channels=["gyr_norm", "acc_norm"], rate_hz=43.0)
+    assert x2.shape[1] == 2 and abs(x2.shape[0] - len(sim) / 2) < 0.05 * len(sim)
+    np.testing.assert_allclose(x2[:, 1].mean(), 1.0, atol=0.02)
+    model, rep = ins_py.train([(x, t)], **{**TINY, "epochs": 5})
+    assert np.trace(np.array(rep["test"]["confusion"])) / rep["test"]["samples"] > 0.8
+    with pytest.raises(ins_py.InputError, match="no button column"):
+        ins_py.training_data(ins_py.read(EXCERPT_PATH))
+    with pytest.raises(ins_py.InputError, match=r"still: expected shape"):
+        ins_py.training_data(sim, sim.truth_still[:-1])
+
+
+def test_training_equals_ins_cli_train(ins_cli, tmp_path):
+    log = tmp_path / "walk.log"
+    subprocess.run([str(ins_cli), "simulate", "discontinuous", "--seed", "4", "--duration", "25", "-o", str(log), "-q"],
+                   check=True)
+    cli_model, report = tmp_path / "cli.npz", tmp_path / "report.json"
+    subprocess.run([str(ins_cli), "train", str(log), "-o", str(cli_model), "--report", str(report), "--delays", "0:5",
+                    "--hidden", "4", "--epochs", "4", "--seed", "2", "--division", "block"], check=True,
+                   capture_output=True)
+    x, t = ins_py.training_data(ins_py.read(log))
+    model, rep = ins_py.train([(x, t)], delays=list(range(6)), hidden=4, epochs=4, seed=2, division="block")
+    assert model == ins_py.TdnnModel.load(cli_model)
+    cli = json.loads(report.read_text())
+    assert (rep["epochs"], rep["best_epoch"], rep["stop"]) == (cli["epochs"], cli["best_epoch"], cli["stop"])
+    for split in cli["splits"]:
+        assert rep[split["split"]]["confusion"] == split["confusion"]
+        np.testing.assert_allclose(rep[split["split"]]["mse"], split["mse"], rtol=1e-12)

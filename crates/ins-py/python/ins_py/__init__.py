@@ -12,6 +12,7 @@ only converts. The main entries:
 - ``TdnnModel.load(path)`` the thesis' motion-state network: batch ``predict(X)``,
   ``save``; ``Engine(config, model=m)`` for the ``ann`` modes;
 - ``train(recordings, ...)`` -> ``(TdnnModel, report)``, the trainer of ``ins-cli train``;
+  ``training_data(recording)`` -> ``(inputs, targets)`` prepared as ``ins-cli train`` does;
 - ``simulate(scenario, ...)`` -> ``Simulation``: a simulated ``Recording`` of the
   thesis device with the raw lines and the ground truth (``ins-cli simulate``);
 - exceptions: ``InsError`` and its subclasses ``ConfigError``, ``ReadError``
@@ -39,6 +40,7 @@ from ins_py._ins import (
     replay,
     simulate,
     train,
+    training_data,
 )
 
 __all__ = [
@@ -61,4 +63,5 @@ __all__ = [
     "replay",
     "simulate",
     "train",
+    "training_data",
 ]

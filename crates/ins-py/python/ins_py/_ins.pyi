@@ -322,6 +322,16 @@ def train(
 ) -> tuple[TdnnModel, _TrainReport]:
     """Train a TDNN on (inputs, targets) arrays with the trainer of ``ins-cli train``."""
 
+def training_data(
+    recording: Recording,
+    still: Bool | None = None,
+    *,
+    config: Config | None = None,
+    channels: Sequence[Channel] | None = None,
+    rate_hz: float | None = None,
+) -> tuple[F64, F64]:
+    """(inputs (M, C), targets (M,)) as ins-cli train prepares them: engine-calibrated, resampled, -1 still / +1 moving."""
+
 Scenario = Literal["table", "hand", "step-and-stop", "discontinuous", "fluent", "shaking"]
 
 @final
