@@ -219,6 +219,55 @@ pub enum Profile {
     Foot,
 }
 
+/// Which detector the `zupt` and `eskf` modes use (the thesis' modes keep
+/// SillyStatus, as Table 7.1 defines them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum DetectorKind {
+    /// SillyStatus with the threshold profile (6.3).
+    #[default]
+    Sillystatus,
+    /// SHOE / GLRT (Skog et al. 2010).
+    Shoe,
+    /// Angular rate energy.
+    Ared,
+    /// Acceleration moving variance.
+    Amvd,
+}
+
+/// Settings of the classical window detectors ([`crate::motion::WindowDetector`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClassicalConfig {
+    /// Window, samples.
+    pub window: u32,
+    /// SHOE accelerometer noise, m/s².
+    pub shoe_sigma_a: f64,
+    /// SHOE gyroscope noise, rad/s.
+    pub shoe_sigma_w: f64,
+    /// SHOE threshold γ.
+    pub shoe_gamma: f64,
+    /// ARED threshold, (rad/s)².
+    pub ared_gamma: f64,
+    /// AMVD threshold, (m/s²)².
+    pub amvd_gamma: f64,
+}
+
+impl Default for ClassicalConfig {
+    fn default() -> Self {
+        // pyshoe's noise values (σ_a = 0.01 m/s², σ_ω = 0.1 °/s) and window 5;
+        // γ at the middle of the range pyshoe tunes over
+        ClassicalConfig {
+            window: 5,
+            shoe_sigma_a: 0.01,
+            shoe_sigma_w: 0.1f64.to_radians(),
+            shoe_gamma: 1e6,
+            ared_gamma: 0.1,
+            amvd_gamma: 0.05,
+        }
+    }
+}
+
 /// Motion-state detector settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -238,6 +287,10 @@ pub struct DetectorConfig {
     /// filter and network lag never lets the accelerometer set the attitude of a
     /// unit that already moves. Outputs are delayed by as many samples.
     pub lookahead: u32,
+    /// Detector of the `zupt` and `eskf` modes.
+    pub kind: DetectorKind,
+    /// Settings of the classical detectors.
+    pub classical: ClassicalConfig,
 }
 
 impl Default for DetectorConfig {
@@ -249,6 +302,8 @@ impl Default for DetectorConfig {
             auto_foot_gyro_dps: 250.0,
             auto_foot_acc_g: 2.5,
             lookahead: 4,
+            kind: DetectorKind::Sillystatus,
+            classical: ClassicalConfig::default(),
         }
     }
 }

@@ -315,3 +315,199 @@ mod tests {
         assert!(!d.push(&Sample::default()).still);
     }
 }
+
+/// The classical zero-velocity detectors of the foot-mounted literature, as in
+/// pyshoe (Wagstaff et al. 2020) and OpenShoe (Skog et al. 2010), over a sliding
+/// window of `W` samples (accelerometer in m/s², gyroscope in rad/s):
+///
+/// - SHOE (stance hypothesis optimal detection, the GLRT):
+///   `T = 1/W Σ [ ‖a_k − g·ā/‖ā‖‖² / σ_a² + ‖ω_k‖² / σ_ω² ]`
+/// - ARED (angular rate energy): `T = 1/W Σ ‖ω_k‖²`
+/// - AMVD (acceleration moving variance): `T = 1/W Σ ‖a_k − ā‖²`
+///
+/// Still when `T < γ`. The sums are kept incrementally (`Σ‖a‖²`, `Σa`, `Σ‖ω‖²`),
+/// so a step costs O(1) whatever the window; the window ring is allocated once.
+#[derive(Debug, Clone)]
+pub struct WindowDetector {
+    kind: crate::config::DetectorKind,
+    cfg: crate::config::ClassicalConfig,
+    gravity: f64,
+    acc: Vec<Vector3<f64>>,
+    w2: Vec<f64>,
+    next: usize,
+    len: usize,
+    sum_a: Vector3<f64>,
+    sum_a2: f64,
+    sum_w2: f64,
+    last_t: f64,
+}
+
+impl WindowDetector {
+    /// New detector of `kind` (not `Sillystatus`) with gravity magnitude `gravity` (m/s²).
+    pub fn new(
+        kind: crate::config::DetectorKind,
+        cfg: &crate::config::ClassicalConfig,
+        gravity: f64,
+    ) -> Self {
+        let w = cfg.window.max(1) as usize;
+        WindowDetector {
+            kind,
+            cfg: *cfg,
+            gravity,
+            acc: vec![Vector3::zeros(); w],
+            w2: vec![0.0; w],
+            next: 0,
+            len: 0,
+            sum_a: Vector3::zeros(),
+            sum_a2: 0.0,
+            sum_w2: 0.0,
+            last_t: 0.0,
+        }
+    }
+
+    /// The test statistic of the current window.
+    pub fn statistic(&self) -> f64 {
+        use crate::config::DetectorKind;
+        if self.len == 0 {
+            return f64::INFINITY;
+        }
+        let n = self.len as f64;
+        let mean = self.sum_a / n;
+        // Σ‖a − ā‖² = Σ‖a‖² − n‖ā‖²; Σ‖a − g â‖² = Σ‖a‖² − 2 g n ‖ā‖ + n g²
+        let var_sum = (self.sum_a2 - n * mean.norm_squared()).max(0.0);
+        match self.kind {
+            DetectorKind::Ared => self.sum_w2 / n,
+            DetectorKind::Amvd => var_sum / n,
+            DetectorKind::Shoe | DetectorKind::Sillystatus => {
+                let g = self.gravity;
+                let acc_term = (self.sum_a2 - 2.0 * g * n * mean.norm() + n * g * g).max(0.0);
+                (acc_term / (self.cfg.shoe_sigma_a * self.cfg.shoe_sigma_a)
+                    + self.sum_w2 / (self.cfg.shoe_sigma_w * self.cfg.shoe_sigma_w))
+                    / n
+            }
+        }
+    }
+
+    fn threshold(&self) -> f64 {
+        use crate::config::DetectorKind;
+        match self.kind {
+            DetectorKind::Ared => self.cfg.ared_gamma,
+            DetectorKind::Amvd => self.cfg.amvd_gamma,
+            DetectorKind::Shoe | DetectorKind::Sillystatus => self.cfg.shoe_gamma,
+        }
+    }
+
+    /// Feed one calibrated sample (deg/s, g); returns the decision.
+    pub fn push_vectors(&mut self, gyr_dps: &Vector3<f64>, acc_g: &Vector3<f64>) -> bool {
+        let a = acc_g * self.gravity;
+        let w2 = gyr_dps.map(f64::to_radians).norm_squared();
+        if self.len == self.acc.len() {
+            let old = self.acc[self.next];
+            self.sum_a -= old;
+            self.sum_a2 -= old.norm_squared();
+            self.sum_w2 -= self.w2[self.next];
+        } else {
+            self.len += 1;
+        }
+        self.acc[self.next] = a;
+        self.w2[self.next] = w2;
+        self.sum_a += a;
+        self.sum_a2 += a.norm_squared();
+        self.sum_w2 += w2;
+        self.next = (self.next + 1) % self.acc.len();
+        // running sums drift by rounding: rebuild them once per window
+        if self.next == 0 {
+            self.sum_a = self.acc.iter().sum();
+            self.sum_a2 = self.acc.iter().map(|v| v.norm_squared()).sum();
+            self.sum_w2 = self.w2.iter().sum();
+        }
+        self.len == self.acc.len() && self.statistic() < self.threshold()
+    }
+}
+
+impl MotionDetector for WindowDetector {
+    fn push(&mut self, sample: &Sample) -> Detection {
+        self.last_t = sample.time_s;
+        Detection {
+            still: self.push_vectors(&sample.gyr_dps, &sample.acc_g),
+            raw: Some(self.statistic()),
+            filtered: None,
+        }
+    }
+
+    fn reset(&mut self) {
+        self.next = 0;
+        self.len = 0;
+        self.sum_a = Vector3::zeros();
+        self.sum_a2 = 0.0;
+        self.sum_w2 = 0.0;
+    }
+}
+
+#[cfg(test)]
+mod window_tests {
+    use super::*;
+    use crate::config::{ClassicalConfig, DetectorKind};
+
+    fn brute(kind: DetectorKind, cfg: &ClassicalConfig, acc: &[Vector3<f64>], gyr: &[Vector3<f64>]) -> f64 {
+        let g = 9.80665;
+        let a: Vec<Vector3<f64>> = acc.iter().map(|v| v * g).collect();
+        let n = a.len() as f64;
+        let mean: Vector3<f64> = a.iter().sum::<Vector3<f64>>() / n;
+        let w2: Vec<f64> = gyr.iter().map(|w| w.map(f64::to_radians).norm_squared()).collect();
+        match kind {
+            DetectorKind::Ared => w2.iter().sum::<f64>() / n,
+            DetectorKind::Amvd => a.iter().map(|v| (v - mean).norm_squared()).sum::<f64>() / n,
+            _ => {
+                let up = mean / mean.norm() * g;
+                a.iter()
+                    .zip(&w2)
+                    .map(|(v, w)| {
+                        (v - up).norm_squared() / cfg.shoe_sigma_a.powi(2) + w / cfg.shoe_sigma_w.powi(2)
+                    })
+                    .sum::<f64>()
+                    / n
+            }
+        }
+    }
+
+    #[test]
+    fn incremental_statistics_equal_the_definitions() {
+        let cfg = ClassicalConfig { window: 5, ..ClassicalConfig::default() };
+        let acc: Vec<Vector3<f64>> = (0..23)
+            .map(|k| Vector3::new(0.01 * f64::from(k).sin(), 0.02, 1.0 + 0.03 * f64::from(k).cos()))
+            .collect();
+        let gyr: Vec<Vector3<f64>> = (0..23).map(|k| Vector3::new(f64::from(k), -2.0, 0.5)).collect();
+        for kind in [DetectorKind::Shoe, DetectorKind::Ared, DetectorKind::Amvd] {
+            let mut d = WindowDetector::new(kind, &cfg, 9.80665);
+            for k in 0..23 {
+                d.push_vectors(&gyr[k], &acc[k]);
+                if k >= 4 {
+                    let want = brute(kind, &cfg, &acc[k - 4..=k], &gyr[k - 4..=k]);
+                    assert!(
+                        (d.statistic() - want).abs() <= 1e-9 * want.max(1.0),
+                        "{kind:?} at {k}: {} vs {want}",
+                        d.statistic()
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn shoe_separates_stance_from_swing() {
+        let cfg = ClassicalConfig::default();
+        let mut d = WindowDetector::new(DetectorKind::Shoe, &cfg, 9.80665);
+        let mut still = 0;
+        for _ in 0..20 {
+            if d.push_vectors(&Vector3::new(0.1, -0.1, 0.05), &Vector3::new(0.0, 0.001, 1.0)) {
+                still += 1;
+            }
+        }
+        assert!(still >= 10);
+        let moving = (0..20)
+            .filter(|_| d.push_vectors(&Vector3::new(200.0, 30.0, 5.0), &Vector3::new(1.5, 0.2, 2.0)))
+            .count();
+        assert_eq!(moving, 0);
+    }
+}

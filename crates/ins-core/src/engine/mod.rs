@@ -26,10 +26,11 @@
 
 use crate::attitude;
 use crate::calibration::{MinMax, SoftCalibration, StartupCalibration};
+use crate::config::DetectorKind;
 use crate::config::{Config, EskfDetector, FieldSource, MagHeading, Mode};
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
-use crate::motion::{LookAhead, MotionDetector, NetworkDetector, SillyStatus};
+use crate::motion::{LookAhead, MotionDetector, NetworkDetector, SillyStatus, WindowDetector};
 use crate::strapdown::{Strapdown, linear_acceleration};
 use crate::timing::{StepKind, Timing};
 use crate::types::{Output, Sample};
@@ -127,6 +128,7 @@ pub struct Engine {
     mag_kf: Option<VectorKalman>,
     acc_kf: Option<VectorKalman>,
     silly: SillyStatus,
+    window: Option<WindowDetector>,
     network: Option<NetworkDetector>,
     lookahead: LookAhead<Pending>,
     last_detector_still: bool,
@@ -190,6 +192,9 @@ impl Engine {
             mag_kf: kf(cfg.filters.mag_kf),
             acc_kf: kf(cfg.filters.acc_kf),
             silly: SillyStatus::new(&cfg.detector),
+            window: (cfg.detector.kind != DetectorKind::Sillystatus).then(|| {
+                WindowDetector::new(cfg.detector.kind, &cfg.detector.classical, cfg.strapdown.gravity_mps2)
+            }),
             network,
             lookahead: LookAhead::new(cfg.detector.lookahead as usize),
             last_detector_still: false,
@@ -279,6 +284,9 @@ impl Engine {
         );
         self.startup_done = false;
         self.silly.reset();
+        if let Some(w) = self.window.as_mut() {
+            w.reset();
+        }
         if let Some(n) = self.network.as_mut() {
             n.reset();
         }
@@ -393,6 +401,10 @@ impl Engine {
             Sample { time_s: s.time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
         self.detector_input = detector_input;
         let silly = self.silly.push_vectors(&gyr_corrected, &acc);
+        let classical = match self.window.as_mut() {
+            Some(w) => w.push_vectors(&gyr_corrected, &acc),
+            None => silly,
+        };
         let (nn_raw, nn_filtered, nn_still) = match self.network.as_mut() {
             Some(n) => {
                 let d = n.push(&detector_input);
@@ -402,11 +414,12 @@ impl Engine {
         };
         self.last_detector_still = match self.cfg.mode {
             Mode::Ann | Mode::AnnSillystatus => nn_still,
-            Mode::Uog | Mode::Sillystatus | Mode::Zupt => silly,
+            Mode::Uog | Mode::Sillystatus => silly,
+            Mode::Zupt => classical,
             Mode::Eskf => match self.cfg.eskf.detector {
-                EskfDetector::Sillystatus => silly,
+                EskfDetector::Sillystatus => classical,
                 EskfDetector::Ann => nn_still,
-                EskfDetector::AnnSillystatus => nn_still && silly,
+                EskfDetector::AnnSillystatus => nn_still && classical,
             },
         };
 
@@ -499,12 +512,12 @@ impl Engine {
             Mode::Sillystatus => (silly_still, false),
             Mode::Ann => (false, detector_still),
             Mode::AnnSillystatus => (detector_still && silly_still, detector_still),
-            Mode::Zupt => (silly_still, silly_still),
+            Mode::Zupt => (detector_still, detector_still),
             Mode::Eskf => (false, false),
         };
         let state_still = match mode {
-            Mode::Uog | Mode::Sillystatus | Mode::Zupt => silly_still,
-            Mode::Ann | Mode::AnnSillystatus | Mode::Eskf => detector_still,
+            Mode::Uog | Mode::Sillystatus => silly_still,
+            Mode::Zupt | Mode::Ann | Mode::AnnSillystatus | Mode::Eskf => detector_still,
         };
 
         // soft recalibration of the gyro bias over SillyStatus still periods
