@@ -735,7 +735,7 @@ mod tests {
     #[test]
     fn get_set_reset_by_dotted_key() {
         let mut cfg = Config::default();
-        assert_eq!(cfg.get("mode"), Some(toml::Value::from("zupt")));
+        assert_eq!(cfg.get("mode"), Some(toml::Value::from("eskf")));
         assert_eq!(cfg.get("detector.foot.still_limit"), Some(toml::Value::from(4)));
         assert_eq!(cfg.get("calibration.acc_min"), None);
         assert_eq!(cfg.get("bogus"), None);
