@@ -763,7 +763,7 @@ mod tests {
         cfg.reset("calibration").unwrap();
         assert_eq!(cfg.calibration, CalibrationConfig::default());
         cfg.reset("mode").unwrap();
-        assert_eq!(cfg.mode, Mode::Zupt);
+        assert_eq!(cfg.mode, Mode::Eskf);
         assert!(cfg.set("", 1.into()).is_err());
     }
 
