@@ -280,22 +280,19 @@ def test_one_engine_shared_by_threads_takes_turns(walk):
 
 
 def test_one_million_samples_through_process(excerpt):
-    """The benchmark of the issue (target <= 1.5 s including conversion); the
-    hard limit here is loose because CI machines are shared. `bench/bench_process.py`
-    reports the number."""
+    """A million samples go through `process` in one call and come back whole.
+    Speed is measured by the benchmark `bench/bench_process.py`, not here:
+    timed unit tests are not how this project checks speed."""
     n = 1_000_000
     reps = -(-n // len(excerpt))
     dt = np.median(np.diff(excerpt.time))
     t = np.arange(n) * dt
     g = np.tile(excerpt.gyroscope, (reps, 1))[:n]
     a = np.tile(excerpt.accelerometer, (reps, 1))[:n]
-    t0 = time.perf_counter()
-    traj = ins_py.Engine().process(time=t, gyroscope=g, accelerometer=a)
-    wall = time.perf_counter() - t0
-    print(f"1,000,000 samples through Engine.process: {wall:.3f} s ({n / wall / 1e6:.2f} M samples/s)")
+    traj = ins_py.Engine(ins_py.Config(mode="zupt")).process(time=t, gyroscope=g, accelerometer=a)
     assert len(traj) == n
-    limit = float(os.environ.get("INS_PY_BENCH_LIMIT_S", "6.0"))
-    assert wall < limit
+    assert traj.position.shape == (n, 3)
+    assert np.isfinite(traj.position).all()
 
 
 # --- Engine(config, model=...) ----------------------------------------------

@@ -12,7 +12,7 @@
 use super::EngineArgs;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use ins_core::tdnn::train::{Division, Recording, StopReason, TrainConfig, resample_for_training, train};
+use ins_core::tdnn::train::{Division, Recording, TrainConfig, engine_training_data, train};
 use ins_core::tdnn::{Channel, Transfer};
 use ins_serial::Format;
 use serde::Serialize;
@@ -179,13 +179,8 @@ fn labelled(path: &Path, args: &TrainArgs, channels: &[Channel]) -> anyhow::Resu
         let t: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
         ins_core::eval::interp(tt, col, &t).into_iter().map(|v| v > 0.5).collect()
     };
-    let mut engine = ins_core::Engine::new(ins_core::Config { mode: ins_core::config::Mode::Zupt, ..cfg })?;
-    let mut det = Vec::with_capacity(rec.len());
-    for s in rec.samples() {
-        engine.step(s);
-        det.push(*engine.last_detector_input());
-    }
-    let (inputs, targets) = resample_for_training(&det, &still, channels, args.rate);
+    let samples: Vec<ins_core::Sample> = rec.samples().copied().collect();
+    let (inputs, targets) = engine_training_data(&cfg, &samples, &still, channels, args.rate)?;
     if targets.is_empty() {
         bail!("{}: no sample to train on", rec.source);
     }
@@ -265,13 +260,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
     let file =
         std::fs::File::create(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     model.save_npz(std::io::BufWriter::new(file))?;
-    let stop = match rep.stop {
-        StopReason::Epochs => "epochs",
-        StopReason::Goal => "goal",
-        StopReason::ValidationFails => "validation_fails",
-        StopReason::MinGrad => "min_grad",
-        StopReason::Cancelled => "cancelled",
-    };
+    let stop = rep.stop.name();
     let report = Report {
         recordings: names,
         samples: data.iter().map(|d| d.targets.len()).collect(),
