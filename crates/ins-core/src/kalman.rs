@@ -208,24 +208,47 @@ impl Eskf {
         a
     }
 
-    /// `M = A X` for the sparse `A` of the error dynamics.
-    #[inline]
-    fn a_times(x: &Cov15, r: &Matrix3<f64>, s: &Matrix3<f64>) -> Cov15 {
-        let mut m = Cov15::zeros();
-        m.fixed_view_mut::<3, 15>(idx::P, 0).copy_from(&x.fixed_view::<3, 15>(idx::V, 0));
-        let v_rows = -(s * x.fixed_view::<3, 15>(idx::TH, 0)) - r * x.fixed_view::<3, 15>(idx::BA, 0);
-        m.fixed_view_mut::<3, 15>(idx::V, 0).copy_from(&v_rows);
-        let th_rows = -(r * x.fixed_view::<3, 15>(idx::BG, 0));
-        m.fixed_view_mut::<3, 15>(idx::TH, 0).copy_from(&th_rows);
+    /// `A X` for the sparse `A` of the error dynamics, where `x(row, col)` reads
+    /// X (so that `A Yᵀ` needs no transposed copy). Only the first nine rows of
+    /// `A X` can be non-zero; they are returned as a 9 × 15 block.
+    #[inline(always)]
+    fn a_times(x: impl Fn(usize, usize) -> f64, r: &Matrix3<f64>, s: &Matrix3<f64>) -> SMatrix<f64, 9, 15> {
+        let mut m = SMatrix::<f64, 9, 15>::zeros();
+        for j in 0..15 {
+            let xv = [x(idx::V, j), x(idx::V + 1, j), x(idx::V + 2, j)];
+            let xt = [x(idx::TH, j), x(idx::TH + 1, j), x(idx::TH + 2, j)];
+            let xa = [x(idx::BA, j), x(idx::BA + 1, j), x(idx::BA + 2, j)];
+            let xg = [x(idx::BG, j), x(idx::BG + 1, j), x(idx::BG + 2, j)];
+            for i in 0..3 {
+                m[(i, j)] = xv[i];
+                m[(3 + i, j)] = -(s[(i, 0)] * xt[0] + s[(i, 1)] * xt[1] + s[(i, 2)] * xt[2])
+                    - (r[(i, 0)] * xa[0] + r[(i, 1)] * xa[1] + r[(i, 2)] * xa[2]);
+                m[(6 + i, j)] = -(r[(i, 0)] * xg[0] + r[(i, 1)] * xg[1] + r[(i, 2)] * xg[2]);
+            }
+        }
         m
     }
 
     fn propagate_covariance(&mut self, r: &Matrix3<f64>, rf: &Vector3<f64>, dt: f64) {
         let s = skew(rf);
-        // F P Fᵀ = P + dt (A P + (A P)ᵀ) + dt² A P Aᵀ, and A P Aᵀ = A (A P)ᵀ
-        let ap = Self::a_times(&self.cov, r, &s);
-        let apa = Self::a_times(&ap.transpose(), r, &s);
-        let mut p = self.cov + (ap + ap.transpose()) * dt + apa * (dt * dt);
+        // F P Fᵀ = P + dt (A P + (A P)ᵀ) + dt² A P Aᵀ, and A P Aᵀ = A (A P)ᵀ;
+        // A P and A P Aᵀ are non-zero in their first nine rows only
+        let cov = &self.cov;
+        let ap = Self::a_times(|i, j| cov[(i, j)], r, &s);
+        let ap_at = |i: usize, j: usize| if i < 9 { ap[(i, j)] } else { 0.0 };
+        let apa = Self::a_times(|i, j| ap_at(j, i), r, &s);
+        let apa_at = |i: usize, j: usize| if i < 9 { apa[(i, j)] } else { 0.0 };
+        let dt2 = dt * dt;
+        let mut p = *cov;
+        for j in 0..15 {
+            for i in 0..=j {
+                let v = cov[(i, j)]
+                    + dt * (ap_at(i, j) + ap_at(j, i))
+                    + dt2 * 0.5 * (apa_at(i, j) + apa_at(j, i));
+                p[(i, j)] = v;
+                p[(j, i)] = v;
+            }
+        }
         let c = &self.cfg;
         let q_v = c.acc_noise * c.acc_noise * dt;
         let q_t = c.gyr_noise * c.gyr_noise * dt;
@@ -237,27 +260,30 @@ impl Eskf {
             p[(idx::BA + k, idx::BA + k)] += q_ba;
             p[(idx::BG + k, idx::BG + k)] += q_bg;
         }
-        self.cov = (p + p.transpose()) * 0.5;
+        self.cov = p;
     }
 
     /// One scalar measurement of error state `j`: innovation `y` (measured minus
     /// predicted), noise variance `var`. Accumulates the error estimate; call
     /// [`Eskf::inject`] after the last update of a batch.
     pub fn update_scalar(&mut self, j: usize, y: f64, var: f64) {
-        let c: SVector<f64, 15> = self.cov.column(j).into_owned();
+        let c: [f64; 15] = std::array::from_fn(|i| self.cov[(i, j)]);
         let s = c[j] + var;
         if s.is_nan() || s <= 0.0 {
             return;
         }
-        let k = c / s;
+        let k: [f64; 15] = std::array::from_fn(|i| c[i] / s);
         let innovation = y - self.dx[j];
-        self.dx += k * innovation;
+        for (d, ki) in self.dx.iter_mut().zip(&k) {
+            *d += ki * innovation;
+        }
         // Joseph form: P − K cᵀ − c Kᵀ + s K Kᵀ, upper triangle then mirrored
-        for a in 0..15 {
-            for b in a..15 {
-                let v = self.cov[(a, b)] - k[a] * c[b] - c[a] * k[b] + s * k[a] * k[b];
-                self.cov[(a, b)] = v;
-                self.cov[(b, a)] = v;
+        let cov = self.cov.as_mut_slice();
+        for b in 0..15 {
+            for a in 0..=b {
+                let v = cov[a + 15 * b] - k[a] * c[b] - c[a] * k[b] + s * k[a] * k[b];
+                cov[a + 15 * b] = v;
+                cov[b + 15 * a] = v;
             }
         }
         self.pending = true;
