@@ -11,7 +11,7 @@
 //!   still: the gyro bias is re-estimated over the still period and applied when
 //!   the state changes back to moving (4.4.3).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 /// Per-axis offset and scale from extreme values (4.4.14–4.4.15).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,6 +48,56 @@ impl MinMax {
     /// The scale divisor (half the range).
     pub fn half_range(&self) -> Vector3<f64> {
         self.half_range
+    }
+
+    /// The magnitude a calibrated vector has.
+    pub fn target(&self) -> f64 {
+        self.target
+    }
+}
+
+/// A full linear correction: `corrected = matrix · (raw − offset)`. The offset
+/// is the accelerometer bias or the magnetometer hard iron; the matrix holds the
+/// per-axis scale on its diagonal and cross-axis misalignment or soft iron off
+/// it (symmetric when it comes from an ellipsoid fit).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Affine {
+    /// Subtracted first, raw units.
+    pub offset: Vector3<f64>,
+    /// Applied after the offset.
+    pub matrix: Matrix3<f64>,
+}
+
+impl Affine {
+    /// Apply the correction.
+    #[inline]
+    pub fn apply(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        self.matrix * (v - self.offset)
+    }
+
+    /// The same correction as a [`MinMax`] (a diagonal matrix).
+    pub fn from_minmax(m: &MinMax) -> Self {
+        Affine { offset: m.offset(), matrix: Matrix3::from_diagonal(&m.half_range().map(|h| m.target() / h)) }
+    }
+}
+
+/// The correction the engine applies to one sensor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Correction {
+    /// Per-axis min/max (the thesis).
+    MinMax(MinMax),
+    /// Offset and 3×3 matrix (a calibration file).
+    Affine(Affine),
+}
+
+impl Correction {
+    /// Apply the correction.
+    #[inline]
+    pub fn apply(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        match self {
+            Correction::MinMax(m) => m.apply(v),
+            Correction::Affine(a) => a.apply(v),
+        }
     }
 }
 
@@ -271,6 +321,11 @@ mod tests {
         let at_min = mm.apply(&Vector3::new(-65.0, -64.0, 22.0));
         assert!((at_min + Vector3::repeat(48.9151)).norm() < 1e-9);
         assert!((mm.offset() - Vector3::new(-16.25, -16.0, 68.5)).norm() < 1e-9);
+        // the same scaling as an Affine
+        let a = Affine::from_minmax(&mm);
+        let v = Vector3::new(10.0, -20.0, 90.0);
+        assert!((a.apply(&v) - mm.apply(&v)).norm() < 1e-9);
+        assert!((Correction::Affine(a).apply(&v) - Correction::MinMax(mm).apply(&v)).norm() < 1e-9);
     }
 
     #[test]
