@@ -41,6 +41,7 @@ pub mod tdnn;
 pub mod timing;
 pub mod types;
 pub mod units;
+pub mod wmm;
 
 pub use config::Config;
 pub use engine::Engine;
