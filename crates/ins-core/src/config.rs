@@ -155,6 +155,18 @@ pub struct CalibrationConfig {
     pub mag_min: Option<[f64; 3]>,
     /// Magnetometer per-axis maximum, µT.
     pub mag_max: Option<[f64; 3]>,
+    /// Accelerometer offset of a full correction `matrix · (raw − offset)`, g
+    /// (from a calibration file, docs/calibration.md); replaces `acc_min/acc_max`.
+    pub acc_offset: Option<[f64; 3]>,
+    /// Accelerometer correction matrix (rows), with `acc_offset`.
+    pub acc_matrix: Option<[[f64; 3]; 3]>,
+    /// Magnetometer hard-iron offset, µT, with `mag_matrix`; replaces `mag_min/mag_max`.
+    pub mag_offset: Option<[f64; 3]>,
+    /// Magnetometer soft-iron correction matrix (rows), scaled to the local field.
+    pub mag_matrix: Option<[[f64; 3]; 3]>,
+    /// Calibration file (`calibration.toml`, docs/calibration.md) that the
+    /// command line loads into the fields above; `--calibration` overrides it.
+    pub file: Option<String>,
     /// Local total field, µT (Tomanova, Brno, B.3: 489.151 mG).
     pub local_field_ut: f64,
     /// Where the field strength of the gate comes from.
@@ -183,6 +195,11 @@ impl Default for CalibrationConfig {
             acc_max: None,
             mag_min: None,
             mag_max: None,
+            acc_offset: None,
+            acc_matrix: None,
+            mag_offset: None,
+            mag_matrix: None,
+            file: None,
             local_field_ut: 48.9151,
             local_field_source: FieldSource::Startup,
             declination_deg: 4.21,
@@ -589,6 +606,18 @@ impl Config {
         };
         minmax(c.acc_min, c.acc_max, "calibration.acc_min/acc_max")?;
         minmax(c.mag_min, c.mag_max, "calibration.mag_min/mag_max")?;
+        let affine = |off: Option<[f64; 3]>, m: Option<[[f64; 3]; 3]>, mm: bool, field| match (off, m) {
+            (None, None) => Ok(()),
+            (Some(o), Some(m)) => {
+                let finite = o.iter().chain(m.iter().flatten()).all(|x| x.is_finite());
+                let det = nalgebra::Matrix3::from_fn(|i, j| m[i][j]).determinant();
+                check(finite && det.abs() > 1e-12, field, "must be finite with an invertible matrix")?;
+                check(!mm, field, "give either the offset/matrix or min/max, not both")
+            }
+            _ => check(false, field, "offset and matrix must be given together"),
+        };
+        affine(c.acc_offset, c.acc_matrix, c.acc_min.is_some(), "calibration.acc_offset/acc_matrix")?;
+        affine(c.mag_offset, c.mag_matrix, c.mag_min.is_some(), "calibration.mag_offset/mag_matrix")?;
         for (t, name) in
             [(&self.detector.handheld, "detector.handheld"), (&self.detector.foot, "detector.foot")]
         {
@@ -673,6 +702,12 @@ mod tests {
         assert!(err.contains("alignment.body"), "{err}");
         let err = Config::from_toml("[calibration]\nacc_min = [-1.0, -1.0, -1.0]\n").unwrap_err().to_string();
         assert!(err.contains("acc_min"), "{err}");
+        let err = Config::from_toml("[calibration]\nmag_offset = [1.0, 2.0, 3.0]\n").unwrap_err().to_string();
+        assert!(err.contains("mag_offset/mag_matrix"), "{err}");
+        let singular = "[calibration]\nacc_offset = [0.0, 0.0, 0.0]\nacc_matrix = [[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]\n";
+        assert!(Config::from_toml(singular).unwrap_err().to_string().contains("invertible"));
+        let ok = "[calibration]\nmag_offset = [1.0, 2.0, 3.0]\nmag_matrix = [[1.0, 0.1, 0.0], [0.1, 1.0, 0.0], [0.0, 0.0, 1.0]]\n";
+        assert!(Config::from_toml(ok).unwrap().calibration.mag_matrix.is_some());
         let err = Config::from_toml("[alignment]\nbody = \"PXPX\"\n").unwrap_err().to_string();
         assert!(err.contains("PXPX"), "{err}");
     }

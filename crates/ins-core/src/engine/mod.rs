@@ -25,7 +25,7 @@
 //! exactly gravity, as the thesis' per-sample derotation makes it.
 
 use crate::attitude;
-use crate::calibration::{MinMax, SoftCalibration, StartupCalibration};
+use crate::calibration::{Affine, Correction, MinMax, SoftCalibration, StartupCalibration};
 use crate::config::{Config, EskfDetector, FieldSource, MagHeading, Mode};
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
@@ -115,8 +115,8 @@ struct Init {
 /// The engine: one per stream.
 pub struct Engine {
     cfg: Config,
-    acc_cal: Option<MinMax>,
-    mag_cal: Option<MinMax>,
+    acc_cal: Option<Correction>,
+    mag_cal: Option<Correction>,
     timing: Timing,
     startup: StartupCalibration,
     startup_done: bool,
@@ -163,14 +163,19 @@ impl Engine {
     fn build(cfg: Config, network: Option<NetworkDetector>) -> Result<Engine, EngineError> {
         cfg.validate()?;
         let c = &cfg.calibration;
-        let acc_cal = match (c.acc_min, c.acc_max) {
-            (Some(lo), Some(hi)) => MinMax::new(lo, hi, 1.0),
-            _ => None,
+        // a full correction (calibration file) or the thesis' min/max
+        let correction = |off: Option<[f64; 3]>, m: Option<[[f64; 3]; 3]>, lo, hi, target| match (off, m) {
+            (Some(o), Some(m)) => Some(Correction::Affine(Affine {
+                offset: Vector3::from(o),
+                matrix: nalgebra::Matrix3::from_fn(|i, j| m[i][j]),
+            })),
+            _ => match (lo, hi) {
+                (Some(lo), Some(hi)) => MinMax::new(lo, hi, target).map(Correction::MinMax),
+                _ => None,
+            },
         };
-        let mag_cal = match (c.mag_min, c.mag_max) {
-            (Some(lo), Some(hi)) => MinMax::new(lo, hi, c.local_field_ut),
-            _ => None,
-        };
+        let acc_cal = correction(c.acc_offset, c.acc_matrix, c.acc_min, c.acc_max, 1.0);
+        let mag_cal = correction(c.mag_offset, c.mag_matrix, c.mag_min, c.mag_max, c.local_field_ut);
         let kf = |v: crate::config::VectorKfConfig| v.enabled.then(|| VectorKalman::new(v.kf));
         Ok(Engine {
             acc_cal,

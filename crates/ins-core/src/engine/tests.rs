@@ -233,3 +233,27 @@ fn recalibration_request_resets_position() {
     // heading re-initialised to 0 (East) since there is no magnetometer, so it lands on East
     assert!((last.position_m - Vector3::new(0.75, 0.0, 0.0)).norm() < 0.02, "{:?}", last.position_m);
 }
+
+#[test]
+fn full_calibration_correction_is_applied_to_acc_and_mag() {
+    // a calibration file's offset + 3×3 matrix (cross-axis terms) replaces min/max
+    let mut cfg = Config::default();
+    let m = [[1.0, 0.1, 0.0], [0.1, 0.9, 0.0], [0.0, 0.0, 1.1]];
+    cfg.calibration.acc_offset = Some([0.01, -0.02, 0.03]);
+    cfg.calibration.acc_matrix = Some(m);
+    cfg.calibration.mag_offset = Some([10.0, -5.0, 20.0]);
+    cfg.calibration.mag_matrix = Some(m);
+    let mut e = Engine::new(cfg).unwrap();
+    let s = Sample {
+        time_s: 0.0,
+        gyr_dps: Vector3::zeros(),
+        acc_g: Vector3::new(0.01, -0.02, 1.03),
+        mag_ut: Some(Vector3::new(30.0, -5.0, 20.0)),
+        button: None,
+    };
+    let _ = e.step(&s);
+    let d = e.last_detector_input();
+    assert!((d.acc_g - Vector3::new(0.0, 0.0, 1.1)).norm() < 1e-12, "{}", d.acc_g);
+    let mag = d.mag_ut.unwrap();
+    assert!((mag - Vector3::new(20.0, 2.0, 0.0)).norm() < 1e-12, "{mag}");
+}
