@@ -28,6 +28,7 @@
 pub mod attitude;
 pub mod batch;
 pub mod calibration;
+pub mod calibration_file;
 pub mod calibration_fit;
 pub mod config;
 pub mod engine;

@@ -1,0 +1,256 @@
+//! The calibration file `calibration.toml` (docs/calibration.md): what
+//! `ins-cli calibrate` writes and the engine loads. Text in, text out; opening
+//! files is the caller's business.
+
+use crate::config::Config;
+use crate::units::AxisMap;
+use serde::{Deserialize, Serialize};
+
+/// Error reading or applying a calibration file.
+#[derive(Debug, thiserror::Error)]
+pub enum CalibrationFileError {
+    /// Not TOML or not this layout.
+    #[error("calibration file: {0}")]
+    Toml(#[from] toml::de::Error),
+    /// A newer layout than this build understands.
+    #[error("calibration file version {0} is not supported (this build reads version 1)")]
+    Version(u32),
+    /// The file was made for another body alignment than the configuration's.
+    #[error(
+        "calibration file was estimated with alignment {file}, the configuration uses {config}; \
+         calibrate again with --align {config}"
+    )]
+    Alignment {
+        /// In the file.
+        file: AxisMap,
+        /// In the configuration.
+        config: AxisMap,
+    },
+    /// The resulting configuration does not validate.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
+}
+
+/// A full correction `matrix · (raw − offset)` and how it was found.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorCalibration {
+    /// `sphere`, `ellipsoid` or `minmax`.
+    pub method: String,
+    /// Offset subtracted first (g or µT).
+    pub offset: [f64; 3],
+    /// Correction matrix, rows.
+    pub matrix: [[f64; 3]; 3],
+    /// RMS of |corrected| − target over the fitted points (g or µT).
+    #[serde(default)]
+    pub residual_rms: Option<f64>,
+    /// Share of the 26 direction bins visited.
+    #[serde(default)]
+    pub coverage: Option<f64>,
+    /// Points (still poses or samples) fitted.
+    #[serde(default)]
+    pub points: Option<usize>,
+}
+
+/// Magnetometer section: the correction and the field it scales to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MagnetometerCalibration {
+    /// The correction.
+    #[serde(flatten)]
+    pub correction: SensorCalibration,
+    /// Field strength the output is scaled to, µT.
+    pub field_ut: f64,
+    /// Standard deviation of |B| over the recording before calibration, µT.
+    #[serde(default)]
+    pub field_std_before_ut: Option<f64>,
+    /// The same after the correction, µT.
+    #[serde(default)]
+    pub field_std_after_ut: Option<f64>,
+}
+
+/// Gyroscope bias measured while still (informative: the engine re-estimates
+/// it at start-up and when still).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GyroscopeCalibration {
+    /// Mean rate while still, deg/s.
+    pub bias_dps: [f64; 3],
+    /// Its per-axis standard deviation, deg/s.
+    pub std_dps: [f64; 3],
+}
+
+/// Where and when: the local field from the World Magnetic Model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SiteCalibration {
+    /// Geodetic latitude, degrees north.
+    pub latitude_deg: f64,
+    /// Longitude, degrees east.
+    pub longitude_deg: f64,
+    /// Height above the WGS-84 ellipsoid, m.
+    #[serde(default)]
+    pub height_m: f64,
+    /// Date, `YYYY-MM-DD`.
+    pub date: String,
+    /// Model used (e.g. `WMM-2025`).
+    pub model: String,
+    /// Declination, degrees, east positive.
+    pub declination_deg: f64,
+    /// Inclination, degrees, down positive.
+    pub inclination_deg: f64,
+    /// Total field, µT.
+    pub field_ut: f64,
+}
+
+/// `calibration.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationFile {
+    /// Layout version (1).
+    pub version: u32,
+    /// Body alignment applied before the estimate; the parameters are in that frame.
+    #[serde(default)]
+    pub alignment: AxisMap,
+    /// The recording it was estimated from.
+    #[serde(default)]
+    pub source: Option<String>,
+    /// Accelerometer, g.
+    #[serde(default)]
+    pub accelerometer: Option<SensorCalibration>,
+    /// Magnetometer, µT.
+    #[serde(default)]
+    pub magnetometer: Option<MagnetometerCalibration>,
+    /// Gyroscope.
+    #[serde(default)]
+    pub gyroscope: Option<GyroscopeCalibration>,
+    /// Site and World Magnetic Model field.
+    #[serde(default)]
+    pub site: Option<SiteCalibration>,
+}
+
+impl CalibrationFile {
+    /// Parse the text of a calibration file.
+    pub fn from_toml(text: &str) -> Result<Self, CalibrationFileError> {
+        let f: CalibrationFile = toml::from_str(text)?;
+        if f.version != 1 {
+            return Err(CalibrationFileError::Version(f.version));
+        }
+        Ok(f)
+    }
+
+    /// The file as TOML text.
+    pub fn to_toml(&self) -> String {
+        let body = toml::to_string(self).unwrap_or_default();
+        format!("# ins calibration (docs/calibration.md): corrected = matrix · (raw − offset)\n{body}")
+    }
+
+    /// Load the file into a configuration: the accelerometer and magnetometer
+    /// corrections replace any min/max; the magnetometer's field becomes
+    /// `local_field_ut`, and the site's declination `declination_deg`. The
+    /// configuration is validated afterwards.
+    pub fn apply_to(&self, cfg: &mut Config) -> Result<(), CalibrationFileError> {
+        if self.alignment != cfg.alignment.body {
+            return Err(CalibrationFileError::Alignment { file: self.alignment, config: cfg.alignment.body });
+        }
+        let c = &mut cfg.calibration;
+        if let Some(a) = &self.accelerometer {
+            c.acc_offset = Some(a.offset);
+            c.acc_matrix = Some(a.matrix);
+            c.acc_min = None;
+            c.acc_max = None;
+        }
+        if let Some(m) = &self.magnetometer {
+            c.mag_offset = Some(m.correction.offset);
+            c.mag_matrix = Some(m.correction.matrix);
+            c.mag_min = None;
+            c.mag_max = None;
+            c.local_field_ut = m.field_ut;
+        }
+        if let Some(s) = &self.site {
+            c.declination_deg = s.declination_deg;
+        }
+        cfg.validate()?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> CalibrationFile {
+        CalibrationFile {
+            version: 1,
+            alignment: AxisMap::default(),
+            source: Some("rec.csv".into()),
+            accelerometer: Some(SensorCalibration {
+                method: "sphere".into(),
+                offset: [0.01, -0.02, 0.03],
+                matrix: [[1.0, 0.01, 0.0], [0.01, 0.99, 0.0], [0.0, 0.0, 1.02]],
+                residual_rms: Some(0.001),
+                coverage: Some(0.3),
+                points: Some(14),
+            }),
+            magnetometer: Some(MagnetometerCalibration {
+                correction: SensorCalibration {
+                    method: "ellipsoid".into(),
+                    offset: [10.0, -5.0, 20.0],
+                    matrix: [[1.1, 0.0, 0.0], [0.0, 0.9, 0.0], [0.0, 0.0, 1.0]],
+                    residual_rms: Some(0.4),
+                    coverage: Some(0.9),
+                    points: Some(1000),
+                },
+                field_ut: 48.9,
+                field_std_before_ut: Some(3.0),
+                field_std_after_ut: Some(0.4),
+            }),
+            gyroscope: Some(GyroscopeCalibration { bias_dps: [0.1, 0.2, 0.3], std_dps: [0.05; 3] }),
+            site: Some(SiteCalibration {
+                latitude_deg: 49.2,
+                longitude_deg: 16.5,
+                height_m: 360.0,
+                date: "2015-04-16".into(),
+                model: "WMM-2015".into(),
+                declination_deg: 4.02,
+                inclination_deg: 65.41,
+                field_ut: 48.88,
+            }),
+        }
+    }
+
+    #[test]
+    fn round_trips_and_loads_into_the_config() {
+        let f = sample();
+        let text = f.to_toml();
+        let back = CalibrationFile::from_toml(&text).unwrap();
+        assert_eq!(back, f);
+        let mut cfg = Config::default();
+        cfg.calibration.mag_min = Some([-1.0; 3]);
+        cfg.calibration.mag_max = Some([1.0; 3]);
+        back.apply_to(&mut cfg).unwrap();
+        assert_eq!(cfg.calibration.mag_offset, Some([10.0, -5.0, 20.0]));
+        assert_eq!(cfg.calibration.mag_min, None);
+        assert_eq!(cfg.calibration.local_field_ut, 48.9);
+        assert_eq!(cfg.calibration.declination_deg, 4.02);
+        assert!(crate::Engine::new(cfg).is_ok());
+    }
+
+    #[test]
+    fn refuses_other_versions_alignments_and_bad_matrices() {
+        let mut f = sample();
+        f.version = 2;
+        assert!(matches!(CalibrationFile::from_toml(&f.to_toml()), Err(CalibrationFileError::Version(2))));
+        let f = sample();
+        let mut cfg = Config::default();
+        cfg.alignment.body = "PXNYNZ".parse().unwrap();
+        let err = f.apply_to(&mut cfg).unwrap_err().to_string();
+        assert!(err.contains("--align PXNYNZ"), "{err}");
+        let mut f = sample();
+        if let Some(a) = f.accelerometer.as_mut() {
+            a.matrix = [[0.0; 3]; 3];
+        }
+        assert!(matches!(f.apply_to(&mut Config::default()), Err(CalibrationFileError::Config(_))));
+        assert!(CalibrationFile::from_toml("version = 1\nbogus = 3\n").is_err());
+    }
+}
