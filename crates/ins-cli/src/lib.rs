@@ -29,6 +29,10 @@ pub enum Command {
     Eval(commands::eval::EvalArgs),
     /// Train a TDNN motion-state detector from labelled recordings.
     Train(Box<commands::train::TrainArgs>),
+    /// Estimate accelerometer, magnetometer and gyroscope calibration from a recording.
+    Calibrate(Box<commands::calibrate::CalibrateArgs>),
+    /// Local magnetic field (World Magnetic Model) at a place and date.
+    Field(commands::field::FieldArgs),
     /// Write a simulated recording of the thesis device (Arduino lines) and its ground truth.
     Simulate(commands::simulate::SimulateArgs),
 }
@@ -42,5 +46,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(a) => commands::eval::run(a),
         Command::Train(a) => commands::train::run(*a),
         Command::Simulate(a) => commands::simulate::run(a),
+        Command::Calibrate(a) => commands::calibrate::run(*a),
+        Command::Field(a) => commands::field::run(a),
     }
 }

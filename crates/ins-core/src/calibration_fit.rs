@@ -81,6 +81,9 @@ pub enum FitError {
 /// Model of an ellipsoid fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EllipsoidModel {
+    /// Offset and one scale (hard iron only, 4 parameters): what a recording
+    /// that covers only part of the sphere supports.
+    Sphere,
     /// Offset and per-axis scale (6 parameters).
     AxisAligned,
     /// Offset and a symmetric 3×3 (scale and cross-axis terms, 9 parameters).
@@ -120,6 +123,7 @@ pub fn ellipsoid_fit(
     what: &'static str,
 ) -> Result<Fit, FitError> {
     let need = match model {
+        EllipsoidModel::Sphere => 4,
         EllipsoidModel::AxisAligned => 6,
         EllipsoidModel::Full => 9,
     };
@@ -137,32 +141,47 @@ pub fn ellipsoid_fit(
         return Err(FitError::Degenerate { what, why: "all points equal" });
     }
     let cols = need;
-    let mut d = DMatrix::<f64>::zeros(points.len(), cols);
+    let mut d = DMatrix::<f64>::zeros(points.len(), cols + 1);
     for (i, p) in points.iter().enumerate() {
         let q = (p - mean) / scale;
         let (x, y, z) = (q.x, q.y, q.z);
-        let row: [f64; 9] =
+        let full: [f64; 9] =
             [x * x, y * y, z * z, 2.0 * x, 2.0 * y, 2.0 * z, 2.0 * x * y, 2.0 * x * z, 2.0 * y * z];
-        for (j, v) in row.iter().take(cols).enumerate() {
+        let sphere: [f64; 4] = [x * x + y * y + z * z, 2.0 * x, 2.0 * y, 2.0 * z];
+        let row: &[f64] = if model == EllipsoidModel::Sphere { &sphere } else { &full[..cols] };
+        for (j, v) in row.iter().enumerate() {
             d[(i, j)] = *v;
         }
+        d[(i, cols)] = 1.0;
     }
-    let ones = DVector::<f64>::from_element(points.len(), 1.0);
-    let svd = d.clone().svd(true, true);
-    let smax = svd.singular_values.max();
-    let smin = svd.singular_values.min();
-    if smin.is_nan() || smin <= 1e-9 * smax {
+    // homogeneous least squares: the coefficient vector (with the constant
+    // term) of unit length minimising |D·p|, the eigenvector of DᵀD with the
+    // smallest eigenvalue; a second small eigenvalue means the points do not
+    // determine the quadric (a circle, a plane, too small a cap)
+    let eig = SymmetricEigen::new(d.transpose() * &d);
+    let mut order: Vec<usize> = (0..=cols).collect();
+    order.sort_by(|&x, &y| eig.eigenvalues[x].total_cmp(&eig.eigenvalues[y]));
+    let (lmin2, lmax) = (eig.eigenvalues[order[1]], eig.eigenvalues[order[cols]]);
+    if lmin2.is_nan() || lmin2 <= 1e-10 * lmax {
         return Err(FitError::Degenerate { what, why: "the least-squares system is singular" });
     }
-    let p = svd
-        .solve(&ones, 1e-12 * smax)
-        .map_err(|_| FitError::Degenerate { what, why: "the least-squares system is singular" })?;
-    let g = |j: usize| if j < cols { p[j] } else { 0.0 };
+    let mut p: DVector<f64> = eig.eigenvectors.column(order[0]).into_owned();
+    let trace = if model == EllipsoidModel::Sphere { p[0] } else { p[0] + p[1] + p[2] };
+    if trace < 0.0 {
+        p = -p;
+    }
+    let d0 = p[cols];
+    // back to the 9 quadric coefficients (a, b, c, g, h, i, d, e, f)
+    let q: [f64; 9] = match model {
+        EllipsoidModel::Sphere => [p[0], p[0], p[0], p[1], p[2], p[3], 0.0, 0.0, 0.0],
+        _ => std::array::from_fn(|j| if j < cols { p[j] } else { 0.0 }),
+    };
+    let g = |j: usize| q[j];
     let a = Matrix3::new(g(0), g(6), g(7), g(6), g(1), g(8), g(7), g(8), g(2));
     let b = Vector3::new(g(3), g(4), g(5));
     let a_inv = a.try_inverse().ok_or(FitError::Degenerate { what, why: "singular quadric" })?;
     let c = -(a_inv * b);
-    let k = 1.0 + c.dot(&(a * c));
+    let k = c.dot(&(a * c)) - d0;
     if k.is_nan() || k <= 0.0 {
         return Err(FitError::Degenerate { what, why: "not an ellipsoid" });
     }
@@ -432,6 +451,9 @@ pub struct EstimateOptions {
     pub acc_full_poses: usize,
     /// Least share of the 26 direction bins the magnetometer must visit.
     pub min_mag_coverage: f64,
+    /// Share of the bins from which the full soft-iron matrix is fitted (from
+    /// 0.4 on, per-axis scale only; below, hard iron only).
+    pub full_mag_coverage: f64,
 }
 
 impl Default for EstimateOptions {
@@ -440,7 +462,8 @@ impl Default for EstimateOptions {
             poses: PoseOptions::default(),
             local_field_ut: 48.9151,
             acc_full_poses: 12,
-            min_mag_coverage: 0.5,
+            min_mag_coverage: 0.2,
+            full_mag_coverage: 0.6,
         }
     }
 }
@@ -471,6 +494,8 @@ pub struct MagEstimate {
     pub minmax_fit: Fit,
     /// Ellipsoid fit (hard and soft iron).
     pub ellipsoid: Fit,
+    /// Model of the ellipsoid fit the coverage allowed.
+    pub model: EllipsoidModel,
     /// Share of the 26 bins the (corrected) field directions visit.
     pub coverage: f64,
     /// `[mean, std, min, max]` of |B| before calibration, µT.
@@ -505,6 +530,8 @@ pub struct Estimate {
     pub still_periods: usize,
     /// Of those, rejected as motion.
     pub moving_periods: usize,
+    /// The distinct still poses.
+    pub poses: Vec<Pose>,
 }
 
 fn estimate_acc(
@@ -515,7 +542,7 @@ fn estimate_acc(
 ) -> Result<AccEstimate, FitError> {
     let pts: Vec<Vector3<f64>> = poses.iter().map(|p| p.acc_g).collect();
     if pts.len() < 6 {
-        if moving > 0 {
+        if moving > 0 && pts.len() + moving >= 6 {
             return Err(FitError::MotionInPoses { moving, total, limit_g: opt.poses.max_acc_spread_g });
         }
         return Err(FitError::TooFew { what: "accelerometer still poses", got: pts.len(), need: 6 });
@@ -538,14 +565,24 @@ fn estimate_mag(mags: &[Vector3<f64>], opt: &EstimateOptions) -> Result<MagEstim
     saturation(mags, "magnetometer")?;
     let field = opt.local_field_ut;
     let (minmax, minmax_fit) = minmax_fit(mags, field, "magnetometer min/max")?;
-    let ellipsoid = ellipsoid_fit(mags, field, EllipsoidModel::Full, "magnetometer ellipsoid")?;
-    let cov = coverage(mags.iter().map(|m| ellipsoid.correction.apply(m)));
+    // the hard iron from a sphere fit decides how much of the sphere was seen,
+    // and so how many parameters the data support
+    let sphere = ellipsoid_fit(mags, field, EllipsoidModel::Sphere, "magnetometer sphere")?;
+    let cov = coverage(mags.iter().map(|m| sphere.correction.apply(m)));
     if cov < opt.min_mag_coverage {
-        return Err(FitError::Degenerate {
-            what: "magnetometer ellipsoid",
-            why: "too little of the sphere visited",
-        });
+        return Err(FitError::Degenerate { what: "magnetometer", why: "too little of the sphere visited" });
     }
+    let mut models = vec![EllipsoidModel::Sphere];
+    if cov >= 0.4 {
+        models.insert(0, EllipsoidModel::AxisAligned);
+    }
+    if cov >= opt.full_mag_coverage {
+        models.insert(0, EllipsoidModel::Full);
+    }
+    let (model, ellipsoid) = models
+        .iter()
+        .find_map(|&m| ellipsoid_fit(mags, field, m, "magnetometer ellipsoid").ok().map(|f| (m, f)))
+        .unwrap_or((EllipsoidModel::Sphere, sphere));
     let stats = |f: &dyn Fn(&Vector3<f64>) -> Vector3<f64>| {
         magnitude_stats(mags.iter().map(f)).unwrap_or([f64::NAN; 4])
     };
@@ -553,6 +590,7 @@ fn estimate_mag(mags: &[Vector3<f64>], opt: &EstimateOptions) -> Result<MagEstim
         minmax,
         minmax_fit,
         ellipsoid,
+        model,
         coverage: cov,
         raw_field: stats(&|m| *m),
         minmax_field: stats(&|m| minmax.apply(m)),
@@ -573,7 +611,7 @@ pub fn estimate(samples: &[FitSample], opt: &EstimateOptions) -> Estimate {
         std_dps,
         samples,
     });
-    Estimate { acc, mag, gyro, still_periods: total, moving_periods: moving }
+    Estimate { acc, mag, gyro, still_periods: total, moving_periods: moving, poses }
 }
 
 #[cfg(test)]

@@ -1,8 +1,10 @@
 //! One module per subcommand, plus the option groups they share.
 
+pub mod calibrate;
 pub mod config;
 pub mod demo;
 pub mod eval;
+pub mod field;
 pub mod replay;
 pub mod simulate;
 pub mod train;
@@ -30,6 +32,10 @@ pub struct EngineArgs {
     /// Network model (`.npz`) for the ANN modes; overrides `ann.model`.
     #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
+    /// Calibration file written by `ins-cli calibrate` (docs/calibration.md);
+    /// overrides `calibration.file`.
+    #[arg(long, value_name = "FILE")]
+    pub calibration: Option<PathBuf>,
 }
 
 fn parse_mode(s: &str) -> Result<Mode, String> {
@@ -65,9 +71,23 @@ impl EngineArgs {
         if let Some(a) = self.align {
             cfg.alignment.body = a;
         }
+        let cal = self.calibration.clone().or_else(|| cfg.calibration.file.as_ref().map(PathBuf::from));
+        if let Some(path) = cal {
+            load_calibration(&path, &mut cfg)?;
+        }
         cfg.validate()?;
         Ok(cfg)
     }
+}
+
+/// Read a calibration file into the configuration.
+pub fn load_calibration(path: &std::path::Path, cfg: &mut Config) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read calibration {}", path.display()))?;
+    let file = ins_core::calibration_file::CalibrationFile::from_toml(&text)
+        .with_context(|| format!("{}", path.display()))?;
+    file.apply_to(cfg).with_context(|| format!("{}", path.display()))?;
+    Ok(())
 }
 
 /// The network model named by `--model` or `ann.model`, if any.
