@@ -86,3 +86,24 @@ def test_replay_errors(tmp_path):
         ins_py.replay(EXCERPT, mode="ann-sillystatus")
     with pytest.raises(ins_py.ConfigError):
         ins_py.replay(EXCERPT, frobnicate=1)
+
+
+def test_replay_with_a_model(sim_model, tmp_path):
+    sim = ins_py.simulate("step-and-stop", duration_s=20.0, seed=4)
+    a = ins_py.replay(sim, mode="ann-sillystatus", model=sim_model, ann={"boundary": -0.7})
+    sim_model.save(tmp_path / "m.npz")
+    b = ins_py.replay(sim, ins_py.Config(mode="ann-sillystatus", ann={"boundary": -0.7}), model=tmp_path / "m.npz")
+    assert np.isfinite(a.nn_raw).all()
+    np.testing.assert_array_equal(a.position, b.position)
+    with pytest.raises(ins_py.ModelError):
+        ins_py.replay(sim, mode="ann")
+
+
+@pytest.mark.parametrize("mode", ["ann", "ann-sillystatus"])
+def test_replay_with_a_model_equals_cli(ins_cli, sim_model, tmp_path, mode):
+    model = tmp_path / "m.npz"
+    sim_model.save(model)
+    rows, summary = cli_replay(ins_cli, EXCERPT, tmp_path, "--mode", mode, "--model", str(model))
+    traj = ins_py.replay(EXCERPT, mode=mode, model=ins_py.TdnnModel.load(model))
+    assert np.isfinite(traj.nn_raw).all()
+    assert_same_as_cli(traj, rows, summary)
