@@ -247,3 +247,34 @@ fn coverage_counts_direction_bins() {
     assert_eq!(coverage(bins()), 1.0);
     assert_eq!(coverage([Vector3::zeros()]), 0.0);
 }
+
+#[test]
+fn a_recording_that_never_turns_over_gets_fewer_parameters() {
+    // only tilts up to 60° (like fusion_sensor_data.csv): the coverage limits the
+    // model, and the hard iron is still recovered
+    let mut rng = Rng(21);
+    let samples: Vec<FitSample> = (0..3000)
+        .map(|k| {
+            let tilt = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), (rng.uniform() - 0.5) * 2.0);
+            let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.uniform() * 6.283);
+            let q = yaw * tilt;
+            let noise = Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 0.1;
+            FitSample {
+                t: f64::from(k) * 0.01,
+                gyr: Vector3::repeat(50.0),
+                acc: q.inverse() * Vector3::z(),
+                mag: Some(q.inverse() * field() + hard_iron() + noise),
+            }
+        })
+        .collect();
+    let opt = EstimateOptions { local_field_ut: field().norm(), ..EstimateOptions::default() };
+    let mag = estimate(&samples, &opt).mag.unwrap().unwrap();
+    assert!(mag.coverage < opt.full_mag_coverage, "{}", mag.coverage);
+    assert_ne!(mag.model, EllipsoidModel::Full);
+    assert!(
+        (mag.ellipsoid.correction.offset - hard_iron()).norm() < 0.5,
+        "{}",
+        mag.ellipsoid.correction.offset
+    );
+    assert!(mag.ellipsoid_field[1] < 0.2 && mag.ellipsoid_field[1] < mag.raw_field[1]);
+}
