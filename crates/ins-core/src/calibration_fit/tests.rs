@@ -256,7 +256,8 @@ fn a_recording_that_never_turns_over_gets_fewer_parameters() {
     let samples: Vec<FitSample> = (0..3000)
         .map(|k| {
             let tilt = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), (rng.uniform() - 0.5) * 2.0);
-            let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.uniform() * 6.283);
+            let yaw =
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), rng.uniform() * std::f64::consts::TAU);
             let q = yaw * tilt;
             let noise = Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 0.1;
             FitSample {
