@@ -28,6 +28,8 @@
 pub mod attitude;
 pub mod batch;
 pub mod calibration;
+pub mod calibration_file;
+pub mod calibration_fit;
 pub mod config;
 pub mod engine;
 pub mod eval;
@@ -40,6 +42,7 @@ pub mod tdnn;
 pub mod timing;
 pub mod types;
 pub mod units;
+pub mod wmm;
 
 pub use config::Config;
 pub use engine::Engine;
