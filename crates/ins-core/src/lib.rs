@@ -1,6 +1,7 @@
 //! `ins-core`: the pure algorithms of the `ins` inertial navigation engine.
 //!
-//! Nothing in this crate performs I/O, spawns threads or allocates per sample.
+//! Nothing in this crate performs I/O or allocates per sample; only
+//! [`pipeline`] spawns threads, to orchestrate a live run around one engine.
 //! Every algorithm is a value with a step method; [`engine::Engine::step`]
 //! composes them into the processing chain of the thesis' *Tracker*
 //! (Tejmlová 2017, chapters 4, 6, 7 and Table 7.1):
@@ -22,6 +23,7 @@
 //! - [`strapdown`]: gravity removal, velocity and position integration, zero-velocity updates.
 //! - [`timing`]: sample time from timestamps with gap and duplicate handling.
 //! - [`engine`]: the per-sample pipeline and the modes of Table 7.1.
+//! - [`pipeline`]: reader, engine and sink threads over bounded lock-free rings (live runs).
 //! - [`sim`]: a seeded simulator of the thesis device (trajectories of chapter 8, sensor errors, firmware view).
 
 pub mod attitude;
@@ -32,6 +34,7 @@ pub mod eval;
 pub mod filters;
 pub mod kalman;
 pub mod motion;
+pub mod pipeline;
 pub mod sim;
 pub mod strapdown;
 pub mod tdnn;
