@@ -13,16 +13,19 @@ pub enum Format {
     Arduino,
     /// A CSV recording with a header naming columns and units ([`crate::csv`]).
     Csv,
+    /// A raw recording of a live run: Arduino lines with host times and device
+    /// events ([`crate::rawlog`]).
+    Record,
 }
 
 /// Error parsing a [`Format`] name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown input format {0:?} (expected auto, arduino or csv)")]
+#[error("unknown input format {0:?} (expected auto, arduino, csv or record)")]
 pub struct UnknownFormatName(pub String);
 
 impl Format {
     /// All formats, in the order of their names in messages.
-    pub const ALL: [Format; 3] = [Format::Auto, Format::Arduino, Format::Csv];
+    pub const ALL: [Format; 4] = [Format::Auto, Format::Arduino, Format::Csv, Format::Record];
 
     /// The name used by [`Display`](fmt::Display) and [`FromStr`].
     pub fn name(self) -> &'static str {
@@ -30,15 +33,20 @@ impl Format {
             Format::Auto => "auto",
             Format::Arduino => "arduino",
             Format::Csv => "csv",
+            Format::Record => "record",
         }
     }
 
     /// Decide the format from one line (terminator optional):
+    /// - the raw-recording header `# ins-record v1 ...` → [`Format::Record`];
     /// - valid UTF-8 containing a comma and an ASCII letter: a CSV header → [`Format::Csv`];
     /// - one or more space/tab-separated decimal integers → [`Format::Arduino`]
     ///   (any count, so that a partial first line from a serial port still decides);
     /// - anything else (blank, binary garbage, a headerless CSV row): `None`.
     pub fn detect(line: &[u8]) -> Option<Format> {
+        if crate::rawlog::is_header(line) {
+            return Some(Format::Record);
+        }
         let text = std::str::from_utf8(line).ok()?;
         let text = text.trim_matches(|c: char| c == ' ' || c == '\t' || c == '\r' || c == '\n');
         // a UTF-8 byte order mark may precede a CSV header
@@ -85,7 +93,7 @@ mod tests {
         assert_eq!(" CSV ".parse::<Format>(), Ok(Format::Csv));
         assert_eq!("Arduino".parse::<Format>(), Ok(Format::Arduino));
         let e = "mcap".parse::<Format>().unwrap_err();
-        assert_eq!(e.to_string(), "unknown input format \"mcap\" (expected auto, arduino or csv)");
+        assert_eq!(e.to_string(), "unknown input format \"mcap\" (expected auto, arduino, csv or record)");
         assert_eq!(Format::default(), Format::Auto);
     }
 
@@ -96,6 +104,8 @@ mod tests {
         assert_eq!(Format::detect("\u{feff}time,gyr".as_bytes()), Some(Format::Csv));
         assert_eq!(Format::detect(b"-30 1047 -2810 1 -9 6 17 -335 16346 0 0 \r\n"), Some(Format::Arduino));
         assert_eq!(Format::detect(b"6 17 -335\t16346"), Some(Format::Arduino));
+        assert_eq!(Format::detect(b"# ins-record v1 source=/dev/pts/3\n"), Some(Format::Record));
+        assert_eq!(Format::detect(b"# a comment"), None);
         for undecided in [
             &b""[..],
             b"  \r\n",

@@ -2,9 +2,12 @@
 //!
 //! This crate is the one place where recordings and live streams become
 //! [`ins_core::Sample`]s; the CLI and the Python bindings both read through it.
-//! Nothing here opens a serial port yet; every source is a [`std::io::BufRead`],
-//! so replaying a file, reading standard input and (later) a port share one path.
-//! The formats are described precisely in `docs/input-formats.md`.
+//! Files and standard input are read through [`std::io::BufRead`]; live serial
+//! ports ([`port`], opened with the `serialport` crate) are framed chunk by
+//! chunk ([`framer`]) and decoded by the same parser ([`live`]), and a raw
+//! recording of a live run ([`rawlog`]) replays through the same decoder.
+//! The formats are described precisely in `docs/input-formats.md`, live runs
+//! in `docs/live.md`.
 //!
 //! # Formats
 //!
@@ -17,8 +20,12 @@
 //!   `Gyroscope X (deg/s)`, `Accelerometer X (g)`, optionally `Magnetometer X (uT)`
 //!   and `Button`), as the x-io and pyshoe recordings; `rad/s`, `m/s²` and gauss
 //!   are converted.
-//! - **Auto** ([`Format::detect`]): a first non-empty line with letters and
-//!   commas is a CSV header; whitespace-separated integers are Arduino lines.
+//! - **Record** ([`rawlog`]): `# ins-record v1` then `HOST_NS<TAB>line` per
+//!   received line and `# lost`/`# connected`/`# recalibrate`/... events; a
+//!   sample after an event carries it in [`Record::marks`].
+//! - **Auto** ([`Format::detect`]): the record header is a raw recording; a
+//!   first non-empty line with letters and commas is a CSV header;
+//!   whitespace-separated integers are Arduino lines.
 //!
 //! # Bad input
 //!
@@ -49,11 +56,15 @@ pub mod arduino;
 pub mod csv;
 pub mod error;
 pub mod format;
+pub mod framer;
+pub mod live;
+pub mod port;
+pub mod rawlog;
 pub mod reader;
 pub mod recording;
 pub mod truth;
 
 pub use error::ReadError;
 pub use format::Format;
-pub use reader::{Record, RejectCounts, Rejected, SampleReader};
+pub use reader::{Marks, Record, RejectCounts, Rejected, SampleReader};
 pub use recording::{Recording, read_all, read_file};

@@ -40,6 +40,42 @@ pub struct Record {
     pub sample: Sample,
     /// The raw line, for Arduino input.
     pub raw: Option<RawSample>,
+    /// What happened to the stream before this sample (raw recordings of
+    /// live runs only; [`Marks::apply`] before stepping the sample).
+    pub marks: Marks,
+}
+
+/// Events of a live run that a replay must apply before a sample to
+/// reproduce it: the device was lost, the user asked for a recalibration or a
+/// position reset. Always empty outside raw recordings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Marks {
+    /// The device was lost and came back: [`Engine::mark_gap`](ins_core::Engine::mark_gap).
+    pub gap: bool,
+    /// [`Engine::request_recalibration`](ins_core::Engine::request_recalibration).
+    pub recalibrate: bool,
+    /// [`Engine::reset_position`](ins_core::Engine::reset_position).
+    pub reset_position: bool,
+}
+
+impl Marks {
+    /// True when any mark is set.
+    pub fn any(&self) -> bool {
+        self.gap || self.recalibrate || self.reset_position
+    }
+
+    /// Tell the engine, as the live pipeline did.
+    pub fn apply(&self, engine: &mut ins_core::Engine) {
+        if self.gap {
+            engine.mark_gap();
+        }
+        if self.recalibrate {
+            engine.request_recalibration();
+        }
+        if self.reset_position {
+            engine.reset_position();
+        }
+    }
 }
 
 /// One rejected line.
@@ -123,8 +159,10 @@ impl fmt::Display for RejectCounts {
 /// with `millis` throughout gets `(ms − ms_first) / 1000`, and a mixed one keeps
 /// going forward on the nominal rate across lines that lack the counter.
 #[derive(Debug, Clone)]
-struct ArduinoClock {
+pub(crate) struct ArduinoClock {
     unwrap: MillisUnwrap,
+    /// Added to every time (the start of a segment after a reconnect; 0 otherwise).
+    offset: f64,
     rate_hz: f64,
     /// First unwrapped `millis` and the time given to it.
     origin: Option<(u64, f64)>,
@@ -135,11 +173,27 @@ struct ArduinoClock {
 }
 
 impl ArduinoClock {
-    fn new(rate_hz: f64) -> Self {
-        ArduinoClock { unwrap: MillisUnwrap::new(), rate_hz, origin: None, anchor_s: None, since_anchor: 0 }
+    pub(crate) fn new(rate_hz: f64) -> Self {
+        Self::starting_at(rate_hz, 0.0)
     }
 
-    fn time(&mut self, raw: &RawSample) -> f64 {
+    /// A clock whose first sample is at `t0` (a new segment of a live stream).
+    pub(crate) fn starting_at(rate_hz: f64, t0: f64) -> Self {
+        ArduinoClock {
+            unwrap: MillisUnwrap::new(),
+            offset: t0,
+            rate_hz,
+            origin: None,
+            anchor_s: None,
+            since_anchor: 0,
+        }
+    }
+
+    pub(crate) fn time(&mut self, raw: &RawSample) -> f64 {
+        self.offset + self.time_from_zero(raw)
+    }
+
+    fn time_from_zero(&mut self, raw: &RawSample) -> f64 {
         match (raw.millis, self.anchor_s) {
             (None, None) => {
                 self.anchor_s = Some(0.0);
@@ -171,6 +225,15 @@ impl ArduinoClock {
 enum Parser {
     Arduino(ArduinoClock),
     Csv(Columns),
+    Record { decoder: crate::live::LineDecoder, marks: Marks },
+}
+
+/// What became of one line.
+enum Parsed {
+    Sample(Sample, Option<RawSample>, Marks),
+    Rejected(&'static str, String),
+    /// Not a sample and not a rejection (a record's header or event).
+    Skip,
 }
 
 /// A line read ahead during format detection.
@@ -300,13 +363,14 @@ impl<R: BufRead> SampleReader<R> {
         };
         match format {
             Format::Arduino => {}
+            Format::Record => this.use_record(),
             Format::Csv => this.read_header()?,
             Format::Auto => this.detect()?,
         }
         Ok(this)
     }
 
-    /// The format being read ([`Format::Arduino`] or [`Format::Csv`], never `Auto`).
+    /// The format being read (never `Auto`).
     pub fn format(&self) -> Format {
         self.format
     }
@@ -320,7 +384,7 @@ impl<R: BufRead> SampleReader<R> {
     pub fn columns(&self) -> Option<&Columns> {
         match &self.parser {
             Parser::Csv(c) => Some(c),
-            Parser::Arduino(_) => None,
+            Parser::Arduino(_) | Parser::Record { .. } => None,
         }
     }
 
@@ -470,6 +534,11 @@ impl<R: BufRead> SampleReader<R> {
                     self.push_pending(line, len);
                     return Ok(());
                 }
+                Some(Format::Record) if first_nonblank.is_none() => {
+                    self.push_pending(line, len);
+                    self.use_record();
+                    return Ok(());
+                }
                 _ => {
                     if first_nonblank.is_none() {
                         let head = &self.buf[..self.buf.len().min(40)];
@@ -490,12 +559,18 @@ impl<R: BufRead> SampleReader<R> {
         }
     }
 
+    fn use_record(&mut self) {
+        self.parser =
+            Parser::Record { decoder: crate::live::LineDecoder::new(self.units), marks: Marks::default() };
+        self.format = Format::Record;
+    }
+
     fn push_pending(&mut self, line: u64, len: usize) {
         self.pending.push_back(PendingLine { line, bytes: std::mem::take(&mut self.buf), len });
     }
 
     /// Parse the line in `self.buf`.
-    fn parse_current(&mut self, len: usize) -> Result<(Sample, Option<RawSample>), (&'static str, String)> {
+    fn parse_current(&mut self, len: usize) -> Parsed {
         let complete = len == self.buf.len();
         match &mut self.parser {
             Parser::Arduino(clock) => {
@@ -504,9 +579,9 @@ impl<R: BufRead> SampleReader<R> {
                 match parsed {
                     Ok(raw) => {
                         let t = clock.time(&raw);
-                        Ok((self.units.to_sample(&raw, t), Some(raw)))
+                        Parsed::Sample(self.units.to_sample(&raw, t), Some(raw), Marks::default())
                     }
-                    Err(e) => Err((e.reason(), e.to_string())),
+                    Err(e) => Parsed::Rejected(e.reason(), e.to_string()),
                 }
             }
             Parser::Csv(columns) => {
@@ -515,7 +590,43 @@ impl<R: BufRead> SampleReader<R> {
                 } else {
                     Err(RowError::TooLong { len })
                 };
-                parsed.map(|s| (s, None)).map_err(|e| (e.reason(), e.to_string()))
+                match parsed {
+                    Ok(s) => Parsed::Sample(s, None, Marks::default()),
+                    Err(e) => Parsed::Rejected(e.reason(), e.to_string()),
+                }
+            }
+            Parser::Record { decoder, marks } => {
+                use crate::rawlog::{BadEntry, Entry, parse_entry};
+                let entry = if complete { parse_entry(&self.buf) } else { Err(BadEntry) };
+                match entry {
+                    Err(e) => Parsed::Rejected(e.reason(), e.to_string()),
+                    Ok(Entry::Comment | Entry::Connected { .. }) => Parsed::Skip,
+                    Ok(Entry::Line { host_ns, bytes }) => match decoder.decode(bytes, host_ns) {
+                        Ok((sample, raw)) => Parsed::Sample(sample, Some(raw), std::mem::take(marks)),
+                        Err(e) => Parsed::Rejected(e.reason(), e.to_string()),
+                    },
+                    Ok(Entry::TooLong { len, .. }) => {
+                        let e = LineError::TooLong { len };
+                        Parsed::Rejected(e.reason(), e.to_string())
+                    }
+                    Ok(Entry::Partial { len, .. }) => Parsed::Rejected(
+                        crate::live::PARTIAL,
+                        format!("line cut by the loss of the device after {len} bytes"),
+                    ),
+                    Ok(Entry::Lost { .. }) => {
+                        decoder.interrupt();
+                        marks.gap = true;
+                        Parsed::Skip
+                    }
+                    Ok(Entry::Recalibrate { .. }) => {
+                        marks.recalibrate = true;
+                        Parsed::Skip
+                    }
+                    Ok(Entry::ResetPosition { .. }) => {
+                        marks.reset_position = true;
+                        Parsed::Skip
+                    }
+                }
             }
         }
     }
@@ -541,11 +652,12 @@ impl<R: BufRead> Iterator for SampleReader<R> {
                 }
             };
             match self.parse_current(len) {
-                Ok((sample, raw)) => {
+                Parsed::Sample(sample, raw, marks) => {
                     self.samples += 1;
-                    return Some(Ok(Record { line, sample, raw }));
+                    return Some(Ok(Record { line, sample, raw, marks }));
                 }
-                Err((reason, message)) => self.reject(line, reason, message),
+                Parsed::Rejected(reason, message) => self.reject(line, reason, message),
+                Parsed::Skip => {}
             }
         }
     }
