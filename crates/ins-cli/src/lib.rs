@@ -5,6 +5,7 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 pub mod commands;
+pub mod live;
 pub mod trajectory;
 
 /// Real-time inertial navigation from 9-DOF IMU data (thesis: Tejmlová 2017).
@@ -29,6 +30,10 @@ pub enum Command {
     Eval(commands::eval::EvalArgs),
     /// Write a simulated recording of the thesis device (Arduino lines) and its ground truth.
     Simulate(commands::simulate::SimulateArgs),
+    /// Track a device live on a serial port (or the simulated device: --sim SCENARIO).
+    Live(commands::live::LiveArgs),
+    /// Store every line from a serial port with its host time, for an exact replay.
+    Record(commands::record::RecordArgs),
 }
 
 /// Run a parsed command line.
@@ -39,5 +44,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Demo(a) => commands::demo::run(a),
         Command::Eval(a) => commands::eval::run(a),
         Command::Simulate(a) => commands::simulate::run(a),
+        Command::Live(a) => commands::live::run(a),
+        Command::Record(a) => commands::record::run(a),
     }
 }

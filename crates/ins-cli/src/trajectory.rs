@@ -70,6 +70,11 @@ impl<W: Write> TrajectoryWriter<W> {
         )
     }
 
+    /// Flush what was written so far.
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+
     /// Flush and return the writer.
     pub fn finish(mut self) -> std::io::Result<W> {
         self.out.flush()?;

@@ -3,6 +3,8 @@
 pub mod config;
 pub mod demo;
 pub mod eval;
+pub mod live;
+pub mod record;
 pub mod replay;
 pub mod simulate;
 

@@ -17,10 +17,11 @@ use std::time::Instant;
 /// Arguments of `ins-cli replay`.
 #[derive(Debug, clap::Args)]
 pub struct ReplayArgs {
-    /// Recording: Arduino raw lines or a CSV with a header naming units.
+    /// Recording: Arduino raw lines, a CSV with a header naming units, or a raw
+    /// recording of a live run (`ins-cli record`, `live --record`).
     pub input: PathBuf,
     /// Input format.
-    #[arg(long, default_value = "auto", value_name = "auto|arduino|csv")]
+    #[arg(long, default_value = "auto", value_name = "auto|arduino|csv|record")]
     pub format: Format,
     /// Trajectory CSV to write (one row per input sample).
     #[arg(long, short = 'o', value_name = "FILE")]
@@ -87,7 +88,8 @@ pub struct EngineCounters {
 }
 
 impl EngineCounters {
-    fn new(s: &EngineStats, lookahead: usize) -> Self {
+    /// From the engine's counters.
+    pub fn new(s: &EngineStats, lookahead: usize) -> Self {
         EngineCounters {
             rejected_nonfinite: s.rejected_nonfinite,
             duplicates: s.duplicates,
@@ -155,8 +157,11 @@ pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyh
         }
         Ok(())
     };
-    for (k, s) in rec.samples().enumerate() {
-        if let Some(o) = engine.step(s) {
+    for (k, r) in rec.records.iter().enumerate() {
+        // a raw recording of a live run: device losses and the user's commands
+        // reach the engine before the same sample as they did live
+        r.marks.apply(&mut engine);
+        if let Some(o) = engine.step(&r.sample) {
             emit(&o)?;
         }
         if k % 4096 == 0 {

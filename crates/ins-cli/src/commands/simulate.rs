@@ -28,6 +28,17 @@ pub enum ErrorPreset {
     Ideal,
 }
 
+impl ErrorPreset {
+    /// The error levels of the preset.
+    pub fn errors(self) -> SensorErrors {
+        match self {
+            ErrorPreset::Calibrated => SensorErrors::calibrated(),
+            ErrorPreset::Datasheet => SensorErrors::datasheet(),
+            ErrorPreset::Ideal => SensorErrors::IDEAL,
+        }
+    }
+}
+
 /// Arguments of `ins-cli simulate`.
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
@@ -58,9 +69,15 @@ pub struct SimulateArgs {
     /// Print nothing but errors.
     #[arg(long, short = 'q')]
     pub quiet: bool,
+    /// Stream the lines live on a new pseudo-terminal instead of writing a
+    /// file: prints the port's path, then sends at the scenario's pace
+    /// (track it with `ins-cli live PATH`).
+    #[arg(long, conflicts_with_all = ["out", "truth"])]
+    pub pty: bool,
 }
 
-fn parse_scenario(s: &str) -> Result<Scenario, String> {
+/// Parse a scenario name (for clap).
+pub fn parse_scenario(s: &str) -> Result<Scenario, String> {
     s.parse().map_err(|e: ins_core::sim::ScenarioError| e.to_string())
 }
 
@@ -94,11 +111,10 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
     cfg.rate_hz = args.rate;
     cfg.duration_s = args.duration;
     cfg.tremor_scale = args.tremor;
-    cfg.errors = match args.errors {
-        ErrorPreset::Calibrated => SensorErrors::calibrated(),
-        ErrorPreset::Datasheet => SensorErrors::datasheet(),
-        ErrorPreset::Ideal => SensorErrors::IDEAL,
-    };
+    cfg.errors = args.errors.errors();
+    if args.pty {
+        return stream_on_pty(cfg, args.quiet);
+    }
     let sim = Simulator::new(cfg)?;
 
     let truth_path = args.truth.clone().or_else(|| {
@@ -155,6 +171,27 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
         if let Some(p) = &truth_path {
             eprintln!("wrote {}", p.display());
         }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `--pty`: the simulated device on a pseudo-terminal, until the scenario ends.
+fn stream_on_pty(cfg: SimConfig, quiet: bool) -> anyhow::Result<ExitCode> {
+    let scenario = cfg.scenario;
+    let device = crate::live::simdev::SimDevice::start(cfg, 1.0)?;
+    println!("{}", device.path());
+    std::io::stdout().flush()?;
+    while !device.is_done() {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    // give the reader a moment to take the last lines before hanging up
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let out = device.finish();
+    if let Some(e) = out.error {
+        anyhow::bail!("simulated device: {e}");
+    }
+    if !quiet {
+        eprintln!("{scenario}: {} lines sent", out.lines);
     }
     Ok(ExitCode::SUCCESS)
 }

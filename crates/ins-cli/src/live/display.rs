@@ -1,0 +1,239 @@
+//! The live readout (lossy sink): the Tracker's SPS, state colours
+//! (green still, yellow moving, red calibrating or device lost), heading as a
+//! compass arrow, position, velocity and every counter. On a terminal it
+//! redraws a block in place a few times per second; otherwise it prints one
+//! plain `key=value` line per period.
+
+use crossterm::style::Stylize;
+use crossterm::{cursor, queue, terminal};
+use ins_core::Output;
+use ins_core::pipeline::{Event, Overflow, Sink, Snapshot};
+use ins_serial::live::{LiveEvent, LiveStats};
+use nalgebra::Vector3;
+use std::io::{self, Write};
+
+/// How the readout is shown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DisplayMode {
+    /// Redraw a coloured block in place.
+    Terminal,
+    /// One plain line per period.
+    Plain,
+}
+
+/// The navigation state as the Tracker colours it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum State {
+    /// Start-up calibration: hold still (red).
+    Calibrating,
+    /// Still (green).
+    Still,
+    /// Moving (yellow).
+    Moving,
+    /// No device (red).
+    Lost,
+    /// Nothing yet.
+    Waiting,
+}
+
+impl State {
+    /// Lower-case name.
+    pub fn name(self) -> &'static str {
+        match self {
+            State::Calibrating => "calibrating",
+            State::Still => "still",
+            State::Moving => "moving",
+            State::Lost => "lost",
+            State::Waiting => "waiting",
+        }
+    }
+}
+
+/// Heading of the body x axis, degrees clockwise from north (ENU attitude).
+pub fn heading_deg(o: &Output) -> f64 {
+    let x = o.attitude * Vector3::x();
+    x.x.atan2(x.y).to_degrees().rem_euclid(360.0)
+}
+
+/// The compass arrow for a heading: up when the x axis points north (7.2.7).
+pub fn arrow(heading_deg: f64) -> &'static str {
+    const ARROWS: [&str; 8] = ["↑", "↗", "→", "↘", "↓", "↙", "←", "↖"];
+    ARROWS[((heading_deg.rem_euclid(360.0) / 45.0).round() as usize) % 8]
+}
+
+/// The display sink.
+pub struct DisplaySink {
+    mode: DisplayMode,
+    last: Option<Output>,
+    state: State,
+    /// Samples in the current state (shown under the Tracker's rectangle).
+    in_state: u64,
+    drawn: u16,
+}
+
+impl DisplaySink {
+    /// A display in `mode`.
+    pub fn new(mode: DisplayMode) -> Self {
+        DisplaySink { mode, last: None, state: State::Waiting, in_state: 0, drawn: 0 }
+    }
+
+    fn state_now(&self, s: &Snapshot<LiveStats>) -> State {
+        if !s.source.connected && s.source.connects > 0 {
+            return State::Lost;
+        }
+        self.state
+    }
+
+    fn lines(&self, s: &Snapshot<LiveStats>) -> Vec<String> {
+        let src = &s.source;
+        let state = self.state_now(s);
+        let label = match state {
+            State::Calibrating => " CALIBRATING — hold still ".white().on_red().to_string(),
+            State::Lost => " DEVICE LOST — reconnecting ".white().on_red().to_string(),
+            State::Still => "   STILL   ".black().on_green().to_string(),
+            State::Moving => "  MOVING   ".black().on_yellow().to_string(),
+            State::Waiting => "  WAITING  ".black().on_white().to_string(),
+        };
+        let (pos, vel, hdg) = match &self.last {
+            Some(o) => (o.position_m, o.velocity_mps, Some(heading_deg(o))),
+            None => (Vector3::zeros(), Vector3::zeros(), None),
+        };
+        let heading = match hdg {
+            Some(h) => format!("{}  {h:5.1}°", arrow(h)),
+            None => "-".into(),
+        };
+        let mut queues = String::new();
+        for q in &s.queues {
+            let extra = match q.overflow {
+                Overflow::Drop => format!(" dropped {}", q.dropped),
+                Overflow::Block { .. } => format!(" lost {}", q.lost),
+            };
+            queues.push_str(&format!("  {} {}/{}{extra}", q.name, q.high_water, q.capacity));
+        }
+        vec![
+            format!(
+                "ins live  {}  {}   run {:.0} s   (c recalibrate · r reset position · q quit)",
+                src.port,
+                if src.connected {
+                    "connected".green().to_string()
+                } else {
+                    "disconnected".red().to_string()
+                },
+                s.elapsed_s
+            ),
+            format!(
+                "SPS {:6.1}   device {:6.1} Hz   engine {:6.1} Hz   latency p99 {:.0} µs",
+                src.sps, src.device_rate_hz, s.engine.rate_hz, s.latency.p99_us
+            ),
+            format!("{label}  {} samples in this state   heading {heading}", self.in_state),
+            format!("position  E {:8.3}  N {:8.3}  U {:8.3} m", pos.x, pos.y, pos.z),
+            format!("velocity  E {:8.3}  N {:8.3}  U {:8.3} m/s", vel.x, vel.y, vel.z),
+            format!(
+                "lines {}  samples {}  {}  | device lost {}×, reconnects {}, gaps {}, duplicates {}, rate changes {}",
+                src.lines,
+                src.samples,
+                src.rejected,
+                src.losses,
+                src.connects.saturating_sub(1),
+                src.gaps,
+                src.duplicates,
+                src.rate_changes
+            ),
+            format!("queues (high-water/capacity){queues}"),
+            format!("last: {}", src.last_notice.as_deref().unwrap_or("-")),
+        ]
+    }
+
+    fn plain(&self, s: &Snapshot<LiveStats>) -> String {
+        let src = &s.source;
+        let (pos, vel, hdg) = match &self.last {
+            Some(o) => (o.position_m, o.velocity_mps, heading_deg(o)),
+            None => (Vector3::zeros(), Vector3::zeros(), 0.0),
+        };
+        let dropped: u64 = s.queues.iter().map(|q| q.dropped).sum();
+        let lost: u64 = s.queues.iter().map(|q| q.lost).sum();
+        format!(
+            "live t={:.1}s connected={} sps={:.1} state={} pos_m={:.3},{:.3},{:.3} vel_mps={:.3},{:.3},{:.3} \
+             heading_deg={hdg:.1} lines={} samples={} rejected={} losses={} connects={} dropped={dropped} lost={lost}",
+            s.elapsed_s,
+            u8::from(src.connected),
+            src.sps,
+            self.state_now(s).name(),
+            pos.x,
+            pos.y,
+            pos.z,
+            vel.x,
+            vel.y,
+            vel.z,
+            src.lines,
+            src.samples,
+            src.rejected.total(),
+            src.losses,
+            src.connects
+        )
+    }
+
+    fn draw(&mut self, s: &Snapshot<LiveStats>) -> io::Result<()> {
+        let mut out = io::stdout().lock();
+        match self.mode {
+            DisplayMode::Plain => writeln!(out, "{}", self.plain(s))?,
+            DisplayMode::Terminal => {
+                if self.drawn > 0 {
+                    queue!(out, cursor::MoveUp(self.drawn))?;
+                }
+                let lines = self.lines(s);
+                for l in &lines {
+                    queue!(out, cursor::MoveToColumn(0), terminal::Clear(terminal::ClearType::CurrentLine))?;
+                    write!(out, "{l}\r\n")?;
+                }
+                self.drawn = lines.len() as u16;
+            }
+        }
+        out.flush()
+    }
+}
+
+impl Sink<LiveEvent, LiveStats> for DisplaySink {
+    fn consume(&mut self, event: &Event<LiveEvent>) -> io::Result<()> {
+        if let Event::Output { output, .. } = event {
+            let state = if output.calibrating {
+                State::Calibrating
+            } else if output.still {
+                State::Still
+            } else {
+                State::Moving
+            };
+            if state == self.state {
+                self.in_state += 1;
+            } else {
+                self.state = state;
+                self.in_state = 1;
+            }
+            self.last = Some(*output);
+        }
+        Ok(())
+    }
+
+    fn tick(&mut self, s: &Snapshot<LiveStats>) -> io::Result<()> {
+        self.draw(s)
+    }
+
+    fn finish(&mut self, s: &Snapshot<LiveStats>) -> io::Result<()> {
+        if self.mode == DisplayMode::Terminal { self.draw(s) } else { Ok(()) }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arrows_point_like_a_compass() {
+        assert_eq!(arrow(0.0), "↑");
+        assert_eq!(arrow(44.0), "↗");
+        assert_eq!(arrow(90.0), "→");
+        assert_eq!(arrow(181.0), "↓");
+        assert_eq!(arrow(359.0), "↑");
+        assert_eq!(arrow(-90.0), "←");
+    }
+}
