@@ -12,7 +12,9 @@
 //! slave's path like any port.
 
 use serialport::{DataBits, FlowControl, Parity, SerialPort, StopBits, TTYPort};
+use nix::fcntl::{FcntlArg, FdFlag, fcntl};
 use std::io::{self, Read, Write};
+use std::os::fd::AsRawFd;
 use std::time::Duration;
 
 /// The firmware's baud rate (`Serial.begin(115200)`).
@@ -92,6 +94,13 @@ impl Pty {
     /// A new pair in raw mode.
     pub fn open() -> Result<Pty, PortError> {
         let (mut master, slave) = TTYPort::pair().map_err(PortError::Pty)?;
+        // `pair` opens both ends without close-on-exec: a child process (the
+        // reader under test, a shell) would inherit the master and keep the
+        // "device" plugged in after this side hangs up.
+        for fd in [master.as_raw_fd(), slave.as_raw_fd()] {
+            fcntl(fd, FcntlArg::F_SETFD(FdFlag::FD_CLOEXEC))
+                .map_err(|e| PortError::Pty(serialport::Error::from(e)))?;
+        }
         let path = slave.name().ok_or_else(|| {
             PortError::Pty(serialport::Error::new(serialport::ErrorKind::Unknown, "slave has no name"))
         })?;
