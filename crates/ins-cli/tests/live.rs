@@ -37,17 +37,16 @@ struct Live {
 }
 
 /// Start `ins-cli live PORT` with a recording, a trajectory and a summary in `dir`.
-fn start_live(port: &Path, dir: &Path, extra: &[&str]) -> Live {
+fn start_live(port: &Path, dir: &Path, refresh: &str) -> Live {
     let mut child = Command::new(BIN)
         .arg("live")
         .arg(port)
-        .args(["--plain", "--refresh", "0.1", "--record"])
+        .args(["--plain", "--refresh", refresh, "--record"])
         .arg(dir.join("raw.log"))
         .arg("--out")
         .arg(dir.join("live.csv"))
         .arg("--summary")
         .arg(dir.join("summary.json"))
-        .args(extra)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -154,7 +153,7 @@ fn normal_stream_is_tracked_recorded_and_replayed_bit_for_bit() {
     let lines = sim_lines(Scenario::StepAndStop, 2, 86.0, 24.0);
     let n = lines.len() as u64;
     let mut pty = Pty::open().unwrap();
-    let mut live = start_live(Path::new(pty.path()), dir.path(), &[]);
+    let mut live = start_live(Path::new(pty.path()), dir.path(), "0.1");
     write_paced(&mut pty, &lines[..1000], 50, Duration::from_millis(5));
     live.wait_samples(1000, Duration::from_secs(20));
     // the user's keys reach the engine and the recording
@@ -226,7 +225,7 @@ fn garbage_of_every_kind_keeps_every_valid_sample() {
         }
     }
     let mut pty = Pty::open().unwrap();
-    let live = start_live(Path::new(pty.path()), dir.path(), &[]);
+    let live = start_live(Path::new(pty.path()), dir.path(), "0.1");
     // arbitrary chunking: lines split across writes at random places
     let mut at = 0;
     while at < stream.len() {
@@ -261,7 +260,7 @@ fn device_vanishing_and_returning_resumes_the_run_with_a_gap() {
     let after = sim_lines(Scenario::Table, 5, 86.0, 8.0);
     let mut pty = Pty::open().unwrap();
     std::os::unix::fs::symlink(pty.path(), &link).unwrap();
-    let live = start_live(&link, dir.path(), &[]);
+    let live = start_live(&link, dir.path(), "0.1");
     write_paced(&mut pty, &before, 40, Duration::from_millis(5));
     live.wait_samples(before.len() as u64, Duration::from_secs(20));
     // unplugged in the middle of a line
@@ -309,7 +308,7 @@ fn sustained_1khz_for_a_minute_loses_nothing() {
     let n = lines.len() as u64;
     assert!(n >= 59_000, "{n}");
     let mut pty = Pty::open().unwrap();
-    let live = start_live(Path::new(pty.path()), dir.path(), &["--refresh", "1"]);
+    let live = start_live(Path::new(pty.path()), dir.path(), "1");
     std::thread::sleep(Duration::from_millis(200));
     let start = Instant::now();
     for (k, line) in lines.iter().enumerate() {

@@ -11,8 +11,8 @@
 //! writes the firmware's lines to the master end, the live reader opens the
 //! slave's path like any port.
 
-use serialport::{DataBits, FlowControl, Parity, SerialPort, StopBits, TTYPort};
 use nix::fcntl::{FcntlArg, FdFlag, fcntl};
+use serialport::{DataBits, FlowControl, Parity, SerialPort, StopBits, TTYPort};
 use std::io::{self, Read, Write};
 use std::os::fd::AsRawFd;
 use std::time::Duration;

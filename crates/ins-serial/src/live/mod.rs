@@ -159,6 +159,9 @@ impl StreamMonitor {
         if dt.is_nan() || dt <= 0.0 {
             self.duplicates += 1;
             self.last_t = Some(last.max(t));
+            // still a sample: at 1 kHz a whole-millisecond clock repeats often,
+            // and the rate is samples per device second
+            self.window_n += 1;
             return Some(Notice::Duplicate { at_s: t });
         }
         let nominal = self
