@@ -172,7 +172,7 @@ fn main() {
     handle.stop();
     let report = running.join();
     let _ = std::fs::remove_file(&rec_path);
-    let mut l = std::mem::replace(
+    let l = std::mem::replace(
         &mut *results.lock().unwrap(),
         Latencies { engine: vec![], sink: vec![], wire: vec![] },
     );
