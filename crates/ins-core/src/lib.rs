@@ -25,8 +25,10 @@
 //! - [`engine`]: the per-sample pipeline and the modes of Table 7.1.
 //! - [`pipeline`]: reader, engine and sink threads over bounded lock-free rings (live runs).
 //! - [`sim`]: a seeded simulator of the thesis device (trajectories of chapter 8, sensor errors, firmware view).
+//! - [`batch`]: whole arrays (columns) through the engine, for analysis tools and bindings.
 
 pub mod attitude;
+pub mod batch;
 pub mod calibration;
 pub mod config;
 pub mod engine;

@@ -137,6 +137,20 @@ pub enum StopReason {
     Cancelled,
 }
 
+impl StopReason {
+    /// Snake-case name for reports: `epochs`, `goal`, `validation_fails`,
+    /// `min_grad`, `cancelled`.
+    pub fn name(self) -> &'static str {
+        match self {
+            StopReason::Epochs => "epochs",
+            StopReason::Goal => "goal",
+            StopReason::ValidationFails => "validation_fails",
+            StopReason::MinGrad => "min_grad",
+            StopReason::Cancelled => "cancelled",
+        }
+    }
+}
+
 /// Results of one split.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SplitReport {
@@ -652,6 +666,7 @@ mod tests {
         assert_eq!(ra.stop, StopReason::Epochs);
         let (_, rc) = train(&rec, &cfg, |p| p.epoch < 2).unwrap();
         assert_eq!((rc.epochs, rc.stop), (2, StopReason::Cancelled));
+        assert_eq!((ra.stop.name(), rc.stop.name()), ("epochs", "cancelled"));
         let (x2, t2) = synthetic(300, 5);
         let recs = [Recording { inputs: &x, targets: &t }, Recording { inputs: &x2, targets: &t2 }];
         let cfg = TrainConfig {
@@ -680,5 +695,128 @@ mod tests {
         let rec = [Recording { inputs: &[0.0; 13], targets: &[0.0; 2] }];
         assert!(train(&rec, &TrainConfig::default(), |_| true).is_err());
         assert!(train(&[], &TrainConfig::default(), |_| true).is_err());
+    }
+}
+
+/// Training inputs at the model's rate: the channels of `samples` (calibrated,
+/// as [`crate::engine::Engine::last_detector_input`] gives them) on the tick grid
+/// of [`super::TdnnScorer`] (ticks every `1/rate_hz` s from the first sample,
+/// channel values linearly interpolated between the samples around each tick),
+/// and the still labels (`true` = still) at the same ticks as targets: −1 still,
+/// +1 moving (the thesis' convention, 5.2), taken from the nearer sample.
+///
+/// Returns `(inputs N×C row-major, targets N×1)`. Samples must have increasing
+/// times; a sample whose time does not advance is skipped, as the scorer does.
+pub fn resample_for_training(
+    samples: &[crate::types::Sample],
+    still: &[bool],
+    channels: &[Channel],
+    rate_hz: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let c = channels.len();
+    let mut inputs = Vec::new();
+    let mut targets = Vec::new();
+    if samples.is_empty() || samples.len() != still.len() || rate_hz.is_nan() || rate_hz <= 0.0 {
+        return (inputs, targets);
+    }
+    let dt = 1.0 / rate_hz;
+    let t0 = samples[0].time_s;
+    let mut tick = 0u64;
+    let mut prev: Option<(f64, Vec<f64>, bool)> = None;
+    for (s, &st) in samples.iter().zip(still) {
+        let cur: Vec<f64> = channels.iter().map(|ch| ch.extract(s)).collect();
+        let t = s.time_s;
+        match &prev {
+            None => {
+                inputs.extend_from_slice(&cur);
+                targets.push(if st { -1.0 } else { 1.0 });
+                tick = 1;
+            }
+            Some((pt, pv, pst)) if t > *pt => loop {
+                let tau = t0 + tick as f64 * dt;
+                if tau > t {
+                    break;
+                }
+                let a = ((tau - pt) / (t - pt)).clamp(0.0, 1.0);
+                inputs.extend((0..c).map(|j| pv[j] + a * (cur[j] - pv[j])));
+                let label = if a < 0.5 { *pst } else { st };
+                targets.push(if label { -1.0 } else { 1.0 });
+                tick += 1;
+            },
+            Some(_) => continue,
+        }
+        prev = Some((t, cur, st));
+    }
+    (inputs, targets)
+}
+
+/// Training data for one labelled recording exactly as `ins-cli train` prepares
+/// it: the samples run through an engine for `cfg` in the `zupt` mode, so that
+/// the network learns from the calibrated inputs it sees in operation
+/// ([`crate::engine::Engine::last_detector_input`]), then
+/// [`resample_for_training`] to `rate_hz` with `still` (`true` = still) as labels.
+pub fn engine_training_data(
+    cfg: &crate::config::Config,
+    samples: &[crate::types::Sample],
+    still: &[bool],
+    channels: &[Channel],
+    rate_hz: f64,
+) -> Result<(Vec<f64>, Vec<f64>), crate::engine::EngineError> {
+    let mut engine =
+        crate::engine::Engine::new(crate::config::Config { mode: crate::config::Mode::Zupt, ..cfg.clone() })?;
+    let det: Vec<crate::types::Sample> = samples
+        .iter()
+        .map(|s| {
+            engine.step(s);
+            *engine.last_detector_input()
+        })
+        .collect();
+    Ok(resample_for_training(&det, still, channels, rate_hz))
+}
+
+#[cfg(test)]
+mod resample_tests {
+    use super::*;
+    use crate::types::Sample;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn resampling_halves_a_200_hz_stream_to_100_hz() {
+        let samples: Vec<Sample> = (0..10)
+            .map(|k| Sample {
+                time_s: k as f64 * 0.005,
+                gyr_dps: Vector3::new(k as f64, 0.0, 0.0),
+                acc_g: Vector3::z(),
+                ..Default::default()
+            })
+            .collect();
+        let still: Vec<bool> = (0..10).map(|k| k < 5).collect();
+        let (x, y) = resample_for_training(&samples, &still, &[Channel::GyrX], 100.0);
+        assert_eq!(x, vec![0.0, 2.0, 4.0, 6.0, 8.0]);
+        assert_eq!(y, vec![-1.0, -1.0, -1.0, 1.0, 1.0]);
+    }
+
+    #[test]
+    fn engine_training_data_is_calibrated() {
+        // still, with a gyro bias of 1 deg/s: the start-up calibration removes it
+        let samples: Vec<Sample> = (0..1000)
+            .map(|k| Sample {
+                time_s: k as f64 / 100.0,
+                gyr_dps: Vector3::new(1.0, 0.0, 0.0),
+                acc_g: Vector3::z(),
+                ..Default::default()
+            })
+            .collect();
+        let still = vec![true; samples.len()];
+        let cfg = crate::config::Config::default();
+        let (x, y) = engine_training_data(&cfg, &samples, &still, &[Channel::GyrX], 100.0).unwrap();
+        assert_eq!((x.len(), y.len()), (1000, 1000));
+        assert!(x[900..].iter().all(|g| g.abs() < 1e-9), "bias removed: {}", x[999]);
+        assert!(y.iter().all(|t| *t == -1.0));
+        let ann = crate::config::Config { mode: crate::config::Mode::Ann, ..cfg };
+        assert!(
+            engine_training_data(&ann, &samples, &still, &[Channel::GyrX], 100.0).is_ok(),
+            "runs as zupt"
+        );
     }
 }
