@@ -104,7 +104,6 @@ pub fn run(args: LiveArgs) -> anyhow::Result<ExitCode> {
         display: Some(display),
         refresh: Duration::from_secs_f64(args.refresh),
         engine: args.engine,
-        quiet: false,
     };
     crate::live::run(opts, sim)
 }

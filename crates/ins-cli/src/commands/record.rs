@@ -47,7 +47,6 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
         display: Some(DisplayMode::Plain),
         refresh: Duration::from_secs_f64(args.refresh),
         engine: args.engine,
-        quiet: true,
     };
     crate::live::run(opts, None)
 }

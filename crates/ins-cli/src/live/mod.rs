@@ -50,8 +50,6 @@ pub struct LiveOptions {
     pub refresh: Duration,
     /// Engine options.
     pub engine: EngineArgs,
-    /// Print nothing but the summary and errors.
-    pub quiet: bool,
 }
 
 /// The simulated device, when `--sim` runs one.
