@@ -5,6 +5,8 @@ pub mod config;
 pub mod demo;
 pub mod eval;
 pub mod field;
+pub mod live;
+pub mod record;
 pub mod replay;
 pub mod simulate;
 pub mod train;
