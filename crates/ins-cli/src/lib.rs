@@ -5,6 +5,8 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 pub mod commands;
+pub mod plots;
+pub mod sinks;
 pub mod trajectory;
 
 /// Real-time inertial navigation from 9-DOF IMU data (thesis: Tejmlová 2017).
@@ -27,6 +29,9 @@ pub enum Command {
     Demo(commands::demo::DemoArgs),
     /// Accuracy on recordings with (pyshoe layout) or without truth.
     Eval(commands::eval::EvalArgs),
+    /// PNG figures (trajectory, position, velocity, state) and a summary of a
+    /// trajectory CSV, an MCAP file, or a raw recording.
+    Report(commands::report::ReportArgs),
     /// Write a simulated recording of the thesis device (Arduino lines) and its ground truth.
     Simulate(commands::simulate::SimulateArgs),
 }
@@ -39,5 +44,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Demo(a) => commands::demo::run(a),
         Command::Eval(a) => commands::eval::run(a),
         Command::Simulate(a) => commands::simulate::run(a),
+        Command::Report(a) => commands::report::run(a),
     }
 }

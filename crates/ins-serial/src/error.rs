@@ -73,6 +73,24 @@ pub enum ReadError {
         /// The first rejected line, if any.
         first: Option<Rejected>,
     },
+    /// An MCAP input cannot be read (not MCAP, corrupt from the start, or no
+    /// sample channel); see [`crate::mcap`].
+    #[error("{name}: not a readable MCAP file: {error}")]
+    Mcap {
+        /// The source.
+        name: String,
+        /// What is wrong.
+        error: String,
+    },
+    /// A line format was asked of a reader that cannot provide it (MCAP is
+    /// not a line format; read it with [`crate::read_file`] or [`crate::mcap::read_mcap`]).
+    #[error("{name}: {format} input cannot be read line by line; read the whole file instead")]
+    NotLineFormat {
+        /// The source.
+        name: String,
+        /// The format asked for.
+        format: crate::Format,
+    },
     /// `Units::default_rate_hz` cannot time Arduino lines without `millis`.
     #[error("{name}: default_rate_hz must be positive and finite, got {rate_hz}")]
     InvalidRate {
@@ -99,7 +117,9 @@ impl ReadError {
             | ReadError::Header { name, .. }
             | ReadError::UnknownFormat { name, .. }
             | ReadError::NoValidSample { name, .. }
-            | ReadError::InvalidRate { name, .. } => name,
+            | ReadError::InvalidRate { name, .. }
+            | ReadError::Mcap { name, .. }
+            | ReadError::NotLineFormat { name, .. } => name,
         }
     }
 }

@@ -13,16 +13,20 @@ pub enum Format {
     Arduino,
     /// A CSV recording with a header naming columns and units ([`crate::csv`]).
     Csv,
+    /// An MCAP file written by `ins-cli --mcap` ([`crate::mcap`]); detected by
+    /// its magic bytes. Not a line format: [`crate::read_file`] and
+    /// [`crate::read_all`] read it, [`crate::SampleReader`] does not.
+    Mcap,
 }
 
 /// Error parsing a [`Format`] name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown input format {0:?} (expected auto, arduino or csv)")]
+#[error("unknown input format {0:?} (expected auto, arduino, csv or mcap)")]
 pub struct UnknownFormatName(pub String);
 
 impl Format {
     /// All formats, in the order of their names in messages.
-    pub const ALL: [Format; 3] = [Format::Auto, Format::Arduino, Format::Csv];
+    pub const ALL: [Format; 4] = [Format::Auto, Format::Arduino, Format::Csv, Format::Mcap];
 
     /// The name used by [`Display`](fmt::Display) and [`FromStr`].
     pub fn name(self) -> &'static str {
@@ -30,7 +34,15 @@ impl Format {
             Format::Auto => "auto",
             Format::Arduino => "arduino",
             Format::Csv => "csv",
+            Format::Mcap => "mcap",
         }
+    }
+
+    /// Decide the format from the first bytes of an input: the MCAP magic
+    /// ([`crate::mcap::MAGIC`]) means [`Format::Mcap`]; anything else is left to
+    /// the line detection of [`Format::detect`] (`None`).
+    pub fn detect_binary(head: &[u8]) -> Option<Format> {
+        crate::mcap::is_mcap(head).then_some(Format::Mcap)
     }
 
     /// Decide the format from one line (terminator optional):
@@ -85,7 +97,7 @@ mod tests {
         assert_eq!(" CSV ".parse::<Format>(), Ok(Format::Csv));
         assert_eq!("Arduino".parse::<Format>(), Ok(Format::Arduino));
         let e = "mcap".parse::<Format>().unwrap_err();
-        assert_eq!(e.to_string(), "unknown input format \"mcap\" (expected auto, arduino or csv)");
+        assert_eq!(e.to_string(), "unknown input format \"mcap\" (expected auto, arduino, csv or mcap)");
         assert_eq!(Format::default(), Format::Auto);
     }
 
@@ -106,5 +118,8 @@ mod tests {
         ] {
             assert_eq!(Format::detect(undecided), None, "{undecided:?}");
         }
+        assert_eq!(Format::detect_binary(b"\x89MCAP0\r\n\x01"), Some(Format::Mcap));
+        assert_eq!(Format::detect_binary(b"\x89MCAP"), None);
+        assert_eq!(Format::detect_binary(b"Time (s),"), None);
     }
 }

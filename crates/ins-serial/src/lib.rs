@@ -17,8 +17,11 @@
 //!   `Gyroscope X (deg/s)`, `Accelerometer X (g)`, optionally `Magnetometer X (uT)`
 //!   and `Button`), as the x-io and pyshoe recordings; `rad/s`, `m/s²` and gauss
 //!   are converted.
-//! - **Auto** ([`Format::detect`]): a first non-empty line with letters and
-//!   commas is a CSV header; whitespace-separated integers are Arduino lines.
+//! - **MCAP** ([`mod@mcap`]): a file written by `ins-cli --mcap`; the samples are
+//!   rebuilt from its raw (or input) channel. Read whole, never line by line.
+//! - **Auto** ([`Format::detect`], [`Format::detect_binary`]): the MCAP magic
+//!   bytes mean MCAP; a first non-empty line with letters and commas is a CSV
+//!   header; whitespace-separated integers are Arduino lines.
 //!
 //! # Bad input
 //!
@@ -49,6 +52,7 @@ pub mod arduino;
 pub mod csv;
 pub mod error;
 pub mod format;
+pub mod mcap;
 pub mod reader;
 pub mod recording;
 pub mod truth;

@@ -279,6 +279,9 @@ impl<R: BufRead> SampleReader<R> {
         units: Units,
     ) -> Result<Self, ReadError> {
         let name = name.into();
+        if format == Format::Mcap {
+            return Err(ReadError::NotLineFormat { name, format });
+        }
         let rate = units.default_rate_hz;
         if format != Format::Csv && !(rate.is_finite() && rate > 0.0) {
             return Err(ReadError::InvalidRate { name, rate_hz: rate });
@@ -299,7 +302,8 @@ impl<R: BufRead> SampleReader<R> {
             finished: false,
         };
         match format {
-            Format::Arduino => {}
+            // Mcap was refused above
+            Format::Arduino | Format::Mcap => {}
             Format::Csv => this.read_header()?,
             Format::Auto => this.detect()?,
         }

@@ -43,12 +43,35 @@ impl Recording {
 }
 
 /// Read everything from `reader` into memory; errors name the source `name`.
+///
+/// With [`Format::Auto`] an input starting with the MCAP magic is read as
+/// [`Format::Mcap`] ([`crate::mcap::read_mcap`]); otherwise lines are read by a
+/// [`SampleReader`].
 pub fn read_all<R: BufRead>(
-    reader: R,
+    mut reader: R,
     name: impl Into<String>,
     format: Format,
     units: &Units,
 ) -> Result<Recording, ReadError> {
+    let name = name.into();
+    let is_mcap = match format {
+        Format::Mcap => true,
+        Format::Auto => {
+            let head =
+                reader.fill_buf().map_err(|error| ReadError::Io { name: name.clone(), line: 1, error })?;
+            Format::detect_binary(head) == Some(Format::Mcap)
+        }
+        Format::Arduino | Format::Csv => false,
+    };
+    if is_mcap {
+        let mut bytes = Vec::new();
+        reader.read_to_end(&mut bytes).map_err(|error| ReadError::Io {
+            name: name.clone(),
+            line: 1,
+            error,
+        })?;
+        return crate::mcap::read_mcap(&bytes, name, units);
+    }
     let mut reader = SampleReader::with_name(reader, name, format, *units)?;
     let records = reader.by_ref().collect::<Result<Vec<_>, _>>()?;
     Ok(Recording {

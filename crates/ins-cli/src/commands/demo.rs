@@ -41,6 +41,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
         out: Some(out.clone()),
         summary: Some(summary.clone()),
         quiet: false,
+        speed: None,
+        sinks: Default::default(),
         engine: args.engine,
     };
     let code = replay(&rec, cfg, &replay_args)?;

@@ -4,6 +4,7 @@ pub mod config;
 pub mod demo;
 pub mod eval;
 pub mod replay;
+pub mod report;
 pub mod simulate;
 
 use anyhow::Context;

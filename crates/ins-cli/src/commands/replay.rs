@@ -1,6 +1,7 @@
 //! `ins-cli replay`: run the engine over a recording.
 
 use super::EngineArgs;
+use crate::sinks::{SinkArgs, SinkMeta, Sinks, SinksReport};
 use crate::trajectory::{NavigationSummary, SummaryBuilder, TrajectoryWriter};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -17,10 +18,11 @@ use std::time::Instant;
 /// Arguments of `ins-cli replay`.
 #[derive(Debug, clap::Args)]
 pub struct ReplayArgs {
-    /// Recording: Arduino raw lines or a CSV with a header naming units.
+    /// Recording: Arduino raw lines, a CSV with a header naming units, or an
+    /// MCAP file written with --mcap.
     pub input: PathBuf,
     /// Input format.
-    #[arg(long, default_value = "auto", value_name = "auto|arduino|csv")]
+    #[arg(long, default_value = "auto", value_name = "auto|arduino|csv|mcap")]
     pub format: Format,
     /// Trajectory CSV to write (one row per input sample).
     #[arg(long, short = 'o', value_name = "FILE")]
@@ -31,6 +33,13 @@ pub struct ReplayArgs {
     /// Print nothing but errors.
     #[arg(long, short = 'q')]
     pub quiet: bool,
+    /// Replay at this multiple of the recorded speed (1 = as recorded) instead
+    /// of as fast as possible (thesis 7.2.6: the custom reading speed).
+    #[arg(long, value_name = "FACTOR")]
+    pub speed: Option<f64>,
+    /// MCAP and rerun sinks.
+    #[command(flatten)]
+    pub sinks: SinkArgs,
     /// Engine options.
     #[command(flatten)]
     pub engine: EngineArgs,
@@ -55,8 +64,16 @@ pub struct ReplaySummary {
     pub navigation: NavigationSummary,
     /// Engine counters.
     pub engine: EngineCounters,
-    /// Wall time of the engine loop (reading excluded), s.
+    /// Wall time of the engine loop (reading excluded; feeding the sinks'
+    /// queues included), s.
     pub engine_wall_s: f64,
+    /// Wall time from the end of the engine loop until every sink had drained
+    /// its queue and closed its file, s.
+    pub sinks_finish_s: f64,
+    /// Samples per second of processing: samples / (engine_wall_s + sinks_finish_s).
+    pub samples_per_s: f64,
+    /// What each sink did: frames, drops, waits, file sizes.
+    pub sinks: SinksReport,
 }
 
 /// Engine counters for the summary.
@@ -133,6 +150,9 @@ pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyh
             eprintln!("  {}: {r}", rec.source);
         }
     }
+    if let Some(speed) = args.speed {
+        anyhow::ensure!(speed.is_finite() && speed > 0.0, "--speed must be a positive number, got {speed}");
+    }
     let frame = cfg.frame;
     let mode = cfg.mode;
     let mut engine =
@@ -145,31 +165,48 @@ pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyh
         )?),
         None => None,
     };
+    let meta = SinkMeta {
+        source: rec.source.clone(),
+        format: rec.format.to_string(),
+        mode: mode.name().to_string(),
+    };
+    let mut sinks = Sinks::open(&args.sinks, &meta)?;
     let mut summary = SummaryBuilder::default();
     let bar = progress(rec.len() as u64, args.quiet);
     let started = Instant::now();
-    let mut emit = |o: &ins_core::Output| -> anyhow::Result<()> {
+    let mut emit = |o: &ins_core::Output, sinks: &mut Sinks| -> anyhow::Result<()> {
         summary.push(o);
         if let Some(w) = writer.as_mut() {
             w.write(o)?;
         }
-        Ok(())
+        sinks.output(o)
     };
-    for (k, s) in rec.samples().enumerate() {
-        if let Some(o) = engine.step(s) {
-            emit(&o)?;
+    let t0 = rec.records.first().map_or(0.0, |r| r.sample.time_s);
+    for (k, r) in rec.records.iter().enumerate() {
+        if let Some(speed) = args.speed {
+            pace(started, (r.sample.time_s - t0) / speed);
+        }
+        sinks.input(r)?;
+        if let Some(o) = engine.step(&r.sample) {
+            emit(&o, &mut sinks)?;
         }
         if k % 4096 == 0 {
             bar.set_position(k as u64);
         }
     }
     while let Some(o) = engine.finish() {
-        emit(&o)?;
+        emit(&o, &mut sinks)?;
     }
     let engine_wall_s = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
     if let Some(w) = writer {
         w.finish().context("cannot write the trajectory")?;
+    }
+    let finishing = Instant::now();
+    let sinks = sinks.finish()?;
+    let sinks_finish_s = finishing.elapsed().as_secs_f64();
+    if !args.quiet {
+        print_sinks(&sinks);
     }
 
     let nav = summary.navigation();
@@ -184,6 +221,9 @@ pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyh
         navigation: nav,
         engine: EngineCounters::new(&stats, engine.delay()),
         engine_wall_s,
+        sinks_finish_s,
+        samples_per_s: rec.len() as f64 / (engine_wall_s + sinks_finish_s).max(1e-9),
+        sinks,
     };
     if let Some(p) = &args.summary {
         let f = File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
@@ -207,4 +247,33 @@ pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyh
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Sleep until `due_s` after `started` (replay at recorded speed).
+fn pace(started: Instant, due_s: f64) {
+    if !due_s.is_finite() || due_s <= 0.0 {
+        return;
+    }
+    let ahead = due_s - started.elapsed().as_secs_f64();
+    if ahead > 0.001 {
+        std::thread::sleep(std::time::Duration::from_secs_f64(ahead.min(1.0)));
+    }
+}
+
+fn print_sinks(s: &SinksReport) {
+    if let Some(m) = &s.mcap {
+        println!(
+            "mcap: {} messages, {} bytes; engine waited {:.3} s on the logger",
+            m.sink.total_messages, m.sink.bytes, m.producer_wait_s
+        );
+    }
+    if let Some(r) = &s.rerun {
+        println!(
+            "rerun: {} of {} frames logged, {} dropped (queue full){}",
+            r.frames - r.dropped_frames,
+            r.frames,
+            r.dropped_frames,
+            if r.sink.rrd_bytes > 0 { format!("; rrd {} bytes", r.sink.rrd_bytes) } else { String::new() }
+        );
+    }
 }

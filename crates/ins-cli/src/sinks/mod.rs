@@ -1,0 +1,454 @@
+//! Sinks: where engine outputs go besides the trajectory CSV — the MCAP
+//! logger ([`mcap`]) and the rerun viewer ([`rerun`], Cargo feature `rerun`).
+//!
+//! A sink is a plain value with `input(&Record)` and `output(&Output)` methods
+//! ([`FrameSink`]); any command that runs the engine (`replay`, `live`) feeds
+//! it. [`Background`] runs a sink on its own thread behind a bounded queue, so
+//! the engine thread only copies frames into a batch:
+//! - [`Overflow::Block`] (the logger): a full queue makes the engine wait — the
+//!   logger never loses a sample;
+//! - [`Overflow::Drop`] (the viewer): a full queue drops the frames and counts
+//!   them — the viewer never slows the engine.
+//!
+//! [`Sinks`] is the set a command opens from its [`SinkArgs`]:
+//!
+//! ```no_run
+//! # fn demo(records: &[ins_serial::Record], engine: &mut ins_core::Engine) -> anyhow::Result<()> {
+//! use ins_cli::sinks::{SinkArgs, SinkMeta, Sinks};
+//! let args = SinkArgs { mcap: Some("run.mcap".into()), ..Default::default() };
+//! let mut sinks = Sinks::open(&args, &SinkMeta::default())?;
+//! for r in records {
+//!     sinks.input(r)?;
+//!     if let Some(o) = engine.step(&r.sample) {
+//!         sinks.output(&o)?;
+//!     }
+//! }
+//! let report = sinks.finish()?; // drops, queue waits, file sizes
+//! # Ok(()) }
+//! ```
+
+pub mod cdr;
+pub mod mcap;
+#[cfg(feature = "rerun")]
+pub mod rerun;
+
+use anyhow::{Context, anyhow};
+use ins_core::Output;
+use ins_serial::Record;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TryRecvError, TrySendError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// One item on a sink's queue.
+#[derive(Debug, Clone, Copy)]
+pub enum Frame {
+    /// An input sample, when it arrives.
+    Input(Record),
+    /// An engine output (the look-ahead delay later).
+    Output(Output),
+}
+
+/// A destination for inputs and outputs.
+pub trait FrameSink: Send + 'static {
+    /// What the sink reports when finished.
+    type Report: Send + 'static;
+    /// An input sample.
+    fn input(&mut self, r: &Record) -> anyhow::Result<()>;
+    /// An engine output.
+    fn output(&mut self, o: &Output) -> anyhow::Result<()>;
+    /// Called when the queue ran empty (live input): flush what is batched.
+    fn idle(&mut self) -> anyhow::Result<()> {
+        Ok(())
+    }
+    /// Flush and close.
+    fn finish(self) -> anyhow::Result<Self::Report>;
+}
+
+/// What a [`Background`] sink does when its queue is full.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Overflow {
+    /// Wait (never lose a frame).
+    Block,
+    /// Drop the frames and count them (never slow the producer).
+    Drop,
+}
+
+/// Queue settings of a [`Background`] sink.
+#[derive(Debug, Clone, Copy)]
+pub struct QueueOptions {
+    /// Frames per batch handed to the thread.
+    pub batch: usize,
+    /// Batches the queue holds.
+    pub capacity: usize,
+    /// A partial batch is handed over after this long (live input).
+    pub max_latency: Duration,
+    /// Overflow policy.
+    pub overflow: Overflow,
+}
+
+impl QueueOptions {
+    /// The logger's queue: blocks when full.
+    pub fn logger() -> Self {
+        QueueOptions {
+            batch: 256,
+            capacity: 64,
+            max_latency: Duration::from_millis(20),
+            overflow: Overflow::Block,
+        }
+    }
+
+    /// The viewer's queue: drops when full.
+    pub fn viewer() -> Self {
+        QueueOptions {
+            batch: 256,
+            capacity: 32,
+            max_latency: Duration::from_millis(20),
+            overflow: Overflow::Drop,
+        }
+    }
+}
+
+/// What a background sink did.
+#[derive(Debug, Clone, Serialize)]
+pub struct SinkReport<R> {
+    /// Frames handed to the sink.
+    pub frames: u64,
+    /// Frames dropped because the queue was full ([`Overflow::Drop`]).
+    pub dropped_frames: u64,
+    /// Time the producer waited on a full queue ([`Overflow::Block`]), s.
+    pub producer_wait_s: f64,
+    /// Time the sink thread spent in the sink, s.
+    pub sink_busy_s: f64,
+    /// Time `finish` waited for the thread to drain the queue and close, s.
+    pub drain_s: f64,
+    /// The sink's own report.
+    #[serde(flatten)]
+    pub sink: R,
+}
+
+type ThreadResult<R> = anyhow::Result<(R, Duration)>;
+
+/// A sink on its own thread behind a bounded queue.
+pub struct Background<S: FrameSink> {
+    name: &'static str,
+    tx: Option<SyncSender<Vec<Frame>>>,
+    pending: Vec<Frame>,
+    since: Option<Instant>,
+    options: QueueOptions,
+    frames: u64,
+    dropped: u64,
+    waited: Duration,
+    handle: Option<JoinHandle<ThreadResult<S::Report>>>,
+}
+
+impl<S: FrameSink> Background<S> {
+    /// Start the thread (named `name`) that owns `sink`.
+    pub fn spawn(name: &'static str, sink: S, options: QueueOptions) -> anyhow::Result<Self> {
+        let (tx, rx) = mpsc::sync_channel::<Vec<Frame>>(options.capacity.max(1));
+        let handle = std::thread::Builder::new()
+            .name(format!("ins-{name}"))
+            .spawn(move || run_sink(sink, rx))
+            .with_context(|| format!("cannot start the {name} thread"))?;
+        Ok(Background {
+            name,
+            tx: Some(tx),
+            pending: Vec::with_capacity(options.batch),
+            since: None,
+            options,
+            frames: 0,
+            dropped: 0,
+            waited: Duration::ZERO,
+            handle: Some(handle),
+        })
+    }
+
+    /// Queue an input.
+    pub fn input(&mut self, r: &Record) -> anyhow::Result<()> {
+        self.push(Frame::Input(*r))
+    }
+
+    /// Queue an output.
+    pub fn output(&mut self, o: &Output) -> anyhow::Result<()> {
+        self.push(Frame::Output(*o))
+    }
+
+    fn push(&mut self, f: Frame) -> anyhow::Result<()> {
+        self.frames += 1;
+        self.pending.push(f);
+        let since = *self.since.get_or_insert_with(Instant::now);
+        if self.pending.len() >= self.options.batch || since.elapsed() >= self.options.max_latency {
+            self.hand_over(self.options.overflow)?;
+        }
+        Ok(())
+    }
+
+    fn hand_over(&mut self, overflow: Overflow) -> anyhow::Result<()> {
+        self.since = None;
+        if self.pending.is_empty() {
+            return Ok(());
+        }
+        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(self.options.batch));
+        let Some(tx) = &self.tx else { return Ok(()) };
+        let n = batch.len() as u64;
+        let stopped = match overflow {
+            Overflow::Block => match tx.try_send(batch) {
+                Ok(()) => false,
+                Err(TrySendError::Full(batch)) => {
+                    let t = Instant::now();
+                    let r = tx.send(batch).is_err();
+                    self.waited += t.elapsed();
+                    r
+                }
+                Err(TrySendError::Disconnected(_)) => true,
+            },
+            Overflow::Drop => match tx.try_send(batch) {
+                Ok(()) => false,
+                Err(TrySendError::Full(_)) => {
+                    self.dropped += n;
+                    false
+                }
+                Err(TrySendError::Disconnected(_)) => true,
+            },
+        };
+        if stopped {
+            // the thread ended early: its error is the one to report
+            self.tx = None;
+            return Err(match self.join() {
+                Err(e) => e,
+                Ok(_) => anyhow!("the {} sink stopped", self.name),
+            });
+        }
+        Ok(())
+    }
+
+    fn join(&mut self) -> ThreadResult<S::Report> {
+        let name = self.name;
+        match self.handle.take() {
+            Some(h) => h.join().map_err(|_| anyhow!("the {name} sink thread panicked"))?,
+            None => Err(anyhow!("the {name} sink already stopped")),
+        }
+    }
+
+    /// Hand over what is pending (waiting if need be), close the queue, wait
+    /// for the thread to finish the sink.
+    pub fn finish(mut self) -> anyhow::Result<SinkReport<S::Report>> {
+        let started = Instant::now();
+        self.hand_over(Overflow::Block)?;
+        self.tx = None;
+        let (sink, busy) = self.join().with_context(|| format!("{} sink", self.name))?;
+        Ok(SinkReport {
+            frames: self.frames,
+            dropped_frames: self.dropped,
+            producer_wait_s: self.waited.as_secs_f64(),
+            sink_busy_s: busy.as_secs_f64(),
+            drain_s: started.elapsed().as_secs_f64(),
+            sink,
+        })
+    }
+}
+
+fn run_sink<S: FrameSink>(mut sink: S, rx: Receiver<Vec<Frame>>) -> ThreadResult<S::Report> {
+    let mut busy = Duration::ZERO;
+    let mut batch = rx.recv().ok();
+    while let Some(frames) = batch.take() {
+        let t = Instant::now();
+        for f in &frames {
+            match f {
+                Frame::Input(r) => sink.input(r)?,
+                Frame::Output(o) => sink.output(o)?,
+            }
+        }
+        busy += t.elapsed();
+        batch = match rx.try_recv() {
+            Ok(b) => Some(b),
+            Err(TryRecvError::Disconnected) => None,
+            Err(TryRecvError::Empty) => {
+                let t = Instant::now();
+                sink.idle()?;
+                busy += t.elapsed();
+                loop {
+                    match rx.recv_timeout(Duration::from_millis(500)) {
+                        Ok(b) => break Some(b),
+                        Err(RecvTimeoutError::Disconnected) => break None,
+                        Err(RecvTimeoutError::Timeout) => sink.idle()?,
+                    }
+                }
+            }
+        };
+    }
+    let t = Instant::now();
+    let report = sink.finish()?;
+    busy += t.elapsed();
+    Ok((report, busy))
+}
+
+/// What the sinks record about the run.
+#[derive(Debug, Clone, Default)]
+pub struct SinkMeta {
+    /// The input (path or name).
+    pub source: String,
+    /// Its format.
+    pub format: String,
+    /// The engine mode.
+    pub mode: String,
+}
+
+/// Sink options shared by `replay` and `live`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct SinkArgs {
+    /// Log inputs and outputs to an MCAP file (channels: docs/mcap.md).
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
+    /// Stream to a rerun viewer: spawn one (or reuse the one listening on the
+    /// default port), or connect to URL, e.g. rerun+http://127.0.0.1:9876/proxy.
+    /// Needs the `rerun` Cargo feature.
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "spawn")]
+    pub rerun: Option<String>,
+    /// Save a rerun recording (.rrd) without a viewer. Needs the `rerun` Cargo feature.
+    #[arg(long, value_name = "FILE")]
+    pub rrd: Option<PathBuf>,
+}
+
+/// Counters of the rerun sink.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RerunStats {
+    /// Where it went (`spawn`, a URL, a file).
+    pub targets: Vec<String>,
+    /// Output frames logged.
+    pub outputs_logged: u64,
+    /// Input frames logged.
+    pub inputs_logged: u64,
+    /// Column batches sent.
+    pub batches: u64,
+    /// `.rrd` file size, bytes (0 without a file).
+    pub rrd_bytes: u64,
+}
+
+/// The sinks of one run.
+#[derive(Default)]
+pub struct Sinks {
+    mcap: Option<Background<mcap::McapFileSink>>,
+    #[cfg(feature = "rerun")]
+    rerun: Option<Background<rerun::RerunSink>>,
+}
+
+/// The sinks part of a run summary.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct SinksReport {
+    /// The MCAP logger.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mcap: Option<SinkReport<mcap::McapStats>>,
+    /// The rerun sink.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rerun: Option<SinkReport<RerunStats>>,
+}
+
+impl Sinks {
+    /// Open every sink `args` asks for.
+    pub fn open(args: &SinkArgs, meta: &SinkMeta) -> anyhow::Result<Sinks> {
+        let mut sinks = Sinks::default();
+        if let Some(path) = &args.mcap {
+            let sink = mcap::McapFileSink::create(path, meta, mcap::McapOptions::default())?;
+            sinks.mcap = Some(Background::spawn("mcap", sink, QueueOptions::logger())?);
+        }
+        if args.rerun.is_some() || args.rrd.is_some() {
+            sinks.open_rerun(args, meta)?;
+        }
+        Ok(sinks)
+    }
+
+    #[cfg(feature = "rerun")]
+    fn open_rerun(&mut self, args: &SinkArgs, meta: &SinkMeta) -> anyhow::Result<()> {
+        let sink = rerun::RerunSink::open(args.rerun.as_deref(), args.rrd.as_deref(), meta)?;
+        self.rerun = Some(Background::spawn("rerun", sink, QueueOptions::viewer())?);
+        Ok(())
+    }
+
+    #[cfg(not(feature = "rerun"))]
+    fn open_rerun(&mut self, _args: &SinkArgs, _meta: &SinkMeta) -> anyhow::Result<()> {
+        Err(anyhow!(
+            "--rerun and --rrd need the rerun viewer sink, which this ins-cli was built without; \
+             rebuild with `cargo build --release -p ins-cli --features rerun`"
+        ))
+    }
+
+    /// True when no sink is open.
+    pub fn is_empty(&self) -> bool {
+        #[cfg(feature = "rerun")]
+        if self.rerun.is_some() {
+            return false;
+        }
+        self.mcap.is_none()
+    }
+
+    /// An input sample.
+    pub fn input(&mut self, r: &Record) -> anyhow::Result<()> {
+        if let Some(s) = self.mcap.as_mut() {
+            s.input(r)?;
+        }
+        #[cfg(feature = "rerun")]
+        if let Some(s) = self.rerun.as_mut() {
+            s.input(r)?;
+        }
+        Ok(())
+    }
+
+    /// An engine output.
+    pub fn output(&mut self, o: &Output) -> anyhow::Result<()> {
+        if let Some(s) = self.mcap.as_mut() {
+            s.output(o)?;
+        }
+        #[cfg(feature = "rerun")]
+        if let Some(s) = self.rerun.as_mut() {
+            s.output(o)?;
+        }
+        Ok(())
+    }
+
+    /// Finish every sink (each one even if another fails; the first error is returned).
+    pub fn finish(self) -> anyhow::Result<SinksReport> {
+        let mut report = SinksReport::default();
+        let mut first_err = None;
+        if let Some(s) = self.mcap {
+            match s.finish() {
+                Ok(r) => report.mcap = Some(r),
+                Err(e) => first_err = Some(e),
+            }
+        }
+        #[cfg(feature = "rerun")]
+        if let Some(s) = self.rerun {
+            match s.finish() {
+                Ok(r) => report.rerun = Some(r),
+                Err(e) => {
+                    first_err.get_or_insert(e);
+                }
+            }
+        }
+        match first_err {
+            Some(e) => Err(e),
+            None => Ok(report),
+        }
+    }
+}
+
+impl FrameSink for mcap::McapFileSink {
+    type Report = mcap::McapStats;
+
+    fn input(&mut self, r: &Record) -> anyhow::Result<()> {
+        Ok(self.logger_mut().write_input(r)?)
+    }
+
+    fn output(&mut self, o: &Output) -> anyhow::Result<()> {
+        Ok(self.logger_mut().write(o)?)
+    }
+
+    fn idle(&mut self) -> anyhow::Result<()> {
+        Ok(self.logger_mut().maybe_flush()?)
+    }
+
+    fn finish(self) -> anyhow::Result<mcap::McapStats> {
+        Ok(self.close()?)
+    }
+}

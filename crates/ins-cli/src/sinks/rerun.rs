@@ -1,0 +1,435 @@
+//! The rerun viewer sink (Cargo feature `rerun`): the IMU as an oriented box
+//! moving along its trajectory, a heading arrow, and a time series for every
+//! quantity of the thesis' Table 7.2, on the `sensor_time` timeline (seconds
+//! of sensor time), with a default blueprint (docs/rerun.md).
+//!
+//! Frames are batched and sent as columns (`send_columns`, one chunk per
+//! entity per batch): far cheaper than a `log` call per quantity per sample.
+//! The sink runs behind a dropping queue ([`super::QueueOptions::viewer`]).
+//!
+//! Entity paths (units in docs/rerun.md):
+//! - `world` (ENU, right-handed, Z up): `world/imu` (transform: position and
+//!   attitude), `world/imu/cube` (the box, body axes), `world/heading` (arrow
+//!   along the body x axis projected on the horizontal plane),
+//!   `world/trajectory/<n>` (line strips, one per batch);
+//! - `plots/raw/{acc,gyr,mag}` (input before calibration),
+//!   `plots/calibrated/{acc,gyr,mag}`, `plots/enu_acc/{before_kf,after_kf}`,
+//!   `plots/euler`, `plots/velocity`, `plots/position`, `plots/heading`,
+//!   `plots/state/{still,sillystatus,network_raw,network_filtered}`.
+
+use super::mcap::heading_deg;
+use super::{FrameSink, RerunStats, SinkMeta};
+use anyhow::Context;
+use ins_core::Output;
+use ins_serial::Record;
+use rerun::external::re_log_types::BlueprintActivationCommand;
+use rerun::external::re_types::blueprint::archetypes as bp;
+use rerun::external::re_types::blueprint::components::ContainerKind;
+use rerun::{RecordingStream, TimeColumn};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The timeline every entity is logged on.
+pub const TIMELINE: &str = "sensor_time";
+/// Application id of the recordings.
+pub const APP_ID: &str = "ins";
+/// Outputs per column batch.
+const BATCH: usize = 512;
+
+const RED: u32 = 0xE0_40_40_FF;
+const GREEN: u32 = 0x30_B0_30_FF;
+const BLUE: u32 = 0x40_70_E0_FF;
+const ORANGE: u32 = 0xF0_A0_20_FF;
+
+/// Every time-series entity: path, series names, colours.
+pub const SERIES: [(&str, &[&str]); 18] = [
+    ("plots/raw/acc", &["x", "y", "z"]),
+    ("plots/raw/gyr", &["x", "y", "z"]),
+    ("plots/raw/mag", &["x", "y", "z"]),
+    ("plots/calibrated/acc", &["x", "y", "z"]),
+    ("plots/calibrated/gyr", &["x", "y", "z"]),
+    ("plots/calibrated/mag", &["x", "y", "z"]),
+    ("plots/enu_acc/before_kf", &["E", "N", "U"]),
+    ("plots/enu_acc/after_kf", &["E", "N", "U"]),
+    ("plots/euler", &["roll", "pitch", "yaw"]),
+    ("plots/velocity", &["E", "N", "U"]),
+    ("plots/position", &["E", "N", "U"]),
+    ("plots/heading", &["heading"]),
+    ("plots/state/still", &["final state (still = 1)"]),
+    ("plots/state/sillystatus", &["SillyStatus (still = 1)"]),
+    ("plots/state/network_raw", &["network output"]),
+    ("plots/state/network_filtered", &["network output after KF"]),
+    ("plots/state/calibrating", &["start-up calibration"]),
+    ("plots/distance", &["distance from start"]),
+];
+
+#[derive(Default)]
+struct Columns {
+    t: Vec<f64>,
+    v: BTreeMap<&'static str, Vec<f64>>,
+}
+
+impl Columns {
+    fn push(&mut self, path: &'static str, xs: &[f64]) {
+        self.v.entry(path).or_default().extend_from_slice(xs);
+    }
+    fn clear(&mut self) {
+        self.t.clear();
+        for v in self.v.values_mut() {
+            v.clear();
+        }
+    }
+}
+
+/// The rerun sink: a recording stream and the batch being built.
+pub struct RerunSink {
+    rec: RecordingStream,
+    stats: RerunStats,
+    rrd: Option<PathBuf>,
+    inputs: Columns,
+    outputs: Columns,
+    translations: Vec<[f32; 3]>,
+    rotations: Vec<[f32; 4]>,
+    heading_vec: Vec<[f32; 3]>,
+    last_point: Option<[f32; 3]>,
+    segment: u64,
+    start: Option<[f64; 3]>,
+}
+
+fn uuid_for(name: &str) -> [u8; 16] {
+    // stable, distinct ids for the blueprint (FNV-1a over the name, twice)
+    let mut out = [0u8; 16];
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for (k, chunk) in out.chunks_mut(8).enumerate() {
+        for b in name.bytes().chain([k as u8]) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        chunk.copy_from_slice(&h.to_le_bytes());
+    }
+    out[6] = (out[6] & 0x0f) | 0x40; // version 4 layout
+    out[8] = (out[8] & 0x3f) | 0x80;
+    out
+}
+
+fn uuid_string(b: &[u8; 16]) -> String {
+    let hex: String = b.iter().map(|x| format!("{x:02x}")).collect();
+    format!("{}-{}-{}-{}-{}", &hex[0..8], &hex[8..12], &hex[12..16], &hex[16..20], &hex[20..32])
+}
+
+/// Log the default layout into a blueprint stream and send it with `rec`.
+fn send_blueprint(rec: &RecordingStream) -> anyhow::Result<()> {
+    let (bp_rec, storage) = rerun::RecordingStreamBuilder::new(APP_ID).blueprint().memory()?;
+    bp_rec.set_time_sequence("blueprint", 0);
+    let view = |name: &str, class: &str, origin: &str| -> anyhow::Result<String> {
+        let path = format!("view/{}", uuid_string(&uuid_for(name)));
+        bp_rec.log(
+            path.as_str(),
+            &bp::ViewBlueprint::new(class)
+                .with_display_name(name)
+                .with_space_origin(origin)
+                .with_visible(true),
+        )?;
+        bp_rec.log(format!("{path}/ViewContents"), &bp::ViewContents::new(["$origin/**"]))?;
+        Ok(path)
+    };
+    let container = |name: &str,
+                     kind: ContainerKind,
+                     contents: &[String],
+                     grid: Option<u32>|
+     -> anyhow::Result<(String, [u8; 16])> {
+        let id = uuid_for(name);
+        let path = format!("container/{}", uuid_string(&id));
+        let mut c = bp::ContainerBlueprint::new(kind)
+            .with_display_name(name)
+            .with_contents(contents.iter().map(String::as_str))
+            .with_visible(true);
+        if let Some(n) = grid {
+            c = c.with_grid_columns(n);
+        }
+        bp_rec.log(path.as_str(), &c)?;
+        Ok((path, id))
+    };
+    let cube = view("IMU (cube view) and trajectory, ENU [m]", "3D", "/world")?;
+    let state = view("State and network output", "TimeSeries", "/plots/state")?;
+    let left = container("left", ContainerKind::Vertical, &[cube, state], None)?.0;
+    let mut plots = Vec::new();
+    for (name, origin) in [
+        ("Raw acceleration [g]", "/plots/raw/acc"),
+        ("Calibrated acceleration [g]", "/plots/calibrated/acc"),
+        ("ENU acceleration [m/s²]", "/plots/enu_acc/before_kf"),
+        ("ENU acceleration after KF [m/s²]", "/plots/enu_acc/after_kf"),
+        ("Raw rotation rate [deg/s]", "/plots/raw/gyr"),
+        ("Calibrated rotation rate [deg/s]", "/plots/calibrated/gyr"),
+        ("Raw magnetic field [µT]", "/plots/raw/mag"),
+        ("Calibrated magnetic field [µT]", "/plots/calibrated/mag"),
+        ("Euler angles [deg]", "/plots/euler"),
+        ("Velocity ENU [m/s]", "/plots/velocity"),
+        ("Position ENU [m]", "/plots/position"),
+        ("Heading [deg]", "/plots/heading"),
+    ] {
+        plots.push(view(name, "TimeSeries", origin)?);
+    }
+    let grid = container("Table 7.2", ContainerKind::Grid, &plots, Some(3))?.0;
+    let (_, root) = container("root", ContainerKind::Horizontal, &[left, grid], None)?;
+    bp_rec.log(
+        "viewport",
+        &bp::ViewportBlueprint::new()
+            .with_root_container(rerun::external::re_types::datatypes::Uuid { bytes: root })
+            .with_auto_layout(false)
+            .with_auto_views(false),
+    )?;
+    let id = bp_rec.store_info().map(|i| i.store_id).context("blueprint stream is disabled")?;
+    let msgs = storage.take();
+    rec.send_blueprint(msgs, BlueprintActivationCommand::make_active(id));
+    Ok(())
+}
+
+impl RerunSink {
+    /// Open the stream: `viewer` is `Some("spawn")` (spawn or reuse a viewer
+    /// on the default port), `Some(URL)` (connect), or `None`; `rrd` a file to save.
+    pub fn open(viewer: Option<&str>, rrd: Option<&Path>, meta: &SinkMeta) -> anyhow::Result<RerunSink> {
+        let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
+        let mut targets = Vec::new();
+        if let Some(v) = viewer {
+            let url = if v == "spawn" {
+                let opts = rerun::SpawnOptions::default();
+                rerun::spawn(&opts).context(
+                    "cannot spawn the rerun viewer (is `rerun` 0.24 on PATH? `pip install rerun-sdk==0.24.1` \
+                     or `cargo install rerun-cli@0.24.1`)",
+                )?;
+                format!("rerun+http://{}/proxy", opts.connect_addr())
+            } else {
+                v.to_string()
+            };
+            let rerun::external::re_uri::RedapUri::Proxy(uri) =
+                url.parse().with_context(|| format!("bad rerun URL {url:?}"))?
+            else {
+                anyhow::bail!("bad rerun URL {url:?}: expected rerun+http://HOST:PORT/proxy");
+            };
+            sinks.push(Box::new(rerun::sink::GrpcSink::new(uri, rerun::default_flush_timeout())));
+            targets.push(url);
+        }
+        if let Some(p) = rrd {
+            sinks.push(Box::new(
+                rerun::sink::FileSink::new(p).with_context(|| format!("cannot create {}", p.display()))?,
+            ));
+            targets.push(p.display().to_string());
+        }
+        let rec = rerun::RecordingStreamBuilder::new(APP_ID)
+            .recording_name(format!("{} ({})", meta.source, meta.mode))
+            .set_sinks(sinks)?;
+        send_blueprint(&rec)?;
+        rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+        rec.log_static(
+            "world/imu/cube",
+            &rerun::Boxes3D::from_half_sizes([(0.15, 0.09, 0.03)])
+                .with_colors([rerun::Color::from_u32(ORANGE)])
+                .with_fill_mode(rerun::FillMode::Solid)
+                .with_labels(["IMU"]),
+        )?;
+        rec.log_static("world/imu", &rerun::Transform3D::update_fields().with_axis_length(0.3))?;
+        for (path, names) in SERIES {
+            let colors: Vec<rerun::Color> = match names.len() {
+                3 => [RED, GREEN, BLUE].into_iter().map(rerun::Color::from_u32).collect(),
+                _ => vec![rerun::Color::from_u32(match path {
+                    "plots/state/still" | "plots/state/sillystatus" => RED,
+                    "plots/state/network_raw" => GREEN,
+                    "plots/state/network_filtered" => BLUE,
+                    _ => ORANGE,
+                })],
+            };
+            rec.log_static(
+                path,
+                &rerun::SeriesLines::new().with_names(names.iter().copied()).with_colors(colors),
+            )?;
+        }
+        Ok(RerunSink {
+            rec,
+            stats: RerunStats { targets, ..Default::default() },
+            rrd: rrd.map(Path::to_path_buf),
+            inputs: Columns::default(),
+            outputs: Columns::default(),
+            translations: Vec::new(),
+            rotations: Vec::new(),
+            heading_vec: Vec::new(),
+            last_point: None,
+            segment: 0,
+            start: None,
+        })
+    }
+
+    fn send_scalars(&self, t: &[f64], path: &'static str, v: &[f64]) -> anyhow::Result<()> {
+        if t.is_empty() || v.is_empty() || v.len() % t.len() != 0 {
+            return Ok(());
+        }
+        let per = v.len() / t.len();
+        self.rec.send_columns(
+            path,
+            [TimeColumn::new_duration_secs(TIMELINE, t.iter().copied())],
+            rerun::Scalars::new(v.iter().copied()).columns(std::iter::repeat_n(per, t.len()))?,
+        )?;
+        Ok(())
+    }
+
+    /// Send the batch built so far.
+    pub fn flush_batch(&mut self) -> anyhow::Result<()> {
+        if !self.inputs.t.is_empty() {
+            for (path, v) in &self.inputs.v {
+                self.send_scalars(&self.inputs.t, path, v)?;
+            }
+            self.inputs.clear();
+            self.stats.batches += 1;
+        }
+        if self.outputs.t.is_empty() {
+            return Ok(());
+        }
+        let t = &self.outputs.t;
+        for (path, v) in &self.outputs.v {
+            // series that are absent (no network) have fewer values: skip them
+            if v.len() >= t.len() {
+                self.send_scalars(t, path, v)?;
+            }
+        }
+        let time = || [TimeColumn::new_duration_secs(TIMELINE, t.iter().copied())];
+        self.rec.send_columns(
+            "world/imu",
+            time(),
+            rerun::Transform3D::update_fields()
+                .with_many_translation(self.translations.iter().copied())
+                .with_many_quaternion(self.rotations.iter().map(|q| rerun::Quaternion::from_xyzw(*q)))
+                .columns_of_unit_batches()?,
+        )?;
+        self.rec.send_columns(
+            "world/heading",
+            time(),
+            rerun::Arrows3D::update_fields()
+                .with_vectors(self.heading_vec.iter().copied())
+                .with_origins(self.translations.iter().copied())
+                .columns_of_unit_batches()?,
+        )?;
+        // the trajectory: one line strip per batch, joined to the previous one
+        let mut strip: Vec<[f32; 3]> = self.last_point.into_iter().collect();
+        strip.extend_from_slice(&self.translations);
+        self.last_point = self.translations.last().copied();
+        if let Some(&t_last) = t.last() {
+            self.rec.set_duration_secs(TIMELINE, t_last);
+            self.rec.log(
+                format!("world/trajectory/{:05}", self.segment),
+                &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_u32(BLUE)]),
+            )?;
+            self.segment += 1;
+        }
+        self.outputs.clear();
+        self.translations.clear();
+        self.rotations.clear();
+        self.heading_vec.clear();
+        self.stats.batches += 1;
+        Ok(())
+    }
+}
+
+fn v3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+fn f32x3(v: &nalgebra::Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+impl FrameSink for RerunSink {
+    type Report = RerunStats;
+
+    fn input(&mut self, r: &Record) -> anyhow::Result<()> {
+        let s = &r.sample;
+        let c = &mut self.inputs;
+        c.t.push(s.time_s);
+        c.push("plots/raw/acc", &v3(&s.acc_g));
+        c.push("plots/raw/gyr", &v3(&s.gyr_dps));
+        if let Some(m) = &s.mag_ut {
+            c.push("plots/raw/mag", &v3(m));
+        }
+        self.stats.inputs_logged += 1;
+        if c.t.len() >= BATCH {
+            self.flush_batch()?;
+        }
+        Ok(())
+    }
+
+    fn output(&mut self, o: &Output) -> anyhow::Result<()> {
+        let c = &mut self.outputs;
+        c.t.push(o.time_s);
+        c.push("plots/calibrated/acc", &v3(&o.acc_g));
+        c.push("plots/calibrated/gyr", &v3(&o.gyr_dps));
+        if let Some(m) = &o.mag_ut {
+            c.push("plots/calibrated/mag", &v3(m));
+        }
+        c.push("plots/enu_acc/before_kf", &v3(&o.acc_nav_mps2));
+        c.push("plots/enu_acc/after_kf", &v3(&o.acc_nav_filtered_mps2));
+        c.push("plots/euler", &v3(&o.euler_deg()));
+        c.push("plots/velocity", &v3(&o.velocity_mps));
+        c.push("plots/position", &v3(&o.position_m));
+        c.push("plots/heading", &[heading_deg(o)]);
+        c.push("plots/state/still", &[f64::from(u8::from(o.still))]);
+        c.push("plots/state/sillystatus", &[f64::from(u8::from(o.silly_still))]);
+        c.push("plots/state/calibrating", &[f64::from(u8::from(o.calibrating))]);
+        if let Some(x) = o.nn_raw {
+            c.push("plots/state/network_raw", &[x]);
+        }
+        if let Some(x) = o.nn_filtered {
+            c.push("plots/state/network_filtered", &[x]);
+        }
+        let start = *self.start.get_or_insert(v3(&o.position_m));
+        let d = o.position_m - nalgebra::Vector3::from(start);
+        c.push("plots/distance", &[d.norm()]);
+        self.translations.push(f32x3(&o.position_m));
+        let q = o.attitude;
+        self.rotations.push([q.i as f32, q.j as f32, q.k as f32, q.w as f32]);
+        let x = o.attitude * nalgebra::Vector3::x();
+        let h = nalgebra::Vector3::new(x.x, x.y, 0.0);
+        let h = if h.norm() > 1e-9 { h.normalize() * 0.5 } else { h };
+        self.heading_vec.push(f32x3(&h));
+        self.stats.outputs_logged += 1;
+        if self.outputs.t.len() >= BATCH {
+            self.flush_batch()?;
+        }
+        Ok(())
+    }
+
+    fn idle(&mut self) -> anyhow::Result<()> {
+        self.flush_batch()
+    }
+
+    fn finish(mut self) -> anyhow::Result<RerunStats> {
+        self.flush_batch()?;
+        self.rec.flush_blocking();
+        drop(self.rec);
+        if let Some(p) = &self.rrd {
+            self.stats.rrd_bytes = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
+        }
+        Ok(self.stats)
+    }
+}
+
+/// Rows per entity path in the recording store of an `.rrd` file (blueprint
+/// stores are left out), decoded with rerun's own decoder: what tests and
+/// users check a saved recording with.
+pub fn rrd_rows(path: &Path) -> anyhow::Result<BTreeMap<String, u64>> {
+    use rerun::external::re_log_encoding::decoder::Decoder;
+    use rerun::external::re_log_types::{LogMsg, StoreKind};
+    let file = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    let decoder =
+        Decoder::new(std::io::BufReader::new(file)).with_context(|| format!("{}", path.display()))?;
+    let mut rows = BTreeMap::new();
+    for msg in decoder {
+        let msg = msg.with_context(|| format!("{}: undecodable message", path.display()))?;
+        if let LogMsg::ArrowMsg(store, arrow) = &msg {
+            if store.kind != StoreKind::Recording {
+                continue;
+            }
+            let chunk = rerun::log::Chunk::from_arrow_msg(arrow)?;
+            *rows.entry(chunk.entity_path().to_string()).or_insert(0) += chunk.num_rows() as u64;
+        }
+    }
+    Ok(rows)
+}

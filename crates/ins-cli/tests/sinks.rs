@@ -1,0 +1,370 @@
+//! The sinks read back: MCAP files through the `mcap` reader, `.rrd` files
+//! through rerun's decoder (feature `rerun`), report PNGs through `png`.
+
+// Test helpers outside #[test] functions may unwrap too.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use ins_cli::sinks::cdr;
+use ins_tests::{TempDir, read_trajectory, shared_data};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_ins-cli");
+
+fn run(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    let out = Command::new(BIN).args(args).output().expect("run ins-cli");
+    assert!(out.status.success(), "ins-cli {:?} failed: {}", args, String::from_utf8_lossy(&out.stderr));
+    out
+}
+
+fn os(s: &str) -> &std::ffi::OsStr {
+    std::ffi::OsStr::new(s)
+}
+
+/// A simulated Arduino recording (raw lines with millis).
+fn simulated(dir: &TempDir, seconds: &str) -> PathBuf {
+    let log = dir.path().join("walk.log");
+    run(&[
+        os("simulate"),
+        os("step-and-stop"),
+        os("--out"),
+        log.as_os_str(),
+        os("--duration"),
+        os(seconds),
+        os("--quiet"),
+    ]);
+    log
+}
+
+fn replay(input: &Path, out: &Path, extra: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let summary = out.with_extension("json");
+    let mut args = vec![os("replay"), input.as_os_str(), os("--out"), out.as_os_str()];
+    args.extend([os("--summary"), summary.as_os_str(), os("--quiet")]);
+    args.extend_from_slice(extra);
+    run(&args);
+    serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap()
+}
+
+struct McapContents {
+    topics: BTreeMap<String, (String, String, String)>, // topic → (schema, schema encoding, message encoding)
+    counts: BTreeMap<String, u64>,
+    last_position: Option<serde_json::Value>,
+    imu: Vec<cdr::Imu>,
+}
+
+fn read_mcap(path: &Path) -> McapContents {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("the file has a summary");
+    assert!(!summary.chunk_indexes.is_empty(), "chunked and indexed");
+    for ci in &summary.chunk_indexes {
+        assert_eq!(ci.compression, "zstd");
+    }
+    let mut c = McapContents {
+        topics: BTreeMap::new(),
+        counts: BTreeMap::new(),
+        last_position: None,
+        imu: Vec::new(),
+    };
+    let stats = summary.stats.as_ref().expect("statistics");
+    for (id, ch) in &summary.channels {
+        let schema = ch.schema.as_ref().expect("every channel has a schema");
+        c.topics.insert(
+            ch.topic.clone(),
+            (schema.name.clone(), schema.encoding.clone(), ch.message_encoding.clone()),
+        );
+        c.counts.insert(ch.topic.clone(), stats.channel_message_counts.get(id).copied().unwrap_or(0));
+    }
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        match m.channel.topic.as_str() {
+            "/ins/position" => c.last_position = Some(serde_json::from_slice(&m.data).unwrap()),
+            "/imu" => c.imu.push(cdr::decode_imu(&m.data).unwrap()),
+            _ => {}
+        }
+    }
+    c
+}
+
+fn trajectories_match(a: &[Vec<f64>], b: &[Vec<f64>]) {
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(b) {
+        assert_eq!(x, y, "the MCAP replay reproduces the original run");
+    }
+}
+
+/// Arduino input: the raw channel, the CDR IMU, the Foxglove channels; the
+/// replay of the MCAP file reproduces the original trajectory exactly.
+#[test]
+fn mcap_of_an_arduino_run_reads_back_and_replays_identically() {
+    let dir = TempDir::new("mcap-arduino").unwrap();
+    let log = simulated(&dir, "40");
+    let mcap_path = dir.path().join("run.mcap");
+    let s = replay(&log, &dir.path().join("traj.csv"), &[os("--mcap"), mcap_path.as_os_str()]);
+    let n = s["samples_read"].as_u64().unwrap();
+    let (_, rows) = read_trajectory(&dir.path().join("traj.csv")).unwrap();
+    assert_eq!(rows.len() as u64, n);
+
+    let c = read_mcap(&mcap_path);
+    let expect = [
+        ("/ins/raw", "ins.RawSample", "jsonschema", "json"),
+        ("/ins/input", "ins.InputSample", "jsonschema", "json"),
+        ("/imu", "sensor_msgs/msg/Imu", "ros2msg", "cdr"),
+        ("/imu/mag", "sensor_msgs/msg/MagneticField", "ros2msg", "cdr"),
+        ("/ins/calibrated", "ins.Calibrated", "jsonschema", "json"),
+        ("/ins/attitude", "ins.Attitude", "jsonschema", "json"),
+        ("/ins/velocity", "ins.Velocity", "jsonschema", "json"),
+        ("/ins/position", "ins.Position", "jsonschema", "json"),
+        ("/ins/acceleration", "ins.Acceleration", "jsonschema", "json"),
+        ("/ins/state", "ins.MotionState", "jsonschema", "json"),
+        ("/ins/pose", "foxglove.PoseInFrame", "jsonschema", "json"),
+        ("/tf", "foxglove.FrameTransform", "jsonschema", "json"),
+    ];
+    assert_eq!(c.topics.len(), expect.len(), "{:?}", c.topics.keys());
+    for (topic, schema, schema_enc, enc) in expect {
+        assert_eq!(c.topics[topic], (schema.into(), schema_enc.into(), enc.into()), "{topic}");
+        assert_eq!(c.counts[topic], n, "{topic}: one message per sample");
+    }
+    assert_eq!(s["sinks"]["mcap"]["total_messages"].as_u64().unwrap(), 12 * n);
+    // decoded messages agree with the trajectory the same run wrote
+    let last = rows.last().unwrap();
+    let p = &c.last_position.unwrap()["enu_m"];
+    for k in 0..3 {
+        assert!((p[k].as_f64().unwrap() - last[1 + k]).abs() < 1e-6);
+    }
+    let k = rows.len() / 2;
+    let imu = &c.imu[k];
+    assert!((imu.stamp.secs() - rows[k][0]).abs() < 1e-6);
+    assert_eq!(imu.frame_id, "imu");
+    let q = [rows[k][8], rows[k][9], rows[k][10], rows[k][7]]; // x y z w
+    for j in 0..4 {
+        assert!((imu.orientation[j] - q[j]).abs() < 1e-7, "{:?} vs {q:?}", imu.orientation);
+    }
+    // MCAP as input: auto-detected, rebuilt from the raw channel
+    let s2 = replay(&mcap_path, &dir.path().join("traj2.csv"), &[]);
+    assert_eq!(s2["format"], "mcap");
+    let (_, rows2) = read_trajectory(&dir.path().join("traj2.csv")).unwrap();
+    trajectories_match(&rows, &rows2);
+}
+
+/// CSV input on real data: no raw channel, the input channel rebuilds the run.
+#[test]
+fn mcap_of_a_csv_run_replays_identically() {
+    let Some(data) = shared_data("mcap_of_a_csv_run_replays_identically") else { return };
+    let dir = TempDir::new("mcap-csv").unwrap();
+    let mcap_path = dir.path().join("walk.mcap");
+    let s = replay(
+        &data.join("xio_short_walk.csv"),
+        &dir.path().join("a.csv"),
+        &[os("--mcap"), mcap_path.as_os_str()],
+    );
+    let c = read_mcap(&mcap_path);
+    assert!(!c.topics.contains_key("/ins/raw"), "CSV input has no raw channel");
+    assert_eq!(c.counts["/ins/input"], s["samples_read"].as_u64().unwrap());
+    replay(&mcap_path, &dir.path().join("b.csv"), &[]);
+    let (_, a) = read_trajectory(&dir.path().join("a.csv")).unwrap();
+    let (_, b) = read_trajectory(&dir.path().join("b.csv")).unwrap();
+    trajectories_match(&a, &b);
+}
+
+/// A logger killed mid-run leaves a file whose completed chunks a linear
+/// reader still reads; `replay` takes what is there and reports the cut.
+#[test]
+fn killed_logger_leaves_readable_chunks() {
+    let dir = TempDir::new("mcap-kill").unwrap();
+    let log = simulated(&dir, "300");
+    let mcap_path = dir.path().join("cut.mcap");
+    // paced at 10x recorded speed: ~30 s to run, killed after a few flushes (1 s each)
+    let mut child = Command::new(BIN)
+        .args([
+            os("replay"),
+            log.as_os_str(),
+            os("--speed"),
+            os("10"),
+            os("--quiet"),
+            os("--mcap"),
+            mcap_path.as_os_str(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    loop {
+        std::thread::sleep(Duration::from_millis(200));
+        let len = std::fs::metadata(&mcap_path).map(|m| m.len()).unwrap_or(0);
+        if (len > 64 * 1024 && started.elapsed() > Duration::from_secs(4))
+            || started.elapsed() > Duration::from_secs(60)
+        {
+            break;
+        }
+    }
+    assert!(child.try_wait().unwrap().is_none(), "the replay must still be running when killed");
+    child.kill().unwrap();
+    child.wait().unwrap();
+
+    let bytes = std::fs::read(&mcap_path).unwrap();
+    assert!(
+        mcap::Summary::read(&bytes).is_err() || mcap::Summary::read(&bytes).unwrap().is_none(),
+        "no summary: cut mid-run"
+    );
+    // the linear reader: completed chunks decode, the tail (if any) errors
+    let mut chunks = 0;
+    for r in mcap::read::LinearReader::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
+        .unwrap()
+    {
+        match r {
+            Ok(mcap::records::Record::Chunk { .. }) => chunks += 1,
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    assert!(chunks >= 1, "at least one completed chunk");
+    let mut inputs = 0;
+    for m in
+        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into()).unwrap()
+    {
+        match m {
+            Ok(m) if m.channel.topic == "/ins/raw" => inputs += 1,
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    assert!(inputs > 100, "messages of the completed chunks are readable: {inputs}");
+    // replay reads the completed chunks and reports the truncation
+    let out = Command::new(BIN).args([os("replay"), mcap_path.as_os_str()]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("mcap_truncated") || bytes.ends_with(ins_serial::mcap::MAGIC), "{stderr}");
+}
+
+#[test]
+fn corrupt_mcap_is_a_clear_error() {
+    let dir = TempDir::new("mcap-bad").unwrap();
+    let bad = dir.path().join("bad.mcap");
+    let mut bytes = ins_serial::mcap::MAGIC.to_vec();
+    bytes.extend_from_slice(b"\x02\xff\xff\xff\xff\x00\x00\x00\x00garbage");
+    std::fs::write(&bad, &bytes).unwrap();
+    let out = Command::new(BIN).args([os("replay"), bad.as_os_str()]).output().unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("bad.mcap: not a readable MCAP file"), "{stderr}");
+    let out =
+        Command::new(BIN).args([os("replay"), bad.as_os_str(), os("--format"), os("mcap")]).output().unwrap();
+    assert!(!out.status.success());
+}
+
+/// Decode a PNG: (width, height, distinct colours, share of non-white pixels).
+fn png_stats(path: &Path) -> (u32, u32, usize, f64) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let px = info.color_type.samples();
+    let data = &buf[..info.buffer_size()];
+    let mut colours = std::collections::HashSet::new();
+    let mut ink = 0usize;
+    for p in data.chunks(px) {
+        colours.insert(p.to_vec());
+        if p.iter().take(3).any(|&c| c < 240) {
+            ink += 1;
+        }
+    }
+    (info.width, info.height, colours.len(), ink as f64 / (data.len() / px) as f64)
+}
+
+fn check_report(dir: &Path, expect: &[&str]) {
+    for name in expect {
+        let (w, h, colours, ink) = png_stats(&dir.join(name));
+        assert_eq!((w, h), (1200, 760), "{name}");
+        assert!(colours >= 6, "{name}: {colours} colours");
+        assert!(ink > 0.005 && ink < 0.9, "{name}: {ink} of the pixels drawn");
+    }
+    let text = std::fs::read_to_string(dir.join("summary.txt")).unwrap();
+    assert!(text.contains("2D path length"), "{text}");
+    let html = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    for name in expect {
+        assert!(html.contains(name), "{name} in index.html");
+    }
+}
+
+const COMMON_FIGURES: [&str; 7] = [
+    "trajectory_2d.png",
+    "trajectory_3d.png",
+    "position.png",
+    "velocity.png",
+    "distance.png",
+    "euler.png",
+    "state.png",
+];
+
+#[test]
+fn report_from_a_raw_recording_a_trajectory_and_an_mcap() {
+    let dir = TempDir::new("report").unwrap();
+    let log = simulated(&dir, "40");
+    // raw recording: replayed first, every figure
+    let out = dir.path().join("raw");
+    run(&[os("report"), log.as_os_str(), os("-o"), out.as_os_str()]);
+    let mut all = COMMON_FIGURES.to_vec();
+    all.extend(["acc_enu.png", "acc_enu_kf.png"]);
+    check_report(&out, &all);
+    // trajectory CSV and MCAP of the same run
+    let traj = dir.path().join("traj.csv");
+    let mcap_path = dir.path().join("run.mcap");
+    replay(&log, &traj, &[os("--mcap"), mcap_path.as_os_str()]);
+    let out = dir.path().join("traj");
+    run(&[os("report"), traj.as_os_str(), os("-o"), out.as_os_str()]);
+    check_report(&out, &COMMON_FIGURES);
+    let text_traj = std::fs::read_to_string(out.join("summary.txt")).unwrap();
+    let out = dir.path().join("mcap");
+    run(&[os("report"), mcap_path.as_os_str(), os("-o"), out.as_os_str()]);
+    check_report(&out, &all);
+    let text_mcap = std::fs::read_to_string(out.join("summary.txt")).unwrap();
+    // the same run gives the same numbers whichever file the report reads
+    let tail = |t: &str| t.lines().skip(1).map(str::to_string).collect::<Vec<_>>();
+    assert_eq!(tail(&text_traj)[..4], tail(&text_mcap)[..4]);
+}
+
+#[test]
+fn rerun_flags_without_the_feature_say_how_to_get_it() {
+    if cfg!(feature = "rerun") {
+        return;
+    }
+    let dir = TempDir::new("no-rerun").unwrap();
+    let log = simulated(&dir, "10");
+    let out =
+        Command::new(BIN).args([os("replay"), log.as_os_str(), os("--rrd"), os("x.rrd")]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--features rerun"));
+}
+
+/// The `.rrd` decoded with rerun's decoder: entity paths and row counts.
+#[cfg(feature = "rerun")]
+#[test]
+fn rrd_reads_back_with_every_entity() {
+    let dir = TempDir::new("rrd").unwrap();
+    let log = simulated(&dir, "40");
+    let rrd = dir.path().join("run.rrd");
+    let s = replay(&log, &dir.path().join("traj.csv"), &[os("--rrd"), rrd.as_os_str()]);
+    let n = s["samples_read"].as_u64().unwrap();
+    let r = &s["sinks"]["rerun"];
+    let dropped = r["dropped_frames"].as_u64().unwrap();
+    let outputs = r["outputs_logged"].as_u64().unwrap();
+    let inputs = r["inputs_logged"].as_u64().unwrap();
+    assert_eq!(inputs + outputs + dropped, 2 * n, "every frame is logged or counted as dropped");
+    assert!(r["rrd_bytes"].as_u64().unwrap() > 10_000);
+    let rows = ins_cli::sinks::rerun::rrd_rows(&rrd).unwrap();
+    for (path, _) in ins_cli::sinks::rerun::SERIES {
+        if path.contains("network") {
+            continue; // no network in the default mode
+        }
+        let expect = if path.starts_with("plots/raw") { inputs } else { outputs };
+        // +1: the static SeriesLines row
+        assert_eq!(rows.get(path).copied(), Some(expect + 1), "{path}: {rows:?}");
+    }
+    assert_eq!(rows["world/imu"], outputs + 1, "transforms + the static axis length");
+    assert_eq!(rows["world/heading"], outputs);
+    assert_eq!(rows["world/imu/cube"], 1);
+    assert!(rows.keys().any(|k| k.starts_with("world/trajectory/")));
+}
