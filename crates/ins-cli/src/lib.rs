@@ -32,6 +32,8 @@ pub enum Command {
     /// PNG figures (trajectory, position, velocity, state) and a summary of a
     /// trajectory CSV, an MCAP file, or a raw recording.
     Report(commands::report::ReportArgs),
+    /// Train a TDNN motion-state detector from labelled recordings.
+    Train(Box<commands::train::TrainArgs>),
     /// Write a simulated recording of the thesis device (Arduino lines) and its ground truth.
     Simulate(commands::simulate::SimulateArgs),
 }
@@ -43,6 +45,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Config(a) => commands::config::run(a),
         Command::Demo(a) => commands::demo::run(a),
         Command::Eval(a) => commands::eval::run(a),
+        Command::Train(a) => commands::train::run(*a),
         Command::Simulate(a) => commands::simulate::run(a),
         Command::Report(a) => commands::report::run(a),
     }

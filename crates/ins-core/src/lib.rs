@@ -23,8 +23,10 @@
 //! - [`timing`]: sample time from timestamps with gap and duplicate handling.
 //! - [`engine`]: the per-sample pipeline and the modes of Table 7.1.
 //! - [`sim`]: a seeded simulator of the thesis device (trajectories of chapter 8, sensor errors, firmware view).
+//! - [`batch`]: whole arrays (columns) through the engine, for analysis tools and bindings.
 
 pub mod attitude;
+pub mod batch;
 pub mod calibration;
 pub mod config;
 pub mod engine;

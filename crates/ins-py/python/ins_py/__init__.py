@@ -1,0 +1,67 @@
+"""ins_py: the ``ins`` inertial-navigation engine for Python and numpy.
+
+Everything runs in the Rust core (``ins-core``, ``ins-serial``); this package
+only converts. The main entries:
+
+- ``read(path)`` -> ``Recording`` with ``time`` (N,), ``gyroscope`` (N, 3) deg/s,
+  ``accelerometer`` (N, 3) g, ``magnetometer`` (N, 3) uT or None;
+- ``Config(**overrides)`` the TOML configuration with the thesis defaults;
+- ``Engine(config)`` with ``step(...)`` (streaming) and ``process(...)`` (whole
+  arrays, GIL released) -> ``Trajectory`` of numpy arrays (``to_pandas()``);
+- ``replay(path, ...)`` the one-liner equivalent of ``ins-cli replay``;
+- ``TdnnModel.load(path)`` the thesis' motion-state network: batch ``predict(X)``,
+  ``save``; ``Engine(config, model=m)`` for the ``ann`` modes;
+- ``train(recordings, ...)`` -> ``(TdnnModel, report)``, the trainer of ``ins-cli train``;
+  ``training_data(recording)`` -> ``(inputs, targets)`` prepared as ``ins-cli train`` does;
+- ``simulate(scenario, ...)`` -> ``Simulation``: a simulated ``Recording`` of the
+  thesis device with the raw lines and the ground truth (``ins-cli simulate``);
+- exceptions: ``InsError`` and its subclasses ``ConfigError``, ``ReadError``
+  (``MissingFileError``, also a ``FileNotFoundError``), ``EngineError``,
+  ``ModelError``, ``InputError``.
+"""
+
+from ins_py._ins import (
+    Config,
+    ConfigError,
+    Engine,
+    EngineError,
+    InputError,
+    InsError,
+    MissingFileError,
+    ModelError,
+    Output,
+    ReadError,
+    Recording,
+    Simulation,
+    TdnnModel,
+    Trajectory,
+    __version__,
+    read,
+    replay,
+    simulate,
+    train,
+    training_data,
+)
+
+__all__ = [
+    "Config",
+    "ConfigError",
+    "Engine",
+    "EngineError",
+    "InputError",
+    "InsError",
+    "MissingFileError",
+    "ModelError",
+    "Output",
+    "ReadError",
+    "Recording",
+    "Simulation",
+    "TdnnModel",
+    "Trajectory",
+    "__version__",
+    "read",
+    "replay",
+    "simulate",
+    "train",
+    "training_data",
+]
