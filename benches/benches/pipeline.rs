@@ -51,10 +51,13 @@ fn bench(c: &mut Criterion) {
         )
     });
     let units = Units::default();
-    let model_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../crates/ins-core/tests/fixtures/tdnn/matlab.npz");
+    let model_file =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../crates/ins-core/tests/fixtures/tdnn/matlab.npz");
     let model = std::sync::Arc::new(
-        ins_core::tdnn::TdnnModel::from_npz(std::io::BufReader::new(std::fs::File::open(model_file).expect("fixture")))
-            .expect("fixture model"),
+        ins_core::tdnn::TdnnModel::from_npz(std::io::BufReader::new(
+            std::fs::File::open(model_file).expect("fixture"),
+        ))
+        .expect("fixture model"),
     );
     g.bench_function("pipeline_step", |b| {
         b.iter_batched_ref(

@@ -354,7 +354,11 @@ fn rrd_reads_back_with_every_entity() {
     let inputs = r["inputs_logged"].as_u64().unwrap();
     assert_eq!(inputs + outputs + dropped, 2 * n, "every frame is logged or counted as dropped");
     assert!(r["rrd_bytes"].as_u64().unwrap() > 10_000);
-    let rows = ins_cli::sinks::rerun::rrd_rows(&rrd).unwrap();
+    let rows: std::collections::BTreeMap<String, u64> = ins_cli::sinks::rerun::rrd_rows(&rrd)
+        .unwrap()
+        .into_iter()
+        .map(|(k, v)| (k.trim_start_matches('/').to_string(), v))
+        .collect();
     for (path, _) in ins_cli::sinks::rerun::SERIES {
         if path.contains("network") {
             continue; // no network in the default mode

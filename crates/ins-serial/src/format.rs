@@ -96,8 +96,9 @@ mod tests {
         }
         assert_eq!(" CSV ".parse::<Format>(), Ok(Format::Csv));
         assert_eq!("Arduino".parse::<Format>(), Ok(Format::Arduino));
-        let e = "mcap".parse::<Format>().unwrap_err();
-        assert_eq!(e.to_string(), "unknown input format \"mcap\" (expected auto, arduino, csv or mcap)");
+        assert_eq!("MCAP".parse::<Format>(), Ok(Format::Mcap));
+        let e = "rosbag".parse::<Format>().unwrap_err();
+        assert_eq!(e.to_string(), "unknown input format \"rosbag\" (expected auto, arduino, csv or mcap)");
         assert_eq!(Format::default(), Format::Auto);
     }
 

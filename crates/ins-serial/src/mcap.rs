@@ -152,6 +152,216 @@ impl InputMessage {
     }
 }
 
+/// Length of the prefix of `bytes` made of the magic and whole top-level
+/// records (opcode, `u64` length, body), and why the rest is not, if it is not
+/// exactly the footer's end magic.
+fn whole_records(bytes: &[u8]) -> (usize, Option<String>) {
+    let mut pos = MAGIC.len();
+    while pos < bytes.len() {
+        if bytes.len() - pos == MAGIC.len() && &bytes[pos..] == MAGIC {
+            return (bytes.len(), None);
+        }
+        let len =
+            bytes.get(pos + 1..pos + 9).and_then(|b| <[u8; 8]>::try_from(b).ok()).map(u64::from_le_bytes);
+        match len {
+            Some(len) if len <= (bytes.len() - pos - 9) as u64 => pos += 9 + len as usize,
+            _ => {
+                return (
+                    pos,
+                    Some(format!("the file is cut or corrupt at byte {pos} (a record runs past the end)")),
+                );
+            }
+        }
+    }
+    (pos, Some("the file ends without the footer's magic bytes (cut short)".into()))
+}
+
+/// A flat JSON object as written by the logger, numbers kept as text so that
+/// they parse exactly (`str::parse::<f64>` rounds correctly; serde_json's
+/// default float parsing can be one ulp off, and a replay must reproduce the run).
+#[derive(Debug, PartialEq)]
+enum Json<'a> {
+    Num(&'a str),
+    Null,
+    Bool(bool),
+    Nums(Vec<&'a str>),
+}
+
+fn parse_flat(text: &str) -> Result<Vec<(&str, Json<'_>)>, String> {
+    let b = text.as_bytes();
+    let mut i = 0;
+    let ws = |i: &mut usize| {
+        while *i < b.len() && b[*i].is_ascii_whitespace() {
+            *i += 1;
+        }
+    };
+    let expect = |i: &mut usize, c: u8| -> Result<(), String> {
+        ws(i);
+        if b.get(*i) == Some(&c) {
+            *i += 1;
+            Ok(())
+        } else {
+            Err(format!("expected '{}' at byte {}", c as char, *i))
+        }
+    };
+    let number = |i: &mut usize| -> Result<&str, String> {
+        ws(i);
+        let start = *i;
+        while *i < b.len() && matches!(b[*i], b'0'..=b'9' | b'-' | b'+' | b'.' | b'e' | b'E') {
+            *i += 1;
+        }
+        if start == *i { Err(format!("expected a number at byte {start}")) } else { Ok(&text[start..*i]) }
+    };
+    let mut out = Vec::new();
+    expect(&mut i, b'{')?;
+    ws(&mut i);
+    if b.get(i) == Some(&b'}') {
+        return Ok(out);
+    }
+    loop {
+        expect(&mut i, b'"')?;
+        let start = i;
+        while i < b.len() && b[i] != b'"' && b[i] != b'\\' {
+            i += 1;
+        }
+        let key = &text[start..i];
+        expect(&mut i, b'"')?;
+        expect(&mut i, b':')?;
+        ws(&mut i);
+        let value = match b.get(i) {
+            Some(b'[') => {
+                i += 1;
+                let mut v = Vec::new();
+                ws(&mut i);
+                if b.get(i) == Some(&b']') {
+                    i += 1;
+                } else {
+                    loop {
+                        v.push(number(&mut i)?);
+                        ws(&mut i);
+                        match b.get(i) {
+                            Some(b',') => i += 1,
+                            Some(b']') => {
+                                i += 1;
+                                break;
+                            }
+                            _ => return Err(format!("expected ',' or ']' at byte {i}")),
+                        }
+                    }
+                }
+                Json::Nums(v)
+            }
+            Some(b'n') if text[i..].starts_with("null") => {
+                i += 4;
+                Json::Null
+            }
+            Some(b't') if text[i..].starts_with("true") => {
+                i += 4;
+                Json::Bool(true)
+            }
+            Some(b'f') if text[i..].starts_with("false") => {
+                i += 5;
+                Json::Bool(false)
+            }
+            _ => Json::Num(number(&mut i)?),
+        };
+        out.push((key, value));
+        ws(&mut i);
+        match b.get(i) {
+            Some(b',') => i += 1,
+            Some(b'}') => return Ok(out),
+            _ => return Err(format!("expected ',' or '}}' at byte {i}")),
+        }
+    }
+}
+
+struct Fields<'a>(Vec<(&'a str, Json<'a>)>);
+
+impl<'a> Fields<'a> {
+    fn parse(data: &'a [u8]) -> Result<Self, String> {
+        let text = std::str::from_utf8(data).map_err(|_| "not UTF-8".to_string())?;
+        parse_flat(text).map(Fields)
+    }
+    fn get(&self, key: &str) -> Option<&Json<'a>> {
+        self.0.iter().find(|(k, _)| *k == key).map(|(_, v)| v)
+    }
+    fn num<T: std::str::FromStr>(&self, key: &str) -> Result<T, String> {
+        match self.get(key) {
+            Some(Json::Num(t)) => t.parse().map_err(|_| format!("{key}: bad number {t:?}")),
+            _ => Err(format!("{key}: missing or not a number")),
+        }
+    }
+    fn opt_num<T: std::str::FromStr>(&self, key: &str) -> Result<Option<T>, String> {
+        match self.get(key) {
+            None | Some(Json::Null) => Ok(None),
+            _ => self.num(key).map(Some),
+        }
+    }
+    fn opt_bool(&self, key: &str) -> Result<Option<bool>, String> {
+        match self.get(key) {
+            None | Some(Json::Null) => Ok(None),
+            Some(Json::Bool(b)) => Ok(Some(*b)),
+            _ => Err(format!("{key}: not a boolean")),
+        }
+    }
+    fn arr3<T: std::str::FromStr + Copy + Default>(&self, key: &str) -> Result<[T; 3], String> {
+        match self.get(key) {
+            Some(Json::Nums(v)) if v.len() == 3 => {
+                let mut out = [T::default(); 3];
+                for (o, t) in out.iter_mut().zip(v) {
+                    *o = t.parse().map_err(|_| format!("{key}: bad number {t:?}"))?;
+                }
+                Ok(out)
+            }
+            _ => Err(format!("{key}: missing or not an array of 3 numbers")),
+        }
+    }
+    fn opt_arr3<T: std::str::FromStr + Copy + Default>(&self, key: &str) -> Result<Option<[T; 3]>, String> {
+        match self.get(key) {
+            None | Some(Json::Null) => Ok(None),
+            _ => self.arr3(key).map(Some),
+        }
+    }
+}
+
+impl RawMessage {
+    /// Parse the JSON payload (numbers exactly).
+    pub fn parse(data: &[u8]) -> Result<Self, String> {
+        let f = Fields::parse(data)?;
+        Ok(RawMessage {
+            line: f.num("line")?,
+            time_s: f.num("time_s")?,
+            mag: f.arr3("mag")?,
+            gyr: f.arr3("gyr")?,
+            acc: f.arr3("acc")?,
+            millis: f.opt_num("millis")?,
+            button: f.opt_bool("button")?,
+        })
+    }
+}
+
+impl InputMessage {
+    /// Parse the JSON payload (numbers exactly).
+    pub fn parse(data: &[u8]) -> Result<Self, String> {
+        let f = Fields::parse(data)?;
+        Ok(InputMessage {
+            line: f.num("line")?,
+            time_s: f.num("time_s")?,
+            gyr_dps: f.arr3("gyr_dps")?,
+            acc_g: f.arr3("acc_g")?,
+            mag_ut: f.opt_arr3("mag_ut")?,
+            button: f.opt_bool("button")?,
+        })
+    }
+}
+
+/// The prefix of an MCAP file that the `mcap` readers can be handed safely:
+/// the magic and the whole top-level records (the rest of a cut or corrupt
+/// file is left out). Read it with `mcap::read::Options::IgnoreEndMagic`.
+pub fn readable_prefix(bytes: &[u8]) -> &[u8] {
+    &bytes[..whole_records(bytes).0.min(bytes.len())]
+}
+
 /// True when `bytes` start with the MCAP magic.
 pub fn is_mcap(bytes: &[u8]) -> bool {
     bytes.starts_with(MAGIC)
@@ -167,12 +377,21 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
     if !is_mcap(bytes) {
         return Err(mcap_error("not an MCAP file (the magic bytes are missing)".into()));
     }
-    let stream = ::mcap::MessageStream::new(bytes).map_err(|e| mcap_error(e.to_string()))?;
+    // The mcap reader trusts record lengths (a huge one overflows inside it):
+    // hand it only the prefix of whole top-level records, as a cut file.
+    let (valid, cut) = whole_records(bytes);
+    if valid == MAGIC.len() && cut.is_some() {
+        return Err(mcap_error(cut.unwrap_or_default()));
+    }
+    let options = ::mcap::read::Options::IgnoreEndMagic.into();
+    let stream = ::mcap::MessageStream::new_with_options(&bytes[..valid], options)
+        .map_err(|e| mcap_error(e.to_string()))?;
     let mut raw = Vec::new();
     let mut input = Vec::new();
     let mut counts = RejectCounts::default();
     let mut rejected = Vec::new();
     let mut messages: u64 = 0;
+    let mut cut = cut;
     let mut reject = |counts: &mut RejectCounts, line: u64, reason: &'static str, message: String| {
         counts.add(reason);
         if rejected.len() < crate::reader::FIRST_REJECTIONS {
@@ -186,6 +405,7 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
                 if messages == 0 {
                     return Err(mcap_error(e.to_string()));
                 }
+                cut = None;
                 reject(
                     &mut counts,
                     messages + 1,
@@ -197,16 +417,22 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
         };
         messages += 1;
         match m.channel.topic.as_str() {
-            TOPIC_RAW => match serde_json::from_slice::<RawMessage>(&m.data) {
+            TOPIC_RAW => match RawMessage::parse(&m.data) {
                 Ok(r) => raw.push(r),
                 Err(e) => reject(&mut counts, messages, "bad_message", format!("{TOPIC_RAW}: {e}")),
             },
-            TOPIC_INPUT => match serde_json::from_slice::<InputMessage>(&m.data) {
+            TOPIC_INPUT => match InputMessage::parse(&m.data) {
                 Ok(r) => input.push(r),
                 Err(e) => reject(&mut counts, messages, "bad_message", format!("{TOPIC_INPUT}: {e}")),
             },
             _ => {}
         }
+    }
+    if let Some(why) = cut {
+        if messages == 0 {
+            return Err(mcap_error(why));
+        }
+        reject(&mut counts, messages + 1, "mcap_truncated", format!("{why}; read up to message {messages}"));
     }
     let records: Vec<Record> = if !raw.is_empty() {
         raw.iter()
@@ -258,13 +484,16 @@ mod tests {
             button: None,
         };
         let m = RawMessage::new(3, 0.25, &raw);
-        let back: RawMessage = serde_json::from_str(&serde_json::to_string(&m).unwrap()).unwrap();
+        let back = RawMessage::parse(serde_json::to_string(&m).unwrap().as_bytes()).unwrap();
         assert_eq!(back, m);
         assert_eq!(back.raw(), raw);
         let s = Units::default().to_sample(&raw, 0.25);
         let i = InputMessage::new(3, &s);
-        let back: InputMessage = serde_json::from_str(&serde_json::to_string(&i).unwrap()).unwrap();
+        let back = InputMessage::parse(serde_json::to_string(&i).unwrap().as_bytes()).unwrap();
         assert_eq!(back.sample(), s);
+        assert!(RawMessage::parse(b"{\"line\": 1}").unwrap_err().contains("time_s"));
+        assert!(InputMessage::parse(b"not json").is_err());
+        assert_eq!(parse_flat(" { } ").unwrap(), vec![]);
         for schema in [SCHEMA_RAW_JSON, SCHEMA_INPUT_JSON] {
             let v: serde_json::Value = serde_json::from_str(schema).unwrap();
             assert_eq!(v["type"], "object");

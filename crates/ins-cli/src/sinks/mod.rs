@@ -452,3 +452,119 @@ impl FrameSink for mcap::McapFileSink {
         Ok(self.close()?)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Counts what reaches it; sleeps per output to be slower than the producer.
+    struct Slow {
+        delay: Duration,
+        seen: u64,
+    }
+
+    impl FrameSink for Slow {
+        type Report = u64;
+        fn input(&mut self, _: &Record) -> anyhow::Result<()> {
+            Ok(())
+        }
+        fn output(&mut self, _: &Output) -> anyhow::Result<()> {
+            std::thread::sleep(self.delay);
+            self.seen += 1;
+            Ok(())
+        }
+        fn finish(self) -> anyhow::Result<u64> {
+            Ok(self.seen)
+        }
+    }
+
+    fn output() -> Output {
+        let mut e = ins_core::Engine::new(ins_core::Config::default()).unwrap();
+        let s = ins_core::Sample { acc_g: nalgebra::Vector3::new(0.0, 0.0, 1.0), ..Default::default() };
+        loop {
+            if let Some(o) = e.step(&s) {
+                return o;
+            }
+        }
+    }
+
+    #[test]
+    fn dropping_queue_counts_what_it_drops_and_never_waits() {
+        let o = output();
+        let opts = QueueOptions {
+            batch: 8,
+            capacity: 2,
+            max_latency: Duration::from_secs(10),
+            overflow: Overflow::Drop,
+        };
+        let mut bg =
+            Background::spawn("slow", Slow { delay: Duration::from_millis(1), seen: 0 }, opts).unwrap();
+        let t = Instant::now();
+        for _ in 0..2000 {
+            bg.output(&o).unwrap();
+        }
+        let producer = t.elapsed();
+        let r = bg.finish().unwrap();
+        assert_eq!(r.frames, 2000);
+        assert!(r.dropped_frames > 0, "a 1 ms/frame sink cannot keep up");
+        assert_eq!(r.sink + r.dropped_frames, 2000, "every frame is seen or counted");
+        assert_eq!(r.producer_wait_s, 0.0);
+        assert!(producer < Duration::from_millis(500), "the producer never waits: {producer:?}");
+    }
+
+    #[test]
+    fn blocking_queue_loses_nothing() {
+        let o = output();
+        let opts = QueueOptions {
+            batch: 8,
+            capacity: 2,
+            max_latency: Duration::from_secs(10),
+            overflow: Overflow::Block,
+        };
+        let mut bg =
+            Background::spawn("slow", Slow { delay: Duration::from_micros(50), seen: 0 }, opts).unwrap();
+        for _ in 0..500 {
+            bg.output(&o).unwrap();
+        }
+        let r = bg.finish().unwrap();
+        assert_eq!((r.sink, r.dropped_frames), (500, 0));
+        assert!(r.producer_wait_s > 0.0, "a full queue made the producer wait");
+    }
+
+    /// A sink that fails: the producer gets its error, not a hang.
+    struct Failing;
+
+    impl FrameSink for Failing {
+        type Report = ();
+        fn input(&mut self, _: &Record) -> anyhow::Result<()> {
+            Ok(())
+        }
+        fn output(&mut self, _: &Output) -> anyhow::Result<()> {
+            Err(anyhow!("disk full"))
+        }
+        fn finish(self) -> anyhow::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_failing_sink_reports_its_error() {
+        let o = output();
+        let opts =
+            QueueOptions { batch: 1, capacity: 1, max_latency: Duration::ZERO, overflow: Overflow::Block };
+        let mut bg = Background::spawn("failing", Failing, opts).unwrap();
+        let mut err = None;
+        for _ in 0..100 {
+            if let Err(e) = bg.output(&o) {
+                err = Some(e);
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        let e = match err {
+            Some(e) => e,
+            None => bg.finish().unwrap_err(),
+        };
+        assert!(format!("{e:#}").contains("disk full"), "{e:#}");
+    }
+}
