@@ -89,9 +89,9 @@ fn draw_err(path: &Path, e: impl std::fmt::Display) -> PlotError {
     PlotError::Draw { path: path.to_path_buf(), message: e.to_string() }
 }
 
-/// At most ~4000 points per line: figures of hour-long runs stay quick.
+/// At most ~20000 points per line: figures of hour-long runs stay quick.
 fn stride(n: usize) -> usize {
-    n.div_ceil(4000).max(1)
+    n.div_ceil(20_000).max(1)
 }
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
@@ -135,7 +135,8 @@ fn time_plot(
             let color = *color;
             let pts = t.iter().zip(v).step_by(s).filter(|(_, y)| y.is_finite()).map(|(x, y)| (*x, *y));
             chart
-                .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                // width 1: wider lines get miter spikes at the 0→1→0 steps of a state
+                .draw_series(LineSeries::new(pts, color.stroke_width(1)))
                 .map_err(|e| e.to_string())?
                 .label(*label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3)));
@@ -327,7 +328,8 @@ pub fn write_figures(dir: &Path, s: &Series) -> Result<Vec<(String, String)>, Pl
     let b = |v: &[bool]| v.iter().map(|x| f64::from(u8::from(*x))).collect::<Vec<_>>();
     let mut lines = vec![("final state (still = 1)", BLACK, b(&s.still))];
     if let Some(v) = &s.silly_still {
-        lines.push(("SillyStatus (still = 1)", U_COLOR, b(v)));
+        // drawn at 0.9 so that the final state stays visible where they agree
+        lines.push(("SillyStatus (still = 0.9)", U_COLOR, b(v).into_iter().map(|x| 0.9 * x).collect()));
     }
     if let Some(v) = &s.nn_raw {
         lines.push(("network output", N_COLOR, v.clone()));
