@@ -6,6 +6,8 @@ use std::process::ExitCode;
 
 pub mod commands;
 pub mod live;
+pub mod plots;
+pub mod sinks;
 pub mod trajectory;
 
 /// Real-time inertial navigation from 9-DOF IMU data (thesis: Tejmlová 2017).
@@ -28,6 +30,9 @@ pub enum Command {
     Demo(commands::demo::DemoArgs),
     /// Accuracy on recordings with (pyshoe layout) or without truth.
     Eval(commands::eval::EvalArgs),
+    /// PNG figures (trajectory, position, velocity, state) and a summary of a
+    /// trajectory CSV, an MCAP file, or a raw recording.
+    Report(commands::report::ReportArgs),
     /// Train a TDNN motion-state detector from labelled recordings.
     Train(Box<commands::train::TrainArgs>),
     /// Estimate accelerometer, magnetometer and gyroscope calibration from a recording.
@@ -55,5 +60,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Field(a) => commands::field::run(a),
         Command::Live(a) => commands::live::run(a),
         Command::Record(a) => commands::record::run(a),
+        Command::Report(a) => commands::report::run(a),
     }
 }

@@ -23,9 +23,12 @@
 //! - **Record** ([`rawlog`]): `# ins-record v1` then `HOST_NS<TAB>line` per
 //!   received line and `# lost`/`# connected`/`# recalibrate`/... events; a
 //!   sample after an event carries it in [`Record::marks`].
-//! - **Auto** ([`Format::detect`]): the record header is a raw recording; a
-//!   first non-empty line with letters and commas is a CSV header;
-//!   whitespace-separated integers are Arduino lines.
+//! - **MCAP** ([`mod@mcap`]): a file written by `ins-cli --mcap`; the samples are
+//!   rebuilt from its raw (or input) channel. Read whole, never line by line.
+//! - **Auto** ([`Format::detect`], [`Format::detect_binary`]): the MCAP magic
+//!   bytes mean MCAP; the record header is a raw recording; a first non-empty
+//!   line with letters and commas is a CSV header; whitespace-separated
+//!   integers are Arduino lines.
 //!
 //! # Bad input
 //!
@@ -58,6 +61,7 @@ pub mod error;
 pub mod format;
 pub mod framer;
 pub mod live;
+pub mod mcap;
 pub mod port;
 pub mod rawlog;
 pub mod reader;

@@ -8,6 +8,7 @@ pub mod field;
 pub mod live;
 pub mod record;
 pub mod replay;
+pub mod report;
 pub mod simulate;
 pub mod train;
 
