@@ -149,7 +149,7 @@ pub struct McapOptions {
 
 impl Default for McapOptions {
     fn default() -> Self {
-        McapOptions { chunk_size: 1 << 20, flush_interval: Duration::from_secs(1), zstd_level: 3 }
+        McapOptions { chunk_size: 1 << 20, flush_interval: Duration::from_secs(1), zstd_level: 1 }
     }
 }
 
@@ -384,6 +384,9 @@ impl<W: Write + Seek> McapLogger<W> {
         let mut writer = ::mcap::WriteOptions::new()
             .compression(Some(::mcap::Compression::Zstd))
             .compression_level(options.zstd_level)
+            // single-threaded zstd: worker threads (the crate's default, one
+            // per core) compete with the engine and lock a mutex per message
+            .compression_threads(0)
             .chunk_size(Some(options.chunk_size))
             .profile("")
             .library(concat!("ins-cli ", env!("CARGO_PKG_VERSION"), " (mcap crate)"))
