@@ -64,7 +64,7 @@ def test_units_come_from_the_config(tmp_path):
 
 def test_forced_format_and_bad_format_name(tmp_path):
     with pytest.raises(ins_py.InputError, match="unknown input format"):
-        ins_py.read(EXCERPT, format="mcap")
+        ins_py.read(EXCERPT, format="rosbag")
     with pytest.raises(ins_py.ReadError, match="no valid sample"):
         ins_py.read(EXCERPT, format="arduino")
 
