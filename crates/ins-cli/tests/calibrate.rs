@@ -77,3 +77,69 @@ fn field_prints_the_thesis_site() {
     let out = Command::new(BIN).args(["field", "--lat", "49"]).output().unwrap();
     assert!(!out.status.success());
 }
+
+/// Live calibration from the simulated device (the `tumble` scenario over a
+/// pseudo-terminal, datasheet-sized errors drawn by the seed): the guidance
+/// runs until the data suffice, the file undoes what the simulator drew, and
+/// the raw recording made on the way re-estimates to the same parameters.
+#[test]
+fn live_calibration_from_the_simulated_device_recovers_the_drawn_errors() {
+    use ins_core::sim::{Scenario, SensorErrors, SimConfig, Simulator};
+    let dir = TempDir::new("calibrate-live").unwrap();
+    let (cal, raw) = (dir.path().join("cal.toml"), dir.path().join("raw.log"));
+    let out = Command::new(BIN)
+        .args(["calibrate", "--sim", "tumble", "--seed", "3", "--speed", "25", "--plain", "-o"])
+        .arg(&cal)
+        .arg("--record")
+        .arg(&raw)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "{stdout}{stderr}");
+    // guidance on stderr: poses counted up, a hint, and the end
+    assert!(stderr.contains("poses 26/12") && stderr.contains("points up"), "{stderr}");
+    assert!(stderr.contains("enough data"), "{stderr}");
+    let file = CalibrationFile::from_toml(&std::fs::read_to_string(&cal).unwrap()).unwrap();
+
+    let sim =
+        Simulator::new(SimConfig::new(Scenario::Tumble).with_seed(3).with_errors(SensorErrors::datasheet()))
+            .unwrap();
+    let [acc, _, mag] = sim.sensors().map(Clone::clone);
+    let a = file.accelerometer.as_ref().unwrap();
+    assert_eq!(a.method, "sphere");
+    let off = (nalgebra::Vector3::from(a.offset) - acc.bias).amax();
+    assert!(off < 3e-3, "accelerometer offset {:?} vs drawn {} (off {off} g)", a.offset, acc.bias);
+    let m = file.magnetometer.as_ref().unwrap();
+    let hard = (nalgebra::Vector3::from(m.correction.offset) - mag.bias).amax();
+    assert!(hard < 1.0, "hard iron {:?} vs drawn {} (off {hard} µT)", m.correction.offset, mag.bias);
+    assert!(m.field_std_after_ut.unwrap() < 0.1 * m.field_std_before_ut.unwrap());
+
+    // the recording of the session gives the same estimate
+    let cal2 = dir.path().join("cal2.toml");
+    let out = Command::new(BIN).arg("calibrate").arg(&raw).arg("-o").arg(&cal2).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let again = CalibrationFile::from_toml(&std::fs::read_to_string(&cal2).unwrap()).unwrap();
+    assert_eq!(again.accelerometer, file.accelerometer);
+    assert_eq!(again.magnetometer, file.magnetometer);
+}
+
+/// Stopped after 8 s of data (two poses, a sliver of the field sphere): both
+/// fits refuse, the reasons are printed, no file is written, exit status 2.
+#[test]
+fn live_calibration_stopped_early_refuses() {
+    let dir = TempDir::new("calibrate-short").unwrap();
+    let cal = dir.path().join("cal.toml");
+    let out = Command::new(BIN)
+        .args(["calibrate", "--sim", "--duration", "8", "--speed", "25", "--plain", "-o"])
+        .arg(&cal)
+        .stdin(std::process::Stdio::null())
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(!out.status.success(), "{stdout}{stderr}");
+    assert!(stderr.contains("stopped before the data sufficed"), "{stderr}");
+    assert!(stdout.contains("accelerometer: not calibrated"), "{stdout}");
+    assert!(stderr.contains("nothing could be calibrated"), "{stderr}");
+    assert!(!cal.exists());
+}

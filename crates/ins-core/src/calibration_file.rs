@@ -2,8 +2,11 @@
 //! `ins-cli calibrate` writes and the engine loads. Text in, text out; opening
 //! files is the caller's business.
 
+use crate::calibration::Affine;
+use crate::calibration_fit::{Estimate, Fit};
 use crate::config::Config;
 use crate::units::AxisMap;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Error reading or applying a calibration file.
@@ -50,6 +53,45 @@ pub struct SensorCalibration {
     /// Points (still poses or samples) fitted.
     #[serde(default)]
     pub points: Option<usize>,
+}
+
+impl SensorCalibration {
+    /// A section from a fit, `method` naming how it was found.
+    pub fn from_fit(method: &str, fit: &Fit, coverage: f64) -> SensorCalibration {
+        let m = &fit.correction.matrix;
+        SensorCalibration {
+            method: method.into(),
+            offset: fit.correction.offset.into(),
+            matrix: [
+                [m[(0, 0)], m[(0, 1)], m[(0, 2)]],
+                [m[(1, 0)], m[(1, 1)], m[(1, 2)]],
+                [m[(2, 0)], m[(2, 1)], m[(2, 2)]],
+            ],
+            residual_rms: Some(fit.residual_rms),
+            coverage: Some(coverage),
+            points: Some(fit.points),
+        }
+    }
+
+    /// The correction `matrix · (raw − offset)`.
+    pub fn affine(&self) -> Affine {
+        let r = &self.matrix;
+        Affine {
+            offset: Vector3::from(self.offset),
+            matrix: Matrix3::new(
+                r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+            ),
+        }
+    }
+}
+
+/// Which estimate of each sensor goes into a file (default: the fits).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Methods {
+    /// The accelerometer's min/max (the thesis) instead of the sphere fit.
+    pub acc_minmax: bool,
+    /// The magnetometer's min/max instead of the ellipsoid fit.
+    pub mag_minmax: bool,
 }
 
 /// Magnetometer section: the correction and the field it scales to.
@@ -143,6 +185,46 @@ impl CalibrationFile {
     pub fn to_toml(&self) -> String {
         let body = toml::to_string(self).unwrap_or_default();
         format!("# ins calibration (docs/calibration.md): corrected = matrix · (raw − offset)\n{body}")
+    }
+
+    /// The file for what an [`Estimate`] found (sensors it refused are left
+    /// out; the site is the caller's). `field_ut` is the field the
+    /// magnetometer was scaled to.
+    pub fn from_estimate(
+        est: &Estimate,
+        field_ut: f64,
+        alignment: AxisMap,
+        source: Option<String>,
+        methods: Methods,
+    ) -> CalibrationFile {
+        let accelerometer = est.acc.as_ref().ok().map(|a| match (&a.sphere, methods.acc_minmax) {
+            (Some(s), false) => SensorCalibration::from_fit("sphere", s, a.coverage),
+            _ => SensorCalibration::from_fit("minmax", &a.minmax_fit, a.coverage),
+        });
+        let magnetometer = match &est.mag {
+            Some(Ok(m)) => {
+                let (fit, stats, method) = if methods.mag_minmax {
+                    (&m.minmax_fit, &m.minmax_field, "minmax")
+                } else {
+                    (&m.ellipsoid, &m.ellipsoid_field, "ellipsoid")
+                };
+                Some(MagnetometerCalibration {
+                    correction: SensorCalibration::from_fit(method, fit, m.coverage),
+                    field_ut,
+                    field_std_before_ut: Some(m.raw_field[1]),
+                    field_std_after_ut: Some(stats[1]),
+                })
+            }
+            _ => None,
+        };
+        let gyroscope =
+            est.gyro.map(|g| GyroscopeCalibration { bias_dps: g.bias_dps.into(), std_dps: g.std_dps.into() });
+        CalibrationFile { version: 1, alignment, source, accelerometer, magnetometer, gyroscope, site: None }
+    }
+
+    /// Neither the accelerometer nor the magnetometer was calibrated.
+    pub fn is_empty(&self) -> bool {
+        self.accelerometer.is_none() && self.magnetometer.is_none()
     }
 
     /// Load the file into a configuration: the accelerometer and magnetometer

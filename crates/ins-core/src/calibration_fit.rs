@@ -561,6 +561,29 @@ fn estimate_acc(
     })
 }
 
+/// Least standard deviation of the raw field along its principal direction,
+/// relative to the fitted radius, for a magnetometer fit.
+const MIN_MAG_SPREAD: f64 = 0.2;
+
+/// Whether the field samples span enough of a sphere about `centre` (and of
+/// the local `field`, µT) to be fitted at all (see `estimate_mag`).
+pub(crate) fn mag_turned(mags: &[Vector3<f64>], centre: &Vector3<f64>, field: f64) -> bool {
+    let spread = principal_spread(mags);
+    let radius = mags.iter().map(|m| (m - centre).norm()).sum::<f64>() / mags.len().max(1) as f64;
+    spread >= MIN_MAG_SPREAD * radius.max(0.5 * field)
+}
+
+/// Standard deviation of points along their principal direction.
+fn principal_spread(points: &[Vector3<f64>]) -> f64 {
+    let n = points.len() as f64;
+    if points.len() < 2 {
+        return 0.0;
+    }
+    let mean = points.iter().sum::<Vector3<f64>>() / n;
+    let cov = points.iter().map(|p| (p - mean) * (p - mean).transpose()).sum::<Matrix3<f64>>() / n;
+    SymmetricEigen::new(cov).eigenvalues.max().max(0.0).sqrt()
+}
+
 fn estimate_mag(mags: &[Vector3<f64>], opt: &EstimateOptions) -> Result<MagEstimate, FitError> {
     saturation(mags, "magnetometer")?;
     let field = opt.local_field_ut;
@@ -568,6 +591,19 @@ fn estimate_mag(mags: &[Vector3<f64>], opt: &EstimateOptions) -> Result<MagEstim
     // the hard iron from a sphere fit decides how much of the sphere was seen,
     // and so how many parameters the data support
     let sphere = ellipsoid_fit(mags, field, EllipsoidModel::Sphere, "magnetometer sphere")?;
+    // A board that was hardly turned gives a cluster of points through which
+    // some sphere always fits, with its centre anywhere: the directions about
+    // that centre then look well spread. Demand that the points themselves
+    // span a fair part of the fitted sphere (a tumbled board: about 0.58 of
+    // the radius along each axis; a still one: the noise only), and of the
+    // local field (a raw scale within a factor of about two of the truth),
+    // since a fit may also shrink the sphere onto the cluster.
+    if !mag_turned(mags, &sphere.correction.offset, field) {
+        return Err(FitError::Degenerate {
+            what: "magnetometer",
+            why: "the field direction barely changed (turn the unit through many orientations)",
+        });
+    }
     let cov = coverage(mags.iter().map(|m| sphere.correction.apply(m)));
     if cov < opt.min_mag_coverage {
         return Err(FitError::Degenerate { what: "magnetometer", why: "too little of the sphere visited" });
@@ -613,6 +649,9 @@ pub fn estimate(samples: &[FitSample], opt: &EstimateOptions) -> Estimate {
     });
     Estimate { acc, mag, gyro, still_periods: total, moving_periods: moving, poses }
 }
+
+mod guidance;
+pub use guidance::{Progress, bin_name, progress};
 
 #[cfg(test)]
 mod tests;

@@ -100,7 +100,13 @@ impl Engine {
         config: Option<&Config>,
         model: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let cfg = config.map(|c| c.inner.clone()).unwrap_or_default();
+        let mut cfg = config.map(|c| c.inner.clone()).unwrap_or_default();
+        // `calibration.file` as the CLI loads it (--calibration)
+        if let Some(path) = cfg.calibration.file.clone() {
+            let file = crate::calibration::Calibration::read(std::path::Path::new(&path))?;
+            file.apply_to(&mut cfg)
+                .map_err(|e| crate::errors::CalibrationError::new_err(format!("{path}: {e}")))?;
+        }
         let model = match (model, &cfg.ann.model) {
             (Some(m), _) => Some(TdnnModel::from_arg(m)?),
             (None, Some(path)) => Some(TdnnModel::read(py, path.into())?.inner),

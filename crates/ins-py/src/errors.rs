@@ -7,7 +7,8 @@
 //! │   └── MissingFileError also a FileNotFoundError: the file does not exist
 //! ├── EngineError          an engine that cannot run (e.g. busy after a panic)
 //! ├── ModelError           EngineError::ModelRequired, ins_core::tdnn::TdnnError (model files)
-//! └── InputError           ins_core::batch::InputError: shapes, dtypes, NaN; training data
+//! ├── InputError           ins_core::batch::InputError: shapes, dtypes, NaN; training data
+//! └── CalibrationError     a calibration file that cannot be used, data that support no fit
 //! ```
 //!
 //! Every exception carries the core error's message unchanged.
@@ -44,6 +45,13 @@ pyo3::create_exception!(
     "Input arrays of the wrong type, dtype or shape, or holding NaN or infinity."
 );
 
+pyo3::create_exception!(
+    ins_py,
+    CalibrationError,
+    InsError,
+    "A calibration file that does not parse or does not fit the configuration, or data that support no calibration (the message says which sensor and why)."
+);
+
 static MISSING_FILE: PyOnceLock<Py<PyType>> = PyOnceLock::new();
 
 /// `MissingFileError(ReadError, FileNotFoundError)`: two bases, which
@@ -74,6 +82,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("EngineError", py.get_type::<EngineError>())?;
     m.add("ModelError", py.get_type::<ModelError>())?;
     m.add("InputError", py.get_type::<InputError>())?;
+    m.add("CalibrationError", py.get_type::<CalibrationError>())?;
     Ok(())
 }
 

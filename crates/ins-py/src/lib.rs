@@ -7,13 +7,15 @@
 //! copied), TOML values to Python objects, and core errors to the exception
 //! classes of [`errors`]. Batch work releases the GIL.
 //!
-//! Modules mirror the Python API: [`errors`], [`config`], [`io`] (`read`),
+//! Modules mirror the Python API: [`errors`], [`config`], [`calibration`]
+//! (`Calibration`), [`io`] (`read`),
 //! [`engine`] (`Engine`, `Output`, `Trajectory`), [`replay`], [`tdnn`]
 //! (`TdnnModel`, `train`), [`simulate`] (`simulate`, `Simulation`).
 
 use pyo3::prelude::*;
 
 pub mod arrays;
+pub mod calibration;
 pub mod config;
 pub mod engine;
 pub mod errors;
@@ -28,6 +30,7 @@ fn _ins(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     errors::register(m)?;
     m.add_class::<config::Config>()?;
+    m.add_class::<calibration::Calibration>()?;
     m.add_class::<io::Recording>()?;
     m.add_function(wrap_pyfunction!(io::read, m)?)?;
     m.add_class::<engine::Engine>()?;

@@ -83,7 +83,7 @@ impl Simulation {
 /// Simulate the thesis device (``ins-cli simulate``: X-NUCLEO-IKS01A1 on an
 /// Arduino, ``docs/simulator.md``) in one of the experiments of chapter 8:
 /// ``"table"``, ``"hand"``, ``"step-and-stop"``, ``"discontinuous"``,
-/// ``"fluent"`` or ``"shaking"``. ``rate_hz`` is the mean line rate, ``seed``
+/// ``"fluent"``, ``"shaking"`` or ``"tumble"``. ``rate_hz`` is the mean line rate, ``seed``
 /// fixes every random draw (same seed, same arrays), ``duration_s`` cuts or
 /// extends the scenario (``None``: its scripted length), ``errors`` is
 /// ``"calibrated"`` (default), ``"datasheet"`` or ``"ideal"``, ``tremor``

@@ -20,7 +20,7 @@ pub struct LiveArgs {
     #[arg(required_unless_present = "sim", conflicts_with = "sim")]
     pub port: Option<String>,
     /// Run the simulated device on a pseudo-terminal instead: table, hand,
-    /// step-and-stop, discontinuous, fluent or shaking.
+    /// step-and-stop, discontinuous, fluent, shaking or tumble.
     #[arg(long, value_name = "SCENARIO", value_parser = parse_scenario)]
     pub sim: Option<Scenario>,
     /// Baud rate (8N1).

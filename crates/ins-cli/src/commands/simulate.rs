@@ -42,7 +42,7 @@ impl ErrorPreset {
 /// Arguments of `ins-cli simulate`.
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
-    /// table, hand, step-and-stop, discontinuous, fluent or shaking.
+    /// table, hand, step-and-stop, discontinuous, fluent, shaking or tumble.
     #[arg(value_parser = parse_scenario)]
     pub scenario: Scenario,
     /// Recording to write (Arduino lines); standard output when absent.

@@ -241,6 +241,24 @@ fn refuses_a_magnetometer_turned_about_one_axis_only() {
 }
 
 #[test]
+fn refuses_a_magnetometer_that_was_not_turned() {
+    // a board lying still: some sphere fits any noise cluster (its centre
+    // anywhere, the directions about it spread); the estimate must refuse
+    let mut rng = Rng(23);
+    let samples: Vec<FitSample> = (0..500)
+        .map(|k| FitSample {
+            t: f64::from(k) * 0.01,
+            gyr: Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 0.1,
+            acc: Vector3::z() + Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 1e-3,
+            mag: Some(field() + hard_iron() + Vector3::new(rng.normal(), rng.normal(), rng.normal()) * 0.3),
+        })
+        .collect();
+    let est = estimate(&samples, &EstimateOptions::default());
+    let err = est.mag.unwrap().unwrap_err();
+    assert!(err.to_string().contains("barely changed"), "{err}");
+}
+
+#[test]
 fn coverage_counts_direction_bins() {
     assert_eq!(bins().len(), 26);
     assert_eq!(coverage([Vector3::x(), -Vector3::x(), Vector3::new(1.0, 1.0, 1.0)]), 3.0 / 26.0);
@@ -278,4 +296,74 @@ fn a_recording_that_never_turns_over_gets_fewer_parameters() {
         mag.ellipsoid.correction.offset
     );
     assert!(mag.ellipsoid_field[1] < 0.2 && mag.ellipsoid_field[1] < mag.raw_field[1]);
+}
+
+/// End to end on the simulator: the `tumble` scenario with datasheet-sized
+/// errors (offsets, scales, misalignment, hard and soft iron drawn per seed);
+/// the estimate must undo what was drawn. The accelerometer sphere fit only
+/// determines `W = R·M⁻¹` up to a rotation `R`, so the invariant `WᵀW` is
+/// compared with `M⁻ᵀM⁻¹`; the same for the magnetometer, scaled to the field.
+#[test]
+fn recovers_the_simulated_sensor_errors_of_the_tumble_scenario() {
+    use crate::sim::{Scenario, SensorErrors, SimConfig, Simulator};
+    for seed in [1, 2] {
+        let sim = Simulator::new(
+            SimConfig::new(Scenario::Tumble).with_seed(seed).with_errors(SensorErrors::datasheet()),
+        )
+        .unwrap();
+        let [acc, gyr, mag] = sim.sensors().map(Clone::clone);
+        let g = sim.gravity_g();
+        let units = sim.config().units;
+        let samples: Vec<FitSample> = sim
+            .map(|s| {
+                let p = units.to_sample(&s.raw, f64::from(s.raw.millis.unwrap_or(0)) * 1e-3);
+                FitSample { t: p.time_s, gyr: p.gyr_dps, acc: p.acc_g, mag: p.mag_ut }
+            })
+            .collect();
+        let opt = EstimateOptions {
+            local_field_ut: crate::sim::sensors::FIELD_TOTAL_NT * 1e-3,
+            ..Default::default()
+        };
+        let est = estimate(&samples, &opt);
+        let p = progress(&est, &samples, &opt);
+        assert!(p.ready, "seed {seed}: {p:?}");
+        assert!(p.gravity_missing.is_empty(), "seed {seed}: {:?}", p.gravity_missing);
+
+        let a = est.acc.as_ref().unwrap();
+        assert_eq!(a.model, EllipsoidModel::Full);
+        assert!(a.poses >= 24, "seed {seed}: {} poses", a.poses);
+        let s = a.sphere.unwrap();
+        // drawn offset (turn-on bias plus the current drift) within 2 mg
+        let off_err = (s.correction.offset - (acc.bias + acc.drift)).norm();
+        assert!(
+            off_err < 2e-3,
+            "seed {seed}: acc offset off by {off_err} g ({} vs {})",
+            s.correction.offset,
+            acc.bias
+        );
+        // fitted to 1 g, the truth is local gravity g: W ≈ R·M⁻¹·g
+        let m_inv = acc.matrix.try_inverse().unwrap() * g;
+        let w = s.correction.matrix;
+        let gram = (w.transpose() * w - m_inv.transpose() * m_inv).amax();
+        assert!(gram < 2e-3, "seed {seed}: acc WᵀW off by {gram}");
+        assert!(s.residual_rms < 2e-3, "seed {seed}: residual {} g", s.residual_rms);
+
+        let m = est.mag.as_ref().unwrap().as_ref().unwrap();
+        assert_eq!(m.model, EllipsoidModel::Full, "seed {seed}: coverage {}", m.coverage);
+        let hard = (m.ellipsoid.correction.offset - (mag.bias + mag.drift)).norm();
+        assert!(hard < 0.5, "seed {seed}: hard iron off by {hard} µT");
+        let m_inv = mag.matrix.try_inverse().unwrap();
+        let w = m.ellipsoid.correction.matrix;
+        let gram = (w.transpose() * w - m_inv.transpose() * m_inv).amax();
+        assert!(gram < 5e-3, "seed {seed}: soft iron WᵀW off by {gram}");
+        assert!(m.ellipsoid_field[1] < 0.3 * m.raw_field[1], "seed {seed}: |B| std {:?}", m.ellipsoid_field);
+
+        // gyroscope bias from the still poses, against the drawn turn-on bias
+        // plus the drift at the end: the Gauss–Markov drift (σ, τ = 60 s)
+        // wanders during the 110 s, so the run's mean differs from its end by
+        // up to about 3σ
+        let tol = 3.0 * SensorErrors::datasheet().gyr.instability_sigma + 0.02;
+        let gb = est.gyro.unwrap().bias_dps - (gyr.bias + gyr.drift);
+        assert!(gb.amax() < tol, "seed {seed}: gyro bias off by {gb} (allowed {tol} deg/s)");
+    }
 }

@@ -21,17 +21,23 @@ pub enum Scenario {
     Fluent,
     /// Still – shake – still, twice (Figure 4.17); saturates the accelerometer.
     Shaking,
+    /// Calibration (4.4.3, B.3): the unit turned in the hand through the 26
+    /// directions of gravity of a cube (faces, edges, corners: pitch −90°, −45°,
+    /// 0°, 45°, 90° × roll in 45° steps) and held still 2.5 s in each, for
+    /// `ins-cli calibrate`.
+    Tumble,
 }
 
 impl Scenario {
     /// All scenarios, in chapter order.
-    pub const ALL: [Scenario; 6] = [
+    pub const ALL: [Scenario; 7] = [
         Scenario::Table,
         Scenario::Hand,
         Scenario::StepAndStop,
         Scenario::Discontinuous,
         Scenario::Fluent,
         Scenario::Shaking,
+        Scenario::Tumble,
     ];
 
     /// The command-line name.
@@ -43,6 +49,7 @@ impl Scenario {
             Scenario::Discontinuous => "discontinuous",
             Scenario::Fluent => "fluent",
             Scenario::Shaking => "shaking",
+            Scenario::Tumble => "tumble",
         }
     }
 
@@ -119,6 +126,15 @@ impl Scenario {
                 s.still(10.0).shake(5.0).still(10.0).shake(5.0).still(10.0);
                 s
             }
+            Scenario::Tumble => {
+                let mut s = Script::new(30.0);
+                s.still(5.0);
+                for (roll, pitch) in TUMBLE_POSES {
+                    s.reorient(roll, pitch, 1.5).still(2.5);
+                }
+                s.reorient(360.0, 0.0, 1.5).still(3.0);
+                s
+            }
         }
     }
 
@@ -134,9 +150,43 @@ impl fmt::Display for Scenario {
     }
 }
 
+/// The poses of [`Scenario::Tumble`] after the flat start, (roll, pitch)
+/// degrees: gravity in body axes is (−sin θ, sin φ cos θ, cos φ cos θ), so the
+/// θ = 0 ring gives the 8 directions with x = 0, the θ = ±45° rings the 16
+/// with x ≠ 0 and y or z ≠ 0, and θ = ±90° the two x faces: all 26 bins.
+const TUMBLE_POSES: [(f64, f64); 25] = [
+    (45.0, 0.0),
+    (90.0, 0.0),
+    (135.0, 0.0),
+    (180.0, 0.0),
+    (225.0, 0.0),
+    (270.0, 0.0),
+    (315.0, 0.0),
+    (315.0, 45.0),
+    (270.0, 45.0),
+    (225.0, 45.0),
+    (180.0, 45.0),
+    (135.0, 45.0),
+    (90.0, 45.0),
+    (45.0, 45.0),
+    (0.0, 45.0),
+    (0.0, 90.0),
+    (0.0, -45.0),
+    (45.0, -45.0),
+    (90.0, -45.0),
+    (135.0, -45.0),
+    (180.0, -45.0),
+    (225.0, -45.0),
+    (270.0, -45.0),
+    (315.0, -45.0),
+    (315.0, -90.0),
+];
+
 /// Error parsing a [`Scenario`] name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown scenario {0:?}; expected one of table, hand, step-and-stop, discontinuous, fluent, shaking")]
+#[error(
+    "unknown scenario {0:?}; expected one of table, hand, step-and-stop, discontinuous, fluent, shaking, tumble"
+)]
 pub struct ScenarioError(pub String);
 
 impl FromStr for Scenario {

@@ -51,6 +51,12 @@ enum Motion {
     },
     /// Shake the unit vigorously in place.
     Shake,
+    /// Turn the unit in the hand to another (roll, pitch) pose: add `roll` and
+    /// `pitch` radians to the pose offset (calibration, 4.4.3).
+    Reorient {
+        roll: f64,
+        pitch: f64,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,6 +67,8 @@ struct Segment {
     pos: [f64; 2],
     /// Walker yaw at the start of the segment.
     yaw: f64,
+    /// (roll, pitch) offset of the unit at the start of the segment, rad.
+    orient: [f64; 2],
     motion: Motion,
 }
 
@@ -142,16 +150,30 @@ pub(crate) struct Script {
     t: f64,
     pos: [f64; 2],
     yaw: f64,
+    orient: [f64; 2],
 }
 
 impl Script {
     /// Start at the origin facing `azimuth_deg`.
     pub(crate) fn new(azimuth_deg: f64) -> Script {
-        Script { segments: Vec::new(), t: 0.0, pos: [0.0, 0.0], yaw: FRAC_PI_2 - azimuth_deg.to_radians() }
+        Script {
+            segments: Vec::new(),
+            t: 0.0,
+            pos: [0.0, 0.0],
+            yaw: FRAC_PI_2 - azimuth_deg.to_radians(),
+            orient: [0.0, 0.0],
+        }
     }
 
     fn push(&mut self, duration: f64, motion: Motion) -> &mut Script {
-        let seg = Segment { t0: self.t, t1: self.t + duration, pos: self.pos, yaw: self.yaw, motion };
+        let seg = Segment {
+            t0: self.t,
+            t1: self.t + duration,
+            pos: self.pos,
+            yaw: self.yaw,
+            orient: self.orient,
+            motion,
+        };
         self.t += duration;
         match motion {
             Motion::Walk { distance, .. } => {
@@ -159,6 +181,10 @@ impl Script {
                 self.pos[1] += distance * self.yaw.sin();
             }
             Motion::Turn { delta } => self.yaw += delta,
+            Motion::Reorient { roll, pitch } => {
+                self.orient[0] += roll;
+                self.orient[1] += pitch;
+            }
             Motion::Still | Motion::Shake => {}
         }
         self.segments.push(seg);
@@ -185,6 +211,14 @@ impl Script {
         self.push(duration, Motion::Shake)
     }
 
+    /// Turn the unit in the hand (minimum jerk) until its roll and pitch
+    /// offsets are `roll_deg` and `pitch_deg`.
+    pub(crate) fn reorient(&mut self, roll_deg: f64, pitch_deg: f64, duration: f64) -> &mut Script {
+        let roll = roll_deg.to_radians() - self.orient[0];
+        let pitch = pitch_deg.to_radians() - self.orient[1];
+        self.push(duration, Motion::Reorient { roll, pitch })
+    }
+
     /// End time of the script, s.
     pub(crate) fn end(&self) -> f64 {
         self.t
@@ -197,6 +231,7 @@ pub struct Trajectory {
     segments: Vec<Segment>,
     end_pos: [f64; 2],
     end_yaw: f64,
+    end_orient: [f64; 2],
     end_t: f64,
     hand: Option<HandMotion>,
     /// Unit position in front of the walker's vertical axis, in the walker's
@@ -222,6 +257,7 @@ impl Trajectory {
             segments: script.segments.clone(),
             end_pos: script.pos,
             end_yaw: script.yaw,
+            end_orient: script.orient,
             end_t: script.t,
             hand: hand_held.then(|| HandMotion::new(rng, tremor_scale)),
             lever: [lever_m, 0.0],
@@ -246,6 +282,7 @@ impl Trajectory {
             t1: f64::INFINITY,
             pos: self.end_pos,
             yaw: self.end_yaw,
+            orient: self.end_orient,
             motion: Motion::Still,
         });
         let zero = Jet::c(0.0);
@@ -253,6 +290,7 @@ impl Trajectory {
         let mut extra = [zero; 3];
         let mut yaw = Jet::c(seg.yaw);
         let mut wobble = [zero; 3];
+        let mut orient = [Jet::c(seg.orient[0]), Jet::c(seg.orient[1])];
         let span = seg.t1 - seg.t0;
         match seg.motion {
             Motion::Still => {}
@@ -292,12 +330,21 @@ impl Trajectory {
                     wobble[k] = e * ((local * (TAU * f)) + 0.7 * k as f64).sin() * a;
                 }
             }
+            Motion::Reorient { roll, pitch } => {
+                let s = min_jerk(Jet::normalised(t, seg.t0, span));
+                orient[0] = orient[0] + s * roll;
+                orient[1] = orient[1] + s * pitch;
+            }
         }
         let (c, s) = (yaw.cos(), yaw.sin());
         let [lf, ll] = self.lever;
         let mut pos =
             [walker[0] + c * lf - s * ll + extra[0], walker[1] + s * lf + c * ll + extra[1], extra[2]];
-        let mut euler = [Jet::c(self.tilt[0]) + wobble[0], Jet::c(self.tilt[1]) + wobble[1], yaw + wobble[2]];
+        let mut euler = [
+            Jet::c(self.tilt[0]) + orient[0] + wobble[0],
+            Jet::c(self.tilt[1]) + orient[1] + wobble[1],
+            yaw + wobble[2],
+        ];
         if let Some(h) = &self.hand {
             let tj = Jet { v: t, d: 1.0, dd: 0.0 };
             for k in 0..3 {

@@ -6,6 +6,9 @@ only converts. The main entries:
 - ``read(path)`` -> ``Recording`` with ``time`` (N,), ``gyroscope`` (N, 3) deg/s,
   ``accelerometer`` (N, 3) g, ``magnetometer`` (N, 3) uT or None;
 - ``Config(**overrides)`` the TOML configuration with the thesis defaults;
+- ``Calibration.load(path)`` / ``save(path)`` / ``estimate(...)`` /
+  ``from_recording(rec)``: the ``calibration.toml`` of ``ins-cli calibrate``,
+  ``apply(...)`` to arrays and ``apply_to(config)`` for the engine;
 - ``Engine(config)`` with ``step(...)`` (streaming) and ``process(...)`` (whole
   arrays, GIL released) -> ``Trajectory`` of numpy arrays (``to_pandas()``);
 - ``replay(path, ...)`` the one-liner equivalent of ``ins-cli replay``;
@@ -17,10 +20,12 @@ only converts. The main entries:
   thesis device with the raw lines and the ground truth (``ins-cli simulate``);
 - exceptions: ``InsError`` and its subclasses ``ConfigError``, ``ReadError``
   (``MissingFileError``, also a ``FileNotFoundError``), ``EngineError``,
-  ``ModelError``, ``InputError``.
+  ``ModelError``, ``InputError``, ``CalibrationError``.
 """
 
 from ins_py._ins import (
+    Calibration,
+    CalibrationError,
     Config,
     ConfigError,
     Engine,
@@ -44,6 +49,8 @@ from ins_py._ins import (
 )
 
 __all__ = [
+    "Calibration",
+    "CalibrationError",
     "Config",
     "ConfigError",
     "Engine",

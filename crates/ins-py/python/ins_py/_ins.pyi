@@ -38,6 +38,79 @@ class ModelError(InsError):
 class InputError(InsError):
     """Input arrays of the wrong type, dtype or shape, or holding NaN or infinity."""
 
+class CalibrationError(InsError):
+    """A calibration file that cannot be used, or data that support no fit."""
+
+class _SensorCalibration(TypedDict):
+    method: str
+    offset: F64
+    matrix: F64
+    residual_rms: float | None
+    coverage: float | None
+    points: int | None
+
+class _MagnetometerCalibration(_SensorCalibration):
+    field_ut: float
+    field_std_before_ut: float | None
+    field_std_after_ut: float | None
+
+class _GyroscopeCalibration(TypedDict):
+    bias_dps: F64
+    std_dps: F64
+
+class Calibration:
+    """``calibration.toml``: corrections ``matrix @ (raw - offset)`` (docs/calibration.md)."""
+    @staticmethod
+    def load(path: Path) -> Calibration: ...
+    @staticmethod
+    def from_toml(text: str) -> Calibration: ...
+    def to_toml(self) -> str: ...
+    def save(self, path: Path) -> None: ...
+    @staticmethod
+    def estimate(
+        time: F64,
+        gyroscope: F64,
+        accelerometer: F64,
+        magnetometer: F64 | None = None,
+        *,
+        config: Config | None = None,
+        field_ut: float | None = None,
+        acc_minmax: bool = False,
+        mag_minmax: bool = False,
+        still_dps: float = 3.0,
+        still_s: float = 0.5,
+        source: str | None = None,
+    ) -> Calibration: ...
+    @staticmethod
+    def from_recording(
+        recording: Recording,
+        *,
+        config: Config | None = None,
+        field_ut: float | None = None,
+        acc_minmax: bool = False,
+        mag_minmax: bool = False,
+        still_dps: float = 3.0,
+        still_s: float = 0.5,
+    ) -> Calibration: ...
+    def apply(
+        self, accelerometer: F64 | None = None, magnetometer: F64 | None = None
+    ) -> tuple[F64 | None, F64 | None]: ...
+    def apply_to(self, config: Config | None = None) -> Config: ...
+    @property
+    def accelerometer(self) -> _SensorCalibration | None: ...
+    @property
+    def magnetometer(self) -> _MagnetometerCalibration | None: ...
+    @property
+    def gyroscope(self) -> _GyroscopeCalibration | None: ...
+    @property
+    def alignment(self) -> str: ...
+    @alignment.setter
+    def alignment(self, value: str) -> None: ...
+    @property
+    def source(self) -> str | None: ...
+    @property
+    def refusals(self) -> dict[str, str]: ...
+
 class Config:
     """The engine configuration (the TOML of ``ins-cli --config``, thesis defaults)."""
 
@@ -332,7 +405,7 @@ def training_data(
 ) -> tuple[F64, F64]:
     """(inputs (M, C), targets (M,)) as ins-cli train prepares them: engine-calibrated, resampled, -1 still / +1 moving."""
 
-Scenario = Literal["table", "hand", "step-and-stop", "discontinuous", "fluent", "shaking"]
+Scenario = Literal["table", "hand", "step-and-stop", "discontinuous", "fluent", "shaking", "tumble"]
 
 @final
 class Simulation(Recording):
