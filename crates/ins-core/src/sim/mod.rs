@@ -33,7 +33,7 @@ pub mod trajectory;
 
 pub use scenario::{Scenario, ScenarioError};
 pub use sensors::{DrawnSensor, SensorErrors, SensorSpec};
-pub use trajectory::{Trajectory, Truth};
+pub use trajectory::{SegmentInfo, SegmentKind, Trajectory, Truth};
 
 use crate::STANDARD_GRAVITY;
 use crate::types::{RawSample, Sample};

@@ -191,6 +191,39 @@ impl Script {
     }
 }
 
+/// What a scripted segment does (public view of the script, for experiments
+/// that sample the run at events such as "after three steps").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SegmentKind {
+    /// The walker stands still.
+    Still,
+    /// Walks `distance_m` straight ahead in `steps` steps.
+    Walk {
+        /// Distance, m.
+        distance_m: f64,
+        /// Steps.
+        steps: u32,
+    },
+    /// Turns on the spot by `azimuth_deg` (positive = clockwise = right).
+    Turn {
+        /// Change of azimuth, degrees.
+        azimuth_deg: f64,
+    },
+    /// Shakes the unit in place.
+    Shake,
+}
+
+/// One scripted segment: `[t0, t1)` and what happens in it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SegmentInfo {
+    /// Start, s.
+    pub t0: f64,
+    /// End, s.
+    pub t1: f64,
+    /// The motion.
+    pub kind: SegmentKind,
+}
+
 /// A ground-truth trajectory (immutable; evaluate at any time).
 #[derive(Debug, Clone)]
 pub struct Trajectory {
@@ -238,8 +271,44 @@ impl Trajectory {
         self.end_t
     }
 
+    /// The scripted segments, in time order.
+    pub fn segments(&self) -> Vec<SegmentInfo> {
+        self.segments
+            .iter()
+            .map(|s| SegmentInfo {
+                t0: s.t0,
+                t1: s.t1,
+                kind: match s.motion {
+                    Motion::Still => SegmentKind::Still,
+                    Motion::Walk { distance, steps } => SegmentKind::Walk { distance_m: distance, steps },
+                    Motion::Turn { delta } => SegmentKind::Turn { azimuth_deg: -delta.to_degrees() },
+                    Motion::Shake => SegmentKind::Shake,
+                },
+            })
+            .collect()
+    }
+
     /// Position jets (ENU) and Euler jets (roll, pitch, yaw) at `t`, before the origin shift.
     fn raw(&self, t: f64) -> ([Jet; 3], [Jet; 3]) {
+        let (walker, yaw, extra, wobble) = self.walker_motion(t);
+        let (c, s) = (yaw.cos(), yaw.sin());
+        let [lf, ll] = self.lever;
+        let mut pos =
+            [walker[0] + c * lf - s * ll + extra[0], walker[1] + s * lf + c * ll + extra[1], extra[2]];
+        let mut euler = [Jet::c(self.tilt[0]) + wobble[0], Jet::c(self.tilt[1]) + wobble[1], yaw + wobble[2]];
+        if let Some(h) = &self.hand {
+            let tj = Jet { v: t, d: 1.0, dd: 0.0 };
+            for k in 0..3 {
+                pos[k] = pos[k] + h.pos[k].eval(tj);
+                euler[k] = euler[k] + h.ang[k].eval(tj);
+            }
+        }
+        (pos, euler)
+    }
+
+    /// The walker at `t`: position (E, N) on the ground, yaw, and the unit's
+    /// extra displacement (bounce, sway, shaking) and attitude wobble.
+    fn walker_motion(&self, t: f64) -> ([Jet; 2], Jet, [Jet; 3], [Jet; 3]) {
         let i = self.segments.partition_point(|s| s.t1 <= t);
         let seg = self.segments.get(i).copied().unwrap_or(Segment {
             t0: self.end_t,
@@ -293,19 +362,16 @@ impl Trajectory {
                 }
             }
         }
-        let (c, s) = (yaw.cos(), yaw.sin());
-        let [lf, ll] = self.lever;
-        let mut pos =
-            [walker[0] + c * lf - s * ll + extra[0], walker[1] + s * lf + c * ll + extra[1], extra[2]];
-        let mut euler = [Jet::c(self.tilt[0]) + wobble[0], Jet::c(self.tilt[1]) + wobble[1], yaw + wobble[2]];
-        if let Some(h) = &self.hand {
-            let tj = Jet { v: t, d: 1.0, dd: 0.0 };
-            for k in 0..3 {
-                pos[k] = pos[k] + h.pos[k].eval(tj);
-                euler[k] = euler[k] + h.ang[k].eval(tj);
-            }
-        }
-        (pos, euler)
+        (walker, yaw, extra, wobble)
+    }
+
+    /// The walker (not the unit) at `t`: its position on the ground (East,
+    /// North, 0) relative to its own start, m, and the azimuth it faces,
+    /// degrees in [0, 360). The unit is `lever_arm_m` in front of it, plus the
+    /// step bounce, sway and tremor.
+    pub fn walker_at(&self, t: f64) -> (Vector3<f64>, f64) {
+        let (w, yaw, _, _) = self.walker_motion(t);
+        (Vector3::new(w[0].v, w[1].v, 0.0), (90.0 - yaw.v.to_degrees()).rem_euclid(360.0))
     }
 
     /// The true state at time `t` (seconds from the start).
@@ -388,6 +454,20 @@ mod tests {
         let b = tr.at(6.0 - 1e-9).position;
         // B = A + 4 m at azimuth 30° (Table 8.7: 3.464 N, 2.000 E)
         assert!((b - Vector3::new(2.0, 3.464_101_6, 0.0)).norm() < 1e-6, "{b}");
+        // the walker (not the unit, 0.3 m ahead of it) at B, still facing 30°, then turning right
+        let (w, az) = tr.walker_at(6.0 - 1e-9);
+        assert!(
+            (w - Vector3::new(2.0, 3.464_101_6, 0.0)).norm() < 1e-6 && (az - 30.0).abs() < 1e-9,
+            "{w} {az}"
+        );
+        assert!((tr.walker_at(7.5).1 - 120.0).abs() < 1e-9);
+        let segs = tr.segments();
+        assert_eq!(segs.len(), 10);
+        assert_eq!(segs[1].kind, SegmentKind::Walk { distance_m: 4.0, steps: 5 });
+        assert!(
+            matches!(segs[2].kind, SegmentKind::Turn { azimuth_deg } if (azimuth_deg - 90.0).abs() < 1e-9)
+        );
+        assert!((segs[2].t0 - 6.0).abs() < 1e-12 && (segs[2].t1 - 7.5).abs() < 1e-12);
         let end = tr.at(tr.scripted_end_s() + 10.0);
         assert!(end.position.norm() < 1e-9, "{}", end.position);
         assert!(end.still && !end.button);
