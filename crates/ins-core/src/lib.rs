@@ -25,6 +25,7 @@
 //! - [`engine`]: the per-sample pipeline and the modes of Table 7.1.
 //! - [`pipeline`]: reader, engine and sink threads over bounded lock-free rings (live runs).
 //! - [`sim`]: a seeded simulator of the thesis device (trajectories of chapter 8, sensor errors, firmware view).
+//! - [`experiments`]: the experiments of chapter 8 (cases I–V, Tables 8.1–8.8) on simulated recordings.
 //! - [`batch`]: whole arrays (columns) through the engine, for analysis tools and bindings.
 
 pub mod attitude;
@@ -35,6 +36,7 @@ pub mod calibration_fit;
 pub mod config;
 pub mod engine;
 pub mod eval;
+pub mod experiments;
 pub mod filters;
 pub mod kalman;
 pub mod motion;
