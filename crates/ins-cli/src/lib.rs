@@ -41,6 +41,8 @@ pub enum Command {
     Field(commands::field::FieldArgs),
     /// Write a simulated recording of the thesis device (Arduino lines) and its ground truth.
     Simulate(commands::simulate::SimulateArgs),
+    /// Regenerate the thesis' Tables 8.1–8.8 (cases I–V, step and stop) on simulated recordings.
+    Experiments(commands::experiments::ExperimentsArgs),
     /// Track a device live on a serial port (or the simulated device: --sim SCENARIO).
     Live(commands::live::LiveArgs),
     /// Store every line from a serial port with its host time, for an exact replay.
@@ -56,6 +58,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Eval(a) => commands::eval::run(a),
         Command::Train(a) => commands::train::run(*a),
         Command::Simulate(a) => commands::simulate::run(a),
+        Command::Experiments(a) => commands::experiments::run(a),
         Command::Calibrate(a) => commands::calibrate::run(*a),
         Command::Field(a) => commands::field::run(a),
         Command::Live(a) => commands::live::run(a),

@@ -4,6 +4,7 @@ pub mod calibrate;
 pub mod config;
 pub mod demo;
 pub mod eval;
+pub mod experiments;
 pub mod field;
 pub mod live;
 pub mod record;
