@@ -1,20 +1,35 @@
-//! The hot loops: hidden-layer dot products in `f32` and the transfer functions
-//! in `f64`, written so LLVM vectorises them.
+//! The hot loops: hidden-layer dot products, bias + transfer function and the
+//! output layer, written so one sample costs little more than its multiply-adds.
 //!
-//! Weights are `hpad` rows of `stride` floats (`stride` = taps·channels rounded up
-//! to a multiple of [`LANES`], zero padded; `hpad` = H rounded up to [`ROWS`]).
-//! A window is `stride` contiguous floats, oldest tap first.
+//! Weights are `hpad` rows of `stride` floats (`stride` = frames·channels
+//! rounded up to a multiple of [`LANES`], zero padded; `hpad` = H rounded up to
+//! [`ROWS`]), stored in 32-byte aligned [`Chunk`]s, [`ROWS`] (single sample) or
+//! [`BATCH_ROWS`] (batch) rows interleaved chunk by chunk, so the kernel streams
+//! through them in order. A window is `stride` contiguous floats, oldest frame
+//! first.
+//!
+//! Why rows × chunks and not "broadcast one input, FMA into 16 hidden lanes":
+//! on the CPU these figures come from (AMD EPYC, Zen-1 style: a 256-bit FMA
+//! issues as two 128-bit halves, one per cycle; two 128-bit loads per cycle), a
+//! row-major FMA with a memory operand needs exactly the load bandwidth the FMA
+//! unit consumes, while the broadcast form needs 1.5× more loads and measured
+//! 20 % slower in a micro-benchmark (2.39 vs 2.98 ymm-FMA/ns). The 8 row sums of
+//! a group are folded into one vector with a `hadd` tree (10 instructions, not 8
+//! horizontal sums).
 //!
 //! Two variants: portable safe Rust for the build's baseline target (SSE2 on
 //! x86-64), and on x86-64 an AVX2+FMA variant chosen at run time when the CPU
 //! has it (module `avx2`, the one place of the crate that needs `unsafe`; its
-//! comment says why). The transfer functions are the same safe code compiled
-//! inside a `#[target_feature]` function.
+//! comment says why).
 
 /// Floats per vector chunk (one AVX register).
 pub(crate) const LANES: usize = 8;
-/// Hidden rows per group of the single-sample kernel.
+/// Hidden rows per group of the single-sample kernel (`hpad` is a multiple).
 pub(crate) const ROWS: usize = 8;
+/// Rows of the single-sample kernel's wide group: with 9 to 15 hidden rows
+/// (the thesis' 15) one group holds them all, 15 accumulators and the input
+/// chunk filling the 16 AVX registers, so each input chunk is loaded once.
+const WIDE: usize = 16;
 /// Hidden rows per group of the batch kernel.
 const BATCH_ROWS: usize = 4;
 /// Samples per group of the batch kernel.
@@ -43,39 +58,26 @@ impl Kernel {
     }
 }
 
-/// Multiply-add, fused where the variant has FMA.
-trait Madd {
-    fn madd(a: f32, b: f32, c: f32) -> f32;
-}
-
-/// `a·b + c` with two roundings (no FMA instruction: `mul_add` would call libm).
-struct Split;
-impl Madd for Split {
-    #[inline(always)]
-    fn madd(a: f32, b: f32, c: f32) -> f32 {
-        a * b + c
-    }
-}
-
-#[inline(always)]
-fn hsum(v: &[f32; LANES]) -> f32 {
-    ((v[0] + v[4]) + (v[1] + v[5])) + ((v[2] + v[6]) + (v[3] + v[7]))
-}
+/// [`LANES`] floats, 32-byte aligned (an aligned 256-bit load never splits a
+/// cache line).
+#[repr(C, align(32))]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct Chunk(pub(crate) [f32; LANES]);
 
 /// One chunk of [`LANES`] weights for each of `R` rows: the unit the kernels
 /// stream through, so the inner loops index fixed-size arrays only.
-pub(crate) type Block<const R: usize> = [[f32; LANES]; R];
+pub(crate) type Block<const R: usize> = [Chunk; R];
 
 /// Lay out `hpad × stride` row-major weights as `hpad/R` groups of
 /// `stride/LANES` blocks (group-major, then chunk).
-pub(crate) fn blocks<const R: usize>(w: &[f32], hpad: usize, stride: usize) -> Vec<Block<R>> {
+fn blocks<const R: usize>(w: &[f32], hpad: usize, stride: usize) -> Vec<Block<R>> {
     let chunks = stride / LANES;
-    let mut out = vec![[[0f32; LANES]; R]; hpad / R * chunks];
+    let mut out = vec![[Chunk::default(); R]; hpad / R * chunks];
     for (g, group) in out.chunks_exact_mut(chunks).enumerate() {
         for (i, b) in group.iter_mut().enumerate() {
             for (r, lane) in b.iter_mut().enumerate() {
                 let o = (g * R + r) * stride + i * LANES;
-                lane.copy_from_slice(&w[o..o + LANES]);
+                lane.0.copy_from_slice(&w[o..o + LANES]);
             }
         }
     }
@@ -90,19 +92,62 @@ fn lanes(x: &[f32]) -> &[f32; LANES] {
     x.try_into().unwrap_or(&ZERO)
 }
 
+#[inline(always)]
+fn hsum(v: &[f32; LANES]) -> f32 {
+    ((v[0] + v[4]) + (v[1] + v[5])) + ((v[2] + v[6]) + (v[3] + v[7]))
+}
+
+/// Hidden-layer weights of one window shape in both kernel layouts.
+#[derive(Debug, Clone)]
+pub(crate) struct Weights {
+    /// Row stride in floats (multiple of [`LANES`]).
+    pub(crate) stride: usize,
+    /// Rows that carry weights (the rest of `hpad` is zero).
+    pub(crate) h: usize,
+    /// Padded rows (multiple of [`ROWS`]).
+    pub(crate) hpad: usize,
+    /// [`ROWS`]-row blocks for the single-sample kernel.
+    step: Vec<Block<ROWS>>,
+    /// One [`WIDE`]-row group for the AVX2 single-sample kernel when
+    /// `ROWS < h < WIDE` (empty otherwise).
+    wide: Vec<Block<WIDE>>,
+    /// [`BATCH_ROWS`]-row blocks for the batch kernel.
+    batch: Vec<Block<BATCH_ROWS>>,
+}
+
+impl Weights {
+    /// From `hpad × stride` row-major weights.
+    pub(crate) fn new(w: &[f32], h: usize, hpad: usize, stride: usize) -> Weights {
+        Weights {
+            stride,
+            h,
+            hpad,
+            step: blocks::<ROWS>(w, hpad, stride),
+            wide: if h > ROWS && h < WIDE { blocks::<WIDE>(w, WIDE, stride) } else { Vec::new() },
+            batch: blocks::<BATCH_ROWS>(w, hpad, stride),
+        }
+    }
+
+    /// Rows of group `g` (of `rows` rows each) that carry weights.
+    #[inline(always)]
+    fn live(&self, g: usize, rows: usize) -> usize {
+        self.h.saturating_sub(g * rows).min(rows)
+    }
+}
+
 /// `z[r] = w[r]·x` for every padded row: one window, [`ROWS`] rows at a time,
 /// one accumulator vector per row.
 #[inline(always)]
-fn step_generic<M: Madd>(w: &[Block<ROWS>], stride: usize, x: &[f32], z: &mut [f32]) {
-    let chunks = stride / LANES;
-    let x = &x[..stride];
-    for (wg, zg) in w.chunks_exact(chunks).zip(z.chunks_exact_mut(ROWS)) {
+fn step_generic(w: &Weights, x: &[f32], z: &mut [f32]) {
+    let chunks = w.stride / LANES;
+    let x = &x[..w.stride];
+    for (wg, zg) in w.step.chunks_exact(chunks).zip(z.chunks_exact_mut(ROWS)) {
         let mut acc = [[0f32; LANES]; ROWS];
         for (xc, b) in x.chunks_exact(LANES).zip(wg) {
             let xc = lanes(xc);
             for (a, wr) in acc.iter_mut().zip(b) {
                 for l in 0..LANES {
-                    a[l] = M::madd(wr[l], xc[l], a[l]);
+                    a[l] += wr.0[l] * xc[l];
                 }
             }
         }
@@ -114,19 +159,9 @@ fn step_generic<M: Madd>(w: &[Block<ROWS>], stride: usize, x: &[f32], z: &mut [f
 
 /// Hidden sums for `n` consecutive windows of `p` that start `cp` floats apart:
 /// `z[t·hpad + r] = w[r]·p[t·cp ..][..stride]`. [`BATCH_ROWS`] rows × [`BATCH_T`]
-/// samples share each load. `ws` is the [`ROWS`] layout for the tail samples.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn batch_generic<M: Madd>(
-    wb: &[Block<BATCH_ROWS>],
-    ws: &[Block<ROWS>],
-    stride: usize,
-    hpad: usize,
-    p: &[f32],
-    cp: usize,
-    n: usize,
-    z: &mut [f32],
-) {
+/// samples share each load; the tail samples run the single-sample kernel.
+fn batch_generic(w: &Weights, p: &[f32], cp: usize, n: usize, z: &mut [f32]) {
+    let (stride, hpad) = (w.stride, w.hpad);
     let chunks = stride / LANES;
     let full = n / BATCH_T * BATCH_T;
     let mut t0 = 0;
@@ -135,7 +170,7 @@ fn batch_generic<M: Madd>(
         let x1 = &p[(t0 + 1) * cp..(t0 + 1) * cp + stride];
         let x2 = &p[(t0 + 2) * cp..(t0 + 2) * cp + stride];
         let zt = &mut z[t0 * hpad..(t0 + BATCH_T) * hpad];
-        for (g, wg) in wb.chunks_exact(chunks).enumerate() {
+        for (g, wg) in w.batch.chunks_exact(chunks).enumerate() {
             let mut acc = [[[0f32; LANES]; BATCH_T]; BATCH_ROWS];
             for (((c0, c1), c2), b) in
                 x0.chunks_exact(LANES).zip(x1.chunks_exact(LANES)).zip(x2.chunks_exact(LANES)).zip(wg)
@@ -144,7 +179,7 @@ fn batch_generic<M: Madd>(
                 for (ar, wr) in acc.iter_mut().zip(b) {
                     for (a, xj) in ar.iter_mut().zip(xs) {
                         for l in 0..LANES {
-                            a[l] = M::madd(wr[l], xj[l], a[l]);
+                            a[l] += wr.0[l] * xj[l];
                         }
                     }
                 }
@@ -158,7 +193,7 @@ fn batch_generic<M: Madd>(
         t0 += BATCH_T;
     }
     for t in full..n {
-        step_generic::<M>(ws, stride, &p[t * cp..t * cp + stride], &mut z[t * hpad..(t + 1) * hpad]);
+        step_generic(w, &p[t * cp..t * cp + stride], &mut z[t * hpad..(t + 1) * hpad]);
     }
 }
 
@@ -171,9 +206,10 @@ mod avx2 {
     //! 10× slower than this. `unsafe` for two reasons only: the intrinsics and
     //! the `#[target_feature]` functions may only run on a CPU with AVX2 and FMA,
     //! which [`super::Kernel::detect`] checked before any
-    //! [`super::Kernel::Avx2Fma`] exists; and unaligned vector loads read through
-    //! a pointer, always from a slice of exactly [`LANES`] floats (a
-    //! `chunks_exact(LANES)` item or a `[f32; LANES]`).
+    //! [`super::Kernel::Avx2Fma`] exists; and vector loads and stores go through
+    //! a pointer, always into a slice of exactly as many floats as the
+    //! instruction moves (a `chunks_exact(LANES)` item, a `[f32; LANES]`, a
+    //! [`super::Chunk`], or a sub-slice whose length the slice indexing checked).
     use super::*;
     use std::arch::x86_64::*;
 
@@ -184,59 +220,131 @@ mod avx2 {
     }
 
     #[inline(always)]
-    unsafe fn hsum(v: __m256) -> f32 {
+    unsafe fn load_w(c: &Chunk) -> __m256 {
+        // SAFETY: reads the 8 floats of `c`, which is 32-byte aligned.
+        unsafe { _mm256_load_ps(c.0.as_ptr()) }
+    }
+
+    #[inline(always)]
+    unsafe fn store(z: &mut [f32], v: __m256) {
+        let z = &mut z[..LANES];
+        // SAFETY: writes the 8 floats of `z` (the slicing above checked the length).
+        unsafe { _mm256_storeu_ps(z.as_mut_ptr(), v) }
+    }
+
+    #[inline(always)]
+    unsafe fn store4(z: &mut [f32], v: __m128) {
+        let z = &mut z[..4];
+        // SAFETY: writes the 4 floats of `z` (the slicing above checked the length).
+        unsafe { _mm_storeu_ps(z.as_mut_ptr(), v) }
+    }
+
+    /// The 8 horizontal sums of `v[0..8]`, in order, as one vector.
+    #[inline(always)]
+    unsafe fn reduce8(v: [__m256; 8]) -> __m256 {
         // SAFETY: register-only intrinsics; AVX2 is present (module comment).
         unsafe {
-            let s = _mm_add_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
-            let s = _mm_add_ps(s, _mm_movehl_ps(s, s));
-            let s = _mm_add_ss(s, _mm_shuffle_ps::<1>(s, s));
-            _mm_cvtss_f32(s)
+            let t0 = _mm256_hadd_ps(v[0], v[1]);
+            let t1 = _mm256_hadd_ps(v[2], v[3]);
+            let t2 = _mm256_hadd_ps(v[4], v[5]);
+            let t3 = _mm256_hadd_ps(v[6], v[7]);
+            // [s0 s1 s2 s3 | s0' s1' s2' s3']: low and high halves of rows 0..4
+            let u0 = _mm256_hadd_ps(t0, t1);
+            let u1 = _mm256_hadd_ps(t2, t3);
+            let lo = _mm256_permute2f128_ps::<0x20>(u0, u1);
+            let hi = _mm256_permute2f128_ps::<0x31>(u0, u1);
+            _mm256_add_ps(lo, hi)
         }
     }
 
-    /// `R` rows (the first `R` of each block) against one window.
+    /// The 4 horizontal sums of `v[0..4]`, in order.
     #[inline(always)]
-    unsafe fn step_rows<const R: usize>(wg: &[Block<ROWS>], x: &[f32], zg: &mut [f32]) {
-        // SAFETY: AVX2+FMA present (caller); loads only through `load` (8 floats).
+    unsafe fn reduce4(v: [__m256; 4]) -> __m128 {
+        // SAFETY: register-only intrinsics; AVX2 is present (module comment).
         unsafe {
-            let mut acc = [_mm256_setzero_ps(); R];
+            let u = _mm256_hadd_ps(_mm256_hadd_ps(v[0], v[1]), _mm256_hadd_ps(v[2], v[3]));
+            _mm_add_ps(_mm256_castps256_ps128(u), _mm256_extractf128_ps::<1>(u))
+        }
+    }
+
+    /// Sums of the first `R` rows of a group against one window; rows `R..8`
+    /// come out zero.
+    #[inline(always)]
+    unsafe fn step_rows<const R: usize>(wg: &[Block<ROWS>], x: &[f32]) -> __m256 {
+        // SAFETY: AVX2+FMA present (caller); loads only through `load`/`load_w`.
+        unsafe {
+            let mut acc = [_mm256_setzero_ps(); ROWS];
             for (xc, b) in x.chunks_exact(LANES).zip(wg) {
                 let xv = load(lanes(xc));
-                for (a, wr) in acc.iter_mut().zip(b) {
-                    *a = _mm256_fmadd_ps(load(wr), xv, *a);
+                for (a, wr) in acc[..R].iter_mut().zip(b) {
+                    *a = _mm256_fmadd_ps(load_w(wr), xv, *a);
                 }
             }
-            for (zr, a) in zg.iter_mut().zip(acc) {
-                *zr = hsum(a);
-            }
+            reduce8(acc)
         }
     }
 
-    /// Hidden sums of the first `h` rows (the padding rows are left alone).
+    /// Sums of the first `R` (9 to 15) rows of the wide group against one
+    /// window into `z[..16]`; rows `R..16` come out zero.
+    #[inline(always)]
+    unsafe fn step_wide<const R: usize>(wg: &[Block<WIDE>], x: &[f32], z: &mut [f32]) {
+        // SAFETY: AVX2+FMA present (caller); loads only through `load`/`load_w`,
+        // stores through `store`.
+        unsafe {
+            let mut acc = [_mm256_setzero_ps(); WIDE];
+            for (xc, b) in x.chunks_exact(LANES).zip(wg) {
+                let xv = load(lanes(xc));
+                for (a, wr) in acc[..R].iter_mut().zip(b) {
+                    *a = _mm256_fmadd_ps(load_w(wr), xv, *a);
+                }
+            }
+            let [a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, a10, a11, a12, a13, a14, a15] = acc;
+            store(z, reduce8([a0, a1, a2, a3, a4, a5, a6, a7]));
+            store(&mut z[LANES..], reduce8([a8, a9, a10, a11, a12, a13, a14, a15]));
+        }
+    }
+
+    /// Hidden sums of every padded row (the padding rows come out zero).
     #[target_feature(enable = "avx2,fma")]
-    unsafe fn step(w: &[Block<ROWS>], h: usize, stride: usize, x: &[f32], z: &mut [f32]) {
-        let chunks = stride / LANES;
-        let x = &x[..stride];
-        for (g, (wg, zg)) in w.chunks_exact(chunks).zip(z.chunks_exact_mut(ROWS)).enumerate() {
+    unsafe fn step(w: &Weights, x: &[f32], z: &mut [f32]) {
+        let chunks = w.stride / LANES;
+        let x = &x[..w.stride];
+        if !w.wide.is_empty() {
             // SAFETY: AVX2+FMA present.
             unsafe {
-                match h.saturating_sub(g * ROWS).min(ROWS) {
-                    8 => step_rows::<8>(wg, x, zg),
-                    7 => step_rows::<7>(wg, x, zg),
-                    6 => step_rows::<6>(wg, x, zg),
-                    5 => step_rows::<5>(wg, x, zg),
-                    4 => step_rows::<4>(wg, x, zg),
-                    3 => step_rows::<3>(wg, x, zg),
-                    2 => step_rows::<2>(wg, x, zg),
-                    1 => step_rows::<1>(wg, x, zg),
-                    _ => {}
+                match w.h {
+                    15 => step_wide::<15>(&w.wide, x, z),
+                    14 => step_wide::<14>(&w.wide, x, z),
+                    13 => step_wide::<13>(&w.wide, x, z),
+                    12 => step_wide::<12>(&w.wide, x, z),
+                    11 => step_wide::<11>(&w.wide, x, z),
+                    10 => step_wide::<10>(&w.wide, x, z),
+                    _ => step_wide::<9>(&w.wide, x, z),
                 }
+            }
+            return;
+        }
+        for (g, (wg, zg)) in w.step.chunks_exact(chunks).zip(z.chunks_exact_mut(ROWS)).enumerate() {
+            // SAFETY: AVX2+FMA present.
+            unsafe {
+                let v = match w.live(g, ROWS) {
+                    8 => step_rows::<8>(wg, x),
+                    7 => step_rows::<7>(wg, x),
+                    6 => step_rows::<6>(wg, x),
+                    5 => step_rows::<5>(wg, x),
+                    4 => step_rows::<4>(wg, x),
+                    3 => step_rows::<3>(wg, x),
+                    2 => step_rows::<2>(wg, x),
+                    1 => step_rows::<1>(wg, x),
+                    _ => _mm256_setzero_ps(),
+                };
+                store(zg, v);
             }
         }
     }
 
-    /// `R` rows (the first `R` of each block) against [`BATCH_T`] windows;
-    /// `z[j·hpad + r]` receives window `j`, row `r`.
+    /// The first `R` rows of a [`BATCH_ROWS`] group against [`BATCH_T`]
+    /// windows; `z[j·hpad ..][..4]` receives window `j` (rows `R..4` zero).
     #[inline(always)]
     unsafe fn batch_rows<const R: usize>(
         wg: &[Block<BATCH_ROWS>],
@@ -244,9 +352,10 @@ mod avx2 {
         hpad: usize,
         z: &mut [f32],
     ) {
-        // SAFETY: AVX2+FMA present (caller); loads only through `load` (8 floats).
+        // SAFETY: AVX2+FMA present (caller); loads only through `load`/`load_w`,
+        // stores through `store4`.
         unsafe {
-            let mut acc = [[_mm256_setzero_ps(); BATCH_T]; R];
+            let mut acc = [[_mm256_setzero_ps(); BATCH_ROWS]; BATCH_T];
             for (((c0, c1), c2), b) in xs[0]
                 .chunks_exact(LANES)
                 .zip(xs[1].chunks_exact(LANES))
@@ -254,17 +363,15 @@ mod avx2 {
                 .zip(wg)
             {
                 let xv = [load(lanes(c0)), load(lanes(c1)), load(lanes(c2))];
-                for (ar, wr) in acc.iter_mut().zip(b) {
-                    let wv = load(wr);
-                    for (a, x) in ar.iter_mut().zip(xv) {
-                        *a = _mm256_fmadd_ps(wv, x, *a);
+                for (r, wr) in b[..R].iter().enumerate() {
+                    let wv = load_w(wr);
+                    for (j, x) in xv.iter().enumerate() {
+                        acc[j][r] = _mm256_fmadd_ps(wv, *x, acc[j][r]);
                     }
                 }
             }
-            for (r, ar) in acc.iter().enumerate() {
-                for (j, a) in ar.iter().enumerate() {
-                    z[j * hpad + r] = hsum(*a);
-                }
+            for (j, a) in acc.into_iter().enumerate() {
+                store4(&mut z[j * hpad..], reduce4(a));
             }
         }
     }
@@ -276,20 +383,22 @@ mod avx2 {
         let full = n / BATCH_T * BATCH_T;
         let mut t0 = 0;
         while t0 < full {
-            let x0 = &p[t0 * cp..t0 * cp + stride];
-            let x1 = &p[(t0 + 1) * cp..(t0 + 1) * cp + stride];
-            let x2 = &p[(t0 + 2) * cp..(t0 + 2) * cp + stride];
+            let xs = [
+                &p[t0 * cp..t0 * cp + stride],
+                &p[(t0 + 1) * cp..(t0 + 1) * cp + stride],
+                &p[(t0 + 2) * cp..(t0 + 2) * cp + stride],
+            ];
             let zt = &mut z[t0 * hpad..(t0 + BATCH_T) * hpad];
             for (g, wg) in w.batch.chunks_exact(chunks).enumerate() {
                 let zg = &mut zt[g * BATCH_ROWS..];
                 // SAFETY: AVX2+FMA present.
                 unsafe {
-                    match w.h.saturating_sub(g * BATCH_ROWS).min(BATCH_ROWS) {
-                        4 => batch_rows::<4>(wg, [x0, x1, x2], hpad, zg),
-                        3 => batch_rows::<3>(wg, [x0, x1, x2], hpad, zg),
-                        2 => batch_rows::<2>(wg, [x0, x1, x2], hpad, zg),
-                        1 => batch_rows::<1>(wg, [x0, x1, x2], hpad, zg),
-                        _ => {}
+                    match w.live(g, BATCH_ROWS) {
+                        4 => batch_rows::<4>(wg, xs, hpad, zg),
+                        3 => batch_rows::<3>(wg, xs, hpad, zg),
+                        2 => batch_rows::<2>(wg, xs, hpad, zg),
+                        1 => batch_rows::<1>(wg, xs, hpad, zg),
+                        _ => batch_rows::<0>(wg, xs, hpad, zg),
                     }
                 }
             }
@@ -297,8 +406,83 @@ mod avx2 {
         }
         for t in full..n {
             // SAFETY: as above.
+            unsafe { step(w, &p[t * cp..t * cp + stride], &mut z[t * hpad..(t + 1) * hpad]) }
+        }
+    }
+
+    /// `tanh` of 8 lanes: the rational function of [`super::tanh_f32`], its
+    /// polynomials in `y = x²` evaluated by Estrin's scheme (dependency depth 4
+    /// instead of Horner's 6 and 3: this sits on the latency path of every
+    /// sample).
+    #[inline(always)]
+    unsafe fn tanh8(x: __m256) -> __m256 {
+        // SAFETY: register-only intrinsics; AVX2+FMA present (caller).
+        unsafe {
+            let c = |v: f32| _mm256_set1_ps(v);
+            let fma = |a, b, c| _mm256_fmadd_ps(a, b, c);
+            // max/min return the second operand when one is NaN: NaN stays NaN
+            let x = _mm256_min_ps(c(TANH_CLAMP), _mm256_max_ps(c(-TANH_CLAMP), x));
+            let y = _mm256_mul_ps(x, x);
+            let y2 = _mm256_mul_ps(y, y);
+            let y4 = _mm256_mul_ps(y2, y2);
+            let a = TANH_A;
+            let e0 = fma(c(a[1]), y, c(a[0]));
+            let e1 = fma(c(a[3]), y, c(a[2]));
+            let e2 = fma(c(a[5]), y, c(a[4]));
+            let f0 = fma(e1, y2, e0);
+            let f1 = fma(c(a[6]), y2, e2);
+            let p = fma(f1, y4, f0);
+            let b = TANH_B;
+            let g0 = fma(c(b[1]), y, c(b[0]));
+            let g1 = fma(c(b[3]), y, c(b[2]));
+            let q = fma(g1, y2, g0);
+            _mm256_div_ps(_mm256_mul_ps(x, p), q)
+        }
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn hidden(f: super::super::Transfer, z: &mut [f32], b: &[f32]) {
+        use super::super::Transfer;
+        match f {
+            Transfer::Tansig | Transfer::Logsig | Transfer::Purelin if b.len() % LANES == 0 => {
+                for row in z.chunks_exact_mut(b.len()) {
+                    for (zc, bc) in row.chunks_exact_mut(LANES).zip(b.chunks_exact(LANES)) {
+                        // SAFETY: AVX2+FMA present; 8-float slices.
+                        unsafe {
+                            let v = _mm256_add_ps(load(lanes(zc)), load(lanes(bc)));
+                            let v = match f {
+                                Transfer::Tansig => tanh8(v),
+                                Transfer::Logsig => {
+                                    let h = _mm256_set1_ps(0.5);
+                                    _mm256_fmadd_ps(h, tanh8(_mm256_mul_ps(h, v)), h)
+                                }
+                                _ => v,
+                            };
+                            store(zc, v);
+                        }
+                    }
+                }
+            }
+            _ => super::hidden_generic(f, z, b),
+        }
+    }
+
+    /// `n[r] = b[r] + Σ_i lw[r·hpad + i]·a[i]` in `f64`, 4 lanes at a time.
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn output_sums(lw: &[f64], b: &[f64], a: &[f32], n: &mut [f64]) {
+        let hpad = a.len();
+        for (r, nr) in n.iter_mut().enumerate() {
+            let row = &lw[r * hpad..(r + 1) * hpad];
+            // SAFETY: AVX2+FMA present; 4-element loads from 4-element chunks.
             unsafe {
-                step(&w.step, w.h, stride, &p[t * cp..t * cp + stride], &mut z[t * hpad..(t + 1) * hpad])
+                let mut acc = _mm256_setzero_pd();
+                for (ac, wc) in a.chunks_exact(4).zip(row.chunks_exact(4)) {
+                    let av = _mm256_cvtps_pd(_mm_loadu_ps(ac.as_ptr()));
+                    acc = _mm256_fmadd_pd(_mm256_loadu_pd(wc.as_ptr()), av, acc);
+                }
+                let s = _mm_add_pd(_mm256_castpd256_pd128(acc), _mm256_extractf128_pd::<1>(acc));
+                let s = _mm_add_sd(s, _mm_unpackhi_pd(s, s));
+                *nr = b[r] + _mm_cvtsd_f64(s);
             }
         }
     }
@@ -308,9 +492,17 @@ mod avx2 {
         super::activate_generic(f, z)
     }
 
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn hidden(f: super::super::Transfer, z: &mut [f32], b: &[f32]) {
-        super::hidden_generic(f, z, b)
+    // Dispatch helpers: sound because `Kernel::Avx2Fma` is only constructed by
+    // `Kernel::detect` after `is_x86_feature_detected!("avx2")` and `("fma")`.
+
+    pub(super) fn step_checked(w: &Weights, x: &[f32], z: &mut [f32]) {
+        // SAFETY: the CPU has AVX2 and FMA (see above).
+        unsafe { step(w, x, z) }
+    }
+
+    pub(super) fn batch_checked(w: &Weights, p: &[f32], cp: usize, n: usize, z: &mut [f32]) {
+        // SAFETY: the CPU has AVX2 and FMA (see above).
+        unsafe { batch(w, p, cp, n, z) }
     }
 
     pub(super) fn hidden_checked(f: super::super::Transfer, z: &mut [f32], b: &[f32]) {
@@ -318,17 +510,9 @@ mod avx2 {
         unsafe { hidden(f, z, b) }
     }
 
-    // Dispatch helpers: sound because `Kernel::Avx2Fma` is only constructed by
-    // `Kernel::detect` after `is_x86_feature_detected!("avx2")` and `("fma")`.
-
-    pub(super) fn step_checked(w: &Weights, x: &[f32], z: &mut [f32]) {
+    pub(super) fn output_sums_checked(lw: &[f64], b: &[f64], a: &[f32], n: &mut [f64]) {
         // SAFETY: the CPU has AVX2 and FMA (see above).
-        unsafe { step(&w.step, w.h, w.stride, x, z) }
-    }
-
-    pub(super) fn batch_checked(w: &Weights, p: &[f32], cp: usize, n: usize, z: &mut [f32]) {
-        // SAFETY: the CPU has AVX2 and FMA (see above).
-        unsafe { batch(w, p, cp, n, z) }
+        unsafe { output_sums(lw, b, a, n) }
     }
 
     pub(super) fn activate_checked(f: super::super::Transfer, z: &mut [f64]) {
@@ -341,46 +525,19 @@ mod avx2 {
 #[inline]
 pub(crate) fn step(kernel: Kernel, w: &Weights, x: &[f32], z: &mut [f32]) {
     match kernel {
-        Kernel::Portable => step_generic::<Split>(&w.step, w.stride, x, z),
+        Kernel::Portable => step_generic(w, x, z),
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2Fma => avx2::step_checked(w, x, z),
     }
 }
 
-/// Hidden sums of `n` windows `cp` floats apart (`p.len() ≥ (n−1)·cp + stride`).
+/// Hidden sums of `n` windows `cp` floats apart (`p.len() ≥ (n−1)·cp + stride`,
+/// `z.len() ≥ n·hpad`).
 pub(crate) fn batch(kernel: Kernel, w: &Weights, p: &[f32], cp: usize, n: usize, z: &mut [f32]) {
     match kernel {
-        Kernel::Portable => batch_generic::<Split>(&w.batch, &w.step, w.stride, w.hpad, p, cp, n, z),
+        Kernel::Portable => batch_generic(w, p, cp, n, z),
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2Fma => avx2::batch_checked(w, p, cp, n, z),
-    }
-}
-
-/// Hidden weights in both kernel layouts.
-#[derive(Debug, Clone)]
-pub(crate) struct Weights {
-    /// Row stride in floats (multiple of [`LANES`]).
-    pub(crate) stride: usize,
-    /// Hidden rows.
-    pub(crate) h: usize,
-    /// Padded hidden rows (multiple of [`ROWS`]).
-    pub(crate) hpad: usize,
-    /// [`ROWS`]-row blocks for the single-sample kernel.
-    pub(crate) step: Vec<Block<ROWS>>,
-    /// [`BATCH_ROWS`]-row blocks for the batch kernel.
-    pub(crate) batch: Vec<Block<BATCH_ROWS>>,
-}
-
-impl Weights {
-    /// From `hpad × stride` row-major weights.
-    pub(crate) fn new(w: &[f32], h: usize, hpad: usize, stride: usize) -> Weights {
-        Weights {
-            stride,
-            h,
-            hpad,
-            step: blocks::<ROWS>(w, hpad, stride),
-            batch: blocks::<BATCH_ROWS>(w, hpad, stride),
-        }
     }
 }
 
@@ -401,6 +558,23 @@ pub(crate) fn hidden(kernel: Kernel, f: super::Transfer, z: &mut [f32], b: &[f32
         Kernel::Portable => hidden_generic(f, z, b),
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2Fma => avx2::hidden_checked(f, z, b),
+    }
+}
+
+/// Output-layer sums `n[r] = b[r] + lw[r]·a` in `f64`; `lw` is `n.len() × a.len()`
+/// row-major (`a.len()` = `hpad`, a multiple of 4; padded columns zero).
+#[inline]
+pub(crate) fn output_sums(kernel: Kernel, lw: &[f64], b: &[f64], a: &[f32], n: &mut [f64]) {
+    match kernel {
+        Kernel::Portable => {
+            let hpad = a.len();
+            for (r, nr) in n.iter_mut().enumerate() {
+                let row = &lw[r * hpad..(r + 1) * hpad];
+                *nr = b[r] + row.iter().zip(a).map(|(w, x)| w * f64::from(*x)).sum::<f64>();
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2Fma => avx2::output_sums_checked(lw, b, a, n),
     }
 }
 
@@ -425,36 +599,37 @@ fn hidden_generic(f: super::Transfer, z: &mut [f32], b: &[f32]) {
     }
 }
 
+/// `tanh_f32` clamps here (beyond it the rational function is 1 to `f32` precision).
+const TANH_CLAMP: f32 = 7.905_311;
+/// Odd numerator coefficients of `tanh_f32`: `x·(A1 + A3·x² + … + A13·x¹²)`.
+const TANH_A: [f32; 7] = [
+    4.893_524_5e-3,
+    6.372_619_3e-4,
+    1.485_722_4e-5,
+    5.122_297e-8,
+    -8.604_672e-11,
+    2.000_188e-13,
+    -2.760_768_5e-16,
+];
+/// Even denominator coefficients: `B0 + B2·x² + B4·x⁴ + B6·x⁶`.
+const TANH_B: [f32; 4] = [4.893_525e-3, 2.268_434_6e-3, 1.185_347e-4, 1.198_258_4e-6];
+
 /// `tanh` in `f32` as a rational function (the minimax approximation Eigen and
 /// TensorFlow use: odd degree-13 numerator, even degree-6 denominator, clamped at
 /// ±7.9053), absolute error below 1e-6; vectorises (no libm call, one division).
 /// NaN in → NaN out.
 #[inline(always)]
 pub(crate) fn tanh_f32(x: f32) -> f32 {
-    const A1: f32 = 4.893_524_5e-3;
-    const A3: f32 = 6.372_619_3e-4;
-    const A5: f32 = 1.485_722_4e-5;
-    const A7: f32 = 5.122_297e-8;
-    const A9: f32 = -8.604_672e-11;
-    const A11: f32 = 2.000_188e-13;
-    const A13: f32 = -2.760_768_5e-16;
-    const B0: f32 = 4.893_525e-3;
-    const B2: f32 = 2.268_434_6e-3;
-    const B4: f32 = 1.185_347e-4;
-    const B6: f32 = 1.198_258_4e-6;
-    let x = x.clamp(-7.905_311, 7.905_311);
+    let x = x.clamp(-TANH_CLAMP, TANH_CLAMP);
     let x2 = x * x;
-    let mut p = A13;
-    p = p * x2 + A11;
-    p = p * x2 + A9;
-    p = p * x2 + A7;
-    p = p * x2 + A5;
-    p = p * x2 + A3;
-    p = p * x2 + A1;
-    let mut q = B6;
-    q = q * x2 + B4;
-    q = q * x2 + B2;
-    q = q * x2 + B0;
+    let mut p = TANH_A[6];
+    for a in TANH_A[..6].iter().rev() {
+        p = p * x2 + a;
+    }
+    let mut q = TANH_B[3];
+    for b in TANH_B[..3].iter().rev() {
+        q = q * x2 + b;
+    }
     x * p / q
 }
 
@@ -515,6 +690,7 @@ pub(crate) fn logsig_fast(n: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::Transfer;
     use super::*;
 
     #[test]
@@ -546,25 +722,78 @@ mod tests {
     }
 
     #[test]
-    fn kernels_agree() {
+    fn vector_hidden_layer_matches_libm_and_keeps_nan() {
+        // the AVX2 tanh/logsig (when this CPU has it) and the portable ones
+        let b = [0.25f32; 16];
+        for k in [Kernel::Portable, Kernel::detect()] {
+            for f in [Transfer::Tansig, Transfer::Logsig, Transfer::Purelin] {
+                let mut worst: f64 = 0.0;
+                for i in -5000..5000 {
+                    let mut z: Vec<f32> = (0..16).map(|l| (i * 16 + l) as f32 * 1.3e-4).collect();
+                    let x: Vec<f64> = z.iter().map(|v| f64::from(*v) + 0.25).collect();
+                    hidden(k, f, &mut z, &b);
+                    for (g, x) in z.iter().zip(&x) {
+                        let want = match f {
+                            Transfer::Tansig => x.tanh(),
+                            Transfer::Logsig => 1.0 / (1.0 + (-x).exp()),
+                            _ => *x,
+                        };
+                        worst = worst.max((f64::from(*g) - want).abs());
+                    }
+                }
+                assert!(worst < 1.5e-6, "{k:?} {f:?}: {worst}");
+            }
+            let mut z = [f32::NAN, 50.0, -50.0, 0.0, 1.0, -1.0, 3.0, 1e30];
+            hidden(k, Transfer::Tansig, &mut z, &[0.0; 8]);
+            assert!(z[0].is_nan(), "{k:?}");
+            // saturated: 1 to within an f32 ulp (FMA rounds the rational differently)
+            for (v, want) in [(z[1], 1.0), (z[2], -1.0), (z[3], 0.0), (z[7], 1.0)] {
+                assert!((v - want).abs() <= 1.2e-7, "{k:?}: {v} vs {want}");
+            }
+        }
+    }
+
+    #[test]
+    fn output_sums_agree() {
+        let a: Vec<f32> = (0..16).map(|i| (i as f32 - 7.5) / 8.0).collect();
+        let lw: Vec<f64> = (0..3 * 16).map(|i| ((i * 29 % 31) as f64 - 15.0) / 15.0).collect();
+        let b = [0.5, -0.25, 2.0];
+        for k in [Kernel::Portable, Kernel::detect()] {
+            let mut n = [0.0; 3];
+            output_sums(k, &lw, &b, &a, &mut n);
+            for r in 0..3 {
+                let want: f64 = b[r] + (0..16).map(|i| lw[r * 16 + i] * f64::from(a[i])).sum::<f64>();
+                assert!((n[r] - want).abs() < 1e-12, "{k:?} row {r}");
+            }
+        }
+    }
+
+    #[test]
+    fn kernels_agree_for_every_row_count() {
+        // h from 1 to 16 exercises every partial row group of both layouts
         let stride = 3 * LANES;
-        let hpad = ROWS;
-        let w: Vec<f32> = (0..hpad * stride).map(|i| ((i * 37 % 101) as f32 - 50.0) / 50.0).collect();
-        let p: Vec<f32> = (0..(7 * 2 + stride)).map(|i| ((i * 13 % 17) as f32 - 8.0) / 8.0).collect();
-        let n = 8;
-        let mut zb = vec![0f32; n * hpad];
-        let mut zs = vec![0f32; hpad];
-        let wts = Weights::new(&w, hpad, hpad, stride);
-        let variants = [Kernel::Portable, Kernel::detect()];
-        for k in variants {
-            batch(k, &wts, &p, 2, n, &mut zb);
-            for t in 0..n {
-                step(k, &wts, &p[t * 2..], &mut zs);
-                for r in 0..hpad {
-                    let exact: f64 =
-                        (0..stride).map(|i| w[r * stride + i] as f64 * p[t * 2 + i] as f64).sum();
-                    assert!((zs[r] as f64 - exact).abs() < 1e-5, "{k:?} step t={t} r={r}");
-                    assert!((zb[t * hpad + r] as f64 - exact).abs() < 1e-5, "{k:?} batch t={t} r={r}");
+        for h in 1usize..=16 {
+            let hpad = h.div_ceil(ROWS) * ROWS;
+            let mut w: Vec<f32> = (0..hpad * stride).map(|i| ((i * 37 % 101) as f32 - 50.0) / 50.0).collect();
+            w[h * stride..].iter_mut().for_each(|v| *v = 0.0);
+            let p: Vec<f32> = (0..(9 * 2 + stride)).map(|i| ((i * 13 % 17) as f32 - 8.0) / 8.0).collect();
+            let n = 10; // 3 full batch groups and a tail
+            let wts = Weights::new(&w, h, hpad, stride);
+            for k in [Kernel::Portable, Kernel::detect()] {
+                let mut zb = vec![f32::NAN; n * hpad];
+                let mut zs = vec![f32::NAN; hpad];
+                batch(k, &wts, &p, 2, n, &mut zb);
+                for t in 0..n {
+                    step(k, &wts, &p[t * 2..], &mut zs);
+                    for r in 0..hpad {
+                        let exact: f64 =
+                            (0..stride).map(|i| w[r * stride + i] as f64 * p[t * 2 + i] as f64).sum();
+                        assert!((zs[r] as f64 - exact).abs() < 1e-5, "{k:?} h={h} step t={t} r={r}");
+                        assert!(
+                            (zb[t * hpad + r] as f64 - exact).abs() < 1e-5,
+                            "{k:?} h={h} batch t={t} r={r}"
+                        );
+                    }
                 }
             }
         }

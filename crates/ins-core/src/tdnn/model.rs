@@ -18,6 +18,71 @@ pub(crate) struct FeedbackLayout {
     pub(crate) map: Option<(Vec<(f64, f64)>, f64)>,
 }
 
+/// The input layer as a 2-parallel fast FIR algorithm (FFA; Parhi, *VLSI Digital
+/// Signal Processing Systems*, ch. 9): the delay line is one FIR filter `h` per
+/// (hidden row, channel) pair. Split into even taps `H0[j] = h[2j]` and odd
+/// taps `H1[j] = h[2j+1]`, and the input into even and odd samples
+/// `X0[k] = u[2k]`, `X1[k] = u[2k+1]`, the outputs are
+///
+/// ```text
+/// y[2k]   = (H0·X0)[k] + (H1·X1)[k−1]
+/// y[2k+1] = ((H0+H1)·(X0+X1))[k] − (H0·X0)[k] − (H1·X1)[k]
+/// ```
+///
+/// three half-length filters per two samples instead of four: an even sample
+/// runs `H0` (⌈taps/2⌉ frames), an odd one `H1` and `H0+H1`, and each reuses the
+/// products the other computed. Every output is still exact (same sums,
+/// re-associated; `f32` rounding differs by ~1e-7 relative), and causal: the
+/// output of sample `t` needs no sample after `t`.
+#[derive(Debug, Clone)]
+pub(crate) struct Ffa {
+    /// Frames of `H0` and `H0+H1`: ⌈taps/2⌉.
+    pub(crate) taps0: usize,
+    /// Frames of `H1`: ⌊taps/2⌋.
+    pub(crate) taps1: usize,
+    /// `H0`, over the even-sample stream.
+    pub(crate) w0: Weights,
+    /// `H1`, over the odd-sample stream.
+    pub(crate) w1: Weights,
+    /// `H0+H1`, over the stream of pair sums `X0+X1`.
+    pub(crate) w01: Weights,
+}
+
+/// Lay out `dense` (`h × taps × cp`, per delay `d`, `f64`) for a window of
+/// `frames` frames, oldest first, where frame `f` carries the sum of the
+/// weights of the delays `delays(f)` (out-of-range delays skipped).
+fn layout(
+    dense: &[f64],
+    (h, hpad, taps, cp): (usize, usize, usize, usize),
+    frames: usize,
+    delays: impl Fn(usize) -> [usize; 2],
+) -> Weights {
+    let stride = (frames * cp).div_ceil(LANES) * LANES;
+    let mut w = vec![0f32; hpad * stride];
+    for r in 0..h {
+        for f in 0..frames {
+            let mut ds = delays(f);
+            if ds[1] == ds[0] {
+                ds[1] = usize::MAX;
+            }
+            for ch in 0..cp {
+                let v: f64 = ds.iter().filter(|&&d| d < taps).map(|&d| dense[(r * taps + d) * cp + ch]).sum();
+                w[r * stride + f * cp + ch] = v as f32;
+            }
+        }
+    }
+    Weights::new(&w, h, hpad, stride)
+}
+
+/// Whether the FFA is worth it: its mean chunk count per sample, plus the
+/// cost of combining the partial sums (about two chunks' worth), against the
+/// direct window's.
+fn ffa_pays(direct: &Weights, f: &Ffa) -> bool {
+    let chunks = |w: &Weights| w.stride / LANES;
+    // mean + 2 < 0.9·direct, with mean = (c0 + c1 + c01) / 2
+    f.taps1 >= 2 && 10 * (chunks(&f.w0) + chunks(&f.w1) + chunks(&f.w01)) + 40 < 18 * chunks(direct)
+}
+
 /// An immutable, validated network. Cheap to share between streams with
 /// [`Arc`]; each stream runs its own [`TdnnState`] (see [`TdnnModel::state`]).
 #[derive(Debug, Clone)]
@@ -39,14 +104,22 @@ pub struct TdnnModel {
     pub(crate) stride: usize,
     /// Kept channel indices.
     pub(crate) keep: Vec<usize>,
-    /// Per kept channel `(xmin, gain)` of the input `mapminmax`, with `ymin`.
-    pub(crate) in_map: Option<(Vec<(f64, f64)>, f64)>,
+    /// Input `mapminmax` per kept channel as `u = (x − off)·gain + ymin`
+    /// (`off` 0, `gain` 1, `ymin` 0 without one).
+    pub(crate) in_off: Vec<f64>,
+    pub(crate) in_gain: Vec<f64>,
+    pub(crate) in_ymin: f64,
     /// `hpad × stride` weights, window order (oldest tap first), zero padded,
     /// in the kernels' block layouts.
     pub(crate) w: Weights,
+    /// The same weights as a 2-parallel fast FIR (see [`Ffa`]).
+    pub(crate) ffa: Ffa,
+    /// Whether [`TdnnState`] and [`TdnnModel::predict_batch`] run [`Ffa`]
+    /// (chosen by [`ffa_pays`]; tests force both ways).
+    pub(crate) use_ffa: bool,
     /// Hidden biases, padded to `hpad` with zeros.
     pub(crate) b1: Vec<f32>,
-    /// `LW`, `Kp × H` row-major.
+    /// `LW`, `Kp × hpad` row-major, padded columns zero.
     pub(crate) lw: Vec<f64>,
     pub(crate) b2: Vec<f64>,
     /// `(xmin, gain)` per net output and `ymin` of the output `mapminmax`, if any.
@@ -74,21 +147,41 @@ impl TdnnModel {
         let kp = spec.net_outputs();
         let k = spec.outputs();
         let taps = spec.input_delays.iter().copied().max().unwrap_or(0) + 1;
-        let stride = (taps * cp).div_ceil(LANES) * LANES;
-        let mut w = vec![0f32; hpad * stride];
+        // dense `h × taps × cp` weights per delay (zero for delays not in the list)
+        let mut dense = vec![0f64; h * taps * cp];
         for r in 0..h {
             for (j, &d) in spec.input_delays.iter().enumerate() {
-                let frame = taps - 1 - d;
                 for ch in 0..cp {
-                    w[r * stride + frame * cp + ch] = spec.iw[(r, j * cp + ch)] as f32;
+                    dense[(r * taps + d) * cp + ch] = spec.iw[(r, j * cp + ch)];
                 }
             }
         }
+        let dims = (h, hpad, taps, cp);
+        let w = layout(&dense, dims, taps, |f| [taps - 1 - f; 2]);
+        let (taps0, taps1) = (taps.div_ceil(2), taps / 2);
+        let ffa = Ffa {
+            taps0,
+            taps1,
+            w0: layout(&dense, dims, taps0, |f| [2 * (taps0 - 1 - f); 2]),
+            w1: layout(&dense, dims, taps1, |f| [2 * (taps1 - 1 - f) + 1; 2]),
+            w01: layout(&dense, dims, taps0, |f| [2 * (taps0 - 1 - f), 2 * (taps0 - 1 - f) + 1]),
+        };
+        let use_ffa = ffa_pays(&w, &ffa);
+        let stride = w.stride;
+        let (in_off, in_gain, in_ymin) = match &spec.input_map {
+            Some(m) => ((0..cp).map(|i| m.xmin[i]).collect(), (0..cp).map(|i| m.gain(i)).collect(), m.ymin),
+            None => (vec![0.0; cp], vec![1.0; cp], 0.0),
+        };
         let mut b1 = vec![0f32; hpad];
         for (d, s) in b1.iter_mut().zip(spec.b1.iter()) {
             *d = *s as f32;
         }
-        let lw = (0..kp).flat_map(|r| (0..h).map(move |i| (r, i))).map(|(r, i)| spec.lw[(r, i)]).collect();
+        let mut lw = vec![0f64; kp * hpad];
+        for r in 0..kp {
+            for i in 0..h {
+                lw[r * hpad + i] = spec.lw[(r, i)];
+            }
+        }
         let fb = spec.feedback.as_ref().map(|f| FeedbackLayout {
             delays: f.delays.clone(),
             ring: f.delays.iter().copied().max().unwrap_or(1),
@@ -109,8 +202,12 @@ impl TdnnModel {
             taps,
             stride,
             keep: spec.input_keep.clone(),
-            in_map: map_layout(&spec.input_map),
-            w: Weights::new(&w, h, hpad, stride),
+            in_off,
+            in_gain,
+            in_ymin,
+            w,
+            ffa,
+            use_ffa,
             b1,
             lw,
             b2: spec.b2.as_slice().to_vec(),
@@ -125,6 +222,13 @@ impl TdnnModel {
     #[cfg(test)]
     pub(crate) fn with_portable_kernel(mut self) -> Self {
         self.kernel = Kernel::Portable;
+        self
+    }
+
+    /// Force the direct window (`false`) or the fast FIR split (`true`).
+    #[cfg(test)]
+    pub(crate) fn with_ffa(mut self, on: bool) -> Self {
+        self.use_ffa = on && self.ffa.taps1 >= 1;
         self
     }
 
@@ -176,20 +280,21 @@ impl TdnnModel {
     /// Input preprocessing of kept channel `j`: `mapminmax` as MATLAB applies it.
     #[inline(always)]
     pub(crate) fn pre(&self, j: usize, x: f64) -> f64 {
-        match &self.in_map {
-            Some((m, ymin)) => (x - m[j].0) * m[j].1 + ymin,
-            None => x,
+        (x - self.in_off[j]) * self.in_gain[j] + self.in_ymin
+    }
+
+    /// Preprocess one raw sample (`C` values) into a frame (`Cp` floats).
+    #[inline(always)]
+    pub(crate) fn frame(&self, x: &[f64], frame: &mut [f32]) {
+        for (j, (v, &ch)) in frame.iter_mut().zip(&self.keep).enumerate() {
+            *v = self.pre(j, x[ch]) as f32;
         }
     }
 
     /// Output layer and postprocessing: `a` (hidden activations, `hpad`) → `y` (`K`).
     #[inline]
     pub(crate) fn output_layer(&self, a: &[f32], n2: &mut [f64], y: &mut [f64]) {
-        let a = &a[..self.h];
-        for (r, n) in n2.iter_mut().enumerate() {
-            let row = &self.lw[r * self.h..(r + 1) * self.h];
-            *n = self.b2[r] + row.iter().zip(a).map(|(w, x)| w * f64::from(*x)).sum::<f64>();
-        }
+        kernel::output_sums(self.kernel, &self.lw, &self.b2, &a[..self.hpad], n2);
         kernel::activate(self.kernel, self.spec.output_transfer, n2);
         if let Some((m, ymin)) = &self.out_map {
             for (r, n) in n2.iter_mut().enumerate() {
@@ -239,36 +344,140 @@ impl TdnnModel {
             }
             return Ok(());
         }
+        let mut first = vec![0f32; self.cp];
+        self.frame(&inputs[..self.c], &mut first);
+        let mut z = vec![0f32; BLOCK * self.hpad];
+        let mut n2 = vec![0f64; self.kp];
+        if self.use_ffa {
+            let mut fb = FfaBatch::new(self, &first);
+            let mut t0 = 0;
+            while t0 < n {
+                let b = BLOCK.min(n - t0);
+                fb.block(self, &inputs[t0 * self.c..(t0 + b) * self.c], &mut z);
+                self.finish_block(&mut z[..b * self.hpad], &mut out[t0 * self.k..(t0 + b) * self.k], &mut n2);
+                t0 += b;
+            }
+            return Ok(());
+        }
         let (cp, hist) = (self.cp, self.taps - 1);
         // frames: `hist` history frames then up to BLOCK new ones, then kernel slack
         let mut p = vec![0f32; (hist + BLOCK) * cp + self.stride];
-        let mut z = vec![0f32; BLOCK * self.hpad];
-        let mut n2 = vec![0f64; self.kp];
-        let first = &inputs[..self.c];
-        for f in 0..hist {
-            for (j, &ch) in self.keep.iter().enumerate() {
-                p[f * cp + j] = self.pre(j, first[ch]) as f32;
-            }
+        for f in p[..hist * cp].chunks_exact_mut(cp) {
+            f.copy_from_slice(&first);
         }
         let mut t0 = 0;
         while t0 < n {
             let b = BLOCK.min(n - t0);
-            for t in 0..b {
-                let x = &inputs[(t0 + t) * self.c..(t0 + t + 1) * self.c];
-                for (j, &ch) in self.keep.iter().enumerate() {
-                    p[(hist + t) * cp + j] = self.pre(j, x[ch]) as f32;
-                }
+            for (t, x) in inputs[t0 * self.c..(t0 + b) * self.c].chunks_exact(self.c).enumerate() {
+                self.frame(x, &mut p[(hist + t) * cp..(hist + t + 1) * cp]);
             }
             kernel::batch(self.kernel, &self.w, &p, cp, b, &mut z);
-            kernel::hidden(self.kernel, self.spec.hidden_transfer, &mut z[..b * self.hpad], &self.b1);
-            for t in 0..b {
-                let y = &mut out[(t0 + t) * self.k..(t0 + t + 1) * self.k];
-                self.output_layer(&z[t * self.hpad..(t + 1) * self.hpad], &mut n2, y);
-            }
+            self.finish_block(&mut z[..b * self.hpad], &mut out[t0 * self.k..(t0 + b) * self.k], &mut n2);
             // keep the last `hist` frames as the next block's history
             p.copy_within(b * cp..(b + hist) * cp, 0);
             t0 += b;
         }
         Ok(())
+    }
+
+    /// Hidden activations and output layer of a block of hidden sums.
+    fn finish_block(&self, z: &mut [f32], out: &mut [f64], n2: &mut [f64]) {
+        kernel::hidden(self.kernel, self.spec.hidden_transfer, z, &self.b1);
+        for (zt, y) in z.chunks_exact(self.hpad).zip(out.chunks_exact_mut(self.k)) {
+            self.output_layer(zt, n2, y);
+        }
+    }
+}
+
+/// Scratch of [`TdnnModel::predict_batch`] with [`Ffa`]: the three decimated
+/// frame streams (history, then one block's new frames, then kernel slack) and
+/// the sub-filter sums of one block.
+struct FfaBatch {
+    /// Even samples `X0`, odd samples `X1`, pair sums `X0+X1`.
+    p0: Vec<f32>,
+    p1: Vec<f32>,
+    ps: Vec<f32>,
+    /// `(H0·X0)[k]`, `(H1·X1)[k]`, `((H0+H1)·(X0+X1))[k]` for the block's pairs.
+    a: Vec<f32>,
+    b: Vec<f32>,
+    m: Vec<f32>,
+    /// `(H1·X1)[k−1]` for the block's first pair.
+    carry: Vec<f32>,
+}
+
+impl FfaBatch {
+    /// History: the first frame repeated (as the state primes its delay line).
+    fn new(m: &TdnnModel, first: &[f32]) -> FfaBatch {
+        let f = &m.ffa;
+        let (cp, half) = (m.cp, BLOCK / 2);
+        let stream = |frames: usize, stride: usize, scale: f32| {
+            let mut p = vec![0f32; (frames - 1 + half) * cp + stride];
+            for fr in p[..(frames - 1) * cp].chunks_exact_mut(cp) {
+                fr.iter_mut().zip(first).for_each(|(d, s)| *d = scale * s);
+            }
+            p
+        };
+        // (H1·X1)[−1]: a window of `taps1` first frames
+        let mut hist1 = vec![0f32; f.taps1 * cp + f.w1.stride];
+        for fr in hist1[..f.taps1 * cp].chunks_exact_mut(cp) {
+            fr.copy_from_slice(first);
+        }
+        let mut carry = vec![0f32; m.hpad];
+        kernel::step(m.kernel, &f.w1, &hist1, &mut carry);
+        FfaBatch {
+            p0: stream(f.taps0, f.w0.stride, 1.0),
+            p1: stream(f.taps1, f.w1.stride, 1.0),
+            ps: stream(f.taps0, f.w01.stride, 2.0),
+            a: vec![0f32; half * m.hpad],
+            b: vec![0f32; half * m.hpad],
+            m: vec![0f32; half * m.hpad],
+            carry,
+        }
+    }
+
+    /// Hidden sums of one block of at most [`BLOCK`] samples (an even count
+    /// unless it is the last block) into `z`.
+    fn block(&mut self, m: &TdnnModel, inputs: &[f64], z: &mut [f32]) {
+        let f = &m.ffa;
+        let (cp, hpad, k) = (m.cp, m.hpad, m.kernel);
+        let (h0, h1) = (f.taps0 - 1, f.taps1 - 1);
+        let n = inputs.len() / m.c;
+        let (ne, no) = (n.div_ceil(2), n / 2);
+        for (i, x) in inputs.chunks_exact(m.c).enumerate() {
+            let kk = i / 2;
+            if i % 2 == 0 {
+                m.frame(x, &mut self.p0[(h0 + kk) * cp..(h0 + kk + 1) * cp]);
+            } else {
+                m.frame(x, &mut self.p1[(h1 + kk) * cp..(h1 + kk + 1) * cp]);
+                let (e, o) = (&self.p0[(h0 + kk) * cp..], &self.p1[(h1 + kk) * cp..]);
+                for ((s, e), o) in self.ps[(h0 + kk) * cp..(h0 + kk + 1) * cp].iter_mut().zip(e).zip(o) {
+                    *s = e + o;
+                }
+            }
+        }
+        kernel::batch(k, &f.w0, &self.p0, cp, ne, &mut self.a);
+        kernel::batch(k, &f.w1, &self.p1, cp, no, &mut self.b);
+        kernel::batch(k, &f.w01, &self.ps, cp, no, &mut self.m);
+        for kk in 0..ne {
+            let a = &self.a[kk * hpad..(kk + 1) * hpad];
+            let prev = if kk == 0 { &self.carry[..] } else { &self.b[(kk - 1) * hpad..kk * hpad] };
+            for ((zv, a), p) in z[2 * kk * hpad..(2 * kk + 1) * hpad].iter_mut().zip(a).zip(prev) {
+                *zv = a + p;
+            }
+            if kk < no {
+                let (b, mm) = (&self.b[kk * hpad..(kk + 1) * hpad], &self.m[kk * hpad..(kk + 1) * hpad]);
+                let zo = &mut z[(2 * kk + 1) * hpad..(2 * kk + 2) * hpad];
+                for (((zv, a), b), mm) in zo.iter_mut().zip(a).zip(b).zip(mm) {
+                    *zv = mm - a - b;
+                }
+            }
+        }
+        if no > 0 {
+            self.carry.copy_from_slice(&self.b[(no - 1) * hpad..no * hpad]);
+        }
+        // keep the last frames of each stream as the next block's history
+        self.p0.copy_within(ne * cp..(ne + h0) * cp, 0);
+        self.p1.copy_within(no * cp..(no + h1) * cp, 0);
+        self.ps.copy_within(no * cp..(no + h0) * cp, 0);
     }
 }

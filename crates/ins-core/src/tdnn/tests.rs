@@ -58,8 +58,10 @@ fn compare(spec: TdnnSpec, n: usize, tol: f64) {
     let c = spec.channels.len();
     let x = rng.vec(n * c, 2.5);
     let want = spec.reference_forward(&x);
-    for portable in [false, true] {
-        let mut m = TdnnModel::new(spec.clone()).unwrap();
+    // both kernels × the direct window and the fast FIR split; the batch also
+    // over a length that ends mid-pair and mid-block
+    for (portable, ffa) in [(false, false), (false, true), (true, false), (true, true)] {
+        let mut m = TdnnModel::new(spec.clone()).unwrap().with_ffa(ffa);
         if portable {
             m = m.with_portable_kernel();
         }
@@ -68,9 +70,16 @@ fn compare(spec: TdnnSpec, n: usize, tol: f64) {
         let got: Vec<f64> = x.chunks_exact(c).flat_map(|s| st.push(s).to_vec()).collect();
         let mut batch = vec![0.0; want.len()];
         m.predict_batch(&x, &mut batch).unwrap();
+        let odd = (n - 1) / 2 * 2 + 1;
+        let k = want.len() / n;
+        let mut part = vec![0.0; odd * k];
+        m.predict_batch(&x[..odd * c], &mut part).unwrap();
         for (i, ((g, b), w)) in got.iter().zip(&batch).zip(&want).enumerate() {
-            assert!((g - w).abs() < tol, "portable={portable} stream [{i}] {g} vs {w}");
-            assert!((b - w).abs() < tol, "portable={portable} batch [{i}] {b} vs {w}");
+            assert!((g - w).abs() < tol, "portable={portable} ffa={ffa} stream [{i}] {g} vs {w}");
+            assert!((b - w).abs() < tol, "portable={portable} ffa={ffa} batch [{i}] {b} vs {w}");
+        }
+        for (i, (p, w)) in part.iter().zip(&want).enumerate() {
+            assert!((p - w).abs() < tol, "portable={portable} ffa={ffa} odd batch [{i}] {p} vs {w}");
         }
     }
 }
@@ -304,11 +313,51 @@ fn classifier_score_is_two_p_minus_one() {
 #[test]
 fn push_does_not_depend_on_ring_position() {
     // the doubled ring: the same window gives the same output wherever it sits
-    let m = thesis_model();
+    let m = Arc::new(Arc::unwrap_or_clone(thesis_model()).with_ffa(false));
     let mut st = m.state();
     let x = [1.0, -2.0, 0.5, 0.1, 0.2, 0.9];
     let first = st.push(&x)[0];
     for _ in 0..200 {
         assert_eq!(st.push(&x)[0], first);
+    }
+    // the fast FIR split sums even and odd samples differently: bit-identical
+    // within a parity, equal to f32 rounding across
+    let m = Arc::new(Arc::unwrap_or_clone(thesis_model()).with_ffa(true));
+    let mut st = m.state();
+    let even = st.push(&x)[0];
+    let odd = st.push(&x)[0];
+    assert!((even - first).abs() < 1e-6 && (odd - first).abs() < 1e-6, "{even} {odd} vs {first}");
+    for _ in 0..100 {
+        assert_eq!(st.push(&x)[0], even);
+        assert_eq!(st.push(&x)[0], odd);
+    }
+}
+
+#[test]
+fn thesis_model_runs_the_fast_fir_split_by_default() {
+    // 41 taps × 6 channels: 23.5 chunks per sample on average instead of 31
+    let m = thesis_model();
+    assert!(m.use_ffa);
+    assert_eq!((m.ffa.taps0, m.ffa.taps1), (21, 20));
+    // a short window does not pay for the split
+    let mut rng = Rng(8);
+    let s = spec(&mut rng, &Channel::THESIS, vec![0, 1, 2], 4, 1, Transfer::Tansig, Transfer::Purelin);
+    assert!(!TdnnModel::new(s).unwrap().use_ffa);
+}
+
+#[test]
+fn reset_restarts_the_fast_fir_phase() {
+    // after a reset mid-pair, the stream equals a fresh one
+    let m = thesis_model();
+    let mut rng = Rng(9);
+    let x = rng.vec(60 * 6, 2.0);
+    let mut a = m.state();
+    for s in x.chunks_exact(6).take(7) {
+        a.push(s);
+    }
+    a.reset();
+    let mut b = m.state();
+    for s in x.chunks_exact(6) {
+        assert_eq!(a.push(s)[0], b.push(s)[0]);
     }
 }
