@@ -380,7 +380,9 @@ fn progress_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDi
 /// ``ratios=(0.7, 0.15, 0.15)`` (``"block"``, or ``{"validation": [i, ...],
 /// "test": [j, ...]}`` to hold out whole recordings), ``epochs=1000``,
 /// ``goal=0``, ``max_fail=6``, ``min_grad=1e-7``, ``learning_rate=1e-3``,
-/// ``batch_size=128``, ``seed=1``, ``boundary=0`` (confusion matrices),
+/// ``batch_size=128``, ``seed=1``, ``boundary=0`` (confusion matrices, and
+/// what counts as a "moving" target), ``moving_weight=1`` (weight of the
+/// moving samples in the error: above 1 penalises false "still"),
 /// ``name="TDNN"``. ``progress(dict)`` is called after every epoch with
 /// ``epoch``, ``epochs``, ``train_mse``, ``validation_mse``,
 /// ``validation_fails``; returning ``False`` stops training.
@@ -397,7 +399,7 @@ fn progress_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDi
     recordings, *, channels=None, sample_rate_hz=None, hidden=None, delays=None,
     hidden_transfer=None, output_transfer=None, division=None, ratios=None, epochs=None,
     goal=None, max_fail=None, min_grad=None, learning_rate=None, batch_size=None, seed=None,
-    boundary=None, name=None, progress=None,
+    boundary=None, moving_weight=None, name=None, progress=None,
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn train<'py>(
@@ -419,6 +421,7 @@ pub fn train<'py>(
     batch_size: Option<usize>,
     seed: Option<u64>,
     boundary: Option<f64>,
+    moving_weight: Option<f64>,
     name: Option<String>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<(TdnnModel, Bound<'py, PyDict>)> {
@@ -446,6 +449,7 @@ pub fn train<'py>(
         batch_size: batch_size.unwrap_or(d.batch_size),
         seed: seed.unwrap_or(d.seed),
         boundary: boundary.unwrap_or(d.boundary),
+        moving_weight: moving_weight.unwrap_or(d.moving_weight),
         name: name.unwrap_or(d.name),
     };
     let c = cfg.channels.len();

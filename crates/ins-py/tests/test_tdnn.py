@@ -310,10 +310,11 @@ def test_training_equals_ins_cli_train(ins_cli, tmp_path):
                    check=True)
     cli_model, report = tmp_path / "cli.npz", tmp_path / "report.json"
     subprocess.run([str(ins_cli), "train", str(log), "-o", str(cli_model), "--report", str(report), "--delays", "0:5",
-                    "--hidden", "4", "--epochs", "4", "--seed", "2", "--division", "block"], check=True,
-                   capture_output=True)
+                    "--hidden", "4", "--epochs", "4", "--seed", "2", "--division", "block",
+                    "--moving-weight", "3"], check=True, capture_output=True)
     x, t = ins_py.training_data(ins_py.read(log))
-    model, rep = ins_py.train([(x, t)], delays=list(range(6)), hidden=4, epochs=4, seed=2, division="block")
+    model, rep = ins_py.train([(x, t)], delays=list(range(6)), hidden=4, epochs=4, seed=2, division="block",
+                              moving_weight=3.0)
     assert model == ins_py.TdnnModel.load(cli_model)
     cli = json.loads(report.read_text())
     assert (rep["epochs"], rep["best_epoch"], rep["stop"]) == (cli["epochs"], cli["best_epoch"], cli["stop"])

@@ -38,7 +38,7 @@ pub struct TrainArgs {
     /// Model sample rate, Hz (inputs are resampled to it).
     #[arg(long, default_value_t = 86.0)]
     pub rate: f64,
-    /// Input delays `A:B` (inclusive), as MATLAB's `0:40`.
+    /// Input delays `A:B` or `A:STEP:B` (inclusive), as MATLAB's `0:40` or `0:2:80`.
     #[arg(long, default_value = "0:40")]
     pub delays: String,
     /// Hidden neurons.
@@ -71,6 +71,10 @@ pub struct TrainArgs {
     /// Random seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Weight of the "moving" samples in the training error relative to the
+    /// still ones (1: MATLAB's plain MSE; above 1 penalises false "still").
+    #[arg(long, default_value_t = 1.0)]
+    pub moving_weight: f64,
     /// Model name stored in the file.
     #[arg(long, default_value = "TDNN")]
     pub name: String,
@@ -112,13 +116,20 @@ pub struct SplitOut {
     pub confusion: [[u64; 2]; 2],
 }
 
+/// `A:B` or MATLAB's `A:S:B` (every `S`-th delay from `A` to `B` inclusive, e.g.
+/// `0:2:80`: 41 taps spanning 80 model ticks).
 fn parse_delays(s: &str) -> anyhow::Result<Vec<usize>> {
-    let (a, b) = s.split_once(':').context("--delays must look like 0:40")?;
-    let (a, b): (usize, usize) = (a.trim().parse()?, b.trim().parse()?);
-    if b < a || b > 1000 {
-        bail!("--delays {s}: need A <= B <= 1000");
+    let parts: Vec<&str> = s.split(':').map(str::trim).collect();
+    let num = |p: &str| p.parse::<usize>().with_context(|| format!("--delays {s}: {p:?} is not a number"));
+    let (a, step, b) = match parts.as_slice() {
+        [a, b] => (num(a)?, 1, num(b)?),
+        [a, st, b] => (num(a)?, num(st)?, num(b)?),
+        _ => bail!("--delays {s}: expected A:B or A:STEP:B, e.g. 0:40 or 0:2:80"),
+    };
+    if b < a || b > 1000 || step == 0 {
+        bail!("--delays {s}: need A <= B <= 1000 and STEP >= 1");
     }
-    Ok((a..=b).collect())
+    Ok((a..=b).step_by(step).collect())
 }
 
 struct Labelled {
@@ -235,6 +246,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
         learning_rate: args.learning_rate,
         batch_size: args.batch,
         seed: args.seed,
+        moving_weight: args.moving_weight,
         name: args.name.clone(),
         ..TrainConfig::default()
     };
@@ -295,4 +307,19 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_delays;
+
+    #[test]
+    fn delays_as_matlab_ranges() {
+        assert_eq!(parse_delays("0:3").unwrap(), vec![0, 1, 2, 3]);
+        assert_eq!(parse_delays("0:2:7").unwrap(), vec![0, 2, 4, 6]);
+        assert_eq!(parse_delays(" 1 : 4 : 9 ").unwrap(), vec![1, 5, 9]);
+        for bad in ["4:1", "0:0:4", "0:x", "0", "0:1:2:3", "0:2000"] {
+            assert!(parse_delays(bad).is_err(), "{bad}");
+        }
+    }
 }

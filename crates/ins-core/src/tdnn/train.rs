@@ -13,6 +13,13 @@
 //! `removeconstantrows` then `mapminmax` on inputs and targets, configured on all
 //! data; samples are the time steps with a full delay line (`preparets`).
 //! Weights start from a Nguyen–Widrow style initialisation (MATLAB `initnw`).
+//!
+//! One addition to MATLAB's `mse`: [`TrainConfig::moving_weight`] weighs the
+//! samples whose target is "moving" (above [`TrainConfig::boundary`]) in the
+//! error, so that calling a moving sample still, the thesis' unacceptable error
+//! (chapter 5), costs more than the opposite. With the default weight 1 the
+//! error is MATLAB's plain MSE. Early stopping follows the same weighted error;
+//! the reported MSEs stay plain.
 
 use super::spec::{Channel, ConstantRows, MapMinMax, TdnnSpec, Transfer};
 use super::{TdnnError, TdnnModel};
@@ -79,6 +86,10 @@ pub struct TrainConfig {
     /// Decision boundary for the confusion matrices: an output (and a target)
     /// above it counts as "moving" (default 0, between the −1 and +1 targets).
     pub boundary: f64,
+    /// Weight in the error of the samples whose score target is "moving" (above
+    /// `boundary`), relative to the still ones (default 1: MATLAB's plain MSE;
+    /// above 1 penalises false "still").
+    pub moving_weight: f64,
     /// Model name stored in the file.
     pub name: String,
 }
@@ -102,6 +113,7 @@ impl Default for TrainConfig {
             batch_size: 128,
             seed: 1,
             boundary: 0.0,
+            moving_weight: 1.0,
             name: "TDNN".into(),
         }
     }
@@ -227,6 +239,8 @@ struct Data {
     u: Vec<Vec<f64>>,
     /// Processed targets per recording, `N × Kp`.
     t: Vec<Vec<f64>>,
+    /// Error weight of every sample per recording ([`TrainConfig::moving_weight`]).
+    w: Vec<Vec<f64>>,
     cp: usize,
     kp: usize,
     delays: Vec<usize>,
@@ -291,6 +305,9 @@ pub fn train(
     if keep.is_empty() || okeep.is_empty() {
         return Err(invalid("inputs", "every input channel or every target is constant".into()));
     }
+    if !(cfg.moving_weight.is_finite() && cfg.moving_weight > 0.0) {
+        return Err(invalid("moving_weight", format!("must be positive, found {}", cfg.moving_weight)));
+    }
     let in_map = MapMinMax::fit(keep.iter().map(|&j| in_rows[j].as_slice()));
     let out_map = MapMinMax::fit(okeep.iter().map(|&j| out_rows[j].as_slice()));
     let (cp, kp) = (keep.len(), okeep.len());
@@ -310,6 +327,16 @@ pub fn train(
                 r.targets
                     .chunks_exact(k)
                     .flat_map(|s| okeep.iter().enumerate().map(|(i, &j)| out_map.apply(i, s[j])))
+                    .collect()
+            })
+            .collect(),
+        // the score output is the last one (the model's default `score_output`)
+        w: recordings
+            .iter()
+            .map(|r| {
+                r.targets
+                    .chunks_exact(k)
+                    .map(|s| if s[k - 1] > cfg.boundary { cfg.moving_weight } else { 1.0 })
                     .collect()
             })
             .collect(),
@@ -387,9 +414,10 @@ pub fn train(
             }
             set_params(&mut net, &p);
         }
-        let train_mse = mse(&net, &data, &train_s, cfg_f, &out_map);
-        let val_mse = if val_s.is_empty() { f64::NAN } else { mse(&net, &data, &val_s, cfg_f, &out_map) };
-        let score = if val_s.is_empty() { train_mse } else { val_mse };
+        let (train_mse, train_w) = mse(&net, &data, &train_s, cfg_f, &out_map);
+        let (val_mse, val_w) =
+            if val_s.is_empty() { (f64::NAN, f64::NAN) } else { mse(&net, &data, &val_s, cfg_f, &out_map) };
+        let score = if val_s.is_empty() { train_w } else { val_w };
         if score < best.0 {
             best = (score, epoch, net_params(&net));
             fails = 0;
@@ -518,13 +546,19 @@ fn targets(data: &Data, batch: &[(usize, usize)]) -> DMatrix<f64> {
     })
 }
 
-/// MSE gradient (normalised target space), parameter order of [`net_params`].
+fn weight(data: &Data, (r, t): (usize, usize)) -> f64 {
+    data.w[r][t]
+}
+
+/// Gradient of the weighted MSE (normalised target space; the plain MSE with
+/// unit weights), parameter order of [`net_params`].
 fn gradient(net: &Net, data: &Data, batch: &[(usize, usize)], f: (Transfer, Transfer)) -> Vec<f64> {
     let (p, a1, y) = forward(net, data, batch, f);
     let t = targets(data, batch);
-    let scale = 2.0 / (batch.len() * data.kp) as f64;
+    let w: Vec<f64> = batch.iter().map(|&s| weight(data, s)).collect();
+    let scale = 2.0 / (w.iter().sum::<f64>() * data.kp as f64);
     let d2 = DMatrix::from_fn(y.nrows(), y.ncols(), |i, j| {
-        scale * (y[(i, j)] - t[(i, j)]) * derivative(f.1, y[(i, j)])
+        scale * w[i] * (y[(i, j)] - t[(i, j)]) * derivative(f.1, y[(i, j)])
     });
     let glw = d2.transpose() * &a1;
     let gb2 = d2.row_sum().transpose();
@@ -535,26 +569,30 @@ fn gradient(net: &Net, data: &Data, batch: &[(usize, usize)], f: (Transfer, Tran
     giw.iter().chain(gb1.iter()).chain(glw.iter()).chain(gb2.iter()).copied().collect()
 }
 
-/// MSE in target units over a split.
+/// Plain and weighted MSE in target units over a split.
 fn mse(
     net: &Net,
     data: &Data,
     split: &[(usize, usize)],
     f: (Transfer, Transfer),
     out_map: &MapMinMax,
-) -> f64 {
-    let mut sum = 0.0;
+) -> (f64, f64) {
+    let (mut sum, mut wsum, mut wtot) = (0.0, 0.0, 0.0);
     for chunk in split.chunks(1024) {
         let (_, _, y) = forward(net, data, chunk, f);
         let t = targets(data, chunk);
         for i in 0..y.nrows() {
+            let w = weight(data, chunk[i]);
+            wtot += w;
             for j in 0..y.ncols() {
                 let e = out_map.reverse(j, y[(i, j)]) - out_map.reverse(j, t[(i, j)]);
                 sum += e * e;
+                wsum += w * e * e;
             }
         }
     }
-    sum / (split.len() * data.kp) as f64
+    let kp = data.kp as f64;
+    (sum / (split.len() as f64 * kp), wsum / (wtot * kp))
 }
 
 /// MSE and confusion matrix of the finished model over a split (all outputs).
@@ -688,6 +726,32 @@ mod tests {
         assert_eq!(r.stop, StopReason::ValidationFails);
         assert!(r.epochs < 200);
         assert_eq!(r.epochs - r.best_epoch, 2);
+    }
+
+    /// Weighing the moving samples moves the errors to the still side: fewer
+    /// moving samples called still, more still samples called moving.
+    #[test]
+    fn moving_weight_penalises_false_still() {
+        // labels that the inputs cannot fully explain: every 7th sample flipped
+        let (x, mut t) = synthetic(1200, 7);
+        for (i, v) in t.iter_mut().enumerate() {
+            if i % 7 == 3 {
+                *v = -*v;
+            }
+        }
+        let rec = [Recording { inputs: &x, targets: &t }];
+        let confusion = |w: f64| {
+            let cfg = TrainConfig { moving_weight: w, division: Division::Block, ..small_cfg() };
+            let (_, r) = train(&rec, &cfg, |_| true).unwrap();
+            let c = r.train.confusion;
+            (c[1][0] as f64 / (c[1][0] + c[1][1]) as f64, c[0][1] as f64 / (c[0][0] + c[0][1]) as f64)
+        };
+        let (false_still_1, false_moving_1) = confusion(1.0);
+        let (false_still_9, false_moving_9) = confusion(9.0);
+        assert!(false_still_9 < false_still_1, "false still {false_still_9} vs {false_still_1}");
+        assert!(false_moving_9 > false_moving_1, "false moving {false_moving_9} vs {false_moving_1}");
+        let bad = TrainConfig { moving_weight: 0.0, ..small_cfg() };
+        assert!(train(&rec, &bad, |_| true).unwrap_err().to_string().contains("moving_weight"));
     }
 
     #[test]

@@ -317,6 +317,7 @@ def train(
     batch_size: int | None = None,
     seed: int | None = None,
     boundary: float | None = None,
+    moving_weight: float | None = None,
     name: str | None = None,
     progress: Callable[[_Progress], bool | None] | None = None,
 ) -> tuple[TdnnModel, _TrainReport]:
