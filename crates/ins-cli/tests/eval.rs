@@ -39,16 +39,32 @@ fn eval_agrees_with_the_independent_evaluator() {
         dir.path().join("pyshoe_published_errors.json"),
     )
     .unwrap();
-    let json = dir.path().join("eval.json");
-    let out = Command::new(BIN).arg("eval").arg(dir.path()).arg("--json").arg(&json).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("mean over 2 recordings"), "{stdout}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let results = v["results"].as_array().unwrap();
+    let eval = |axes: &str| -> Vec<serde_json::Value> {
+        let json = dir.path().join(format!("eval-{axes}.json"));
+        let out = Command::new(BIN)
+            .arg("eval")
+            .arg(dir.path())
+            .args(["--truth-axes", axes, "--json"])
+            .arg(&json)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(stdout.contains("mean over 2 recordings"), "{stdout}");
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        v["results"].as_array().unwrap().clone()
+    };
+    // the default for pyshoe trials reads the truth as North-East-Up
+    let auto = eval("auto");
+    let neu = eval("neu");
+    let results = eval("enu");
     assert_eq!(results.len(), 2);
+    for (a, n) in auto.iter().zip(&neu) {
+        assert_eq!(a["truth_axes"], "neu");
+        assert_eq!(a["armse"], n["armse"]);
+    }
 
-    for (r, t) in results.iter().zip(trials) {
+    for ((r, n), t) in results.iter().zip(&neu).zip(trials) {
         assert_eq!(r["name"], t);
         assert!(r["published"]["shoe_armse_2d_m"].as_f64().is_some());
         // the same trajectory through the independent evaluator
@@ -69,6 +85,32 @@ fn eval_agrees_with_the_independent_evaluator() {
         };
         let a = run("armse");
         let d = run("detector");
+        // North-East-Up truth: the evaluator on the trajectory with East and
+        // North exchanged (a mirror of both tracks leaves the errors unchanged)
+        let swapped = dir.path().join(format!("{t}_traj_ne.csv"));
+        let text = std::fs::read_to_string(&traj).unwrap();
+        let mut lines = text.lines();
+        let header = lines.next().unwrap();
+        let cols: Vec<&str> = header.split(',').collect();
+        let (ie, in_) = (
+            cols.iter().position(|c| *c == "pos_e_m").unwrap(),
+            cols.iter().position(|c| *c == "pos_n_m").unwrap(),
+        );
+        let mut out = format!("{header}\n");
+        for l in lines {
+            let mut f: Vec<&str> = l.split(',').collect();
+            f.swap(ie, in_);
+            out.push_str(&f.join(","));
+            out.push('\n');
+        }
+        std::fs::write(&swapped, out).unwrap();
+        let o = Command::new(&py).arg(&tool).arg("armse").arg(&swapped).arg(&truth).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let a_ne: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        for k in ["armse_2d_m", "armse_3d_m", "final_error_2d_m"] {
+            let (x, y) = (n["armse"][k].as_f64().unwrap(), a_ne[k].as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-4, "{t} neu {k}: ours {x} vs evaluator {y}");
+        }
         // the evaluator rounds to 4 decimals; our trajectory CSV rounds positions to 1 µm
         for (ours, theirs) in [
             (&r["armse"]["armse_2d_m"], &a["armse_2d_m"]),

@@ -6,7 +6,9 @@
 //!   shifted to start at the origin, the estimate is rotated about the start so
 //!   its heading matches the truth at the first sample 0.8 m from the start
 //!   (pyshoe's `align_plots`), then the per-sample RMS over the coordinates is
-//!   averaged over samples.
+//!   averaged over samples. [`truth_to_enu`] first brings a truth whose axes
+//!   are not East-North-Up (the pyshoe VICON truth is North-East-Up) into
+//!   the estimate's frame.
 //! - [`detector_metrics`]: agreement of still labels with a truth column:
 //!   precision, recall, F1 and the dangerous error, the share of truly moving
 //!   samples called still.
@@ -121,6 +123,43 @@ pub fn armse(
     Some(ArmseMetrics { armse_2d_m: sum2 / n, armse_3d_m: sum3 / n, final_error_2d_m: last })
 }
 
+/// How the horizontal axes of a truth track relate to East-North-Up.
+///
+/// The pyshoe VICON truth is `X, Y` horizontal and `Z` up, but left-handed
+/// (`X × Y = −Z`): its `X, Y` pair is a North-East pair, which is what pyshoe's
+/// filter estimates (it navigates in a z-down frame, so its `x, y` are North,
+/// East) and compares with a rotation only. An ENU estimate of the same walk
+/// is the mirror image of that truth, which no rotation aligns: on the 40
+/// trials the walking ARMSE-2D was ~0.9 m compared as ENU and ~0.07 m compared
+/// as North-East (measured with the same trajectories, docs/navigation.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TruthAxes {
+    /// `X, Y, Z` are East, North, Up.
+    Enu,
+    /// `X, Y, Z` are North, East, Up (pyshoe VICON).
+    Neu,
+}
+
+impl std::str::FromStr for TruthAxes {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "enu" => Ok(TruthAxes::Enu),
+            "neu" => Ok(TruthAxes::Neu),
+            _ => Err(format!("unknown truth axes {s:?}; expected enu or neu")),
+        }
+    }
+}
+
+/// Truth positions in East-North-Up.
+pub fn truth_to_enu(p: &[Vector3<f64>], axes: TruthAxes) -> Vec<Vector3<f64>> {
+    match axes {
+        TruthAxes::Enu => p.to_vec(),
+        TruthAxes::Neu => p.iter().map(|v| Vector3::new(v.y, v.x, v.z)).collect(),
+    }
+}
+
 /// Detector agreement with a truth label.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct DetectorMetrics {
@@ -202,6 +241,23 @@ mod tests {
         let m = armse(&t, &off, &t, &gt).unwrap();
         assert!(m.armse_2d_m < 1e-9);
         assert!((m.armse_3d_m - 399.0 / 400.0 * 0.3 / 3f64.sqrt()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_mirrored_truth_aligns_only_once_converted() {
+        let t: Vec<f64> = (0..400).map(|k| k as f64 * 0.01).collect();
+        // an L-shaped walk: 2 m along x, then 2 m along y
+        let est: Vec<Vector3<f64>> = t
+            .iter()
+            .map(|&s| if s < 2.0 { Vector3::new(s, 0.0, 0.0) } else { Vector3::new(2.0, s - 2.0, 0.0) })
+            .collect();
+        // the same walk in a North-East-Up truth
+        let neu: Vec<Vector3<f64>> = est.iter().map(|v| Vector3::new(v.y, v.x, v.z)).collect();
+        let raw = armse(&t, &est, &t, &neu).unwrap();
+        assert!(raw.armse_2d_m > 0.3, "a mirror image cannot be rotated onto the walk: {raw:?}");
+        let m = armse(&t, &est, &t, &truth_to_enu(&neu, TruthAxes::Neu)).unwrap();
+        assert!(m.armse_2d_m < 1e-9, "{m:?}");
+        assert_eq!(truth_to_enu(&neu, TruthAxes::Enu), neu);
     }
 
     #[test]

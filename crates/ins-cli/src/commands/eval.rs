@@ -12,7 +12,10 @@
 
 use super::{EngineArgs, build_engine};
 use anyhow::Context;
-use ins_core::eval::{ArmseMetrics, DetectorMetrics, LoopMetrics, armse, detector_metrics, loop_metrics};
+use ins_core::eval::{
+    ArmseMetrics, DetectorMetrics, LoopMetrics, TruthAxes, armse, detector_metrics, loop_metrics,
+    truth_to_enu,
+};
 use ins_serial::Format;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -28,6 +31,12 @@ pub struct EvalArgs {
     /// Truth column holding the still label.
     #[arg(long, default_value = "Still vicon")]
     pub truth_column: String,
+    /// Axes of the truth positions: `enu`, `neu` (X north, Y east, Z up), or
+    /// `auto`: `neu` for trials beside a `pyshoe_published_errors.json` (the
+    /// pyshoe VICON truth is North-East-Up, see `ins_core::eval::TruthAxes`),
+    /// `enu` otherwise.
+    #[arg(long, value_name = "auto|enu|neu", default_value = "auto", value_parser = parse_axes)]
+    pub truth_axes: AxesChoice,
     /// Write the results as JSON.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -37,6 +46,19 @@ pub struct EvalArgs {
     /// Engine options.
     #[command(flatten)]
     pub engine: EngineArgs,
+}
+
+/// `--truth-axes`: given, or chosen per recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AxesChoice {
+    /// `neu` beside `pyshoe_published_errors.json`, `enu` otherwise.
+    Auto,
+    /// As given.
+    Given(TruthAxes),
+}
+
+fn parse_axes(s: &str) -> Result<AxesChoice, String> {
+    if s == "auto" { Ok(AxesChoice::Auto) } else { s.parse().map(AxesChoice::Given) }
 }
 
 /// Published pyshoe numbers for one trial.
@@ -63,6 +85,8 @@ pub struct RecordingResult {
     pub armse: Option<ArmseMetrics>,
     /// Detector agreement, when the truth has the label column.
     pub detector: Option<DetectorMetrics>,
+    /// Axes the truth positions were read in, when there is truth.
+    pub truth_axes: Option<TruthAxes>,
     /// Published numbers, when known.
     pub published: Option<Published>,
 }
@@ -149,12 +173,18 @@ fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
     let t: Vec<f64> = outputs.iter().map(|o| o.time_s).collect();
     let p: Vec<Vector3<f64>> = outputs.iter().map(|o| o.position_m).collect();
     let still: Vec<bool> = outputs.iter().map(|o| o.still).collect();
-    let (mut a, mut d) = (None, None);
+    let (mut a, mut d, mut axes) = (None, None, None);
     if let Some(tp) = &job.truth {
         let truth = ins_serial::truth::read_truth_file(tp)?;
         let gt_t = truth.time()?;
         let gt_p: Vec<Vector3<f64>> = truth.positions()?.into_iter().map(Vector3::from).collect();
-        a = armse(&t, &p, gt_t, &gt_p);
+        let ax = match args.truth_axes {
+            AxesChoice::Given(ax) => ax,
+            AxesChoice::Auto if job.published.is_some() => TruthAxes::Neu,
+            AxesChoice::Auto => TruthAxes::Enu,
+        };
+        axes = Some(ax);
+        a = armse(&t, &p, gt_t, &truth_to_enu(&gt_p, ax));
         if let Ok(label) = truth.column(&args.truth_column) {
             d = Some(detector_metrics(&t, &still, gt_t, label));
         }
@@ -169,6 +199,7 @@ fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
         loop_: loop_metrics(&p),
         armse: a,
         detector: d,
+        truth_axes: axes,
         published,
     })
 }
