@@ -187,8 +187,14 @@ pub struct CalibrationConfig {
 impl Default for CalibrationConfig {
     fn default() -> Self {
         CalibrationConfig {
+            // The thesis' 2 s (the `eskf` mode uses `eskf.startup_s`). A start
+            // that moves within 0.1 s restarts the window; one that moves later
+            // is accepted: pyshoe trials start walking after 0.27–4 s, several
+            // before 0.5 s, and a restarted window froze the output while the
+            // foot walked (pyshoe median ARMSE-2D 0.58 → 0.24 m, x-io loops
+            // unchanged; docs/navigation.md).
             startup_s: 2.0,
-            startup_min_s: 0.5,
+            startup_min_s: 0.1,
             startup_gyro_limit_dps: 10.0,
             startup_timeout_s: 10.0,
             acc_min: None,
@@ -250,6 +256,11 @@ pub enum DetectorKind {
     Ared,
     /// Acceleration moving variance.
     Amvd,
+    /// Memory-based graph-theoretic detector: the window's accelerations all
+    /// lie within a threshold of each other (a complete graph).
+    Mbgtd,
+    /// SHOE with a threshold adapted to the gait ([`AdaptiveConfig`]).
+    Adaptive,
 }
 
 /// Settings of the classical window detectors ([`crate::motion::WindowDetector`]).
@@ -268,6 +279,8 @@ pub struct ClassicalConfig {
     pub ared_gamma: f64,
     /// AMVD threshold, (m/s²)².
     pub amvd_gamma: f64,
+    /// MBGTD threshold: largest distance between two accelerations of the window, m/s².
+    pub mbgtd_gamma: f64,
 }
 
 impl Default for ClassicalConfig {
@@ -281,6 +294,48 @@ impl Default for ClassicalConfig {
             shoe_gamma: 1e6,
             ared_gamma: 0.1,
             amvd_gamma: 0.05,
+            mbgtd_gamma: 0.5,
+        }
+    }
+}
+
+/// Gait-adapted SHOE threshold (`kind = "adaptive"`,
+/// [`crate::motion::WindowDetector`]). The SHOE statistic of a stance grows
+/// with the gait: its per-trial optimum on the pyshoe VICON trials spans
+/// 10⁴ (slow walking) to 2·10⁶ (running). The detector follows the quietest
+/// part of the recent gait cycles, a running minimum `m` of the statistic
+/// that drops at once to any lower value and otherwise rises by
+/// `rise_decades_per_s` decades per second, and declares still when
+/// `T < clamp(factor · m, gamma_min, gamma_max)`. Standing still pulls `m`
+/// to the noise floor, so the threshold falls to `gamma_min`; each stance of
+/// a run holds `m` at the run's stance level, so the threshold scales with it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AdaptiveConfig {
+    /// Accelerometer noise of the statistic, m/s² (the gyroscope's is
+    /// `classical.shoe_sigma_w`). A quarter of pyshoe's 0.01 m/s²: weighting
+    /// the specific force more, as SillyStatus' foot limits do (0.05 g against
+    /// 20 °/s), kept the x-io loops at 0.07/0.08 m instead of 0.16/0.11 m.
+    pub sigma_a: f64,
+    /// Lowest threshold (also the threshold after standing still).
+    pub gamma_min: f64,
+    /// Highest threshold.
+    pub gamma_max: f64,
+    /// Threshold as a multiple of the running minimum.
+    pub factor: f64,
+    /// How fast the running minimum rises without a lower value, decades per second.
+    pub rise_decades_per_s: f64,
+}
+
+impl Default for AdaptiveConfig {
+    fn default() -> Self {
+        // measured on the pyshoe trials and the x-io loops (docs/navigation.md)
+        AdaptiveConfig {
+            sigma_a: 0.0025,
+            gamma_min: 1e5,
+            gamma_max: 3e6,
+            factor: 3.0,
+            rise_decades_per_s: 1.0,
         }
     }
 }
@@ -308,6 +363,11 @@ pub struct DetectorConfig {
     pub kind: DetectorKind,
     /// Settings of the classical detectors.
     pub classical: ClassicalConfig,
+    /// Settings of the gait-adapted threshold (`kind = "adaptive"`).
+    pub adaptive: AdaptiveConfig,
+    /// With a window detector (`kind` other than `sillystatus`): also still
+    /// whenever SillyStatus (with its profile) says still.
+    pub or_sillystatus: bool,
 }
 
 impl Default for DetectorConfig {
@@ -321,6 +381,8 @@ impl Default for DetectorConfig {
             lookahead: 4,
             kind: DetectorKind::Sillystatus,
             classical: ClassicalConfig::default(),
+            adaptive: AdaptiveConfig::default(),
+            or_sillystatus: false,
         }
     }
 }
@@ -465,13 +527,39 @@ pub enum EskfDetector {
 }
 
 /// The `eskf` mode: filter noise settings and its detector.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EskfModeConfig {
     /// Detector whose still decision triggers the updates.
     pub detector: EskfDetector,
     /// Filter settings.
     pub filter: crate::kalman::EskfConfig,
+    /// Zero-velocity updates weighted by the window detector's statistic: with
+    /// a value `T₀ > 0`, a still sample with statistic `T` is updated with
+    /// `σ = zupt_sigma · max(1, √(T / T₀))`, so the quiet middle of a stance
+    /// pins the velocity and its noisier edges (a running foot rolls through)
+    /// pull less. 0 keeps `zupt_sigma` for every still sample.
+    pub zupt_statistic_ref: f64,
+    /// Length of the start-up ("hard") calibration in this mode, seconds,
+    /// replacing `calibration.startup_s`. Shorter than the thesis' 2 s: the
+    /// filter's zero-velocity updates over the rest of the initial stillness
+    /// settle tilt and biases before the first step, where a 2 s window left
+    /// it a fraction of a second (x-io loops 0.035/0.151 m → 0.032/0.116 m,
+    /// pyshoe median ARMSE-2D 0.24 → 0.18 m; docs/navigation.md). The
+    /// thesis' modes keep their 2 s: they have no filter to settle, and their
+    /// still-on-the-table drift grew from below 0.01 m to 0.03 m with 1 s.
+    pub startup_s: f64,
+}
+
+impl Default for EskfModeConfig {
+    fn default() -> Self {
+        EskfModeConfig {
+            detector: EskfDetector::default(),
+            filter: crate::kalman::EskfConfig::default(),
+            zupt_statistic_ref: 0.0,
+            startup_s: 1.0,
+        }
+    }
 }
 
 /// The whole configuration.
@@ -682,6 +770,34 @@ impl Config {
         check(self.detector.lookahead <= 1024, "detector.lookahead", "must be at most 1024 samples")?;
         check(pos(self.detector.auto_foot_gyro_dps), "detector.auto_foot_gyro_dps", "must be positive")?;
         check(pos(self.detector.auto_foot_acc_g), "detector.auto_foot_acc_g", "must be positive")?;
+        let cl = &self.detector.classical;
+        check(cl.window >= 1, "detector.classical.window", "must be at least 1")?;
+        check(
+            pos(cl.shoe_sigma_a) && pos(cl.shoe_sigma_w),
+            "detector.classical.shoe_sigma_a/shoe_sigma_w",
+            "must be positive",
+        )?;
+        for (v, name) in [
+            (cl.shoe_gamma, "detector.classical.shoe_gamma"),
+            (cl.ared_gamma, "detector.classical.ared_gamma"),
+            (cl.amvd_gamma, "detector.classical.amvd_gamma"),
+            (cl.mbgtd_gamma, "detector.classical.mbgtd_gamma"),
+        ] {
+            check(pos(v), name, "must be positive")?;
+        }
+        let ad = &self.detector.adaptive;
+        check(pos(ad.sigma_a), "detector.adaptive.sigma_a", "must be positive")?;
+        check(
+            pos(ad.gamma_min) && pos(ad.gamma_max) && ad.gamma_max >= ad.gamma_min,
+            "detector.adaptive.gamma_min/gamma_max",
+            "must be positive with gamma_max >= gamma_min",
+        )?;
+        check(ad.factor.is_finite() && ad.factor >= 0.0, "detector.adaptive.factor", "must be >= 0")?;
+        check(
+            ad.rise_decades_per_s.is_finite() && ad.rise_decades_per_s >= 0.0,
+            "detector.adaptive.rise_decades_per_s",
+            "must be >= 0",
+        )?;
         for (k, name) in [
             (&self.ann.kf, "ann.kf"),
             (&self.filters.acc_kf.kf, "filters.acc_kf.kf"),
@@ -708,6 +824,18 @@ impl Config {
             "must be in [0, 90)",
         )?;
         check(pos(self.strapdown.gravity_mps2), "strapdown.gravity_mps2", "must be positive")?;
+        check(
+            self.eskf.startup_s.is_finite()
+                && self.eskf.startup_s >= 0.0
+                && self.eskf.startup_s <= self.calibration.startup_timeout_s,
+            "eskf.startup_s",
+            "must be in [0, calibration.startup_timeout_s]",
+        )?;
+        check(
+            self.eskf.zupt_statistic_ref.is_finite() && self.eskf.zupt_statistic_ref >= 0.0,
+            "eskf.zupt_statistic_ref",
+            "must be >= 0",
+        )?;
         check(
             self.strapdown.gap_periods.is_finite() && self.strapdown.gap_periods > 1.0,
             "strapdown.gap_periods",

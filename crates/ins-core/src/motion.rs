@@ -324,13 +324,24 @@ mod tests {
 ///   `T = 1/W Σ [ ‖a_k − g·ā/‖ā‖‖² / σ_a² + ‖ω_k‖² / σ_ω² ]`
 /// - ARED (angular rate energy): `T = 1/W Σ ‖ω_k‖²`
 /// - AMVD (acceleration moving variance): `T = 1/W Σ ‖a_k − ā‖²`
+/// - MBGTD (memory-based graph-theoretic detector, after Ramanandan, Chen and
+///   Farrell 2012 as pyshoe compares it): the window's accelerations are the
+///   nodes of a graph with an edge wherever two lie within γ of each other;
+///   still when the graph is complete, i.e. `T = max_{i,j} ‖a_i − a_j‖ < γ`.
+///   (Written from the published description; pyshoe's code was not at hand.)
+/// - adaptive: the SHOE statistic against a threshold that follows the gait
+///   (see [`crate::config::AdaptiveConfig`]).
 ///
 /// Still when `T < γ`. The sums are kept incrementally (`Σ‖a‖²`, `Σa`, `Σ‖ω‖²`),
-/// so a step costs O(1) whatever the window; the window ring is allocated once.
+/// so a step costs O(1) whatever the window (MBGTD: O(W²), W = 5 by default);
+/// the window ring is allocated once.
 #[derive(Debug, Clone)]
 pub struct WindowDetector {
     kind: crate::config::DetectorKind,
     cfg: crate::config::ClassicalConfig,
+    adaptive: crate::config::AdaptiveConfig,
+    /// Running minimum of the statistic (adaptive kind).
+    floor: f64,
     gravity: f64,
     acc: Vec<Vector3<f64>>,
     w2: Vec<f64>,
@@ -349,10 +360,22 @@ impl WindowDetector {
         cfg: &crate::config::ClassicalConfig,
         gravity: f64,
     ) -> Self {
+        Self::with_adaptive(kind, cfg, &crate::config::AdaptiveConfig::default(), gravity)
+    }
+
+    /// New detector with the settings of the adaptive threshold (used by `kind = Adaptive`).
+    pub fn with_adaptive(
+        kind: crate::config::DetectorKind,
+        cfg: &crate::config::ClassicalConfig,
+        adaptive: &crate::config::AdaptiveConfig,
+        gravity: f64,
+    ) -> Self {
         let w = cfg.window.max(1) as usize;
         WindowDetector {
             kind,
             cfg: *cfg,
+            adaptive: *adaptive,
+            floor: f64::INFINITY,
             gravity,
             acc: vec![Vector3::zeros(); w],
             w2: vec![0.0; w],
@@ -378,27 +401,53 @@ impl WindowDetector {
         match self.kind {
             DetectorKind::Ared => self.sum_w2 / n,
             DetectorKind::Amvd => var_sum / n,
-            DetectorKind::Shoe | DetectorKind::Sillystatus => {
+            DetectorKind::Mbgtd => {
+                let mut d2 = 0.0f64;
+                for i in 0..self.len {
+                    for j in 0..i {
+                        d2 = d2.max((self.acc[i] - self.acc[j]).norm_squared());
+                    }
+                }
+                d2.sqrt()
+            }
+            DetectorKind::Shoe | DetectorKind::Sillystatus | DetectorKind::Adaptive => {
                 let g = self.gravity;
                 let acc_term = (self.sum_a2 - 2.0 * g * n * mean.norm() + n * g * g).max(0.0);
-                (acc_term / (self.cfg.shoe_sigma_a * self.cfg.shoe_sigma_a)
+                let sigma_a = if self.kind == DetectorKind::Adaptive {
+                    self.adaptive.sigma_a
+                } else {
+                    self.cfg.shoe_sigma_a
+                };
+                (acc_term / (sigma_a * sigma_a)
                     + self.sum_w2 / (self.cfg.shoe_sigma_w * self.cfg.shoe_sigma_w))
                     / n
             }
         }
     }
 
-    fn threshold(&self) -> f64 {
+    /// The threshold the current statistic is compared with.
+    pub fn threshold(&self) -> f64 {
         use crate::config::DetectorKind;
         match self.kind {
             DetectorKind::Ared => self.cfg.ared_gamma,
             DetectorKind::Amvd => self.cfg.amvd_gamma,
+            DetectorKind::Mbgtd => self.cfg.mbgtd_gamma,
             DetectorKind::Shoe | DetectorKind::Sillystatus => self.cfg.shoe_gamma,
+            DetectorKind::Adaptive => {
+                let a = &self.adaptive;
+                // before the first full window the floor is unknown: the lowest bar
+                if self.floor.is_finite() {
+                    (a.factor * self.floor).clamp(a.gamma_min, a.gamma_max)
+                } else {
+                    a.gamma_min
+                }
+            }
         }
     }
 
-    /// Feed one calibrated sample (deg/s, g); returns the decision.
-    pub fn push_vectors(&mut self, gyr_dps: &Vector3<f64>, acc_g: &Vector3<f64>) -> bool {
+    /// Feed one calibrated sample (deg/s, g) that follows the previous one by
+    /// `dt` seconds; returns the decision.
+    pub fn push_vectors(&mut self, gyr_dps: &Vector3<f64>, acc_g: &Vector3<f64>, dt: f64) -> bool {
         let a = acc_g * self.gravity;
         let w2 = gyr_dps.map(f64::to_radians).norm_squared();
         if self.len == self.acc.len() {
@@ -421,15 +470,29 @@ impl WindowDetector {
             self.sum_a2 = self.acc.iter().map(|v| v.norm_squared()).sum();
             self.sum_w2 = self.w2.iter().sum();
         }
-        self.len == self.acc.len() && self.statistic() < self.threshold()
+        if self.len < self.acc.len() {
+            return false;
+        }
+        let t = self.statistic();
+        if self.kind == crate::config::DetectorKind::Adaptive {
+            // the running minimum drops to any lower value at once and rises
+            // geometrically otherwise; compare with the threshold from before
+            // this sample so that a sample never lowers its own bar
+            let rise = 10f64.powf(self.adaptive.rise_decades_per_s * dt.max(0.0));
+            let still = t < self.threshold();
+            self.floor = t.min(self.floor * rise);
+            return still;
+        }
+        t < self.threshold()
     }
 }
 
 impl MotionDetector for WindowDetector {
     fn push(&mut self, sample: &Sample) -> Detection {
+        let dt = sample.time_s - self.last_t;
         self.last_t = sample.time_s;
         Detection {
-            still: self.push_vectors(&sample.gyr_dps, &sample.acc_g),
+            still: self.push_vectors(&sample.gyr_dps, &sample.acc_g, dt),
             raw: Some(self.statistic()),
             filtered: None,
         }
@@ -441,6 +504,7 @@ impl MotionDetector for WindowDetector {
         self.sum_a = Vector3::zeros();
         self.sum_a2 = 0.0;
         self.sum_w2 = 0.0;
+        self.floor = f64::INFINITY;
     }
 }
 
@@ -481,7 +545,7 @@ mod window_tests {
         for kind in [DetectorKind::Shoe, DetectorKind::Ared, DetectorKind::Amvd] {
             let mut d = WindowDetector::new(kind, &cfg, 9.80665);
             for k in 0..23 {
-                d.push_vectors(&gyr[k], &acc[k]);
+                d.push_vectors(&gyr[k], &acc[k], 0.01);
                 if k >= 4 {
                     let want = brute(kind, &cfg, &acc[k - 4..=k], &gyr[k - 4..=k]);
                     assert!(
@@ -495,18 +559,100 @@ mod window_tests {
     }
 
     #[test]
+    fn mbgtd_is_the_largest_distance_within_the_window() {
+        let cfg = ClassicalConfig { window: 3, mbgtd_gamma: 0.3, ..ClassicalConfig::default() };
+        let g = 9.80665;
+        let mut d = WindowDetector::new(DetectorKind::Mbgtd, &cfg, g);
+        let w = Vector3::zeros();
+        let acc = [1.0, 1.01, 1.0, 1.03, 1.0, 1.0, 1.0];
+        let still: Vec<bool> =
+            acc.iter().map(|&z| d.push_vectors(&w, &Vector3::new(0.0, 0.0, z), 0.01)).collect();
+        // 0.03 g = 0.29 m/s² passes, until the window holds only 1.0 g again
+        assert!(d.statistic().abs() < 1e-12);
+        assert_eq!(still, [false, false, true, true, true, true, true]);
+        let mut d = WindowDetector::new(
+            DetectorKind::Mbgtd,
+            &ClassicalConfig { window: 3, mbgtd_gamma: 0.2, ..cfg },
+            g,
+        );
+        let still: Vec<bool> =
+            acc.iter().map(|&z| d.push_vectors(&w, &Vector3::new(0.0, 0.0, z), 0.01)).collect();
+        assert_eq!(still, [false, false, true, false, false, false, true]);
+        let want = 0.03 * g;
+        let mut d = WindowDetector::new(DetectorKind::Mbgtd, &cfg, g);
+        for z in [1.0, 1.03, 1.0] {
+            d.push_vectors(&w, &Vector3::new(0.0, 0.0, z), 0.01);
+        }
+        assert!((d.statistic() - want).abs() < 1e-9, "{} vs {want}", d.statistic());
+    }
+
+    /// SHOE statistic of a window of constant samples (ω in rad/s, specific force exactly g).
+    fn shoe_of(w: f64, cfg: &ClassicalConfig) -> f64 {
+        w * w / (cfg.shoe_sigma_w * cfg.shoe_sigma_w)
+    }
+
+    #[test]
+    fn adaptive_threshold_follows_the_quietest_recent_stance() {
+        let cfg = ClassicalConfig { window: 1, ..ClassicalConfig::default() };
+        let ad = crate::config::AdaptiveConfig {
+            sigma_a: 0.01,
+            gamma_min: 1e3,
+            gamma_max: 1e6,
+            factor: 10.0,
+            rise_decades_per_s: 1.0,
+        };
+        let mut d = WindowDetector::with_adaptive(DetectorKind::Adaptive, &cfg, &ad, 9.80665);
+        let up = Vector3::new(0.0, 0.0, 1.0);
+        let push = |d: &mut WindowDetector, w_rad: f64, dt: f64| {
+            d.push_vectors(&Vector3::new(w_rad.to_degrees(), 0.0, 0.0), &up, dt)
+        };
+        // before any sample the bar is the lowest one
+        assert_eq!(d.threshold(), 1e3);
+        // a quiet stance: statistic 100, threshold clamps to gamma_min
+        let w_quiet = (100.0f64).sqrt() * cfg.shoe_sigma_w;
+        assert!((shoe_of(w_quiet, &cfg) - 100.0).abs() < 1e-6);
+        assert!(push(&mut d, w_quiet, 0.01));
+        assert!((d.threshold() - 1e3).abs() < 1e-6);
+        // a running stance at statistic 2e4: above the bar at first ...
+        let w_run = (2e4f64).sqrt() * cfg.shoe_sigma_w;
+        assert!(!push(&mut d, w_run, 0.01));
+        // ... the floor rises one decade per second: after 2 s (1 decade from
+        // 100 is 1e3, the 2nd decade 1e4) the bar is 10 · min(2e4, 1e4) = 1e5
+        for _ in 0..199 {
+            push(&mut d, w_run, 0.01);
+        }
+        assert!(push(&mut d, w_run, 0.01), "threshold {}", d.threshold());
+        // 0.3 s later the floor reaches the stance level and holds there: 10 · 2e4
+        for _ in 0..50 {
+            assert!(push(&mut d, w_run, 0.01));
+        }
+        assert!((d.threshold() - 2e5).abs() < 1e-6 * 2e5, "{}", d.threshold());
+        // a swing far above never lowers the bar, and the ceiling holds
+        assert!(!push(&mut d, 100.0, 0.01));
+        for _ in 0..1000 {
+            push(&mut d, 100.0, 0.01);
+        }
+        assert_eq!(d.threshold(), 1e6);
+        // a quiet sample drops the floor at once, for the next sample
+        assert!(push(&mut d, w_quiet, 0.01));
+        assert!((d.threshold() - 1e3).abs() < 1e-6);
+        d.reset();
+        assert_eq!(d.threshold(), 1e3);
+    }
+
+    #[test]
     fn shoe_separates_stance_from_swing() {
         let cfg = ClassicalConfig::default();
         let mut d = WindowDetector::new(DetectorKind::Shoe, &cfg, 9.80665);
         let mut still = 0;
         for _ in 0..20 {
-            if d.push_vectors(&Vector3::new(0.1, -0.1, 0.05), &Vector3::new(0.0, 0.001, 1.0)) {
+            if d.push_vectors(&Vector3::new(0.1, -0.1, 0.05), &Vector3::new(0.0, 0.001, 1.0), 0.01) {
                 still += 1;
             }
         }
         assert!(still >= 10);
         let moving = (0..20)
-            .filter(|_| d.push_vectors(&Vector3::new(200.0, 30.0, 5.0), &Vector3::new(1.5, 0.2, 2.0)))
+            .filter(|_| d.push_vectors(&Vector3::new(200.0, 30.0, 5.0), &Vector3::new(1.5, 0.2, 2.0), 0.01))
             .count();
         assert_eq!(moving, 0);
     }

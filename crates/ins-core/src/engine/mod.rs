@@ -103,6 +103,8 @@ struct Pending {
     init: Option<Init>,
     nn_raw: Option<f64>,
     nn_filtered: Option<f64>,
+    /// Statistic of the window detector, when one runs.
+    window_statistic: Option<f64>,
     reset_position: bool,
     zero_velocity: bool,
 }
@@ -184,7 +186,7 @@ impl Engine {
             mag_cal,
             timing: Timing::new(cfg.strapdown.gap_periods),
             startup: StartupCalibration::new(
-                c.startup_s,
+                startup_length(&cfg),
                 c.startup_min_s,
                 c.startup_gyro_limit_dps,
                 c.startup_timeout_s,
@@ -198,7 +200,12 @@ impl Engine {
             acc_kf: kf(cfg.filters.acc_kf),
             silly: SillyStatus::new(&cfg.detector),
             window: (cfg.detector.kind != DetectorKind::Sillystatus).then(|| {
-                WindowDetector::new(cfg.detector.kind, &cfg.detector.classical, cfg.strapdown.gravity_mps2)
+                WindowDetector::with_adaptive(
+                    cfg.detector.kind,
+                    &cfg.detector.classical,
+                    &cfg.detector.adaptive,
+                    cfg.strapdown.gravity_mps2,
+                )
             }),
             network,
             lookahead: LookAhead::new(cfg.detector.lookahead as usize),
@@ -282,7 +289,7 @@ impl Engine {
         let c = &self.cfg.calibration;
         self.stats.startup_restarts += self.startup.restarts();
         self.startup = StartupCalibration::new(
-            c.startup_s,
+            startup_length(&self.cfg),
             c.startup_min_s,
             c.startup_gyro_limit_dps,
             c.startup_timeout_s,
@@ -406,9 +413,12 @@ impl Engine {
             Sample { time_s: s.time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
         self.detector_input = detector_input;
         let silly = self.silly.push_vectors(&gyr_corrected, &acc);
-        let classical = match self.window.as_mut() {
-            Some(w) => w.push_vectors(&gyr_corrected, &acc),
-            None => silly,
+        let (classical, window_statistic) = match self.window.as_mut() {
+            Some(w) => {
+                let still = w.push_vectors(&gyr_corrected, &acc, dt);
+                (still || (self.cfg.detector.or_sillystatus && silly), Some(w.statistic()))
+            }
+            None => (silly, None),
         };
         let (nn_raw, nn_filtered, nn_still) = match self.network.as_mut() {
             Some(n) => {
@@ -441,6 +451,7 @@ impl Engine {
             init,
             nn_raw,
             nn_filtered,
+            window_statistic,
             reset_position,
             zero_velocity,
         };
@@ -649,6 +660,7 @@ impl Engine {
         let limit = self.cfg.attitude.singular_limit_deg;
         let mag_heading = self.cfg.attitude.mag_heading;
         let zaru = self.cfg.eskf.filter.zaru && p.gyr.amax() < self.cfg.eskf.filter.zaru_max_dps;
+        let (t_ref, zupt_sigma) = (self.cfg.eskf.zupt_statistic_ref, self.cfg.eskf.filter.zupt_sigma);
         let q0 = self.q;
         let f = self.eskf.get_or_insert_with(|| Eskf::new(self.cfg.eskf.filter, q0, g));
         let w_b = p.gyr.map(f64::to_radians);
@@ -669,7 +681,16 @@ impl Engine {
             }
         }
         if still {
-            f.zupt();
+            match p.window_statistic.filter(|t| t_ref > 0.0 && t.is_finite()) {
+                Some(t) => {
+                    let sigma = zupt_sigma * (t / t_ref).sqrt().max(1.0);
+                    for k in 0..3 {
+                        let y = -f.v[k];
+                        f.update_scalar(crate::kalman::idx::V + k, y, sigma * sigma);
+                    }
+                }
+                None => f.zupt(),
+            }
             if zaru {
                 f.zaru(&w_b);
             }
@@ -706,6 +727,12 @@ impl Engine {
             calibrating: false,
         }
     }
+}
+
+/// Length of the start-up calibration window: `eskf.startup_s` in the `eskf`
+/// mode, `calibration.startup_s` (the thesis' 2 s) otherwise.
+fn startup_length(cfg: &Config) -> f64 {
+    if cfg.mode == Mode::Eskf { cfg.eskf.startup_s } else { cfg.calibration.startup_s }
 }
 
 /// Run a whole recording through a fresh engine, collecting every output.

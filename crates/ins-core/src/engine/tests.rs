@@ -257,3 +257,80 @@ fn full_calibration_correction_is_applied_to_acc_and_mag() {
     let mag = d.mag_ut.unwrap();
     assert!((mag - Vector3::new(20.0, 2.0, 0.0)).norm() < 1e-12, "{mag}");
 }
+
+/// Level unit, still 3 s, then strides: 0.4 s of swing (a rotation about y of
+/// up to 300 °/s and a half-g wobble of the specific force) and 0.6 s of stance.
+fn strides(rate: f64, n: usize) -> Vec<Sample> {
+    let mut noise = Noise(5);
+    let dt = 1.0 / rate;
+    let mut out = vec![];
+    let mut t = 0.0;
+    let mut phase = |out: &mut Vec<Sample>, t: &mut f64, dur: f64, swing: bool| {
+        let m = (dur * rate).round() as usize;
+        for k in 0..m {
+            let s = (std::f64::consts::PI * k as f64 / m as f64).sin();
+            let (w, a) = if swing { (300.0 * s, 0.5 * s) } else { (0.0, 0.0) };
+            out.push(Sample {
+                time_s: *t,
+                gyr_dps: Vector3::new(0.0, w, 0.0) + noise.vec(0.05),
+                acc_g: Vector3::new(a, 0.0, 1.0 + a) + noise.vec(0.002),
+                mag_ut: None,
+                button: None,
+            });
+            *t += dt;
+        }
+    };
+    phase(&mut out, &mut t, 3.0, false);
+    for _ in 0..n {
+        phase(&mut out, &mut t, 0.4, true);
+        phase(&mut out, &mut t, 0.6, false);
+    }
+    out
+}
+
+#[test]
+fn window_detectors_drive_the_filter() {
+    use crate::config::DetectorKind;
+    let samples = strides(200.0, 5);
+    let moving_truth = |o: &Output| {
+        // swing samples: 0.4 s after each 1 s period start, from 3 s on
+        o.time_s >= 3.0 && (o.time_s - 3.0).rem_euclid(1.0) < 0.4
+    };
+    // each statistic in its own units, about a quarter of its stance level
+    for (kind, t_ref) in [
+        (DetectorKind::Shoe, 1.0),
+        (DetectorKind::Ared, 1e-7),
+        (DetectorKind::Amvd, 1e-4),
+        (DetectorKind::Mbgtd, 0.01),
+        (DetectorKind::Adaptive, 10.0),
+    ] {
+        let mut c = cfg(Mode::Eskf);
+        c.detector.kind = kind;
+        let out = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
+        assert_eq!(out.len(), samples.len());
+        let stance_still = out.iter().filter(|o| !o.calibrating && !moving_truth(o) && o.still).count();
+        let stance = out.iter().filter(|o| !o.calibrating && !moving_truth(o)).count();
+        let swing_still = out.iter().filter(|o| moving_truth(o) && o.still).count();
+        let swing = out.iter().filter(|o| moving_truth(o)).count();
+        assert!(
+            stance_still as f64 > 0.8 * stance as f64,
+            "{kind:?}: {stance_still} of {stance} stance samples still"
+        );
+        assert!(
+            (swing_still as f64) < 0.5 * swing as f64,
+            "{kind:?}: {swing_still} of {swing} swing samples still"
+        );
+        assert!(out.iter().all(|o| o.position_m.iter().all(|v| v.is_finite())));
+        // the statistic-weighted ZUPT changes the updates, and stays finite
+        c.eskf.zupt_statistic_ref = t_ref;
+        c.detector.or_sillystatus = true;
+        let weighted = run_all(&mut Engine::new(c).unwrap(), &samples);
+        assert!(weighted.iter().all(|o| o.position_m.iter().all(|v| v.is_finite())));
+        let (a, b) = (out.last().unwrap().velocity_mps, weighted.last().unwrap().velocity_mps);
+        assert!(a.norm() < 0.05 && b.norm() < 0.05, "{kind:?}: end velocity {a:?} / {b:?}");
+        assert!(
+            out.iter().zip(&weighted).any(|(x, y)| (x.position_m - y.position_m).norm() > 1e-9),
+            "{kind:?}: zupt_statistic_ref had no effect"
+        );
+    }
+}
