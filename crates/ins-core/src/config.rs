@@ -472,6 +472,8 @@ pub struct EskfModeConfig {
     pub detector: EskfDetector,
     /// Filter settings.
     pub filter: crate::kalman::EskfConfig,
+    /// The optional stride smoother (a second, smoothed trajectory).
+    pub smoother: crate::smoother::SmootherConfig,
 }
 
 /// The whole configuration.
@@ -708,6 +710,9 @@ impl Config {
             "must be in [0, 90)",
         )?;
         check(pos(self.strapdown.gravity_mps2), "strapdown.gravity_mps2", "must be positive")?;
+        let sm = &self.eskf.smoother;
+        check(sm.still_samples >= 1, "eskf.smoother.still_samples", "must be at least 1")?;
+        check(sm.max_samples > sm.still_samples, "eskf.smoother.max_samples", "must exceed still_samples")?;
         check(
             self.strapdown.gap_periods.is_finite() && self.strapdown.gap_periods > 1.0,
             "strapdown.gap_periods",
@@ -808,5 +813,18 @@ mod tests {
             assert_eq!(m.name().parse::<Mode>().unwrap(), m);
         }
         assert!("bogus".parse::<Mode>().is_err());
+    }
+
+    #[test]
+    fn smoother_settings_are_checked_and_off_by_default() {
+        let c = Config::default();
+        assert!(!c.eskf.smoother.enabled);
+        let ok = Config::from_toml("[eskf.smoother]\nenabled = true\nstill_samples = 5\n").unwrap();
+        assert!(ok.eskf.smoother.enabled);
+        assert_eq!(ok.eskf.smoother.still_samples, 5);
+        let err = Config::from_toml("[eskf.smoother]\nstill_samples = 0\n").unwrap_err().to_string();
+        assert!(err.contains("eskf.smoother.still_samples"), "{err}");
+        let err = Config::from_toml("[eskf.smoother]\nmax_samples = 1\n").unwrap_err().to_string();
+        assert!(err.contains("eskf.smoother.max_samples"), "{err}");
     }
 }

@@ -33,6 +33,81 @@ use serde::{Deserialize, Serialize};
 /// 15 × 15 covariance.
 pub type Cov15 = SMatrix<f64, 15, 15>;
 
+/// Start of column `b` in the packed upper triangle.
+const fn tri(b: usize) -> usize {
+    b * (b + 1) / 2
+}
+
+/// Packed position of element `(a, b)` of a symmetric 15 × 15 matrix.
+#[inline(always)]
+const fn at(a: usize, b: usize) -> usize {
+    if a <= b { tri(b) + a } else { tri(a) + b }
+}
+
+/// A symmetric 15 × 15 matrix stored as its upper triangle, column by column
+/// (120 numbers): symmetric by construction, and every update touches each
+/// independent element once, contiguously.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PackedCov([f64; 120]);
+
+impl PackedCov {
+    /// Element `(a, b)`.
+    #[inline(always)]
+    pub fn get(&self, a: usize, b: usize) -> f64 {
+        self.0[at(a, b)]
+    }
+
+    /// The full matrix.
+    pub fn to_dense(&self) -> Cov15 {
+        Cov15::from_fn(|a, b| self.get(a, b))
+    }
+
+    /// The upper triangle of a matrix (assumed symmetric).
+    pub fn from_dense(m: &Cov15) -> Self {
+        let mut p = [0.0; 120];
+        for b in 0..15 {
+            for a in 0..=b {
+                p[at(a, b)] = m[(a, b)];
+            }
+        }
+        PackedCov(p)
+    }
+
+    /// Block `(i, j)`, `i ≤ j`, of the 5 × 5 grid of 3 × 3 blocks.
+    #[inline(always)]
+    fn block(&self, i: usize, j: usize) -> Matrix3<f64> {
+        let e = |r: usize, c: usize| self.0[at(3 * i + r, 3 * j + c)];
+        Matrix3::new(e(0, 0), e(0, 1), e(0, 2), e(1, 0), e(1, 1), e(1, 2), e(2, 0), e(2, 1), e(2, 2))
+    }
+
+    /// Set block `(i, j)`, `i ≤ j` (of a diagonal block, the upper triangle).
+    #[inline(always)]
+    fn set_block(&mut self, i: usize, j: usize, m: &Matrix3<f64>) {
+        for c in 0..3 {
+            for r in 0..3 {
+                if i < j || r <= c {
+                    self.0[at(3 * i + r, 3 * j + c)] = m[(r, c)];
+                }
+            }
+        }
+    }
+}
+
+/// `a b` for 3 × 3 matrices, written out (27 multiply-adds, no loop left to
+/// the optimiser).
+#[inline(always)]
+fn mm(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
+    let e = |i: usize, j: usize| a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)];
+    Matrix3::new(e(0, 0), e(0, 1), e(0, 2), e(1, 0), e(1, 1), e(1, 2), e(2, 0), e(2, 1), e(2, 2))
+}
+
+/// `a bᵀ`.
+#[inline(always)]
+fn mmt(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
+    let e = |i: usize, j: usize| a[(i, 0)] * b[(j, 0)] + a[(i, 1)] * b[(j, 1)] + a[(i, 2)] * b[(j, 2)];
+    Matrix3::new(e(0, 0), e(0, 1), e(0, 2), e(1, 0), e(1, 1), e(1, 2), e(2, 0), e(2, 1), e(2, 2))
+}
+
 /// Index of the first element of each error-state block.
 pub mod idx {
     /// Position error.
@@ -118,9 +193,66 @@ pub struct Eskf {
     pub b_a: Vector3<f64>,
     /// Gyroscope bias, rad/s.
     pub b_g: Vector3<f64>,
-    cov: Cov15,
+    cov: PackedCov,
     dx: SVector<f64, 15>,
     pending: bool,
+    /// What the smoother needs of the current step, when recording.
+    log: Option<Box<StepLog>>,
+}
+
+/// The transition matrix of one propagation step, `F = I + A·dt`, by its
+/// non-identity blocks (see [`Eskf::predict`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    /// The step, s (`F₀₁ = dt·I`).
+    pub dt: f64,
+    /// `F₁₂ = −dt [R f]×`: velocity error from attitude error.
+    pub f_v_th: Matrix3<f64>,
+    /// `F₁₃ = F₂₄ = −dt R`: velocity error from accelerometer bias error and
+    /// attitude error from gyroscope bias error.
+    pub f_r: Matrix3<f64>,
+}
+
+impl Transition {
+    /// No propagation (`F = I`).
+    pub fn identity() -> Self {
+        Transition { dt: 0.0, f_v_th: Matrix3::zeros(), f_r: Matrix3::zeros() }
+    }
+
+    /// `Fᵀ x`.
+    pub fn transpose_mul(&self, x: &SVector<f64, 15>) -> SVector<f64, 15> {
+        let blk = |i: usize| -> Vector3<f64> { x.fixed_rows::<3>(3 * i).into_owned() };
+        let (x0, x1, x2) = (blk(0), blk(1), blk(2));
+        let mut y = *x;
+        y.fixed_rows_mut::<3>(idx::V).axpy(self.dt, &x0, 1.0);
+        y.fixed_rows_mut::<3>(idx::TH).gemv_tr(1.0, &self.f_v_th, &x1, 1.0);
+        y.fixed_rows_mut::<3>(idx::BA).gemv_tr(1.0, &self.f_r, &x1, 1.0);
+        y.fixed_rows_mut::<3>(idx::BG).gemv_tr(1.0, &self.f_r, &x2, 1.0);
+        y
+    }
+}
+
+/// One scalar measurement update as a smoother needs it: the measured error
+/// state, the innovation over its variance `y/s`, and the gain `k`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScalarUpdate {
+    /// Index of the error state measured.
+    pub state: usize,
+    /// Innovation divided by its variance, `y/s`.
+    pub innovation_over_var: f64,
+    /// Gain `k = P e / s`.
+    pub gain: [f64; 15],
+}
+
+/// The record of one filter step (one propagation and the updates that
+/// followed it), kept when [`Eskf::record_steps`] is on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepLog {
+    /// The propagation into this step.
+    pub transition: Transition,
+    /// The scalar updates of this step, in the order applied (at most seven:
+    /// heading, three ZUPT, three ZARU; the vector keeps its capacity).
+    pub updates: Vec<ScalarUpdate>,
 }
 
 #[inline]
@@ -131,8 +263,8 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 impl Eskf {
     /// A filter at rest at the origin with attitude `q` and gravity magnitude `gravity` (m/s²).
     pub fn new(cfg: EskfConfig, q: UnitQuaternion<f64>, gravity: f64) -> Self {
-        let mut cov = Cov15::zeros();
-        let set = |cov: &mut Cov15, i: usize, s: f64| cov[(i, i)] = s * s;
+        let mut cov = PackedCov([0.0; 120]);
+        let set = |cov: &mut PackedCov, i: usize, s: f64| cov.0[at(i, i)] = s * s;
         for k in 0..3 {
             // the start defines the origin; a millimetre keeps P positive definite
             set(&mut cov, idx::P + k, 1e-3);
@@ -156,19 +288,42 @@ impl Eskf {
             cov,
             dx: SVector::zeros(),
             pending: false,
+            log: None,
         }
     }
 
-    /// The covariance.
-    pub fn covariance(&self) -> &Cov15 {
+    /// Keep a [`StepLog`] of every step (for a smoother); off by default, and
+    /// then the filter does no extra work.
+    pub fn record_steps(&mut self, on: bool) {
+        if on != self.log.is_some() {
+            self.log = on.then(|| {
+                Box::new(StepLog { transition: Transition::identity(), updates: Vec::with_capacity(8) })
+            });
+        }
+    }
+
+    /// The record of the current step (since the last [`Eskf::predict`]), when recording.
+    pub fn step_log(&self) -> Option<&StepLog> {
+        self.log.as_deref()
+    }
+
+    /// The covariance (a copy, as a full matrix).
+    pub fn covariance(&self) -> Cov15 {
+        self.cov.to_dense()
+    }
+
+    /// The covariance as it is stored: the packed upper triangle.
+    pub fn packed_covariance(&self) -> &PackedCov {
         &self.cov
     }
 
     /// Re-start at attitude `q` keeping position (after a recalibration).
     pub fn reset_attitude(&mut self, q: UnitQuaternion<f64>) {
         let p = self.p;
+        let recording = self.log.is_some();
         *self = Eskf::new(self.cfg, q, self.gravity);
         self.p = p;
+        self.record_steps(recording);
     }
 
     /// Reset position (and velocity) to zero.
@@ -177,8 +332,7 @@ impl Eskf {
         self.v = Vector3::zeros();
         for i in 0..6 {
             for j in 0..15 {
-                self.cov[(i, j)] = 0.0;
-                self.cov[(j, i)] = 0.0;
+                self.cov.0[at(i, j)] = 0.0;
             }
         }
     }
@@ -204,70 +358,90 @@ impl Eskf {
             self.v += a * dt;
             self.q = crate::attitude::integrate_gyro(&self.q, &(w_b - self.b_g), dt);
             self.propagate_covariance(&r, &rf, dt);
+        } else if let Some(log) = self.log.as_mut() {
+            log.transition = Transition::identity();
+            log.updates.clear();
         }
         a
     }
 
-    /// `A X` for the sparse `A` of the error dynamics, where `x(row, col)` reads
-    /// X (so that `A Yᵀ` needs no transposed copy). Only the first nine rows of
-    /// `A X` can be non-zero; they are returned as a 9 × 15 block.
-    #[inline(always)]
-    fn a_times(x: impl Fn(usize, usize) -> f64, r: &Matrix3<f64>, s: &Matrix3<f64>) -> SMatrix<f64, 9, 15> {
-        let mut m = SMatrix::<f64, 9, 15>::zeros();
-        for j in 0..15 {
-            let xv = [x(idx::V, j), x(idx::V + 1, j), x(idx::V + 2, j)];
-            let xt = [x(idx::TH, j), x(idx::TH + 1, j), x(idx::TH + 2, j)];
-            let xa = [x(idx::BA, j), x(idx::BA + 1, j), x(idx::BA + 2, j)];
-            let xg = [x(idx::BG, j), x(idx::BG + 1, j), x(idx::BG + 2, j)];
-            for i in 0..3 {
-                m[(i, j)] = xv[i];
-                m[(3 + i, j)] = -(s[(i, 0)] * xt[0] + s[(i, 1)] * xt[1] + s[(i, 2)] * xt[2])
-                    - (r[(i, 0)] * xa[0] + r[(i, 1)] * xa[1] + r[(i, 2)] * xa[2]);
-                m[(6 + i, j)] = -(r[(i, 0)] * xg[0] + r[(i, 1)] * xg[1] + r[(i, 2)] * xg[2]);
-            }
-        }
-        m
-    }
-
+    /// `P ← F P Fᵀ + Q` on 3 × 3 blocks. With the blocks of the error state
+    /// numbered 0..5 (`δp, δv, δθ, δb_a, δb_g`), `F = I + A·dt` is the identity
+    /// but for `F₀₁ = dt·I`, `F₁₂ = −dt [R f]×`, `F₁₃ = −dt R`, `F₂₄ = −dt R`.
+    /// `M = F P` changes block rows 0, 1, 2 only, and `M Fᵀ` block columns 0, 1,
+    /// 2 only, so of the fifteen upper blocks of `P` nine are recomputed from
+    /// eighteen 3 × 3 products and the rest are copied. Diagonal blocks are
+    /// mirrored from their upper triangle, so `P` stays exactly symmetric.
+    #[inline]
     fn propagate_covariance(&mut self, r: &Matrix3<f64>, rf: &Vector3<f64>, dt: f64) {
-        let s = skew(rf);
-        // F P Fᵀ = P + dt (A P + (A P)ᵀ) + dt² A P Aᵀ, and A P Aᵀ = A (A P)ᵀ;
-        // A P and A P Aᵀ are non-zero in their first nine rows only
         let cov = &self.cov;
-        let ap = Self::a_times(|i, j| cov[(i, j)], r, &s);
-        let ap_at = |i: usize, j: usize| if i < 9 { ap[(i, j)] } else { 0.0 };
-        let apa = Self::a_times(|i, j| ap_at(j, i), r, &s);
-        let apa_at = |i: usize, j: usize| if i < 9 { apa[(i, j)] } else { 0.0 };
-        let dt2 = dt * dt;
-        let mut p = *cov;
-        for j in 0..15 {
-            for i in 0..=j {
-                let v = cov[(i, j)]
-                    + dt * (ap_at(i, j) + ap_at(j, i))
-                    + dt2 * 0.5 * (apa_at(i, j) + apa_at(j, i));
-                p[(i, j)] = v;
-                p[(j, i)] = v;
-            }
+        let b = |i: usize, j: usize| cov.block(i, j);
+        let (p00, p01, p02, p03, p04) = (b(0, 0), b(0, 1), b(0, 2), b(0, 3), b(0, 4));
+        let (p11, p12, p13, p14) = (b(1, 1), b(1, 2), b(1, 3), b(1, 4));
+        let (p22, p23, p24) = (b(2, 2), b(2, 3), b(2, 4));
+        let (p33, p34, p44) = (b(3, 3), b(3, 4), b(4, 4));
+        let f12 = skew(rf) * -dt;
+        let fr = r * -dt; // F₁₃ = F₂₄
+        if let Some(log) = self.log.as_mut() {
+            log.transition = Transition { dt, f_v_th: f12, f_r: fr };
+            log.updates.clear();
         }
+        // M = F P, the blocks that M Fᵀ reads
+        let m00 = p00 + p01.transpose() * dt;
+        let m01 = p01 + p11 * dt;
+        let m02 = p02 + p12 * dt;
+        let m03 = p03 + p13 * dt;
+        let m04 = p04 + p14 * dt;
+        let m11 = p11 + mmt(&f12, &p12) + mmt(&fr, &p13);
+        let m12 = p12 + mm(&f12, &p22) + mmt(&fr, &p23);
+        let m13 = p13 + mm(&f12, &p23) + mm(&fr, &p33);
+        let m14 = p14 + mm(&f12, &p24) + mm(&fr, &p34);
+        let m22 = p22 + mmt(&fr, &p24);
+        let m23 = p23 + mmt(&fr, &p34);
+        let m24 = p24 + mm(&fr, &p44);
+        // P' = M Fᵀ, upper blocks (of the diagonal ones only the upper triangle is kept)
+        let n00 = m00 + m01 * dt;
+        let n01 = m01 + mmt(&m02, &f12) + mmt(&m03, &fr);
+        let n02 = m02 + mmt(&m04, &fr);
+        let mut n11 = m11 + mmt(&m12, &f12) + mmt(&m13, &fr);
+        let n12 = m12 + mmt(&m14, &fr);
+        let mut n22 = m22 + mmt(&m24, &fr);
         let c = &self.cfg;
         let q_v = c.acc_noise * c.acc_noise * dt;
         let q_t = c.gyr_noise * c.gyr_noise * dt;
         let q_ba = c.acc_bias_walk * c.acc_bias_walk * dt;
         let q_bg = c.gyr_bias_walk * c.gyr_bias_walk * dt;
+        let mut n33 = p33;
+        let mut n44 = p44;
         for k in 0..3 {
-            p[(idx::V + k, idx::V + k)] += q_v;
-            p[(idx::TH + k, idx::TH + k)] += q_t;
-            p[(idx::BA + k, idx::BA + k)] += q_ba;
-            p[(idx::BG + k, idx::BG + k)] += q_bg;
+            n11[(k, k)] += q_v;
+            n22[(k, k)] += q_t;
+            n33[(k, k)] += q_ba;
+            n44[(k, k)] += q_bg;
         }
-        self.cov = p;
+        let cov = &mut self.cov;
+        let mut put = |i: usize, j: usize, m: &Matrix3<f64>| cov.set_block(i, j, m);
+        put(0, 0, &n00);
+        put(0, 1, &n01);
+        put(0, 2, &n02);
+        put(0, 3, &m03);
+        put(0, 4, &m04);
+        put(1, 1, &n11);
+        put(1, 2, &n12);
+        put(1, 3, &m13);
+        put(1, 4, &m14);
+        put(2, 2, &n22);
+        put(2, 3, &m23);
+        put(2, 4, &m24);
+        put(3, 3, &n33);
+        put(4, 4, &n44);
     }
 
     /// One scalar measurement of error state `j`: innovation `y` (measured minus
     /// predicted), noise variance `var`. Accumulates the error estimate; call
     /// [`Eskf::inject`] after the last update of a batch.
     pub fn update_scalar(&mut self, j: usize, y: f64, var: f64) {
-        let c: [f64; 15] = std::array::from_fn(|i| self.cov[(i, j)]);
+        let c: [f64; 15] = std::array::from_fn(|i| self.cov.get(i, j));
         let s = c[j] + var;
         if s.is_nan() || s <= 0.0 {
             return;
@@ -277,13 +451,19 @@ impl Eskf {
         for (d, ki) in self.dx.iter_mut().zip(&k) {
             *d += ki * innovation;
         }
-        // Joseph form: P − K cᵀ − c Kᵀ + s K Kᵀ, upper triangle then mirrored
-        let cov = self.cov.as_mut_slice();
+        if let Some(log) = self.log.as_mut() {
+            log.updates.push(ScalarUpdate { state: j, innovation_over_var: innovation / s, gain: k });
+        }
+        // Joseph form (I − k eⱼᵀ) P (I − k eⱼᵀ)ᵀ + var k kᵀ = P − k cᵀ − c kᵀ + s k kᵀ
+        // = P − k cᵀ + d kᵀ with d = s k − c (zero but for rounding): the same
+        // expression for any gain, in two products per element of the packed
+        // upper triangle
+        let d: [f64; 15] = std::array::from_fn(|i| s * k[i] - c[i]);
         for b in 0..15 {
-            for a in 0..=b {
-                let v = cov[a + 15 * b] - k[a] * c[b] - c[a] * k[b] + s * k[a] * k[b];
-                cov[a + 15 * b] = v;
-                cov[b + 15 * a] = v;
+            let col = &mut self.cov.0[tri(b)..tri(b) + b + 1];
+            let (cb, kb) = (c[b], k[b]);
+            for (a, p) in col.iter_mut().enumerate() {
+                *p += d[a] * kb - k[a] * cb;
             }
         }
         self.pending = true;
@@ -355,8 +535,8 @@ mod tests {
                 l[(i, j)] = seed / 2147483647.0 - 0.3;
             }
         }
-        f.cov = l * l.transpose() * 0.01;
-        let before = f.cov;
+        f.cov = PackedCov::from_dense(&(l * l.transpose() * 0.01));
+        let before = f.covariance();
         let fb = Vector3::new(1.0, -2.0, 9.0);
         let dt = 0.01;
         f.predict(&fb, &Vector3::zeros(), dt);
@@ -376,7 +556,8 @@ mod tests {
             want[(idx::BA + k, idx::BA + k)] += c.acc_bias_walk.powi(2) * dt;
             want[(idx::BG + k, idx::BG + k)] += c.gyr_bias_walk.powi(2) * dt;
         }
-        assert!((f.cov - want).amax() < 1e-12, "{}", (f.cov - want).amax());
+        let got = f.covariance();
+        assert!((got - want).amax() < 1e-12, "{}", (got - want).amax());
     }
 
     #[test]
@@ -385,7 +566,7 @@ mod tests {
         for _ in 0..100 {
             f.predict(&Vector3::new(0.3, 0.0, 9.9), &Vector3::new(0.01, 0.0, 0.02), 0.01);
         }
-        let p0 = f.cov;
+        let p0 = f.covariance();
         let v0 = f.v;
         let r = 0.01f64.powi(2);
         // stacked reference: H = [0 I 0 0 0]
@@ -398,7 +579,7 @@ mod tests {
         let p_want = ikh * p0 * ikh.transpose() + k * k.transpose() * r;
         f.zupt();
         assert!((f.dx - dx).amax() < 1e-12);
-        assert!((f.cov - p_want).amax() < 1e-12);
+        assert!((f.covariance() - p_want).amax() < 1e-12);
         f.inject();
         assert!((f.v - (v0 + dx.fixed_rows::<3>(idx::V))).norm() < 1e-12);
     }
@@ -426,18 +607,17 @@ mod tests {
                 }
                 f.inject();
             }
+            // symmetric by construction (the packed upper triangle is all there is)
             if k % 36_000 == 0 {
-                assert!((f.cov - f.cov.transpose()).amax() == 0.0);
-                assert!(min_eig(&f.cov) > 0.0, "not positive definite at t = {t}");
+                assert!(min_eig(&f.covariance()) > 0.0, "not positive definite at t = {t}");
             }
         }
-        assert!((f.cov - f.cov.transpose()).amax() == 0.0);
-        assert!(min_eig(&f.cov) > 0.0);
-        assert!(f.cov.iter().all(|x| x.is_finite()));
+        assert!(min_eig(&f.covariance()) > 0.0);
+        assert!(f.cov.0.iter().all(|x| x.is_finite()));
         // velocity uncertainty collapses at every zero-velocity update
         f.zupt();
         f.inject();
-        assert!(f.cov[(idx::V, idx::V)] < 1e-3, "{}", f.cov[(idx::V, idx::V)]);
+        assert!(f.cov.get(idx::V, idx::V) < 1e-3, "{}", f.cov.get(idx::V, idx::V));
     }
 
     #[test]

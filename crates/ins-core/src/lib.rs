@@ -22,6 +22,8 @@
 //! - [`motion`]: motion-state detectors (SillyStatus) and the look-ahead delay.
 //! - [`strapdown`]: gravity removal, velocity and position integration, zero-velocity updates.
 //! - [`timing`]: sample time from timestamps with gap and duplicate handling.
+//! - [`kalman`]: the error-state Kalman filter of the `eskf` mode.
+//! - [`smoother`]: the optional bounded-latency stride smoother on top of it.
 //! - [`engine`]: the per-sample pipeline and the modes of Table 7.1.
 //! - [`pipeline`]: reader, engine and sink threads over bounded lock-free rings (live runs).
 //! - [`sim`]: a seeded simulator of the thesis device (trajectories of chapter 8, sensor errors, firmware view).
@@ -40,6 +42,7 @@ pub mod kalman;
 pub mod motion;
 pub mod pipeline;
 pub mod sim;
+pub mod smoother;
 pub mod strapdown;
 pub mod tdnn;
 pub mod timing;

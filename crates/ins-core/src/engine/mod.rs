@@ -31,6 +31,7 @@ use crate::config::{Config, EskfDetector, FieldSource, MagHeading, Mode};
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
 use crate::motion::{LookAhead, MotionDetector, NetworkDetector, SillyStatus, WindowDetector};
+use crate::smoother::{Smoother, SmootherStats};
 use crate::strapdown::{Strapdown, linear_acceleration};
 use crate::timing::{StepKind, Timing};
 use crate::types::{Output, Sample};
@@ -144,6 +145,8 @@ pub struct Engine {
     in_attitude_reset: bool,
     soft_still: bool,
     eskf: Option<Eskf>,
+    /// The stride smoother (`[eskf.smoother] enabled`); `None` costs nothing.
+    smoother: Option<Smoother>,
     detector_input: Sample,
     stats: EngineStats,
 }
@@ -214,6 +217,7 @@ impl Engine {
             in_attitude_reset: false,
             soft_still: false,
             eskf: None,
+            smoother: cfg.eskf.smoother.enabled.then(|| Smoother::new(cfg.eskf.smoother)),
             detector_input: Sample::default(),
             stats: EngineStats::default(),
             cfg,
@@ -317,9 +321,36 @@ impl Engine {
     }
 
     /// Drain the delay line at the end of a stream; call until it returns `None`.
+    /// The smoother (if on) then emits what it still holds.
     pub fn finish(&mut self) -> Option<Output> {
-        let (item, delayed) = self.lookahead.finish()?;
-        Some(self.stage_b(&item, delayed))
+        match self.lookahead.finish() {
+            Some((item, delayed)) => Some(self.stage_b(&item, delayed)),
+            None => {
+                if let Some(s) = self.smoother.as_mut() {
+                    s.finish();
+                }
+                None
+            }
+        }
+    }
+
+    /// Whether a smoothed trajectory is produced (`[eskf.smoother] enabled`).
+    pub fn smoothing(&self) -> bool {
+        self.smoother.is_some()
+    }
+
+    /// The next output of the smoothed trajectory, oldest first: one per
+    /// output of [`Engine::step`] and [`Engine::finish`], in the same order,
+    /// with position, velocity and attitude smoothed over each finished stride
+    /// (see [`crate::smoother`]). Drain it after every step: it holds what has
+    /// been emitted and not taken.
+    pub fn pop_smoothed(&mut self) -> Option<Output> {
+        self.smoother.as_mut()?.pop()
+    }
+
+    /// Counters of the smoother, if it runs.
+    pub fn smoother_stats(&self) -> Option<SmootherStats> {
+        self.smoother.as_ref().map(Smoother::stats)
     }
 
     /// Stage A; returns the pending item and the SillyStatus decision.
@@ -451,6 +482,24 @@ impl Engine {
     /// `[mode detector, SillyStatus]`.
     fn stage_b(&mut self, p: &Pending, delayed: [bool; 2]) -> Output {
         let [detector_still, silly_still] = delayed;
+        if let Some(s) = self.smoother.as_mut() {
+            if p.reset_position || p.zero_velocity || p.init.is_some() {
+                s.break_chain();
+            }
+        }
+        let out = self.stage_b_causal(p, detector_still, silly_still);
+        if let Some(s) = self.smoother.as_mut() {
+            match self.eskf.as_ref().and_then(|f| Some((f, f.step_log()?))) {
+                Some((f, log)) if self.cfg.mode == Mode::Eskf && !out.calibrating => {
+                    s.push(&out, f.packed_covariance(), log)
+                }
+                _ => s.pass(&out),
+            }
+        }
+        out
+    }
+
+    fn stage_b_causal(&mut self, p: &Pending, detector_still: bool, silly_still: bool) -> Output {
         if p.reset_position {
             self.nav.reset();
             if let Some(f) = self.eskf.as_mut() {
@@ -468,11 +517,10 @@ impl Engine {
                 match self.eskf.as_mut() {
                     Some(f) => f.reset_attitude(init.attitude),
                     None => {
-                        self.eskf = Some(Eskf::new(
-                            self.cfg.eskf.filter,
-                            init.attitude,
-                            self.cfg.strapdown.gravity_mps2,
-                        ))
+                        let mut f =
+                            Eskf::new(self.cfg.eskf.filter, init.attitude, self.cfg.strapdown.gravity_mps2);
+                        f.record_steps(self.smoother.is_some());
+                        self.eskf = Some(f);
                     }
                 }
             }
@@ -650,7 +698,12 @@ impl Engine {
         let mag_heading = self.cfg.attitude.mag_heading;
         let zaru = self.cfg.eskf.filter.zaru && p.gyr.amax() < self.cfg.eskf.filter.zaru_max_dps;
         let q0 = self.q;
-        let f = self.eskf.get_or_insert_with(|| Eskf::new(self.cfg.eskf.filter, q0, g));
+        let record = self.smoother.is_some();
+        let f = self.eskf.get_or_insert_with(|| {
+            let mut f = Eskf::new(self.cfg.eskf.filter, q0, g);
+            f.record_steps(record);
+            f
+        });
         let w_b = p.gyr.map(f64::to_radians);
         let a = f.predict(&(p.acc * g), &w_b, p.dt);
         let singular = attitude::x_axis_vertical(&f.q, limit);
@@ -706,6 +759,29 @@ impl Engine {
             calibrating: false,
         }
     }
+}
+
+/// Run a whole recording through an engine with the smoother on
+/// (`[eskf.smoother] enabled`), collecting the causal and the smoothed outputs
+/// (the same samples, in the same order).
+pub fn run_all_smoothed<'a>(
+    engine: &mut Engine,
+    samples: impl IntoIterator<Item = &'a Sample>,
+) -> (Vec<Output>, Vec<Output>) {
+    let mut out = Vec::new();
+    let mut smoothed = Vec::new();
+    for s in samples {
+        if let Some(o) = engine.step(s) {
+            out.push(o);
+        }
+        smoothed.extend(std::iter::from_fn(|| engine.pop_smoothed()));
+    }
+    while let Some(o) = engine.finish() {
+        out.push(o);
+        smoothed.extend(std::iter::from_fn(|| engine.pop_smoothed()));
+    }
+    smoothed.extend(std::iter::from_fn(|| engine.pop_smoothed()));
+    (out, smoothed)
 }
 
 /// Run a whole recording through a fresh engine, collecting every output.

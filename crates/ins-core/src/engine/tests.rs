@@ -257,3 +257,30 @@ fn full_calibration_correction_is_applied_to_acc_and_mag() {
     let mag = d.mag_ut.unwrap();
     assert!((mag - Vector3::new(20.0, 2.0, 0.0)).norm() < 1e-12, "{mag}");
 }
+
+#[test]
+fn smoother_leaves_the_causal_output_alone_and_follows_it_row_for_row() {
+    let (samples, _) = push_and_turn(100.0);
+    let mut c = cfg(Mode::Eskf);
+    c.detector.profile = Profile::Handheld;
+    let causal = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
+    c.eskf.smoother.enabled = true;
+    let mut e = Engine::new(c).unwrap();
+    assert!(e.smoothing());
+    let (out, smoothed) = run_all_smoothed(&mut e, &samples);
+    assert_eq!(out, causal, "the smoother must not change the causal output");
+    assert_eq!(smoothed.len(), out.len());
+    assert!(smoothed.iter().zip(&out).all(|(s, o)| s.index == o.index && s.still == o.still));
+    let stats = e.smoother_stats().unwrap();
+    assert!(stats.strides >= 3, "{stats:?}");
+    assert!(smoothed.iter().zip(&out).any(|(s, o)| (s.position_m - o.position_m).norm() > 1e-6));
+    // still and calibrating samples pass through; the end is where the filter ends
+    assert!(smoothed.iter().zip(&out).filter(|(_, o)| o.calibrating).all(|(s, o)| s == o));
+    assert_eq!(smoothed.last(), out.last());
+
+    // without the filter there is nothing to smooth: the two streams agree
+    let mut z = cfg(Mode::Zupt);
+    z.eskf.smoother.enabled = true;
+    let (out, smoothed) = run_all_smoothed(&mut Engine::new(z).unwrap(), &samples);
+    assert_eq!(out, smoothed);
+}
