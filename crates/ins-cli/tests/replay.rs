@@ -150,3 +150,25 @@ fn thesis_tracker_config_file_is_valid() {
     let out = Command::new(BIN).args(["config", "--check"]).arg(&path).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+/// `--smoothed-out` writes the stride smoother's trajectory beside the causal
+/// one, row for row, and leaves the causal one as it is without it.
+#[test]
+fn smoothed_out_writes_a_second_trajectory_and_keeps_the_causal_one() {
+    let Some(data) = shared_data("smoothed_out_writes_a_second_trajectory_and_keeps_the_causal_one") else {
+        return;
+    };
+    let input = data.join("xio_short_walk.csv");
+    let dir = TempDir::new("smooth").unwrap();
+    let (_, plain) = replay(&input, &[], &dir);
+    let smoothed = dir.path().join("smoothed.csv");
+    let (_, causal) = replay(&input, &["--smoothed-out", smoothed.to_str().unwrap()], &dir);
+    assert_eq!(causal, plain, "the causal trajectory must not change");
+    let (header, rows) = read_trajectory(&smoothed).unwrap();
+    assert_eq!(header, HEADER);
+    assert_eq!(rows.len(), causal.len());
+    assert!(rows.iter().zip(&causal).all(|(s, c)| s[0] == c[0] && s[11] == c[11]), "same times and states");
+    assert_eq!(rows.last(), causal.last(), "the smoothed track ends where the causal one does");
+    let moved = rows.iter().zip(&causal).filter(|(s, c)| (s[1] - c[1]).abs() + (s[2] - c[2]).abs() > 1e-3);
+    assert!(moved.count() > 1000, "strides must be smoothed");
+}

@@ -142,6 +142,16 @@ impl Engine {
         Ok(std::iter::from_fn(|| e.finish()).map(Output).collect())
     }
 
+    /// The smoothed trajectory emitted since the last call, oldest first
+    /// (``eskf.smoother.enabled``; empty otherwise): one ``Output`` per output
+    /// of ``step``/``finish``, in the same order, with position, velocity and
+    /// attitude smoothed over each finished stride. Call it after ``finish`` to
+    /// get the end of the stream.
+    fn smoothed(&self) -> PyResult<Vec<Output>> {
+        let mut e = self.engine()?;
+        Ok(std::iter::from_fn(|| e.pop_smoothed()).map(Output).collect())
+    }
+
     /// Run whole arrays through the engine with the GIL released:
     /// ``time`` (N,), ``gyroscope`` (N, 3) deg/s, ``accelerometer`` (N, 3) g,
     /// optional ``magnetometer`` (N, 3) uT (rows of NaN: no reading) and

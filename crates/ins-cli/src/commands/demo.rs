@@ -39,6 +39,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
         input: PathBuf::from(EMBEDDED_NAME),
         format: Format::Csv,
         out: Some(out.clone()),
+        smoothed_out: None,
         summary: Some(summary.clone()),
         quiet: false,
         speed: None,

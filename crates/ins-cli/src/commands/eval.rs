@@ -34,6 +34,10 @@ pub struct EvalArgs {
     /// Write the per-recording table as CSV.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Evaluate the smoothed trajectory of the stride smoother
+    /// (`[eskf.smoother]`, docs/navigation.md) instead of the causal one.
+    #[arg(long)]
+    pub smoothed: bool,
     /// Engine options.
     #[command(flatten)]
     pub engine: EngineArgs,
@@ -142,10 +146,17 @@ fn published_for(file: &Path, name: &str) -> anyhow::Result<Option<Published>> {
 }
 
 fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
-    let cfg = args.engine.load()?;
+    let mut cfg = args.engine.load()?;
+    if args.smoothed {
+        cfg.eskf.smoother.enabled = true;
+    }
     let rec = ins_serial::read_file(&job.imu, Format::Auto, &cfg.units)?;
     let mut engine = build_engine(&args.engine, cfg)?;
-    let outputs = ins_core::engine::run_all(&mut engine, rec.samples());
+    let outputs = if args.smoothed {
+        ins_core::engine::run_all_smoothed(&mut engine, rec.samples()).1
+    } else {
+        ins_core::engine::run_all(&mut engine, rec.samples())
+    };
     let t: Vec<f64> = outputs.iter().map(|o| o.time_s).collect();
     let p: Vec<Vector3<f64>> = outputs.iter().map(|o| o.position_m).collect();
     let still: Vec<bool> = outputs.iter().map(|o| o.still).collect();

@@ -28,6 +28,11 @@ pub struct ReplayArgs {
     /// Trajectory CSV to write (one row per input sample).
     #[arg(long, short = 'o', value_name = "FILE")]
     pub out: Option<PathBuf>,
+    /// Also run the stride smoother (`[eskf.smoother]`, docs/navigation.md)
+    /// and write its smoothed trajectory here, in the format of `--out`. The
+    /// `--out` trajectory stays the causal one.
+    #[arg(long, value_name = "FILE")]
+    pub smoothed_out: Option<PathBuf>,
     /// Run summary (JSON) to write.
     #[arg(long, value_name = "FILE")]
     pub summary: Option<PathBuf>,
@@ -145,7 +150,7 @@ pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
 
 /// Replay an already-read recording with the options of `args` (its `input` is
 /// only used for the summary).
-pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyhow::Result<ExitCode> {
+pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> anyhow::Result<ExitCode> {
     if !args.quiet && !rec.rejected_counts.is_empty() {
         eprintln!("{}: {}", rec.source, rec.rejected_counts);
         for r in rec.rejected.iter().take(5) {
@@ -155,12 +160,22 @@ pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyh
     if let Some(speed) = args.speed {
         anyhow::ensure!(speed.is_finite() && speed > 0.0, "--speed must be a positive number, got {speed}");
     }
+    if args.smoothed_out.is_some() {
+        cfg.eskf.smoother.enabled = true;
+    }
     let frame = cfg.frame;
     let mode = cfg.mode;
     let mut engine =
         super::build_engine(&args.engine, cfg).with_context(|| format!("cannot replay {}", rec.source))?;
 
     let mut writer = match &args.out {
+        Some(p) => Some(TrajectoryWriter::new(
+            BufWriter::new(File::create(p).with_context(|| format!("cannot create {}", p.display()))?),
+            frame,
+        )?),
+        None => None,
+    };
+    let mut smoothed_writer = match &args.smoothed_out {
         Some(p) => Some(TrajectoryWriter::new(
             BufWriter::new(File::create(p).with_context(|| format!("cannot create {}", p.display()))?),
             frame,
@@ -195,12 +210,23 @@ pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyh
         if let Some(o) = engine.step(&r.sample) {
             emit(&o, &mut sinks)?;
         }
+        if let Some(w) = smoothed_writer.as_mut() {
+            while let Some(o) = engine.pop_smoothed() {
+                w.write(&o)?;
+            }
+        }
         if k % 4096 == 0 {
             bar.set_position(k as u64);
         }
     }
     while let Some(o) = engine.finish() {
         emit(&o, &mut sinks)?;
+    }
+    if let Some(mut w) = smoothed_writer {
+        while let Some(o) = engine.pop_smoothed() {
+            w.write(&o)?;
+        }
+        w.finish().context("cannot write the smoothed trajectory")?;
     }
     let engine_wall_s = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
