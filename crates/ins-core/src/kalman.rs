@@ -21,11 +21,14 @@
 //! - zero-angular-rate update (ZARU): `z = ω_m`, `h = b̂_g`;
 //! - magnetometer heading: `z = ψ_mag`, `h = ψ(q̂)`, `H = e_z` on `δθ`.
 //!
-//! Covariance: propagation `P ← F P Fᵀ + Q` with `F = I + A·dt` evaluated from
-//! the sparse blocks of `A` (no dense 15×15 product); updates in Joseph form
-//! `P ← (I − K h)P(I − K h)ᵀ + r K Kᵀ`, computed on the upper triangle and
-//! mirrored, so `P` stays symmetric by construction and positive definite for
-//! any gain rounding.
+//! Covariance: stored as its packed upper triangle ([`PackedCov`]), so it is
+//! symmetric by construction; propagation `P ← F P Fᵀ + Q` with `F = I + A·dt`
+//! on the 3 × 3 blocks that `F` changes (no dense 15×15 product); updates in
+//! Joseph form `P ← (I − K h)P(I − K h)ᵀ + r K Kᵀ`, expanded into two products
+//! per element, which keeps it the Joseph form for any gain rounding.
+//!
+//! With [`Eskf::record_steps`] the filter keeps a [`StepLog`] of each step for
+//! the stride smoother ([`crate::smoother`]).
 
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
