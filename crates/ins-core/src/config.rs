@@ -549,6 +549,8 @@ pub struct EskfModeConfig {
     /// thesis' modes keep their 2 s: they have no filter to settle, and their
     /// still-on-the-table drift grew from below 0.01 m to 0.03 m with 1 s.
     pub startup_s: f64,
+    /// The optional stride smoother (a second, smoothed trajectory).
+    pub smoother: crate::smoother::SmootherConfig,
 }
 
 impl Default for EskfModeConfig {
@@ -558,6 +560,7 @@ impl Default for EskfModeConfig {
             filter: crate::kalman::EskfConfig::default(),
             zupt_statistic_ref: 0.0,
             startup_s: 1.0,
+            smoother: crate::smoother::SmootherConfig::default(),
         }
     }
 }
@@ -824,6 +827,9 @@ impl Config {
             "must be in [0, 90)",
         )?;
         check(pos(self.strapdown.gravity_mps2), "strapdown.gravity_mps2", "must be positive")?;
+        let sm = &self.eskf.smoother;
+        check(sm.still_samples >= 1, "eskf.smoother.still_samples", "must be at least 1")?;
+        check(sm.max_samples > sm.still_samples, "eskf.smoother.max_samples", "must exceed still_samples")?;
         check(
             self.eskf.startup_s.is_finite()
                 && self.eskf.startup_s >= 0.0
@@ -936,5 +942,18 @@ mod tests {
             assert_eq!(m.name().parse::<Mode>().unwrap(), m);
         }
         assert!("bogus".parse::<Mode>().is_err());
+    }
+
+    #[test]
+    fn smoother_settings_are_checked_and_off_by_default() {
+        let c = Config::default();
+        assert!(!c.eskf.smoother.enabled);
+        let ok = Config::from_toml("[eskf.smoother]\nenabled = true\nstill_samples = 5\n").unwrap();
+        assert!(ok.eskf.smoother.enabled);
+        assert_eq!(ok.eskf.smoother.still_samples, 5);
+        let err = Config::from_toml("[eskf.smoother]\nstill_samples = 0\n").unwrap_err().to_string();
+        assert!(err.contains("eskf.smoother.still_samples"), "{err}");
+        let err = Config::from_toml("[eskf.smoother]\nmax_samples = 1\n").unwrap_err().to_string();
+        assert!(err.contains("eskf.smoother.max_samples"), "{err}");
     }
 }
