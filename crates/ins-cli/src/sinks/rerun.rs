@@ -63,19 +63,45 @@ pub const SERIES: [(&str, &[&str]); 18] = [
     ("plots/distance", &["distance from start"]),
 ];
 
-#[derive(Default)]
+// Indices into SERIES (and into the columns of a batch).
+const RAW_ACC: usize = 0;
+const RAW_GYR: usize = 1;
+const RAW_MAG: usize = 2;
+const CAL_ACC: usize = 3;
+const CAL_GYR: usize = 4;
+const CAL_MAG: usize = 5;
+const ENU_BEFORE: usize = 6;
+const ENU_AFTER: usize = 7;
+const EULER: usize = 8;
+const VELOCITY: usize = 9;
+const POSITION: usize = 10;
+const HEADING: usize = 11;
+const STILL: usize = 12;
+const SILLY: usize = 13;
+const NN_RAW: usize = 14;
+const NN_FILTERED: usize = 15;
+const CALIBRATING: usize = 16;
+const DISTANCE: usize = 17;
+
+/// One batch: the times and, per series of [`SERIES`], its values.
 struct Columns {
     t: Vec<f64>,
-    v: BTreeMap<&'static str, Vec<f64>>,
+    v: Vec<Vec<f64>>,
+}
+
+impl Default for Columns {
+    fn default() -> Self {
+        Columns { t: Vec::with_capacity(BATCH), v: vec![Vec::new(); SERIES.len()] }
+    }
 }
 
 impl Columns {
-    fn push(&mut self, path: &'static str, xs: &[f64]) {
-        self.v.entry(path).or_default().extend_from_slice(xs);
+    fn push(&mut self, series: usize, xs: &[f64]) {
+        self.v[series].extend_from_slice(xs);
     }
     fn clear(&mut self) {
         self.t.clear();
-        for v in self.v.values_mut() {
+        for v in &mut self.v {
             v.clear();
         }
     }
@@ -259,24 +285,34 @@ impl RerunSink {
         })
     }
 
-    fn send_scalars(&self, t: &[f64], path: &'static str, v: &[f64]) -> anyhow::Result<()> {
-        if t.is_empty() || v.is_empty() || v.len() % t.len() != 0 {
+    /// Send `v` (`rows` rows of equal length) against the time column `time`.
+    fn send_scalars(
+        &self,
+        time: &TimeColumn,
+        rows: usize,
+        path: &'static str,
+        v: &[f64],
+    ) -> anyhow::Result<()> {
+        if rows == 0 || v.is_empty() || v.len() % rows != 0 {
             return Ok(());
         }
-        let per = v.len() / t.len();
+        let per = v.len() / rows;
         self.rec.send_columns(
             path,
-            [TimeColumn::new_duration_secs(TIMELINE, t.iter().copied())],
-            rerun::Scalars::new(v.iter().copied()).columns(std::iter::repeat_n(per, t.len()))?,
+            [time.clone()],
+            rerun::Scalars::new(v.iter().copied()).columns(std::iter::repeat_n(per, rows))?,
         )?;
         Ok(())
     }
 
-    /// Send the batch built so far.
+    /// Send the batch built so far (the time column is built once per batch
+    /// and shared by every entity).
     pub fn flush_batch(&mut self) -> anyhow::Result<()> {
         if !self.inputs.t.is_empty() {
-            for (path, v) in &self.inputs.v {
-                self.send_scalars(&self.inputs.t, path, v)?;
+            let time = TimeColumn::new_duration_secs(TIMELINE, self.inputs.t.iter().copied());
+            let rows = self.inputs.t.len();
+            for (k, v) in self.inputs.v.iter().enumerate() {
+                self.send_scalars(&time, rows, SERIES[k].0, v)?;
             }
             self.inputs.clear();
             self.stats.batches += 1;
@@ -285,13 +321,14 @@ impl RerunSink {
             return Ok(());
         }
         let t = &self.outputs.t;
-        for (path, v) in &self.outputs.v {
+        let time_column = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
+        for (k, v) in self.outputs.v.iter().enumerate() {
             // series that are absent (no network) have fewer values: skip them
             if v.len() >= t.len() {
-                self.send_scalars(t, path, v)?;
+                self.send_scalars(&time_column, t.len(), SERIES[k].0, v)?;
             }
         }
-        let time = || [TimeColumn::new_duration_secs(TIMELINE, t.iter().copied())];
+        let time = || [time_column.clone()];
         self.rec.send_columns(
             "world/imu",
             time(),
@@ -344,10 +381,10 @@ impl FrameSink for RerunSink {
         let s = &r.sample;
         let c = &mut self.inputs;
         c.t.push(s.time_s);
-        c.push("plots/raw/acc", &v3(&s.acc_g));
-        c.push("plots/raw/gyr", &v3(&s.gyr_dps));
+        c.push(RAW_ACC, &v3(&s.acc_g));
+        c.push(RAW_GYR, &v3(&s.gyr_dps));
         if let Some(m) = &s.mag_ut {
-            c.push("plots/raw/mag", &v3(m));
+            c.push(RAW_MAG, &v3(m));
         }
         self.stats.inputs_logged += 1;
         if c.t.len() >= BATCH {
@@ -359,29 +396,29 @@ impl FrameSink for RerunSink {
     fn output(&mut self, o: &Output) -> anyhow::Result<()> {
         let c = &mut self.outputs;
         c.t.push(o.time_s);
-        c.push("plots/calibrated/acc", &v3(&o.acc_g));
-        c.push("plots/calibrated/gyr", &v3(&o.gyr_dps));
+        c.push(CAL_ACC, &v3(&o.acc_g));
+        c.push(CAL_GYR, &v3(&o.gyr_dps));
         if let Some(m) = &o.mag_ut {
-            c.push("plots/calibrated/mag", &v3(m));
+            c.push(CAL_MAG, &v3(m));
         }
-        c.push("plots/enu_acc/before_kf", &v3(&o.acc_nav_mps2));
-        c.push("plots/enu_acc/after_kf", &v3(&o.acc_nav_filtered_mps2));
-        c.push("plots/euler", &v3(&o.euler_deg()));
-        c.push("plots/velocity", &v3(&o.velocity_mps));
-        c.push("plots/position", &v3(&o.position_m));
-        c.push("plots/heading", &[heading_deg(o)]);
-        c.push("plots/state/still", &[f64::from(u8::from(o.still))]);
-        c.push("plots/state/sillystatus", &[f64::from(u8::from(o.silly_still))]);
-        c.push("plots/state/calibrating", &[f64::from(u8::from(o.calibrating))]);
+        c.push(ENU_BEFORE, &v3(&o.acc_nav_mps2));
+        c.push(ENU_AFTER, &v3(&o.acc_nav_filtered_mps2));
+        c.push(EULER, &v3(&o.euler_deg()));
+        c.push(VELOCITY, &v3(&o.velocity_mps));
+        c.push(POSITION, &v3(&o.position_m));
+        c.push(HEADING, &[heading_deg(o)]);
+        c.push(STILL, &[f64::from(u8::from(o.still))]);
+        c.push(SILLY, &[f64::from(u8::from(o.silly_still))]);
+        c.push(CALIBRATING, &[f64::from(u8::from(o.calibrating))]);
         if let Some(x) = o.nn_raw {
-            c.push("plots/state/network_raw", &[x]);
+            c.push(NN_RAW, &[x]);
         }
         if let Some(x) = o.nn_filtered {
-            c.push("plots/state/network_filtered", &[x]);
+            c.push(NN_FILTERED, &[x]);
         }
         let start = *self.start.get_or_insert(v3(&o.position_m));
         let d = o.position_m - nalgebra::Vector3::from(start);
-        c.push("plots/distance", &[d.norm()]);
+        c.push(DISTANCE, &[d.norm()]);
         self.translations.push(f32x3(&o.position_m));
         let q = o.attitude;
         self.rotations.push([q.i as f32, q.j as f32, q.k as f32, q.w as f32]);
