@@ -50,8 +50,10 @@ fn replay(input: &Path, out: &Path, extra: &[&std::ffi::OsStr]) -> serde_json::V
 struct McapContents {
     topics: BTreeMap<String, (String, String, String)>, // topic → (schema, schema encoding, message encoding)
     counts: BTreeMap<String, u64>,
-    last_position: Option<serde_json::Value>,
+    navigation: Vec<serde_json::Value>,
+    tf: Vec<serde_json::Value>,
     imu: Vec<cdr::Imu>,
+    raw_lines: Vec<u64>,
 }
 
 fn read_mcap(path: &Path) -> McapContents {
@@ -59,13 +61,15 @@ fn read_mcap(path: &Path) -> McapContents {
     let summary = mcap::Summary::read(&bytes).unwrap().expect("the file has a summary");
     assert!(!summary.chunk_indexes.is_empty(), "chunked and indexed");
     for ci in &summary.chunk_indexes {
-        assert_eq!(ci.compression, "zstd");
+        assert_eq!(ci.compression, "lz4");
     }
     let mut c = McapContents {
         topics: BTreeMap::new(),
         counts: BTreeMap::new(),
-        last_position: None,
+        navigation: Vec::new(),
+        tf: Vec::new(),
         imu: Vec::new(),
+        raw_lines: Vec::new(),
     };
     let stats = summary.stats.as_ref().expect("statistics");
     for (id, ch) in &summary.channels {
@@ -79,13 +83,74 @@ fn read_mcap(path: &Path) -> McapContents {
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
         match m.channel.topic.as_str() {
-            "/ins/position" => c.last_position = Some(serde_json::from_slice(&m.data).unwrap()),
+            "/ins/navigation" => c.navigation.push(serde_json::from_slice(&m.data).unwrap()),
+            "/tf" => c.tf.push(serde_json::from_slice(&m.data).unwrap()),
             "/imu" => c.imu.push(cdr::decode_imu(&m.data).unwrap()),
+            "/ins/raw" => {
+                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+                c.raw_lines.push(v["line"].as_u64().unwrap());
+            }
             _ => {}
         }
     }
     c
 }
+
+/// A JSON output number (rounded to f32) against the trajectory CSV's (6
+/// decimals for positions and velocities, 8 for quaternions).
+fn close_f32(logged: &serde_json::Value, x: f64) -> bool {
+    let v = logged.as_f64().unwrap();
+    (v - x).abs() <= 6e-7 + 1e-7 * x.abs()
+}
+
+/// The decoded output messages agree with the trajectory CSV of the same run
+/// (columns: t, E N U, vE vN vU, qw qx qy qz, ...).
+fn outputs_match_trajectory(c: &McapContents, rows: &[Vec<f64>]) {
+    assert_eq!(c.navigation.len(), rows.len());
+    assert_eq!(c.tf.len(), rows.len());
+    for k in [0, rows.len() / 3, rows.len() / 2, rows.len() - 1] {
+        let (nav, tf, row) = (&c.navigation[k], &c.tf[k], &rows[k]);
+        assert!((nav["time_s"].as_f64().unwrap() - row[0]).abs() <= 5e-7);
+        assert_eq!(nav["index"].as_u64().unwrap(), k as u64);
+        for j in 0..3 {
+            assert!(close_f32(&nav["position_enu_m"][j], row[1 + j]), "{nav} vs {row:?}");
+            assert!(close_f32(&nav["velocity_enu_mps"][j], row[4 + j]), "{nav} vs {row:?}");
+        }
+        for (j, key) in ["x", "y", "z"].into_iter().enumerate() {
+            assert!(close_f32(&tf["translation"][key], row[1 + j]), "{tf} vs {row:?}");
+        }
+        for (j, key) in ["w", "x", "y", "z"].into_iter().enumerate() {
+            assert!(close_f32(&tf["rotation"][key], row[7 + j]), "{tf} vs {row:?}");
+        }
+        assert_eq!(
+            (tf["parent_frame_id"].as_str(), tf["child_frame_id"].as_str()),
+            (Some("enu"), Some("imu"))
+        );
+        let stamp =
+            tf["timestamp"]["sec"].as_f64().unwrap() + tf["timestamp"]["nsec"].as_f64().unwrap() * 1e-9;
+        assert!((stamp - row[0]).abs() <= 6e-7);
+        let imu = &c.imu[k];
+        assert!((imu.stamp.secs() - row[0]).abs() < 1e-6);
+        assert_eq!(imu.frame_id, "imu");
+        let q = [row[8], row[9], row[10], row[7]]; // x y z w
+        for j in 0..4 {
+            assert!((imu.orientation[j] - q[j]).abs() < 1e-7, "{:?} vs {q:?}", imu.orientation);
+        }
+    }
+}
+
+/// Every channel the logger writes for Arduino input, with its schema and encodings.
+const ARDUINO_CHANNELS: [(&str, &str, &str, &str); 9] = [
+    ("/ins/raw", "ins.RawSample", "jsonschema", "json"),
+    ("/ins/input", "ins.InputSample", "jsonschema", "json"),
+    ("/imu", "sensor_msgs/msg/Imu", "ros2msg", "cdr"),
+    ("/imu/mag", "sensor_msgs/msg/MagneticField", "ros2msg", "cdr"),
+    ("/ins/attitude", "ins.Attitude", "jsonschema", "json"),
+    ("/ins/navigation", "ins.Navigation", "jsonschema", "json"),
+    ("/ins/state", "ins.MotionState", "jsonschema", "json"),
+    ("/ins/pose", "foxglove.PoseInFrame", "jsonschema", "json"),
+    ("/tf", "foxglove.FrameTransform", "jsonschema", "json"),
+];
 
 fn trajectories_match(a: &[Vec<f64>], b: &[Vec<f64>]) {
     assert_eq!(a.len(), b.len());
@@ -107,45 +172,86 @@ fn mcap_of_an_arduino_run_reads_back_and_replays_identically() {
     assert_eq!(rows.len() as u64, n);
 
     let c = read_mcap(&mcap_path);
-    let expect = [
-        ("/ins/raw", "ins.RawSample", "jsonschema", "json"),
-        ("/ins/input", "ins.InputSample", "jsonschema", "json"),
-        ("/imu", "sensor_msgs/msg/Imu", "ros2msg", "cdr"),
-        ("/imu/mag", "sensor_msgs/msg/MagneticField", "ros2msg", "cdr"),
-        ("/ins/calibrated", "ins.Calibrated", "jsonschema", "json"),
-        ("/ins/attitude", "ins.Attitude", "jsonschema", "json"),
-        ("/ins/velocity", "ins.Velocity", "jsonschema", "json"),
-        ("/ins/position", "ins.Position", "jsonschema", "json"),
-        ("/ins/acceleration", "ins.Acceleration", "jsonschema", "json"),
-        ("/ins/state", "ins.MotionState", "jsonschema", "json"),
-        ("/ins/pose", "foxglove.PoseInFrame", "jsonschema", "json"),
-        ("/tf", "foxglove.FrameTransform", "jsonschema", "json"),
-    ];
-    assert_eq!(c.topics.len(), expect.len(), "{:?}", c.topics.keys());
-    for (topic, schema, schema_enc, enc) in expect {
+    assert_eq!(c.topics.len(), ARDUINO_CHANNELS.len(), "{:?}", c.topics.keys());
+    for (topic, schema, schema_enc, enc) in ARDUINO_CHANNELS {
         assert_eq!(c.topics[topic], (schema.into(), schema_enc.into(), enc.into()), "{topic}");
         assert_eq!(c.counts[topic], n, "{topic}: one message per sample");
     }
-    assert_eq!(s["sinks"]["mcap"]["total_messages"].as_u64().unwrap(), 12 * n);
+    assert_eq!(s["sinks"]["mcap"]["total_messages"].as_u64().unwrap(), 9 * n);
+    assert_eq!(s["sinks"]["mcap"]["dropped_frames"].as_u64().unwrap(), 0, "replay never drops");
     // decoded messages agree with the trajectory the same run wrote
-    let last = rows.last().unwrap();
-    let p = &c.last_position.unwrap()["enu_m"];
-    for k in 0..3 {
-        assert!((p[k].as_f64().unwrap() - last[1 + k]).abs() < 1e-6);
-    }
-    let k = rows.len() / 2;
-    let imu = &c.imu[k];
-    assert!((imu.stamp.secs() - rows[k][0]).abs() < 1e-6);
-    assert_eq!(imu.frame_id, "imu");
-    let q = [rows[k][8], rows[k][9], rows[k][10], rows[k][7]]; // x y z w
-    for j in 0..4 {
-        assert!((imu.orientation[j] - q[j]).abs() < 1e-7, "{:?} vs {q:?}", imu.orientation);
-    }
+    outputs_match_trajectory(&c, &rows);
     // MCAP as input: auto-detected, rebuilt from the raw channel
     let s2 = replay(&mcap_path, &dir.path().join("traj2.csv"), &[]);
     assert_eq!(s2["format"], "mcap");
     let (_, rows2) = read_trajectory(&dir.path().join("traj2.csv")).unwrap();
     trajectories_match(&rows, &rows2);
+}
+
+/// `live --sim` with `--mcap` (and `--rrd` with the rerun feature): the file
+/// reads back with every channel and one message per sample, its outputs match
+/// the live trajectory, and replaying it reproduces the live run bit for bit.
+#[test]
+fn live_sim_mcap_reads_back_and_replays_the_live_run() {
+    let dir = TempDir::new("mcap-live").unwrap();
+    let mcap_path = dir.path().join("live.mcap");
+    let traj = dir.path().join("live.csv");
+    let summary = dir.path().join("live.json");
+    let rrd = dir.path().join("live.rrd");
+    let mut args = vec![os("live"), os("--sim"), os("step-and-stop"), os("--duration"), os("20")];
+    args.extend([os("--speed"), os("5"), os("--plain"), os("--mcap"), mcap_path.as_os_str()]);
+    args.extend([os("--out"), traj.as_os_str(), os("--summary"), summary.as_os_str()]);
+    if cfg!(feature = "rerun") {
+        args.extend([os("--rrd"), rrd.as_os_str()]);
+    }
+    let out = Command::new(BIN).args(&args).stdin(Stdio::null()).output().unwrap();
+    assert!(
+        out.status.success(),
+        "live failed: {}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let n = s["source"]["samples"].as_u64().unwrap();
+    assert!(n > 1000, "20 s at 86 Hz: {n} samples");
+    let queue = |name: &str| s["queues"].as_array().unwrap().iter().find(|q| q["name"] == name).cloned();
+    let q = queue("mcap").expect("an mcap queue");
+    assert_eq!(q["policy"], "drop", "the engine never waits for the logger");
+    // 2 events per sample, far below the ring's 16384: nothing can be dropped here
+    assert_eq!(q["dropped"].as_u64().unwrap(), 0);
+    let (_, rows) = read_trajectory(&traj).unwrap();
+    assert_eq!(rows.len() as u64, n);
+
+    let c = read_mcap(&mcap_path);
+    assert_eq!(c.topics.len(), ARDUINO_CHANNELS.len(), "{:?}", c.topics.keys());
+    for (topic, schema, schema_enc, enc) in ARDUINO_CHANNELS {
+        assert_eq!(c.topics[topic], (schema.into(), schema_enc.into(), enc.into()), "{topic}");
+        assert_eq!(c.counts[topic], n, "{topic}: one message per sample");
+    }
+    assert_eq!(s["mcap"]["total_messages"].as_u64().unwrap(), 9 * n);
+    assert!(c.raw_lines.windows(2).all(|w| w[0] < w[1]), "raw lines in order");
+    outputs_match_trajectory(&c, &rows);
+    // the raw channel rebuilds the live input: its replay is the live run
+    let s2 = replay(&mcap_path, &dir.path().join("replayed.csv"), &[]);
+    assert_eq!(s2["samples_read"].as_u64().unwrap(), n);
+    let (_, rows2) = read_trajectory(&dir.path().join("replayed.csv")).unwrap();
+    trajectories_match(&rows, &rows2);
+
+    #[cfg(feature = "rerun")]
+    {
+        let r = &s["rerun"];
+        let dropped = queue("rerun").unwrap()["dropped"].as_u64().unwrap();
+        let outputs = r["outputs_logged"].as_u64().unwrap();
+        let inputs = r["inputs_logged"].as_u64().unwrap();
+        assert_eq!(dropped, 0, "2 events per sample, far below the ring's 16384");
+        assert_eq!((inputs, outputs), (n, n));
+        let rows = ins_cli::sinks::rerun::rrd_rows(&rrd).unwrap();
+        let rows: BTreeMap<String, u64> =
+            rows.into_iter().map(|(k, v)| (k.trim_start_matches('/').to_string(), v)).collect();
+        assert_eq!(rows["world/imu"], outputs + 1, "transforms + the static axis length");
+        assert_eq!(rows["plots/raw/acc"], inputs + 1);
+        assert_eq!(rows["plots/position"], outputs + 1);
+    }
 }
 
 /// CSV input on real data: no raw channel, the input channel rebuilds the run.
@@ -166,6 +272,19 @@ fn mcap_of_a_csv_run_replays_identically() {
     let (_, a) = read_trajectory(&dir.path().join("a.csv")).unwrap();
     let (_, b) = read_trajectory(&dir.path().join("b.csv")).unwrap();
     trajectories_match(&a, &b);
+}
+
+/// True when the top-level records of `bytes` (opcode, u64 length, body)
+/// include a message index: a chunk before it is complete.
+fn completed_chunk(bytes: &[u8]) -> bool {
+    let mut pos = 8;
+    while let Some(len) = bytes.get(pos + 1..pos + 9) {
+        if bytes[pos] == 0x07 {
+            return true;
+        }
+        pos += 9 + u64::from_le_bytes(len.try_into().unwrap()).min(1 << 40) as usize;
+    }
+    false
 }
 
 /// A logger killed mid-run leaves a file whose completed chunks a linear
@@ -190,11 +309,13 @@ fn killed_logger_leaves_readable_chunks() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
+    // kill once the file holds a completed chunk (a message index record
+    // follows each; on a loaded machine that can take a while)
     let started = Instant::now();
     loop {
         std::thread::sleep(Duration::from_millis(200));
-        let len = std::fs::metadata(&mcap_path).map(|m| m.len()).unwrap_or(0);
-        if (len > 64 * 1024 && started.elapsed() > Duration::from_secs(4))
+        let bytes = std::fs::read(&mcap_path).unwrap_or_default();
+        if (completed_chunk(&bytes) && started.elapsed() > Duration::from_secs(2))
             || started.elapsed() > Duration::from_secs(60)
         {
             break;

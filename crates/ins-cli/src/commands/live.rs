@@ -6,6 +6,7 @@ use super::simulate::{ErrorPreset, parse_scenario};
 use crate::live::display::DisplayMode;
 use crate::live::simdev::SimDevice;
 use crate::live::{LiveOptions, SimRun};
+use crate::sinks::SinkArgs;
 use ins_core::sim::{Scenario, SimConfig};
 use ins_serial::port::{DEFAULT_BAUD, PortSettings};
 use std::io::IsTerminal;
@@ -59,6 +60,9 @@ pub struct LiveArgs {
     /// Simulated sensor error levels (`--sim`).
     #[arg(long, value_enum, default_value = "calibrated")]
     pub errors: ErrorPreset,
+    /// MCAP and rerun sinks (behind dropping queues: the engine never waits for them).
+    #[command(flatten)]
+    pub sinks: SinkArgs,
     /// Engine options.
     #[command(flatten)]
     pub engine: EngineArgs,
@@ -104,6 +108,7 @@ pub fn run(args: LiveArgs) -> anyhow::Result<ExitCode> {
         display: Some(display),
         refresh: Duration::from_secs_f64(args.refresh),
         engine: args.engine,
+        sinks: args.sinks,
     };
     crate::live::run(opts, sim)
 }

@@ -47,6 +47,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
         display: Some(DisplayMode::Plain),
         refresh: Duration::from_secs_f64(args.refresh),
         engine: args.engine,
+        sinks: Default::default(),
     };
     crate::live::run(opts, None)
 }

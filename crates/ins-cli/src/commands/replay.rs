@@ -172,7 +172,7 @@ pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyh
         format: rec.format.to_string(),
         mode: mode.name().to_string(),
     };
-    let mut sinks = Sinks::open(&args.sinks, &meta)?;
+    let mut sinks = Sinks::open(&args.sinks, &meta, args.speed.is_some())?;
     let mut summary = SummaryBuilder::default();
     let bar = progress(rec.len() as u64, args.quiet);
     let started = Instant::now();
@@ -268,8 +268,15 @@ fn pace(started: Instant, due_s: f64) {
 fn print_sinks(s: &SinksReport) {
     if let Some(m) = &s.mcap {
         println!(
-            "mcap: {} messages, {} bytes; engine waited {:.3} s on the logger",
-            m.sink.total_messages, m.sink.bytes, m.producer_wait_s
+            "mcap: {} messages, {} bytes; engine waited {:.3} s on the logger{}",
+            m.sink.total_messages,
+            m.sink.bytes,
+            m.producer_wait_s,
+            if m.dropped_frames > 0 {
+                format!("; {} frames DROPPED (queue full)", m.dropped_frames)
+            } else {
+                String::new()
+            }
         );
     }
     if let Some(r) = &s.rerun {

@@ -91,16 +91,39 @@ pub fn series_from_trajectory(path: &Path) -> anyhow::Result<Series> {
     Ok(s)
 }
 
-fn arr3(v: &serde_json::Value) -> Option<[f64; 3]> {
-    let a = v.as_array()?;
-    Some([a.first()?.as_f64()?, a.get(1)?.as_f64()?, a.get(2)?.as_f64()?])
+/// A logged vector; `null` (a non-finite value) reads as NaN.
+fn nan3(a: [Option<f64>; 3]) -> [f64; 3] {
+    a.map(|x| x.unwrap_or(f64::NAN))
+}
+
+#[derive(serde::Deserialize)]
+struct NavigationMsg {
+    time_s: f64,
+    position_enu_m: [Option<f64>; 3],
+    velocity_enu_mps: [Option<f64>; 3],
+    acc_enu_mps2: [Option<f64>; 3],
+    acc_enu_kf_mps2: [Option<f64>; 3],
+}
+
+#[derive(serde::Deserialize)]
+struct AttitudeMsg {
+    euler_deg: [Option<f64>; 3],
+}
+
+#[derive(serde::Deserialize)]
+struct StateMsg {
+    still: bool,
+    #[serde(default)]
+    sillystatus_still: bool,
+    #[serde(default)]
+    network_raw: Option<f64>,
+    #[serde(default)]
+    network_filtered: Option<f64>,
 }
 
 /// Series from the output channels of an MCAP file written by `--mcap`.
 pub fn series_from_mcap(path: &Path) -> anyhow::Result<Series> {
-    use crate::sinks::mcap::{
-        TOPIC_ACCELERATION, TOPIC_ATTITUDE, TOPIC_POSITION, TOPIC_STATE, TOPIC_VELOCITY,
-    };
+    use crate::sinks::mcap::{TOPIC_ATTITUDE, TOPIC_NAVIGATION, TOPIC_STATE};
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let stream = ::mcap::MessageStream::new(&bytes)
         .with_context(|| format!("{}: not a readable MCAP file", path.display()))?;
@@ -116,49 +139,45 @@ pub fn series_from_mcap(path: &Path) -> anyhow::Result<Series> {
     for m in stream {
         // a truncated file (logger killed): keep what was read
         let Ok(m) = m else { break };
-        let topic = m.channel.topic.as_str();
-        if ![TOPIC_POSITION, TOPIC_VELOCITY, TOPIC_ATTITUDE, TOPIC_STATE, TOPIC_ACCELERATION].contains(&topic)
-        {
-            continue;
-        }
-        let v: serde_json::Value = serde_json::from_slice(&m.data).with_context(|| bad(topic))?;
-        match topic {
-            TOPIC_POSITION => {
-                s.time_s.push(v["time_s"].as_f64().with_context(|| bad(topic))?);
-                s.position_m.push(arr3(&v["enu_m"]).with_context(|| bad(topic))?);
-            }
-            TOPIC_VELOCITY => s.velocity_mps.push(arr3(&v["enu_mps"]).with_context(|| bad(topic))?),
-            TOPIC_ATTITUDE => s.euler_deg.push(arr3(&v["euler_deg"]).with_context(|| bad(topic))?),
-            TOPIC_ACCELERATION => {
+        match m.channel.topic.as_str() {
+            TOPIC_NAVIGATION => {
+                let v: NavigationMsg =
+                    serde_json::from_slice(&m.data).with_context(|| bad(TOPIC_NAVIGATION))?;
+                s.time_s.push(v.time_s);
+                s.position_m.push(nan3(v.position_enu_m));
+                s.velocity_mps.push(nan3(v.velocity_enu_mps));
                 if let (Some(a), Some(b)) = (s.acc_enu.as_mut(), s.acc_enu_kf.as_mut()) {
-                    a.push(arr3(&v["enu_mps2"]).with_context(|| bad(topic))?);
-                    b.push(arr3(&v["enu_kf_mps2"]).with_context(|| bad(topic))?);
+                    a.push(nan3(v.acc_enu_mps2));
+                    b.push(nan3(v.acc_enu_kf_mps2));
                 }
             }
-            _ => {
-                s.still.push(v["still"].as_bool().with_context(|| bad(topic))?);
+            TOPIC_ATTITUDE => {
+                let v: AttitudeMsg = serde_json::from_slice(&m.data).with_context(|| bad(TOPIC_ATTITUDE))?;
+                s.euler_deg.push(nan3(v.euler_deg));
+            }
+            TOPIC_STATE => {
+                let v: StateMsg = serde_json::from_slice(&m.data).with_context(|| bad(TOPIC_STATE))?;
+                s.still.push(v.still);
                 if let Some(x) = s.silly_still.as_mut() {
-                    x.push(v["sillystatus_still"].as_bool().unwrap_or(false));
+                    x.push(v.sillystatus_still);
                 }
                 if let Some(x) = s.nn_raw.as_mut() {
-                    x.push(v["network_raw"].as_f64().unwrap_or(f64::NAN));
+                    x.push(v.network_raw.unwrap_or(f64::NAN));
                 }
                 if let Some(x) = s.nn_filtered.as_mut() {
-                    x.push(v["network_filtered"].as_f64().unwrap_or(f64::NAN));
+                    x.push(v.network_filtered.unwrap_or(f64::NAN));
                 }
             }
+            _ => {}
         }
     }
     anyhow::ensure!(
         !s.time_s.is_empty(),
-        "{}: no {TOPIC_POSITION} messages (not written by ins-cli --mcap?)",
+        "{}: no {TOPIC_NAVIGATION} messages (not written by ins-cli --mcap?)",
         path.display()
     );
     // a cut file may end between the channels of one output
-    let n = [s.time_s.len(), s.position_m.len(), s.velocity_mps.len(), s.euler_deg.len(), s.still.len()]
-        .into_iter()
-        .min()
-        .unwrap_or(0);
+    let n = [s.time_s.len(), s.euler_deg.len(), s.still.len()].into_iter().min().unwrap_or(0);
     truncate(&mut s, n);
     if s.nn_raw.as_ref().is_some_and(|v| v.iter().all(|x| x.is_nan())) {
         s.nn_raw = None;

@@ -9,11 +9,13 @@ pub mod sinks;
 
 use crate::commands::EngineArgs;
 use crate::commands::replay::EngineCounters;
+use crate::sinks::mcap::McapStats;
+use crate::sinks::{OpenSinks, RerunStats, SinkArgs, SinkMeta};
 use crate::trajectory::NavigationSummary;
 use anyhow::Context;
 use crossterm::event::{self, Event as TermEvent, KeyCode, KeyEventKind, KeyModifiers};
 use display::{DisplayMode, DisplaySink};
-use ins_core::pipeline::{Clock, Handle, Pipeline, PipelineConfig, Report, SinkSpec, Wants};
+use ins_core::pipeline::{Clock, Handle, Overflow, Pipeline, PipelineConfig, Report, SinkSpec, Wake, Wants};
 use ins_serial::live::{LiveSource, LiveStats, RecorderSink, SerialConnect};
 use ins_serial::port::PortSettings;
 use ins_serial::rawlog::RawLogWriter;
@@ -50,6 +52,23 @@ pub struct LiveOptions {
     pub refresh: Duration,
     /// Engine options.
     pub engine: EngineArgs,
+    /// MCAP and rerun sinks.
+    pub sinks: SinkArgs,
+}
+
+/// Ring of the MCAP and rerun sinks of a live run: drops when full (the
+/// engine never waits for them), 16384 events (minutes of a device at 86 Hz),
+/// polled every 10 ms, [`Sink::tick`](ins_core::pipeline::Sink::tick)ed every `tick` (the
+/// viewer sends its batch, the logger closes a chunk once a second).
+pub fn frame_sink_spec(name: &str, tick: Duration) -> SinkSpec {
+    SinkSpec {
+        name: name.into(),
+        capacity: 16384,
+        overflow: Overflow::Drop,
+        wants: Wants::All,
+        wake: Wake::Every(Duration::from_millis(10)),
+        tick: Some(tick),
+    }
 }
 
 /// The simulated device, when `--sim` runs one.
@@ -91,6 +110,12 @@ pub struct LiveSummary {
     pub navigation: Option<NavigationSummary>,
     /// The simulated device, for `--sim`.
     pub sim: Option<SimSummary>,
+    /// The MCAP logger (`--mcap`): messages per channel, file size.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mcap: Option<McapStats>,
+    /// The rerun sink (`--rerun`, `--rrd`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rerun: Option<RerunStats>,
 }
 
 /// Source counters for the summary.
@@ -252,6 +277,20 @@ pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCod
         SinkSpec::logger("trajectory", Wants::Outputs),
         Box::new(sinks::TrajectorySink::new(traj_file, frame, Arc::clone(&nav_slot))?),
     );
+    let meta =
+        SinkMeta { source: opts.port.path.clone(), format: "arduino".into(), mode: mode.name().into() };
+    let open = OpenSinks::open(&opts.sinks, &meta)?;
+    let mcap_slot = sinks::ReportSlot::<McapStats>::default();
+    if let Some(s) = open.mcap {
+        let adapter = sinks::FrameSinkAdapter::new(s, units, Arc::clone(&mcap_slot));
+        pipeline = pipeline.sink(frame_sink_spec("mcap", Duration::from_millis(250)), Box::new(adapter));
+    }
+    let rerun_slot = sinks::ReportSlot::<RerunStats>::default();
+    #[cfg(feature = "rerun")]
+    if let Some(s) = open.rerun {
+        let adapter = sinks::FrameSinkAdapter::new(s, units, Arc::clone(&rerun_slot));
+        pipeline = pipeline.sink(frame_sink_spec("rerun", Duration::from_millis(50)), Box::new(adapter));
+    }
     if let Some(m) = opts.display {
         pipeline = pipeline.sink(SinkSpec::display("display", opts.refresh), Box::new(DisplaySink::new(m)));
     }
@@ -307,7 +346,9 @@ pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCod
     let wall_s = started.elapsed().as_secs_f64();
     let outcome = sim.take().map(|s| (s.device.finish(), s.scenario, s.seed, s.rate_hz));
     let navigation = nav_slot.lock().ok().and_then(|g| g.clone());
-    let summary = summarise(&opts, mode.name(), wall_s, &report, navigation, outcome.as_ref());
+    let mut summary = summarise(&opts, mode.name(), wall_s, &report, navigation, outcome.as_ref());
+    summary.mcap = mcap_slot.lock().ok().and_then(|mut g| g.take());
+    summary.rerun = rerun_slot.lock().ok().and_then(|mut g| g.take());
     if let Some(p) = &opts.summary {
         let f = File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
         serde_json::to_writer_pretty(BufWriter::new(f), &summary)?;
@@ -399,6 +440,8 @@ fn summarise(
         lossless_ok: report.lossless_ok(),
         navigation,
         sim,
+        mcap: None,
+        rerun: None,
     }
 }
 
@@ -454,6 +497,17 @@ fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
             n.path_length_2d_m,
             n.final_error_2d_m,
             100.0 * n.still_fraction
+        );
+    }
+    if let Some(m) = &s.mcap {
+        println!("mcap: {} messages, {} bytes", m.total_messages, m.bytes);
+    }
+    if let Some(r) = &s.rerun {
+        println!(
+            "rerun: {} inputs and {} outputs logged{}",
+            r.inputs_logged,
+            r.outputs_logged,
+            if r.rrd_bytes > 0 { format!("; rrd {} bytes", r.rrd_bytes) } else { String::new() }
         );
     }
     if let Some(sim) = &s.sim {

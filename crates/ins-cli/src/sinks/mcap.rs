@@ -1,13 +1,19 @@
 //! The MCAP logger: every input sample and every engine output as MCAP
 //! messages (channels, schemas and units: docs/mcap.md).
 //!
-//! Chunked (at most [`McapOptions::chunk_size`] uncompressed bytes per
-//! chunk), zstd-compressed, with message and chunk indexes and a summary with
-//! statistics. Every [`McapOptions::flush_interval`] of wall time the open
-//! chunk is closed and the file flushed, so a process killed mid-run leaves a
-//! file whose completed chunks a linear reader can still read (it has no
-//! summary and no end magic, so indexed readers refuse it; `ins-cli replay`
-//! reads what it can).
+//! Written with the `mcap` crate: chunked (at most [`McapOptions::chunk_size`]
+//! uncompressed bytes per chunk), lz4-compressed ([`Compression`]), with
+//! message and chunk indexes and a summary with statistics. Every
+//! [`McapOptions::flush_interval`] of wall time the open chunk is closed and
+//! the file flushed, so a process killed mid-run leaves a file whose completed
+//! chunks a linear reader can still read (it has no summary and no end magic,
+//! so indexed readers refuse it; `ins-cli replay` reads what it can).
+//!
+//! Two halves: an `Encoder` turns inputs and outputs into payloads (JSON
+//! written by hand, [`super::json`]; CDR, [`super::cdr`]), a channel writer
+//! hands them to the crate. [`McapLogger`] runs both on the caller's thread;
+//! [`McapFileSink`] (what `replay` and `live` use) runs the writer on a thread
+//! of its own.
 //!
 //! Message times: `log_time` and `publish_time` are the sample's sensor time
 //! in nanoseconds (negative times clamp to 0); the CDR headers and the
@@ -15,12 +21,12 @@
 
 use super::SinkMeta;
 use super::cdr;
+use super::json::{Num, Obj};
 use ::mcap::records::MessageHeader;
 use ins_core::Output;
 use ins_serial::Record;
 use ins_serial::mcap::{
-    InputMessage, RawMessage, SCHEMA_INPUT, SCHEMA_INPUT_JSON, SCHEMA_RAW, SCHEMA_RAW_JSON, TOPIC_INPUT,
-    TOPIC_RAW,
+    SCHEMA_INPUT, SCHEMA_INPUT_JSON, SCHEMA_RAW, SCHEMA_RAW_JSON, TOPIC_INPUT, TOPIC_RAW,
 };
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -28,6 +34,8 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
 use std::path::Path;
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// Frame id of the navigation frame (East-North-Up) in poses and transforms.
@@ -39,16 +47,11 @@ pub const FRAME_IMU: &str = "imu";
 pub const TOPIC_IMU: &str = "/imu";
 /// Topic: calibrated magnetometer, `sensor_msgs/msg/MagneticField` (CDR).
 pub const TOPIC_MAG: &str = "/imu/mag";
-/// Topic: calibrated sensor data in the engine's units, `ins.Calibrated` (JSON).
-pub const TOPIC_CALIBRATED: &str = "/ins/calibrated";
-/// Topic: attitude quaternion and Euler angles, `ins.Attitude` (JSON).
+/// Topic: attitude quaternion, Euler angles and heading, `ins.Attitude` (JSON).
 pub const TOPIC_ATTITUDE: &str = "/ins/attitude";
-/// Topic: ENU velocity, `ins.Velocity` (JSON).
-pub const TOPIC_VELOCITY: &str = "/ins/velocity";
-/// Topic: ENU position, `ins.Position` (JSON).
-pub const TOPIC_POSITION: &str = "/ins/position";
-/// Topic: ENU linear acceleration before and after the KF, `ins.Acceleration` (JSON).
-pub const TOPIC_ACCELERATION: &str = "/ins/acceleration";
+/// Topic: ENU position, velocity and linear acceleration before and after the
+/// KF, `ins.Navigation` (JSON).
+pub const TOPIC_NAVIGATION: &str = "/ins/navigation";
 /// Topic: motion state, network output, SillyStatus, `ins.MotionState` (JSON).
 pub const TOPIC_STATE: &str = "/ins/state";
 /// Topic: pose of the IMU in the ENU frame, `foxglove.PoseInFrame` (JSON).
@@ -57,28 +60,22 @@ pub const TOPIC_POSE: &str = "/ins/pose";
 pub const TOPIC_TF: &str = "/tf";
 
 /// Every topic the logger may write, in the order of docs/mcap.md.
-pub const TOPICS: [&str; 12] = [
+pub const TOPICS: [&str; 9] = [
     TOPIC_RAW,
     TOPIC_INPUT,
     TOPIC_IMU,
     TOPIC_MAG,
-    TOPIC_CALIBRATED,
     TOPIC_ATTITUDE,
-    TOPIC_VELOCITY,
-    TOPIC_POSITION,
-    TOPIC_ACCELERATION,
+    TOPIC_NAVIGATION,
     TOPIC_STATE,
     TOPIC_POSE,
     TOPIC_TF,
 ];
 
 /// JSON schemas of the `ins.*` output messages (name, schema text).
-pub const JSON_SCHEMAS: [(&str, &str); 6] = [
-    ("ins.Calibrated", SCHEMA_CALIBRATED),
+pub const JSON_SCHEMAS: [(&str, &str); 3] = [
     ("ins.Attitude", SCHEMA_ATTITUDE),
-    ("ins.Velocity", SCHEMA_VELOCITY),
-    ("ins.Position", SCHEMA_POSITION),
-    ("ins.Acceleration", SCHEMA_ACCELERATION),
+    ("ins.Navigation", SCHEMA_NAVIGATION),
     ("ins.MotionState", SCHEMA_STATE),
 ];
 
@@ -94,47 +91,57 @@ macro_rules! vec3_prop {
     };
 }
 
-const SCHEMA_CALIBRATED: &str = concat!(
-    r#"{"title": "ins.Calibrated", "description": "Calibrated sensor data, body frame (after alignment, min/max calibration, gyro bias removal and filtering)", "type": "object", "properties": {"index": {"type": "integer", "description": "0-based input sample index"}, "time_s": {"type": "number", "description": "sensor time, s"}, "#,
-    vec3_prop!("gyr_dps", "angular rate, deg/s"),
-    ", ",
-    vec3_prop!("acc_g", "specific force, g"),
-    r#", "mag_ut": {"type": ["array", "null"], "items": {"type": "number"}, "description": "magnetic field, uT"}}, "required": ["index", "time_s", "gyr_dps", "acc_g"]}"#
-);
-
 const SCHEMA_ATTITUDE: &str = concat!(
-    r#"{"title": "ins.Attitude", "description": "Attitude: the quaternion rotates body-frame vectors into ENU; Euler angles ZYX about the navigation axes", "type": "object", "properties": {"index": {"type": "integer"}, "time_s": {"type": "number", "description": "sensor time, s"}, "quaternion_wxyz": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4}, "#,
+    r#"{"title": "ins.Attitude", "description": "Attitude: the quaternion rotates body-frame vectors into ENU; Euler angles ZYX about the navigation axes. Numbers in single precision", "type": "object", "properties": {"index": {"type": "integer", "description": "0-based input sample index"}, "time_s": {"type": "number", "description": "sensor time, s"}, "quaternion_wxyz": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4}, "#,
     vec3_prop!("euler_deg", "roll, pitch, yaw, deg"),
-    r#", "heading_deg": {"type": "number", "description": "compass heading of the body x axis, deg clockwise from north, 0..360"}, "mag_heading_used": {"type": "boolean", "description": "the heading of this sample came from the magnetometer"}}, "required": ["index", "time_s", "quaternion_wxyz", "euler_deg", "heading_deg"]}"#
+    r#", "heading_deg": {"type": "number", "description": "compass heading of the body x axis, deg clockwise from north, 0..360"}, "mag_heading_used": {"type": "boolean", "description": "the heading of this sample came from the magnetometer"}}, "required": ["index", "time_s", "quaternion_wxyz", "euler_deg", "heading_deg", "mag_heading_used"]}"#
 );
 
-const SCHEMA_VELOCITY: &str = concat!(
-    r#"{"title": "ins.Velocity", "description": "Velocity in the navigation frame", "type": "object", "properties": {"index": {"type": "integer"}, "time_s": {"type": "number", "description": "sensor time, s"}, "#,
-    vec3_prop!("enu_mps", "east, north, up, m/s"),
-    r#"}, "required": ["index", "time_s", "enu_mps"]}"#
-);
-
-const SCHEMA_POSITION: &str = concat!(
-    r#"{"title": "ins.Position", "description": "Position in the navigation frame, from the start", "type": "object", "properties": {"index": {"type": "integer"}, "time_s": {"type": "number", "description": "sensor time, s"}, "#,
-    vec3_prop!("enu_m", "east, north, up, m"),
-    r#"}, "required": ["index", "time_s", "enu_m"]}"#
-);
-
-const SCHEMA_ACCELERATION: &str = concat!(
-    r#"{"title": "ins.Acceleration", "description": "Linear acceleration in ENU, gravity removed", "type": "object", "properties": {"index": {"type": "integer"}, "time_s": {"type": "number", "description": "sensor time, s"}, "#,
-    vec3_prop!("enu_mps2", "before the KF, east, north, up, m/s^2"),
+const SCHEMA_NAVIGATION: &str = concat!(
+    r#"{"title": "ins.Navigation", "description": "Position, velocity and linear acceleration (gravity removed) in the navigation frame, east-north-up. Numbers in single precision", "type": "object", "properties": {"index": {"type": "integer", "description": "0-based input sample index"}, "time_s": {"type": "number", "description": "sensor time, s"}, "#,
+    vec3_prop!("position_enu_m", "position from the start: east, north, up, m"),
     ", ",
-    vec3_prop!("enu_kf_mps2", "after the KF and the zero-velocity update (integrated), m/s^2"),
-    r#"}, "required": ["index", "time_s", "enu_mps2", "enu_kf_mps2"]}"#
+    vec3_prop!("velocity_enu_mps", "velocity: east, north, up, m/s"),
+    ", ",
+    vec3_prop!("acc_enu_mps2", "linear acceleration before the KF: east, north, up, m/s^2"),
+    ", ",
+    vec3_prop!(
+        "acc_enu_kf_mps2",
+        "linear acceleration after the KF and the zero-velocity update (what is integrated): east, north, up, m/s^2"
+    ),
+    r#"}, "required": ["index", "time_s", "position_enu_m", "velocity_enu_mps", "acc_enu_mps2", "acc_enu_kf_mps2"]}"#
 );
 
-const SCHEMA_STATE: &str = r#"{"title": "ins.MotionState", "description": "Motion state of Table 7.1 and the detectors behind it", "type": "object", "properties": {"index": {"type": "integer"}, "time_s": {"type": "number", "description": "sensor time, s"}, "still": {"type": "boolean", "description": "final state used by the navigation"}, "sillystatus_still": {"type": "boolean", "description": "SillyStatus decision"}, "network_raw": {"type": ["number", "null"], "description": "raw network output (null without a network)"}, "network_filtered": {"type": ["number", "null"], "description": "network output after the scalar LKF"}, "calibrating": {"type": "boolean", "description": "start-up calibration still collecting"}, "mag_heading_used": {"type": "boolean"}}, "required": ["index", "time_s", "still", "sillystatus_still", "calibrating"]}"#;
+const SCHEMA_STATE: &str = r#"{"title": "ins.MotionState", "description": "Motion state of Table 7.1 and the detectors behind it", "type": "object", "properties": {"index": {"type": "integer", "description": "0-based input sample index"}, "time_s": {"type": "number", "description": "sensor time, s"}, "still": {"type": "boolean", "description": "final state used by the navigation"}, "sillystatus_still": {"type": "boolean", "description": "SillyStatus decision"}, "network_raw": {"type": ["number", "null"], "description": "raw network output (null without a network), single precision"}, "network_filtered": {"type": ["number", "null"], "description": "network output after the scalar LKF, single precision"}, "calibrating": {"type": "boolean", "description": "start-up calibration still collecting"}, "mag_heading_used": {"type": "boolean"}}, "required": ["index", "time_s", "still", "sillystatus_still", "network_raw", "network_filtered", "calibrating", "mag_heading_used"]}"#;
 
 /// `foxglove.PoseInFrame` JSON schema (Foxglove's published schema, abridged descriptions).
 pub const SCHEMA_POSE_IN_FRAME: &str = r#"{"title": "foxglove.PoseInFrame", "description": "A timestamped pose for an object or reference frame in 3D space", "type": "object", "properties": {"timestamp": {"type": "object", "title": "time", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}, "frame_id": {"type": "string"}, "pose": {"title": "foxglove.Pose", "type": "object", "properties": {"position": {"title": "foxglove.Vector3", "type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}}, "orientation": {"title": "foxglove.Quaternion", "type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}}}}}}"#;
 
 /// `foxglove.FrameTransform` JSON schema.
 pub const SCHEMA_FRAME_TRANSFORM: &str = r#"{"title": "foxglove.FrameTransform", "description": "A transform between two reference frames in 3D space", "type": "object", "properties": {"timestamp": {"type": "object", "title": "time", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}, "parent_frame_id": {"type": "string"}, "child_frame_id": {"type": "string"}, "translation": {"title": "foxglove.Vector3", "type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}}, "rotation": {"title": "foxglove.Quaternion", "type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}}}}"#;
+
+/// Chunk compression of the logger.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Compression {
+    /// LZ4 frames: the fastest to write (the default; Foxglove, the `mcap`
+    /// CLI and the libraries all read it).
+    Lz4,
+    /// zstd at this level: smaller files, several times the CPU per byte.
+    Zstd(u32),
+    /// Uncompressed chunks.
+    None,
+}
+
+impl Compression {
+    /// The name in chunk records (`lz4`, `zstd`, empty).
+    pub fn name(self) -> &'static str {
+        match self {
+            Compression::Lz4 => "lz4",
+            Compression::Zstd(_) => "zstd",
+            Compression::None => "",
+        }
+    }
+}
 
 /// Options of the logger.
 #[derive(Debug, Clone)]
@@ -143,13 +150,17 @@ pub struct McapOptions {
     pub chunk_size: u64,
     /// Wall time after which the open chunk is closed and the file flushed.
     pub flush_interval: Duration,
-    /// zstd level.
-    pub zstd_level: u32,
+    /// Chunk compression.
+    pub compression: Compression,
 }
 
 impl Default for McapOptions {
     fn default() -> Self {
-        McapOptions { chunk_size: 1 << 20, flush_interval: Duration::from_secs(1), zstd_level: 1 }
+        McapOptions {
+            chunk_size: 4 << 20,
+            flush_interval: Duration::from_secs(1),
+            compression: Compression::Lz4,
+        }
     }
 }
 
@@ -162,104 +173,10 @@ pub struct McapStats {
     pub total_messages: u64,
     /// Explicit flushes (chunk closed and file flushed on the wall-clock interval).
     pub flushes: u64,
+    /// Message payload bytes (before compression and MCAP framing).
+    pub payload_bytes: u64,
     /// File size, bytes (0 when not written to a file).
     pub bytes: u64,
-}
-
-#[derive(Serialize)]
-struct Time {
-    sec: u64,
-    nsec: u32,
-}
-
-#[derive(Serialize)]
-struct Xyz {
-    x: f64,
-    y: f64,
-    z: f64,
-}
-
-#[derive(Serialize)]
-struct Xyzw {
-    x: f64,
-    y: f64,
-    z: f64,
-    w: f64,
-}
-
-#[derive(Serialize)]
-struct Pose {
-    position: Xyz,
-    orientation: Xyzw,
-}
-
-#[derive(Serialize)]
-struct PoseInFrame<'a> {
-    timestamp: Time,
-    frame_id: &'a str,
-    pose: Pose,
-}
-
-#[derive(Serialize)]
-struct FrameTransform<'a> {
-    timestamp: Time,
-    parent_frame_id: &'a str,
-    child_frame_id: &'a str,
-    translation: Xyz,
-    rotation: Xyzw,
-}
-
-#[derive(Serialize)]
-struct Calibrated {
-    index: u64,
-    time_s: f64,
-    gyr_dps: [f64; 3],
-    acc_g: [f64; 3],
-    mag_ut: Option<[f64; 3]>,
-}
-
-#[derive(Serialize)]
-struct Attitude {
-    index: u64,
-    time_s: f64,
-    quaternion_wxyz: [f64; 4],
-    euler_deg: [f64; 3],
-    heading_deg: f64,
-    mag_heading_used: bool,
-}
-
-#[derive(Serialize)]
-struct Velocity {
-    index: u64,
-    time_s: f64,
-    enu_mps: [f64; 3],
-}
-
-#[derive(Serialize)]
-struct Position {
-    index: u64,
-    time_s: f64,
-    enu_m: [f64; 3],
-}
-
-#[derive(Serialize)]
-struct Acceleration {
-    index: u64,
-    time_s: f64,
-    enu_mps2: [f64; 3],
-    enu_kf_mps2: [f64; 3],
-}
-
-#[derive(Serialize)]
-struct MotionState {
-    index: u64,
-    time_s: f64,
-    still: bool,
-    sillystatus_still: bool,
-    network_raw: Option<f64>,
-    network_filtered: Option<f64>,
-    calibrating: bool,
-    mag_heading_used: bool,
 }
 
 /// Compass heading of the body x axis, degrees clockwise from north, 0..360.
@@ -274,9 +191,8 @@ fn nanos(t: f64) -> u64 {
     if t.is_finite() && t > 0.0 { (t * 1e9).round() as u64 } else { 0 }
 }
 
-fn fox_time(t: f64) -> Time {
-    let ns = nanos(t);
-    Time { sec: ns / 1_000_000_000, nsec: (ns % 1_000_000_000) as u32 }
+fn v3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -285,31 +201,16 @@ enum Ch {
     Input,
     Imu,
     Mag,
-    Calibrated,
     Attitude,
-    Velocity,
-    Position,
-    Acceleration,
+    Navigation,
     State,
     Pose,
     Tf,
 }
 
 impl Ch {
-    const ALL: [Ch; 12] = [
-        Ch::Raw,
-        Ch::Input,
-        Ch::Imu,
-        Ch::Mag,
-        Ch::Calibrated,
-        Ch::Attitude,
-        Ch::Velocity,
-        Ch::Position,
-        Ch::Acceleration,
-        Ch::State,
-        Ch::Pose,
-        Ch::Tf,
-    ];
+    const ALL: [Ch; 9] =
+        [Ch::Raw, Ch::Input, Ch::Imu, Ch::Mag, Ch::Attitude, Ch::Navigation, Ch::State, Ch::Pose, Ch::Tf];
 
     /// (topic, schema name, schema encoding, schema text, message encoding)
     fn spec(self) -> (&'static str, &'static str, &'static str, &'static str, &'static str) {
@@ -320,13 +221,8 @@ impl Ch {
             Ch::Mag => {
                 (TOPIC_MAG, "sensor_msgs/msg/MagneticField", "ros2msg", cdr::MAGNETIC_FIELD_SCHEMA, "cdr")
             }
-            Ch::Calibrated => (TOPIC_CALIBRATED, "ins.Calibrated", "jsonschema", SCHEMA_CALIBRATED, "json"),
             Ch::Attitude => (TOPIC_ATTITUDE, "ins.Attitude", "jsonschema", SCHEMA_ATTITUDE, "json"),
-            Ch::Velocity => (TOPIC_VELOCITY, "ins.Velocity", "jsonschema", SCHEMA_VELOCITY, "json"),
-            Ch::Position => (TOPIC_POSITION, "ins.Position", "jsonschema", SCHEMA_POSITION, "json"),
-            Ch::Acceleration => {
-                (TOPIC_ACCELERATION, "ins.Acceleration", "jsonschema", SCHEMA_ACCELERATION, "json")
-            }
+            Ch::Navigation => (TOPIC_NAVIGATION, "ins.Navigation", "jsonschema", SCHEMA_NAVIGATION, "json"),
             Ch::State => (TOPIC_STATE, "ins.MotionState", "jsonschema", SCHEMA_STATE, "json"),
             Ch::Pose => (TOPIC_POSE, "foxglove.PoseInFrame", "jsonschema", SCHEMA_POSE_IN_FRAME, "json"),
             Ch::Tf => (TOPIC_TF, "foxglove.FrameTransform", "jsonschema", SCHEMA_FRAME_TRANSFORM, "json"),
@@ -349,41 +245,148 @@ pub enum McapSinkError {
     /// Writing failed.
     #[error("MCAP write failed: {0}")]
     Mcap(#[from] ::mcap::McapError),
-    /// A message could not be serialised.
-    #[error("MCAP message encoding failed: {0}")]
-    Json(#[from] serde_json::Error),
 }
 
-/// The MCAP logger over any `Write + Seek` (a file: [`McapLogger::create`]).
-pub struct McapLogger<W: Write + Seek> {
-    writer: ::mcap::Writer<W>,
-    /// Channel ids, created on first use (a CSV input has no raw channel).
-    ids: [Option<u16>; 12],
-    counts: [u64; 12],
-    sequence: u32,
+/// Where encoded messages go: the MCAP writer, or a batch for a writer thread.
+trait Put {
+    fn put(&mut self, ch: Ch, time_s: f64, data: &[u8]) -> Result<(), McapSinkError>;
+}
+
+/// The CPU half of the logger: turns inputs and outputs into message
+/// payloads (JSON and CDR), into a reused buffer.
+pub struct Encoder {
     buf: Vec<u8>,
-    json: Vec<u8>,
+    imu: cdr::Imu,
+    mag: cdr::MagneticField,
+}
+
+impl Default for Encoder {
+    fn default() -> Self {
+        Encoder {
+            buf: Vec::with_capacity(512),
+            imu: cdr::Imu { frame_id: FRAME_IMU.into(), ..Default::default() },
+            mag: cdr::MagneticField { frame_id: FRAME_IMU.into(), ..Default::default() },
+        }
+    }
+}
+
+impl Encoder {
+    /// `/ins/input`, and `/ins/raw` when the record carries an Arduino line.
+    /// Full precision: a replay of the file must reproduce the run.
+    fn input<P: Put>(&mut self, r: &Record, out: &mut P) -> Result<(), McapSinkError> {
+        let s = &r.sample;
+        let t = s.time_s;
+        if let Some(raw) = &r.raw {
+            let mut o = Obj::start(&mut self.buf);
+            o.u64("line", r.line).f64("time_s", t).i16s("mag", &raw.mag).i16s("gyr", &raw.gyr);
+            o.i16s("acc", &raw.acc);
+            match raw.millis {
+                Some(m) => o.u64("millis", u64::from(m)),
+                None => o.null("millis"),
+            };
+            o.opt_bool("button", raw.button).end();
+            out.put(Ch::Raw, t, &self.buf)?;
+        }
+        let mut o = Obj::start(&mut self.buf);
+        o.u64("line", r.line).f64("time_s", t).f64s("gyr_dps", &v3(&s.gyr_dps)).f64s("acc_g", &v3(&s.acc_g));
+        o.opt_f64s("mag_ut", s.mag_ut.as_ref().map(v3).as_ref().map(|a| &a[..]));
+        o.opt_bool("button", s.button).end();
+        out.put(Ch::Input, t, &self.buf)
+    }
+
+    /// Every output channel.
+    fn output<P: Put>(&mut self, o: &Output, out: &mut P) -> Result<(), McapSinkError> {
+        let t = o.time_s;
+        let stamp = cdr::Stamp::from_secs(t);
+        let q = o.attitude.quaternion();
+        self.imu.stamp = stamp;
+        self.imu.orientation = [q.i, q.j, q.k, q.w];
+        self.imu.angular_velocity = v3(&(o.gyr_dps * std::f64::consts::PI / 180.0));
+        self.imu.linear_acceleration = v3(&(o.acc_g * ins_core::STANDARD_GRAVITY));
+        cdr::encode_imu(&self.imu, &mut self.buf);
+        out.put(Ch::Imu, t, &self.buf)?;
+        if let Some(m) = o.mag_ut {
+            self.mag.stamp = stamp;
+            self.mag.magnetic_field = v3(&(m * 1e-6));
+            cdr::encode_magnetic_field(&self.mag, &mut self.buf);
+            out.put(Ch::Mag, t, &self.buf)?;
+        }
+        // numbers that appear in several messages are formatted once
+        let time = Num::f64(t);
+        let [qw, qx, qy, qz] = [q.w, q.i, q.j, q.k].map(Num::f32);
+        let [px, py, pz] = v3(&o.position_m).map(Num::f32);
+        let head = |j: &mut Obj<'_>| {
+            j.u64("index", o.index).num("time_s", &time);
+        };
+
+        let mut j = Obj::start(&mut self.buf);
+        head(&mut j);
+        j.nums("quaternion_wxyz", &[qw, qx, qy, qz]).f32s("euler_deg", &v3(&o.euler_deg()));
+        j.f32("heading_deg", heading_deg(o)).bool("mag_heading_used", o.mag_heading_used).end();
+        out.put(Ch::Attitude, t, &self.buf)?;
+
+        let mut j = Obj::start(&mut self.buf);
+        head(&mut j);
+        j.nums("position_enu_m", &[px, py, pz]).f32s("velocity_enu_mps", &v3(&o.velocity_mps));
+        j.f32s("acc_enu_mps2", &v3(&o.acc_nav_mps2)).f32s("acc_enu_kf_mps2", &v3(&o.acc_nav_filtered_mps2));
+        j.end();
+        out.put(Ch::Navigation, t, &self.buf)?;
+
+        let mut j = Obj::start(&mut self.buf);
+        head(&mut j);
+        j.bool("still", o.still).bool("sillystatus_still", o.silly_still);
+        j.opt_f32("network_raw", o.nn_raw).opt_f32("network_filtered", o.nn_filtered);
+        j.bool("calibrating", o.calibrating).bool("mag_heading_used", o.mag_heading_used).end();
+        out.put(Ch::State, t, &self.buf)?;
+
+        let ns = nanos(t);
+        let stamp = |j: &mut Obj<'_>| {
+            j.u64("sec", ns / 1_000_000_000).u64("nsec", ns % 1_000_000_000);
+        };
+        let xyz = |j: &mut Obj<'_>| {
+            j.num("x", &px).num("y", &py).num("z", &pz);
+        };
+        let xyzw = |j: &mut Obj<'_>| {
+            j.num("x", &qx).num("y", &qy).num("z", &qz).num("w", &qw);
+        };
+        let mut j = Obj::start(&mut self.buf);
+        j.obj("timestamp", stamp).str("frame_id", FRAME_ENU);
+        j.obj("pose", |j| {
+            j.obj("position", xyz).obj("orientation", xyzw);
+        });
+        j.end();
+        out.put(Ch::Pose, t, &self.buf)?;
+
+        let mut j = Obj::start(&mut self.buf);
+        j.obj("timestamp", stamp).str("parent_frame_id", FRAME_ENU).str("child_frame_id", FRAME_IMU);
+        j.obj("translation", xyz).obj("rotation", xyzw).end();
+        out.put(Ch::Tf, t, &self.buf)
+    }
+}
+
+/// The I/O half of the logger: the `mcap` crate's writer, channels created
+/// on first use (a CSV input has no raw channel), counts, periodic flushes.
+struct ChannelWriter<W: Write + Seek> {
+    writer: ::mcap::Writer<W>,
+    ids: [Option<u16>; 9],
+    counts: [u64; 9],
+    sequence: u32,
+    payload_bytes: u64,
     options: McapOptions,
     last_flush: Instant,
     flushes: u64,
 }
 
-impl McapLogger<BufWriter<File>> {
-    /// Create `path` and start the file.
-    pub fn create(path: &Path, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
-        let file = File::create(path)
-            .map_err(|error| McapSinkError::Create { path: path.display().to_string(), error })?;
-        McapLogger::new(BufWriter::with_capacity(256 * 1024, file), meta, options)
-    }
-}
-
-impl<W: Write + Seek> McapLogger<W> {
-    /// Start an MCAP stream on `w`: header, and a metadata record `ins` with
-    /// `meta`.
-    pub fn new(w: W, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
+impl<W: Write + Seek> ChannelWriter<W> {
+    fn new(w: W, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
+        let (compression, level) = match options.compression {
+            Compression::Lz4 => (Some(::mcap::Compression::Lz4), 0),
+            Compression::Zstd(level) => (Some(::mcap::Compression::Zstd), level),
+            Compression::None => (None, 0),
+        };
         let mut writer = ::mcap::WriteOptions::new()
-            .compression(Some(::mcap::Compression::Zstd))
-            .compression_level(options.zstd_level)
+            .compression(compression)
+            .compression_level(level)
             // single-threaded zstd: worker threads (the crate's default, one
             // per core) compete with the engine and lock a mutex per message
             .compression_threads(0)
@@ -397,13 +400,12 @@ impl<W: Write + Seek> McapLogger<W> {
         md.insert("mode".to_string(), meta.mode.clone());
         md.insert("ins_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
         writer.write_metadata(&::mcap::records::Metadata { name: "ins".into(), metadata: md })?;
-        Ok(McapLogger {
+        Ok(ChannelWriter {
             writer,
-            ids: [None; 12],
-            counts: [0; 12],
+            ids: [None; 9],
+            counts: [0; 9],
             sequence: 0,
-            buf: Vec::with_capacity(512),
-            json: Vec::with_capacity(512),
+            payload_bytes: 0,
             options,
             last_flush: Instant::now(),
             flushes: 0,
@@ -421,151 +423,24 @@ impl<W: Write + Seek> McapLogger<W> {
         Ok(id)
     }
 
-    fn put(&mut self, ch: Ch, time_s: f64, data_is_json: bool) -> Result<(), McapSinkError> {
-        let channel_id = self.id(ch)?;
-        let t = nanos(time_s);
-        self.sequence = self.sequence.wrapping_add(1);
-        let header = MessageHeader { channel_id, sequence: self.sequence, log_time: t, publish_time: t };
-        let data = if data_is_json { &self.json } else { &self.buf };
-        self.writer.write_to_known_channel(&header, data)?;
-        self.counts[ch as usize] += 1;
-        Ok(())
-    }
-
-    fn json<T: Serialize>(&mut self, ch: Ch, time_s: f64, v: &T) -> Result<(), McapSinkError> {
-        self.json.clear();
-        serde_json::to_writer(&mut self.json, v)?;
-        self.put(ch, time_s, true)
-    }
-
-    /// Log one input record: `/ins/input`, and `/ins/raw` when it carries an Arduino line.
-    pub fn write_input(&mut self, r: &Record) -> Result<(), McapSinkError> {
-        let t = r.sample.time_s;
-        if let Some(raw) = &r.raw {
-            self.json(Ch::Raw, t, &RawMessage::new(r.line, t, raw))?;
-        }
-        self.json(Ch::Input, t, &InputMessage::new(r.line, &r.sample))?;
-        self.maybe_flush()
-    }
-
-    /// Log one engine output on every output channel.
-    pub fn write(&mut self, o: &Output) -> Result<(), McapSinkError> {
-        let t = o.time_s;
-        let stamp = cdr::Stamp::from_secs(t);
-        let q = o.attitude;
-        let imu = cdr::Imu {
-            stamp,
-            frame_id: FRAME_IMU.into(),
-            orientation: [q.i, q.j, q.k, q.w],
-            angular_velocity: (o.gyr_dps * std::f64::consts::PI / 180.0).into(),
-            linear_acceleration: (o.acc_g * ins_core::STANDARD_GRAVITY).into(),
-        };
-        cdr::encode_imu(&imu, &mut self.buf);
-        self.put(Ch::Imu, t, false)?;
-        if let Some(m) = o.mag_ut {
-            let mf =
-                cdr::MagneticField { stamp, frame_id: FRAME_IMU.into(), magnetic_field: (m * 1e-6).into() };
-            cdr::encode_magnetic_field(&mf, &mut self.buf);
-            self.put(Ch::Mag, t, false)?;
-        }
-        let index = o.index;
-        self.json(
-            Ch::Calibrated,
-            t,
-            &Calibrated {
-                index,
-                time_s: t,
-                gyr_dps: o.gyr_dps.into(),
-                acc_g: o.acc_g.into(),
-                mag_ut: o.mag_ut.map(Into::into),
-            },
-        )?;
-        self.json(
-            Ch::Attitude,
-            t,
-            &Attitude {
-                index,
-                time_s: t,
-                quaternion_wxyz: [q.w, q.i, q.j, q.k],
-                euler_deg: o.euler_deg().into(),
-                heading_deg: heading_deg(o),
-                mag_heading_used: o.mag_heading_used,
-            },
-        )?;
-        self.json(Ch::Velocity, t, &Velocity { index, time_s: t, enu_mps: o.velocity_mps.into() })?;
-        self.json(Ch::Position, t, &Position { index, time_s: t, enu_m: o.position_m.into() })?;
-        self.json(
-            Ch::Acceleration,
-            t,
-            &Acceleration {
-                index,
-                time_s: t,
-                enu_mps2: o.acc_nav_mps2.into(),
-                enu_kf_mps2: o.acc_nav_filtered_mps2.into(),
-            },
-        )?;
-        self.json(
-            Ch::State,
-            t,
-            &MotionState {
-                index,
-                time_s: t,
-                still: o.still,
-                sillystatus_still: o.silly_still,
-                network_raw: o.nn_raw,
-                network_filtered: o.nn_filtered,
-                calibrating: o.calibrating,
-                mag_heading_used: o.mag_heading_used,
-            },
-        )?;
-        let p = o.position_m;
-        let pos = || Xyz { x: p.x, y: p.y, z: p.z };
-        let rot = || Xyzw { x: q.i, y: q.j, z: q.k, w: q.w };
-        self.json(
-            Ch::Pose,
-            t,
-            &PoseInFrame {
-                timestamp: fox_time(t),
-                frame_id: FRAME_ENU,
-                pose: Pose { position: pos(), orientation: rot() },
-            },
-        )?;
-        self.json(
-            Ch::Tf,
-            t,
-            &FrameTransform {
-                timestamp: fox_time(t),
-                parent_frame_id: FRAME_ENU,
-                child_frame_id: FRAME_IMU,
-                translation: pos(),
-                rotation: rot(),
-            },
-        )?;
-        self.maybe_flush()
-    }
-
-    /// [`Self::flush`] if the flush interval has passed since the last one.
-    pub fn maybe_flush(&mut self) -> Result<(), McapSinkError> {
+    fn maybe_flush(&mut self) -> Result<(), McapSinkError> {
         if self.last_flush.elapsed() >= self.options.flush_interval {
             self.flush()?;
         }
         Ok(())
     }
 
-    /// Close the open chunk and flush the underlying writer: everything so far
-    /// is readable even if the process dies next.
-    pub fn flush(&mut self) -> Result<(), McapSinkError> {
+    fn flush(&mut self) -> Result<(), McapSinkError> {
         self.writer.flush()?;
         self.last_flush = Instant::now();
         self.flushes += 1;
         Ok(())
     }
 
-    /// Write the summary (channels, statistics, chunk indexes) and the footer;
-    /// returns the counts and the writer.
-    pub fn finish(mut self) -> Result<(McapStats, W), McapSinkError> {
+    fn finish(mut self) -> Result<(McapStats, W), McapSinkError> {
         self.writer.finish()?;
-        let mut stats = McapStats { flushes: self.flushes, ..Default::default() };
+        let mut stats =
+            McapStats { flushes: self.flushes, payload_bytes: self.payload_bytes, ..Default::default() };
         for ch in Ch::ALL {
             if self.ids[ch as usize].is_some() {
                 stats.messages.insert(ch.spec().0.to_string(), self.counts[ch as usize]);
@@ -578,30 +453,443 @@ impl<W: Write + Seek> McapLogger<W> {
     }
 }
 
-/// [`McapLogger`] on a file, as a [`FrameSink`] for the background runner.
+impl<W: Write + Seek> Put for ChannelWriter<W> {
+    fn put(&mut self, ch: Ch, time_s: f64, data: &[u8]) -> Result<(), McapSinkError> {
+        let channel_id = self.id(ch)?;
+        let t = nanos(time_s);
+        self.sequence = self.sequence.wrapping_add(1);
+        let header = MessageHeader { channel_id, sequence: self.sequence, log_time: t, publish_time: t };
+        self.writer.write_to_known_channel(&header, data)?;
+        self.counts[ch as usize] += 1;
+        self.payload_bytes += data.len() as u64;
+        Ok(())
+    }
+}
+
+/// The MCAP logger on one thread, over any `Write + Seek` (a file:
+/// [`McapLogger::create`]); [`McapFileSink`] splits it over two threads.
+pub struct McapLogger<W: Write + Seek> {
+    enc: Encoder,
+    out: ChannelWriter<W>,
+}
+
+impl McapLogger<BufWriter<File>> {
+    /// Create `path` and start the file.
+    pub fn create(path: &Path, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
+        McapLogger::new(create_file(path)?, meta, options)
+    }
+}
+
+fn create_file(path: &Path) -> Result<BufWriter<File>, McapSinkError> {
+    let file = File::create(path)
+        .map_err(|error| McapSinkError::Create { path: path.display().to_string(), error })?;
+    Ok(BufWriter::with_capacity(256 * 1024, file))
+}
+
+impl<W: Write + Seek> McapLogger<W> {
+    /// Start an MCAP stream on `w`: header, and a metadata record `ins` with
+    /// `meta`.
+    pub fn new(w: W, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
+        Ok(McapLogger { enc: Encoder::default(), out: ChannelWriter::new(w, meta, options)? })
+    }
+
+    /// Log one input record: `/ins/input`, and `/ins/raw` when it carries an
+    /// Arduino line.
+    pub fn write_input(&mut self, r: &Record) -> Result<(), McapSinkError> {
+        self.enc.input(r, &mut self.out)?;
+        self.out.maybe_flush()
+    }
+
+    /// Log one engine output on every output channel.
+    pub fn write(&mut self, o: &Output) -> Result<(), McapSinkError> {
+        self.enc.output(o, &mut self.out)?;
+        self.out.maybe_flush()
+    }
+
+    /// [`Self::flush`] if the flush interval has passed since the last one.
+    pub fn maybe_flush(&mut self) -> Result<(), McapSinkError> {
+        self.out.maybe_flush()
+    }
+
+    /// Close the open chunk and flush the underlying writer: everything so far
+    /// is readable even if the process dies next.
+    pub fn flush(&mut self) -> Result<(), McapSinkError> {
+        self.out.flush()
+    }
+
+    /// Write the summary (channels, statistics, chunk indexes) and the footer;
+    /// returns the counts and the writer.
+    pub fn finish(self) -> Result<(McapStats, W), McapSinkError> {
+        self.out.finish()
+    }
+}
+
+/// Encoded messages on their way to the writer thread.
+#[derive(Default)]
+struct Batch {
+    data: Vec<u8>,
+    /// Channel, time, end of the payload in `data`.
+    msgs: Vec<(Ch, f64, usize)>,
+}
+
+impl Put for Batch {
+    fn put(&mut self, ch: Ch, time_s: f64, data: &[u8]) -> Result<(), McapSinkError> {
+        self.data.extend_from_slice(data);
+        self.msgs.push((ch, time_s, self.data.len()));
+        Ok(())
+    }
+}
+
+/// Messages per batch handed to the writer thread.
+const BATCH_MESSAGES: usize = 2048;
+
+/// The MCAP logger on a file, over two threads: the caller's encodes
+/// (JSON, CDR) into batches, a writer thread of its own (`ins-mcap-write`)
+/// writes them with the `mcap` crate (records, lz4, indexes, the file). Each
+/// half costs about as much CPU as the other (docs/mcap.md, "Cost"), so the
+/// logger keeps up with twice the sample rate it would on one thread. The
+/// writer thread flushes every [`McapOptions::flush_interval`] even when no
+/// batch comes (an idle live device), so a killed process loses at most that
+/// much.
 pub struct McapFileSink {
-    logger: McapLogger<BufWriter<File>>,
+    enc: Encoder,
+    batch: Batch,
+    tx: Option<SyncSender<Batch>>,
+    recycled: Receiver<Batch>,
+    handle: Option<JoinHandle<Result<McapStats, McapSinkError>>>,
     path: std::path::PathBuf,
 }
 
 impl McapFileSink {
-    /// Create the file.
+    /// Create the file and start the writer thread.
     pub fn create(path: &Path, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
-        Ok(McapFileSink { logger: McapLogger::create(path, meta, options)?, path: path.to_path_buf() })
+        let interval = options.flush_interval;
+        let mut out = ChannelWriter::new(create_file(path)?, meta, options)?;
+        let (tx, rx) = mpsc::sync_channel::<Batch>(4);
+        let (back_tx, recycled) = mpsc::sync_channel::<Batch>(8);
+        let io = |error| McapSinkError::Create { path: path.display().to_string(), error };
+        let handle = std::thread::Builder::new()
+            .name("ins-mcap-write".into())
+            .spawn(move || -> Result<McapStats, McapSinkError> {
+                loop {
+                    match rx.recv_timeout(interval) {
+                        Ok(mut b) => {
+                            let mut start = 0;
+                            for &(ch, t, end) in &b.msgs {
+                                out.put(ch, t, &b.data[start..end])?;
+                                start = end;
+                            }
+                            out.maybe_flush()?;
+                            b.data.clear();
+                            b.msgs.clear();
+                            let _ = back_tx.try_send(b);
+                        }
+                        Err(RecvTimeoutError::Timeout) => out.maybe_flush()?,
+                        Err(RecvTimeoutError::Disconnected) => break,
+                    }
+                }
+                Ok(out.finish()?.0)
+            })
+            .map_err(io)?;
+        Ok(McapFileSink {
+            enc: Encoder::default(),
+            batch: Batch::default(),
+            tx: Some(tx),
+            recycled,
+            handle: Some(handle),
+            path: path.to_path_buf(),
+        })
     }
-}
 
-impl McapFileSink {
-    /// The logger.
-    pub fn logger_mut(&mut self) -> &mut McapLogger<BufWriter<File>> {
-        &mut self.logger
+    /// Hand the batch to the writer thread (waiting while its queue is full).
+    fn send(&mut self) -> Result<(), McapSinkError> {
+        if self.batch.msgs.is_empty() {
+            return Ok(());
+        }
+        let next = self.recycled.try_recv().unwrap_or_default();
+        let batch = std::mem::replace(&mut self.batch, next);
+        let sent = self.tx.as_ref().is_some_and(|tx| tx.send(batch).is_ok());
+        if sent { Ok(()) } else { Err(self.join()) }
+    }
+
+    /// The writer thread stopped early: its error.
+    fn join(&mut self) -> McapSinkError {
+        self.tx = None;
+        let stopped = || {
+            McapSinkError::Mcap(::mcap::McapError::Io(std::io::Error::other(
+                "the MCAP writer thread stopped",
+            )))
+        };
+        match self.handle.take().map(JoinHandle::join) {
+            Some(Ok(Err(e))) => e,
+            _ => stopped(),
+        }
+    }
+
+    /// Encode one input record.
+    pub fn input(&mut self, r: &Record) -> Result<(), McapSinkError> {
+        self.enc.input(r, &mut self.batch)?;
+        if self.batch.msgs.len() >= BATCH_MESSAGES { self.send() } else { Ok(()) }
+    }
+
+    /// Encode one output.
+    pub fn output(&mut self, o: &Output) -> Result<(), McapSinkError> {
+        self.enc.output(o, &mut self.batch)?;
+        if self.batch.msgs.len() >= BATCH_MESSAGES { self.send() } else { Ok(()) }
+    }
+
+    /// Hand over what is batched (live input ran dry).
+    pub fn idle(&mut self) -> Result<(), McapSinkError> {
+        self.send()
     }
 
     /// Finish the file; the stats include its size.
-    pub fn close(self) -> Result<McapStats, McapSinkError> {
-        let (mut stats, w) = self.logger.finish()?;
-        drop(w);
-        stats.bytes = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0);
-        Ok(stats)
+    pub fn close(mut self) -> Result<McapStats, McapSinkError> {
+        self.send()?;
+        self.tx = None;
+        let stats = match self.handle.take().map(JoinHandle::join) {
+            Some(Ok(r)) => r?,
+            _ => return Err(self.join()),
+        };
+        let bytes = std::fs::metadata(&self.path).map(|m| m.len()).unwrap_or(0);
+        Ok(McapStats { bytes, ..stats })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ins_core::{RawSample, Sample};
+    use ins_serial::mcap::{InputMessage, RawMessage};
+    use nalgebra::UnitQuaternion;
+    use std::io::Cursor;
+
+    fn output(k: u64) -> Output {
+        let x = k as f64;
+        Output {
+            index: k,
+            time_s: 0.01 * x + 1.0 / 3.0,
+            position_m: Vector3::new(1234.5678901234, -0.000_012_345_678_9, x.sin()),
+            velocity_mps: Vector3::new(0.1, -0.2, 1.0 / 7.0),
+            acc_nav_mps2: Vector3::new(0.3, 0.0, -9.0),
+            acc_nav_filtered_mps2: Vector3::new(f64::NAN, 0.5, 0.25),
+            attitude: UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3 + 0.01 * x),
+            gyr_dps: Vector3::new(180.0, 0.0, -90.0),
+            acc_g: Vector3::new(0.0, 0.0, 1.0),
+            mag_ut: (k % 2 == 0).then(|| Vector3::new(20.0, 0.0, -40.0)),
+            still: k % 3 == 0,
+            silly_still: true,
+            nn_raw: Some(0.123_456_789),
+            nn_filtered: None,
+            mag_heading_used: false,
+            calibrating: k == 0,
+        }
+    }
+
+    fn record(k: u64) -> Record {
+        let x = k as f64;
+        Record {
+            line: k + 1,
+            sample: Sample {
+                time_s: 0.011_627_906_976_744_186 * x,
+                gyr_dps: Vector3::new(0.1 * x, -1.0 / 3.0, 2e-7),
+                acc_g: Vector3::new(0.0, 1.0, 0.987_654_321_012_345_6),
+                mag_ut: Some(Vector3::new(12.5, -0.1, 40.0)),
+                button: Some(k % 2 == 0),
+            },
+            raw: Some(RawSample {
+                mag: [1, -2, 3],
+                gyr: [-32768, 0, 32767],
+                acc: [100, 200, 300],
+                millis: Some(4_000_000_000 + k as u32),
+                button: None,
+            }),
+            marks: Default::default(),
+        }
+    }
+
+    /// The numbers of field `key` of a flat JSON object, parsed exactly
+    /// (`str::parse` rounds correctly, as the MCAP reader of ins-serial does).
+    fn exact(text: &str, key: &str) -> Vec<f64> {
+        let pat = format!("\"{key}\":");
+        let at = text.find(&pat).unwrap() + pat.len();
+        let rest = &text[at..];
+        let end =
+            if rest.starts_with('[') { rest.find(']').unwrap() + 1 } else { rest.find([',', '}']).unwrap() };
+        rest[..end].trim_matches(['[', ']']).split(',').map(|x| x.parse().unwrap()).collect()
+    }
+
+    /// Every message decodes: inputs exactly (serde types of the reader),
+    /// outputs to f32 precision, CDR to f64; counts, compression and the
+    /// summary as documented.
+    #[test]
+    fn logged_messages_read_back() {
+        for compression in [Compression::Lz4, Compression::Zstd(1), Compression::None] {
+            let opts = McapOptions { compression, chunk_size: 4096, ..Default::default() };
+            let mut l = McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), opts).unwrap();
+            for k in 0..50 {
+                l.write_input(&record(k)).unwrap();
+                l.write(&output(k)).unwrap();
+            }
+            let (stats, w) = l.finish().unwrap();
+            let bytes = w.into_inner();
+            assert_eq!(stats.total_messages, 50 * 8 + 25);
+            assert_eq!(stats.messages[TOPIC_MAG], 25);
+            let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
+            assert!(summary.chunk_indexes.len() > 3, "4 KiB chunks");
+            assert!(summary.chunk_indexes.iter().all(|c| c.compression == compression.name()));
+            let mut seen = BTreeMap::<String, u64>::new();
+            for m in ::mcap::MessageStream::new(&bytes).unwrap() {
+                let m = m.unwrap();
+                let n = seen.entry(m.channel.topic.clone()).or_default();
+                let text = std::str::from_utf8(&m.data).unwrap_or("");
+                let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap_or_default();
+                match m.channel.topic.as_str() {
+                    TOPIC_RAW => {
+                        let r = record(*n);
+                        let mut got: RawMessage = serde_json::from_slice(&m.data).unwrap();
+                        // serde_json's float parsing may be an ulp off; the text is exact
+                        assert_eq!(exact(text, "time_s"), [r.sample.time_s]);
+                        got.time_s = r.sample.time_s;
+                        assert_eq!(got, RawMessage::new(r.line, r.sample.time_s, &r.raw.unwrap()), "{text}");
+                    }
+                    TOPIC_INPUT => {
+                        let r = record(*n);
+                        let got: InputMessage = serde_json::from_slice(&m.data).unwrap();
+                        let s = &r.sample;
+                        assert_eq!(exact(text, "time_s"), [s.time_s]);
+                        assert_eq!(exact(text, "gyr_dps"), v3(&s.gyr_dps));
+                        assert_eq!(exact(text, "acc_g"), v3(&s.acc_g));
+                        assert_eq!(exact(text, "mag_ut"), v3(&s.mag_ut.unwrap()));
+                        assert_eq!((got.line, got.button), (r.line, s.button));
+                        assert_eq!(m.log_time, nanos(r.sample.time_s));
+                    }
+                    TOPIC_IMU => {
+                        let o = output(*n);
+                        let imu = cdr::decode_imu(&m.data).unwrap();
+                        let q = o.attitude.quaternion();
+                        assert_eq!(imu.orientation, [q.i, q.j, q.k, q.w]);
+                        assert_eq!(
+                            imu.angular_velocity,
+                            [std::f64::consts::PI, 0.0, -std::f64::consts::FRAC_PI_2]
+                        );
+                        assert_eq!(imu.linear_acceleration[2], ins_core::STANDARD_GRAVITY);
+                    }
+                    TOPIC_MAG => {
+                        let f = cdr::decode_magnetic_field(&m.data).unwrap();
+                        assert!((f.magnetic_field[2] + 40e-6).abs() < 1e-18);
+                    }
+                    TOPIC_NAVIGATION => {
+                        let o = output(*n);
+                        assert_eq!(v["index"], *n);
+                        assert_eq!(exact(text, "time_s"), [o.time_s], "time is full precision");
+                        assert_eq!(m.log_time, nanos(o.time_s));
+                        let p = &v["position_enu_m"];
+                        assert_eq!(p[0].as_f64().map(|x| x as f32), Some(1234.5678901234f32));
+                        assert_eq!(p[1].as_f64().map(|x| x as f32), Some(-0.000_012_345_678_9f32), "{text}");
+                        assert!(v["acc_enu_kf_mps2"][0].is_null(), "NaN is null: {text}");
+                        assert_eq!(v["acc_enu_kf_mps2"][1].as_f64(), Some(0.5));
+                    }
+                    TOPIC_ATTITUDE => {
+                        let o = output(*n);
+                        let q = o.attitude.quaternion();
+                        let got: Vec<f32> = v["quaternion_wxyz"]
+                            .as_array()
+                            .unwrap()
+                            .iter()
+                            .map(|x| x.as_f64().unwrap() as f32)
+                            .collect();
+                        assert_eq!(got, [q.w as f32, q.i as f32, q.j as f32, q.k as f32]);
+                        assert_eq!(v["heading_deg"].as_f64().map(|x| x as f32), Some(heading_deg(&o) as f32));
+                    }
+                    TOPIC_STATE => {
+                        assert_eq!(v["still"], *n % 3 == 0);
+                        assert_eq!(v["calibrating"], *n == 0);
+                        assert_eq!(v["network_raw"].as_f64().map(|x| x as f32), Some(0.123_456_789f32));
+                        assert!(v["network_filtered"].is_null());
+                    }
+                    TOPIC_POSE => {
+                        assert_eq!(v["frame_id"], FRAME_ENU);
+                        let o = output(*n);
+                        let ns = nanos(o.time_s);
+                        assert_eq!(v["timestamp"]["sec"], ns / 1_000_000_000);
+                        assert_eq!(v["timestamp"]["nsec"], ns % 1_000_000_000);
+                        assert_eq!(
+                            v["pose"]["orientation"]["w"].as_f64().map(|x| x as f32),
+                            Some(o.attitude.w as f32)
+                        );
+                    }
+                    TOPIC_TF => {
+                        assert_eq!(
+                            (v["parent_frame_id"].as_str(), v["child_frame_id"].as_str()),
+                            (Some("enu"), Some("imu"))
+                        );
+                        assert_eq!(
+                            v["translation"]["x"].as_f64().map(|x| x as f32),
+                            Some(1234.5678901234f32)
+                        );
+                    }
+                    other => panic!("unexpected topic {other}"),
+                }
+                *n += 1;
+            }
+            assert_eq!(seen.len(), 9);
+            assert_eq!(seen.values().sum::<u64>(), stats.total_messages);
+        }
+    }
+
+    /// The two-thread file sink writes the very bytes the one-thread logger
+    /// does, and reports the file size.
+    #[test]
+    fn file_sink_writes_what_the_logger_writes() {
+        let opts =
+            McapOptions { chunk_size: 8192, flush_interval: Duration::from_secs(3600), ..Default::default() };
+        let mut l = McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), opts.clone()).unwrap();
+        let path = std::env::temp_dir().join(format!("ins-mcap-sink-{}.mcap", std::process::id()));
+        let mut f = McapFileSink::create(&path, &SinkMeta::default(), opts).unwrap();
+        for k in 0..1000 {
+            l.write_input(&record(k)).unwrap();
+            l.write(&output(k)).unwrap();
+            f.input(&record(k)).unwrap();
+            f.output(&output(k)).unwrap();
+            if k % 300 == 0 {
+                f.idle().unwrap();
+            }
+        }
+        let (a, w) = l.finish().unwrap();
+        let b = f.close().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        assert_eq!(b.bytes, bytes.len() as u64);
+        assert_eq!((a.messages, a.payload_bytes), (b.messages, b.payload_bytes));
+        assert!(w.into_inner() == bytes, "identical files");
+    }
+
+    /// The JSON schemas are JSON, and every field the logger writes is one of
+    /// their properties (and every required property is written).
+    #[test]
+    fn schemas_describe_the_messages() {
+        let mut l =
+            McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), McapOptions::default()).unwrap();
+        l.write_input(&record(1)).unwrap();
+        l.write(&output(1)).unwrap();
+        let (_, w) = l.finish().unwrap();
+        let bytes = w.into_inner();
+        for m in ::mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            let schema = m.channel.schema.as_ref().unwrap();
+            if schema.encoding != "jsonschema" {
+                continue;
+            }
+            let s: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let props = s["properties"].as_object().unwrap();
+            for k in v.as_object().unwrap().keys() {
+                assert!(props.contains_key(k), "{}: {k} not in the schema", m.channel.topic);
+            }
+            for k in s["required"].as_array().map(Vec::as_slice).unwrap_or_default() {
+                assert!(v.get(k.as_str().unwrap()).is_some(), "{}: required {k} missing", m.channel.topic);
+            }
+        }
     }
 }

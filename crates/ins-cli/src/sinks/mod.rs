@@ -2,21 +2,26 @@
 //! logger ([`mcap`]) and the rerun viewer ([`rerun`], Cargo feature `rerun`).
 //!
 //! A sink is a plain value with `input(&Record)` and `output(&Output)` methods
-//! ([`FrameSink`]); any command that runs the engine (`replay`, `live`) feeds
-//! it. [`Background`] runs a sink on its own thread behind a bounded queue, so
-//! the engine thread only copies frames into a batch:
-//! - [`Overflow::Block`] (the logger): a full queue makes the engine wait — the
-//!   logger never loses a sample;
-//! - [`Overflow::Drop`] (the viewer): a full queue drops the frames and counts
-//!   them — the viewer never slows the engine.
+//! ([`FrameSink`]); any command that runs the engine feeds it, never on the
+//! engine's thread:
+//! - `replay`: [`Background`] runs a sink on its own thread behind a bounded
+//!   queue, so the engine thread only copies frames into a batch. A full queue
+//!   [`Overflow::Drop`]s the frames and counts them for the viewer (it never
+//!   slows the engine) and for the logger of a paced replay (`--speed`, which
+//!   keeps time like a live run); the logger of a replay as fast as possible
+//!   [`Overflow::Block`]s instead (there is no clock to keep, and the file
+//!   stays complete);
+//! - `live`: each sink is a pipeline sink on its own thread
+//!   (`crate::live::sinks::FrameSinkAdapter`) behind a dropping ring.
 //!
-//! [`Sinks`] is the set a command opens from its [`SinkArgs`]:
+//! [`Sinks`] is the set `replay` opens from its [`SinkArgs`] ([`OpenSinks`]
+//! opens them without threads, for `live`):
 //!
 //! ```no_run
 //! # fn demo(records: &[ins_serial::Record], engine: &mut ins_core::Engine) -> anyhow::Result<()> {
 //! use ins_cli::sinks::{SinkArgs, SinkMeta, Sinks};
 //! let args = SinkArgs { mcap: Some("run.mcap".into()), ..Default::default() };
-//! let mut sinks = Sinks::open(&args, &SinkMeta::default())?;
+//! let mut sinks = Sinks::open(&args, &SinkMeta::default(), false)?;
 //! for r in records {
 //!     sinks.input(r)?;
 //!     if let Some(o) = engine.step(&r.sample) {
@@ -28,6 +33,7 @@
 //! ```
 
 pub mod cdr;
+pub mod json;
 pub mod mcap;
 #[cfg(feature = "rerun")]
 pub mod rerun;
@@ -345,13 +351,23 @@ pub struct SinksReport {
     pub rerun: Option<SinkReport<RerunStats>>,
 }
 
-impl Sinks {
+/// The sinks `args` asks for, opened (files created, viewer connected) but
+/// not started: for a caller that runs each on a thread of its own (`live`).
+#[derive(Default)]
+pub struct OpenSinks {
+    /// The MCAP logger.
+    pub mcap: Option<mcap::McapFileSink>,
+    /// The rerun sink.
+    #[cfg(feature = "rerun")]
+    pub rerun: Option<rerun::RerunSink>,
+}
+
+impl OpenSinks {
     /// Open every sink `args` asks for.
-    pub fn open(args: &SinkArgs, meta: &SinkMeta) -> anyhow::Result<Sinks> {
-        let mut sinks = Sinks::default();
+    pub fn open(args: &SinkArgs, meta: &SinkMeta) -> anyhow::Result<OpenSinks> {
+        let mut sinks = OpenSinks::default();
         if let Some(path) = &args.mcap {
-            let sink = mcap::McapFileSink::create(path, meta, mcap::McapOptions::default())?;
-            sinks.mcap = Some(Background::spawn("mcap", sink, QueueOptions::logger())?);
+            sinks.mcap = Some(mcap::McapFileSink::create(path, meta, mcap::McapOptions::default())?);
         }
         if args.rerun.is_some() || args.rrd.is_some() {
             sinks.open_rerun(args, meta)?;
@@ -361,8 +377,7 @@ impl Sinks {
 
     #[cfg(feature = "rerun")]
     fn open_rerun(&mut self, args: &SinkArgs, meta: &SinkMeta) -> anyhow::Result<()> {
-        let sink = rerun::RerunSink::open(args.rerun.as_deref(), args.rrd.as_deref(), meta)?;
-        self.rerun = Some(Background::spawn("rerun", sink, QueueOptions::viewer())?);
+        self.rerun = Some(rerun::RerunSink::open(args.rerun.as_deref(), args.rrd.as_deref(), meta)?);
         Ok(())
     }
 
@@ -372,6 +387,30 @@ impl Sinks {
             "--rerun and --rrd need the rerun viewer sink, which this ins-cli was built without; \
              rebuild with `cargo build --release -p ins-cli --features rerun`"
         ))
+    }
+}
+
+impl Sinks {
+    /// Open every sink `args` asks for, each on its own thread. The MCAP
+    /// logger's queue blocks when full (`replay` as fast as possible: a
+    /// complete file, the engine waits) or drops and counts (`paced`: replay at
+    /// recorded speed, where the engine must keep time like a live run); the
+    /// viewer's always drops.
+    pub fn open(args: &SinkArgs, meta: &SinkMeta, paced: bool) -> anyhow::Result<Sinks> {
+        let open = OpenSinks::open(args, meta)?;
+        let mut sinks = Sinks::default();
+        if let Some(sink) = open.mcap {
+            let mut q = QueueOptions::logger();
+            if paced {
+                q.overflow = Overflow::Drop;
+            }
+            sinks.mcap = Some(Background::spawn("mcap", sink, q)?);
+        }
+        #[cfg(feature = "rerun")]
+        if let Some(sink) = open.rerun {
+            sinks.rerun = Some(Background::spawn("rerun", sink, QueueOptions::viewer())?);
+        }
+        Ok(sinks)
     }
 
     /// True when no sink is open.
@@ -437,15 +476,15 @@ impl FrameSink for mcap::McapFileSink {
     type Report = mcap::McapStats;
 
     fn input(&mut self, r: &Record) -> anyhow::Result<()> {
-        Ok(self.logger_mut().write_input(r)?)
+        Ok(mcap::McapFileSink::input(self, r)?)
     }
 
     fn output(&mut self, o: &Output) -> anyhow::Result<()> {
-        Ok(self.logger_mut().write(o)?)
+        Ok(mcap::McapFileSink::output(self, o)?)
     }
 
     fn idle(&mut self) -> anyhow::Result<()> {
-        Ok(self.logger_mut().maybe_flush()?)
+        Ok(mcap::McapFileSink::idle(self)?)
     }
 
     fn finish(self) -> anyhow::Result<mcap::McapStats> {
