@@ -346,7 +346,7 @@ mod tests {
     fn full_precision_numbers_parse_back_exactly() {
         let mut x = 0.123_456_789_012_345_67_f64;
         for _ in 0..1000 {
-            x = (x * 7919.0 + 0.318_309_886).fract() * 1e3 - 500.0;
+            x = (x * 7919.0 + 0.271_828).fract() * 1e3 - 500.0;
             let s = text(|o| {
                 o.f64("x", x);
             });

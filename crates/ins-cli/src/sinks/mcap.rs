@@ -785,8 +785,12 @@ mod tests {
                         assert_eq!(exact(text, "time_s"), [o.time_s], "time is full precision");
                         assert_eq!(m.log_time, nanos(o.time_s));
                         let p = &v["position_enu_m"];
-                        assert_eq!(p[0].as_f64().map(|x| x as f32), Some(1234.5678901234f32));
-                        assert_eq!(p[1].as_f64().map(|x| x as f32), Some(-0.000_012_345_678_9f32), "{text}");
+                        assert_eq!(p[0].as_f64().map(|x| x as f32), Some(1_234.567_890_123_4_f64 as f32));
+                        assert_eq!(
+                            p[1].as_f64().map(|x| x as f32),
+                            Some(-0.000_012_345_678_9_f64 as f32),
+                            "{text}"
+                        );
                         assert!(v["acc_enu_kf_mps2"][0].is_null(), "NaN is null: {text}");
                         assert_eq!(v["acc_enu_kf_mps2"][1].as_f64(), Some(0.5));
                     }
@@ -805,7 +809,10 @@ mod tests {
                     TOPIC_STATE => {
                         assert_eq!(v["still"], *n % 3 == 0);
                         assert_eq!(v["calibrating"], *n == 0);
-                        assert_eq!(v["network_raw"].as_f64().map(|x| x as f32), Some(0.123_456_789f32));
+                        assert_eq!(
+                            v["network_raw"].as_f64().map(|x| x as f32),
+                            Some(0.123_456_789_f64 as f32)
+                        );
                         assert!(v["network_filtered"].is_null());
                     }
                     TOPIC_POSE => {
@@ -826,7 +833,7 @@ mod tests {
                         );
                         assert_eq!(
                             v["translation"]["x"].as_f64().map(|x| x as f32),
-                            Some(1234.5678901234f32)
+                            Some(1_234.567_890_123_4_f64 as f32)
                         );
                     }
                     other => panic!("unexpected topic {other}"),
