@@ -42,11 +42,12 @@ def ins_cli() -> Path:
         return Path(os.environ["INS_CLI"])
     targets = [Path(os.environ["CARGO_TARGET_DIR"])] if os.environ.get("CARGO_TARGET_DIR") else []
     targets.append(REPO / "target")
-    for t in targets:
-        for profile in ("release", "debug"):
-            exe = t / profile / "ins-cli"
-            if exe.is_file():
-                return exe
+    # the most recently built one: a release binary left from an older build
+    # must not stand in for the debug one `cargo test` just made
+    built = [t / p / "ins-cli" for t in targets for p in ("release", "debug")]
+    built = [exe for exe in built if exe.is_file()]
+    if built:
+        return max(built, key=lambda exe: exe.stat().st_mtime)
     found = shutil.which("ins-cli")
     return _need("the ins-cli binary (run `cargo build -p ins-cli` or set INS_CLI)", Path(found) if found else None)
 
