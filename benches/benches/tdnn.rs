@@ -11,55 +11,12 @@
 #![allow(missing_docs)] // criterion_group! generates an undocumented `pub fn`
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use ins_core::tdnn::{Channel, MapMinMax, TdnnModel, TdnnSpec, Transfer};
-use nalgebra::{DMatrix, DVector};
+use ins_benches::{Rng, thesis_tdnn_model as thesis_model};
+use ins_core::tdnn::TdnnModel;
 use std::hint::black_box;
 use std::sync::Arc;
 
 const BATCH: usize = 100_000;
-
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-    fn vec(&mut self, n: usize, scale: f64) -> Vec<f64> {
-        (0..n).map(|_| self.next() * scale).collect()
-    }
-}
-
-fn thesis_model() -> TdnnModel {
-    let mut r = Rng(0x5eed_1234_abcd_0001);
-    let (c, d, h) = (6, 41, 15);
-    let spec = TdnnSpec {
-        name: "bench_thesis_41x6_15_1".into(),
-        channels: Channel::THESIS.to_vec(),
-        sample_rate_hz: 86.0,
-        input_delays: (0..d).collect(),
-        input_keep: (0..c).collect(),
-        input_map: Some(MapMinMax::new(
-            vec![-250.0, -250.0, -250.0, -4.0, -4.0, -4.0],
-            vec![250.0, 250.0, 250.0, 4.0, 4.0, 4.0],
-        )),
-        iw: DMatrix::from_row_slice(h, d * c, &r.vec(h * d * c, 0.2)),
-        b1: DVector::from_vec(r.vec(h, 0.5)),
-        hidden_transfer: Transfer::Tansig,
-        lw: DMatrix::from_row_slice(1, h, &r.vec(h, 0.7)),
-        b2: DVector::from_vec(r.vec(1, 0.1)),
-        output_transfer: Transfer::Purelin,
-        output_map: Some(MapMinMax::new(vec![-1.0], vec![1.0])),
-        output_constants: None,
-        feedback: None,
-        score_output: None,
-    };
-    match TdnnModel::new(spec) {
-        Ok(m) => m,
-        Err(e) => panic!("bench model invalid: {e}"),
-    }
-}
 
 /// IMU-like inputs, `n × 6`.
 fn inputs(n: usize) -> Vec<f64> {

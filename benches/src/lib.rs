@@ -5,8 +5,10 @@
 //! walk (alternating still and swing phases at 400 Hz) when it is absent.
 
 use ins_core::Sample;
+use ins_core::tdnn::{Channel, MapMinMax, TdnnModel, TdnnSpec, Transfer};
 use ins_core::units::Units;
 use nalgebra::Vector3;
+use nalgebra::{DMatrix, DVector};
 use std::path::PathBuf;
 
 /// Location of the shared data folder beside the repository.
@@ -76,4 +78,55 @@ pub fn arduino_lines(samples: &[Sample]) -> Vec<String> {
             )
         })
         .collect()
+}
+
+/// A small deterministic generator (xorshift) for bench weights and inputs.
+pub struct Rng(pub u64);
+impl Rng {
+    /// Uniform in [-1, 1).
+    #[allow(clippy::should_implement_trait)]
+    pub fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+    /// `n` values uniform in [-scale, scale).
+    pub fn vec(&mut self, n: usize, scale: f64) -> Vec<f64> {
+        (0..n).map(|_| self.next() * scale).collect()
+    }
+}
+
+/// The speed-bench network of the issue: the thesis' 6 raw channels, delays
+/// 0:40, 15 tansig hidden neurons, one purelin output, seeded random weights
+/// (`benches/tdnn.rs`, `examples/tdnn_min.rs`, `peer_tdnn.py`).
+#[allow(clippy::panic)]
+pub fn thesis_tdnn_model() -> TdnnModel {
+    let mut r = Rng(0x5eed_1234_abcd_0001);
+    let (c, d, h) = (6, 41, 15);
+    let spec = TdnnSpec {
+        name: "bench_thesis_41x6_15_1".into(),
+        channels: Channel::THESIS.to_vec(),
+        sample_rate_hz: 86.0,
+        input_delays: (0..d).collect(),
+        input_keep: (0..c).collect(),
+        input_map: Some(MapMinMax::new(
+            vec![-250.0, -250.0, -250.0, -4.0, -4.0, -4.0],
+            vec![250.0, 250.0, 250.0, 4.0, 4.0, 4.0],
+        )),
+        iw: DMatrix::from_row_slice(h, d * c, &r.vec(h * d * c, 0.2)),
+        b1: DVector::from_vec(r.vec(h, 0.5)),
+        hidden_transfer: Transfer::Tansig,
+        lw: DMatrix::from_row_slice(1, h, &r.vec(h, 0.7)),
+        b2: DVector::from_vec(r.vec(1, 0.1)),
+        output_transfer: Transfer::Purelin,
+        output_map: Some(MapMinMax::new(vec![-1.0], vec![1.0])),
+        output_constants: None,
+        feedback: None,
+        score_output: None,
+    };
+    match TdnnModel::new(spec) {
+        Ok(m) => m,
+        Err(e) => panic!("bench model invalid: {e}"),
+    }
 }
