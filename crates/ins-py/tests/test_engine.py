@@ -346,3 +346,28 @@ def test_streaming_with_a_model_equals_process(sim_model, walk):
     outs = [o for k in range(len(t)) if (o := e.step(t[k], g[k], a[k], m[k])) is not None] + e.finish()
     np.testing.assert_array_equal(np.array([o.nn_raw for o in outs]), batch.nn_raw)
     np.testing.assert_array_equal(np.array([o.position for o in outs]), batch.position)
+
+
+def test_smoothed_stream_follows_the_causal_one(excerpt):
+    """``Engine.smoothed()`` with ``eskf.smoother.enabled``: one smoothed output
+    per causal output, same order, the causal stream unchanged, strides corrected."""
+    rows = zip(excerpt.time, excerpt.gyroscope, excerpt.accelerometer)
+    plain, engine = ins_py.Engine(), ins_py.Engine(ins_py.Config(eskf={"smoother": {"enabled": True}}))
+    causal, reference, smoothed = [], [], []
+    for t, g, a in rows:
+        o = engine.step(t, g, a)
+        if o is not None:
+            causal.append(o)
+        r = plain.step(t, g, a)
+        if r is not None:
+            reference.append(r)
+        smoothed += engine.smoothed()
+    causal += engine.finish()
+    reference += plain.finish()
+    smoothed += engine.smoothed()
+    assert [o.position for o in causal] == [o.position for o in reference]
+    assert [o.index for o in smoothed] == [o.index for o in causal]
+    assert smoothed[-1].position == causal[-1].position
+    moved = max(np.linalg.norm(np.subtract(s.position, o.position)) for s, o in zip(smoothed, causal))
+    assert moved > 0.01, moved  # 0.29 m at most over the excerpt's strides
+    assert plain.smoothed() == []
