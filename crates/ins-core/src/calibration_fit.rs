@@ -278,6 +278,19 @@ pub struct FitSample {
     pub mag: Option<Vector3<f64>>,
 }
 
+impl FitSample {
+    /// An engine sample in the body frame of `body` (the alignment the engine
+    /// applies before calibration, so the parameters fit the engine's frame).
+    pub fn aligned(s: &crate::Sample, body: &crate::units::AxisMap) -> FitSample {
+        FitSample {
+            t: s.time_s,
+            gyr: body.apply(&s.gyr_dps),
+            acc: body.apply(&s.acc_g),
+            mag: s.mag_ut.map(|m| body.apply(&m)),
+        }
+    }
+}
+
 fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
         return 0.0;

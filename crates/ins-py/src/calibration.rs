@@ -110,19 +110,6 @@ impl Calibration {
         Ok(Calibration { inner, refusals })
     }
 
-    /// The samples of arrays, in the configuration's body alignment.
-    fn samples(body: AxisMap, time: &[f64], gyr: &[f64], acc: &[f64], mag: Option<&[f64]>) -> Vec<FitSample> {
-        let v = |a: &[f64], i: usize| Vector3::new(a[3 * i], a[3 * i + 1], a[3 * i + 2]);
-        (0..time.len())
-            .map(|i| FitSample {
-                t: time[i],
-                gyr: body.apply(&v(gyr, i)),
-                acc: body.apply(&v(acc, i)),
-                mag: mag.map(|m| body.apply(&v(m, i))),
-            })
-            .collect()
-    }
-
     fn correct<'py>(
         &self,
         py: Python<'py>,
@@ -218,7 +205,7 @@ impl Calibration {
             return Err(CalibrationError::new_err("no samples"));
         }
         let body = config.map(|c| c.inner.alignment.body).unwrap_or_default();
-        let samples = Self::samples(body, flat(&t), flat(&g), flat(&a), m.as_ref().map(flat));
+        let samples: Vec<FitSample> = cols.samples().map(|s| FitSample::aligned(&s, &body)).collect();
         py.detach(|| {
             Self::fit(&samples, source, config, field_ut, acc_minmax, mag_minmax, still_dps, still_s)
         })

@@ -130,12 +130,7 @@ pub fn run(args: CalibrateArgs) -> anyhow::Result<ExitCode> {
     opt.poses.gyro_limit_dps = args.still_dps;
     opt.poses.min_still_s = args.still_s;
     let body = cfg.alignment.body;
-    let fit_sample = move |s: &ins_core::Sample| FitSample {
-        t: s.time_s,
-        gyr: body.apply(&s.gyr_dps),
-        acc: body.apply(&s.acc_g),
-        mag: s.mag_ut.map(|m| body.apply(&m)),
-    };
+    let fit_sample = move |s: &ins_core::Sample| FitSample::aligned(s, &body);
 
     let (samples, source) = match (&args.sim, &args.input) {
         (Some(scenario), _) => {

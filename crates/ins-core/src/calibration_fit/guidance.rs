@@ -85,20 +85,18 @@ impl Progress {
     }
 }
 
-/// Order of the bins for guidance: the 6 faces, then the 12 edges, then the 8 corners.
-fn guidance_order() -> Vec<Vector3<f64>> {
-    let mut b = bins();
-    b.sort_by_key(|v| v.iter().filter(|c| c.abs() > 0.1).count());
-    b
+/// Indices into [`bins`] in guidance order: the 6 faces, then the 12 edges,
+/// then the 8 corners.
+fn guidance_order() -> Vec<usize> {
+    let b = bins();
+    let mut order: Vec<usize> = (0..b.len()).collect();
+    order.sort_by_key(|&i| b[i].iter().filter(|c| c.abs() > 0.1).count());
+    order
 }
 
 fn missing(seen: &[bool; 26]) -> Vec<String> {
-    let all = bins();
-    guidance_order()
-        .into_iter()
-        .filter(|v| all.iter().position(|b| b == v).is_some_and(|i| !seen[i]))
-        .map(|v| bin_name(&v))
-        .collect()
+    let b = bins();
+    guidance_order().into_iter().filter(|&i| !seen[i]).map(|i| bin_name(&b[i])).collect()
 }
 
 /// Summarise an [`Estimate`] of `samples` (the same samples it was made from)
@@ -176,7 +174,8 @@ mod tests {
 
     #[test]
     fn bins_are_named_by_their_axes_and_ordered_faces_first() {
-        let names: Vec<String> = guidance_order().iter().map(bin_name).collect();
+        let b = bins();
+        let names: Vec<String> = guidance_order().iter().map(|&i| bin_name(&b[i])).collect();
         assert_eq!(names.len(), 26);
         assert_eq!(&names[..6], ["-x", "-y", "-z", "+z", "+y", "+x"].map(String::from));
         assert!(names[6..18].iter().all(|n| n.len() == 4), "{names:?}");

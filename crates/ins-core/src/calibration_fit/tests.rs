@@ -317,7 +317,7 @@ fn recovers_the_simulated_sensor_errors_of_the_tumble_scenario() {
         let samples: Vec<FitSample> = sim
             .map(|s| {
                 let p = units.to_sample(&s.raw, f64::from(s.raw.millis.unwrap_or(0)) * 1e-3);
-                FitSample { t: p.time_s, gyr: p.gyr_dps, acc: p.acc_g, mag: p.mag_ut }
+                FitSample::aligned(&p, &crate::units::AxisMap::IDENTITY)
             })
             .collect();
         let opt = EstimateOptions {
