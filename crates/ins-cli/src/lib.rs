@@ -4,6 +4,18 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+/// `print!` for the command's report on stdout, without `print!`'s panic when
+/// stdout is closed early (`ins-cli eval … | head`): see [`stdout_write`].
+macro_rules! out {
+    ($($arg:tt)*) => { $crate::stdout_write(format_args!($($arg)*), false) };
+}
+
+/// `println!` without the panic on a closed stdout: see [`stdout_write`].
+macro_rules! outln {
+    () => { $crate::stdout_write(format_args!(""), true) };
+    ($($arg:tt)*) => { $crate::stdout_write(format_args!($($arg)*), true) };
+}
+
 pub mod commands;
 pub mod live;
 pub mod plots;
@@ -65,4 +77,39 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Record(a) => commands::record::run(a),
         Command::Report(a) => commands::report::run(a),
     }
+}
+
+/// Write one piece of the report to stdout (the `out!`/`outln!` macros).
+///
+/// A reader that has gone away (`| head`, a closed pager) ends the process
+/// quietly with status 0, as `ripgrep` and the coreutils do — the report was
+/// wanted only that far. Files the command writes itself (trajectory CSV,
+/// MCAP) are written through their own handles and report their own errors;
+/// this is only the text on the terminal. Any other write error goes to
+/// stderr once and ends the process with failure instead of a panic.
+#[doc(hidden)]
+pub fn stdout_write(args: std::fmt::Arguments<'_>, newline: bool) {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    let r = out.write_fmt(args).and_then(|()| if newline { out.write_all(b"\n") } else { Ok(()) });
+    if let Err(e) = r {
+        exit_on_stdout_error(&e);
+    }
+}
+
+/// The ending of [`stdout_write`] for a failed write.
+fn exit_on_stdout_error(e: &std::io::Error) -> ! {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        std::process::exit(0);
+    }
+    eprintln!("error: writing to stdout: {e}");
+    std::process::exit(1);
+}
+
+/// Whether an error chain ends in a closed stdout pipe (`ins-cli replay -o - | head`):
+/// `main` then exits quietly with status 0, like [`stdout_write`].
+pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }

@@ -7,6 +7,7 @@ fn main() -> ExitCode {
     let cli = ins_cli::Cli::parse();
     match ins_cli::run(cli) {
         Ok(code) => code,
+        Err(err) if ins_cli::is_broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
             eprintln!("error: {err:#}");
             ExitCode::FAILURE

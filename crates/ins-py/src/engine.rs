@@ -59,36 +59,6 @@ impl Engine {
     fn engine(&self) -> PyResult<MutexGuard<'_, ins_core::Engine>> {
         self.inner.lock().map_err(|_| EngineError::new_err("engine unusable: an earlier call panicked"))
     }
-
-    /// Run checked columns with the GIL released.
-    #[allow(clippy::too_many_arguments)]
-    fn run(
-        &self,
-        py: Python<'_>,
-        time: &Bound<'_, PyAny>,
-        gyroscope: &Bound<'_, PyAny>,
-        accelerometer: &Bound<'_, PyAny>,
-        magnetometer: Option<&Bound<'_, PyAny>>,
-        button: Option<&Bound<'_, PyAny>>,
-        finish: bool,
-    ) -> PyResult<Trajectory> {
-        let t = array::<f64>("time", time, None, None)?;
-        let n = arrays::rows(&t);
-        let g = array::<f64>("gyroscope", gyroscope, Some(n), Some(3))?;
-        let a = array::<f64>("accelerometer", accelerometer, Some(n), Some(3))?;
-        let m = magnetometer.map(|m| array::<f64>("magnetometer", m, Some(n), Some(3))).transpose()?;
-        let b = button.map(|b| array::<bool>("button", b, Some(n), None)).transpose()?;
-        let (t, g, a) = (c_order(t.as_array()), c_order(g.as_array()), c_order(a.as_array()));
-        let m = m.as_ref().map(|m| c_order(m.as_array()));
-        let b = b.as_ref().map(|b| c_order(b.as_array()));
-        let (traj, stats, delay) = py.detach(|| -> PyResult<_> {
-            let cols = Columns::new(flat(&t), flat(&g), flat(&a), m.as_ref().map(flat), b.as_ref().map(flat))
-                .map_err(input_error)?;
-            let mut e = self.engine()?;
-            Ok((batch::process(&mut e, &cols, finish), e.stats(), e.delay()))
-        })?;
-        Trajectory::new(py, traj, &stats, delay)
-    }
 }
 
 #[pymethods]
@@ -180,7 +150,23 @@ impl Engine {
         button: Option<&Bound<'_, PyAny>>,
         finish: bool,
     ) -> PyResult<Trajectory> {
-        self.run(py, time, gyroscope, accelerometer, magnetometer, button, finish)
+        // Read and checked here, run with the GIL released.
+        let t = array::<f64>("time", time, None, None)?;
+        let n = arrays::rows(&t);
+        let g = array::<f64>("gyroscope", gyroscope, Some(n), Some(3))?;
+        let a = array::<f64>("accelerometer", accelerometer, Some(n), Some(3))?;
+        let m = magnetometer.map(|m| array::<f64>("magnetometer", m, Some(n), Some(3))).transpose()?;
+        let b = button.map(|b| array::<bool>("button", b, Some(n), None)).transpose()?;
+        let (t, g, a) = (c_order(t.as_array()), c_order(g.as_array()), c_order(a.as_array()));
+        let m = m.as_ref().map(|m| c_order(m.as_array()));
+        let b = b.as_ref().map(|b| c_order(b.as_array()));
+        let (traj, stats, delay) = py.detach(|| -> PyResult<_> {
+            let cols = Columns::new(flat(&t), flat(&g), flat(&a), m.as_ref().map(flat), b.as_ref().map(flat))
+                .map_err(input_error)?;
+            let mut e = self.engine()?;
+            Ok((batch::process(&mut e, &cols, finish), e.stats(), e.delay()))
+        })?;
+        Trajectory::new(py, traj, &stats, delay)
     }
 
     /// ``process`` on the arrays of a ``Recording`` from ``read``.
@@ -195,7 +181,7 @@ impl Engine {
             (recording.time.bind(py), recording.gyroscope.bind(py), recording.accelerometer.bind(py));
         let m = recording.magnetometer.as_ref().map(|m| m.bind(py).clone().into_any());
         let b = recording.button.as_ref().map(|b| b.bind(py).clone().into_any());
-        self.run(py, t.as_any(), g.as_any(), a.as_any(), m.as_ref(), b.as_ref(), finish)
+        self.process(py, t.as_any(), g.as_any(), a.as_any(), m.as_ref(), b.as_ref(), finish)
     }
 
     /// A copy of the configuration in use.

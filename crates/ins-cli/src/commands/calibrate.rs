@@ -174,7 +174,7 @@ fn report_and_write(
 ) -> anyhow::Result<ExitCode> {
     let field_ut = opt.local_field_ut;
     let est = estimate(samples, opt);
-    println!(
+    outln!(
         "{source}: {} samples, {} still periods ({} rejected as motion)",
         samples.len(),
         est.still_periods,
@@ -184,18 +184,18 @@ fn report_and_write(
     let mut file = CalibrationFile::from_estimate(&est, field_ut, body, Some(source.to_string()), methods);
     match &est.acc {
         Ok(a) => {
-            println!(
+            outln!(
                 "accelerometer: {} distinct still poses, coverage {:.0} % of 26 directions",
                 a.poses,
                 a.coverage * 100.0
             );
-            println!(
+            outln!(
                 "  min/max   offset {} g, residual rms {:.2} mg",
                 v3(&a.minmax.offset()),
                 a.minmax_fit.residual_rms * 1000.0
             );
             if let Some(s) = &a.sphere {
-                println!(
+                outln!(
                     "  sphere ({:?}) offset {} g, residual rms {:.2} mg, max {:.2} mg",
                     a.model,
                     v3(&s.correction.offset),
@@ -203,31 +203,31 @@ fn report_and_write(
                     s.residual_max * 1000.0
                 );
                 if let Some(c) = &file.accelerometer {
-                    println!("    matrix {:?}", c.matrix);
+                    outln!("    matrix {:?}", c.matrix);
                 }
             }
             let missing = progress(&est, samples, opt).gravity_missing;
             if !missing.is_empty() {
-                println!("  directions of gravity not visited while still: {}", missing.join(" "));
+                outln!("  directions of gravity not visited while still: {}", missing.join(" "));
             }
         }
-        Err(e) => println!("accelerometer: not calibrated: {e}"),
+        Err(e) => outln!("accelerometer: not calibrated: {e}"),
     }
     match &est.mag {
         Some(Ok(m)) => {
-            println!(
+            outln!(
                 "magnetometer: coverage {:.0} % of 26 directions, scaled to {:.3} µT",
                 m.coverage * 100.0,
                 field_ut
             );
-            println!(
+            outln!(
                 "  hard iron {} µT, residual rms {:.2} µT (min/max: {:.2} µT)",
                 v3(&m.ellipsoid.correction.offset),
                 m.ellipsoid.residual_rms,
                 m.minmax_fit.residual_rms
             );
             let w = &m.ellipsoid.correction.matrix;
-            println!(
+            outln!(
                 "  soft iron [[{:.5}, {:.5}, {:.5}], [{:.5}, {:.5}, {:.5}], [{:.5}, {:.5}, {:.5}]]",
                 w[(0, 0)],
                 w[(0, 1)],
@@ -240,27 +240,30 @@ fn report_and_write(
                 w[(2, 2)]
             );
             let row = |name: &str, s: &[f64; 4]| {
-                println!(
+                outln!(
                     "  |B| {name:<10} mean {:7.3}  std {:6.3}  min {:7.3}  max {:7.3} µT",
-                    s[0], s[1], s[2], s[3]
+                    s[0],
+                    s[1],
+                    s[2],
+                    s[3]
                 )
             };
             row("raw", &m.raw_field);
             row("min/max", &m.minmax_field);
             row("ellipsoid", &m.ellipsoid_field);
         }
-        Some(Err(e)) => println!("magnetometer: not calibrated: {e}"),
-        None => println!("magnetometer: none in the recording"),
+        Some(Err(e)) => outln!("magnetometer: not calibrated: {e}"),
+        None => outln!("magnetometer: none in the recording"),
     }
     if let Some(g) = &est.gyro {
-        println!(
+        outln!(
             "gyroscope: bias {} deg/s, std {} deg/s over {} still samples",
             v3(&g.bias_dps),
             v3(&g.std_dps),
             g.samples
         );
     } else {
-        println!("gyroscope: no still samples");
+        outln!("gyroscope: no still samples");
     }
     if let Some((f, model, date)) = &site {
         print_field(f, model, date);
@@ -281,7 +284,7 @@ fn report_and_write(
             anyhow::bail!("nothing could be calibrated; {} not written", out.display());
         }
         std::fs::write(out, file.to_toml()).with_context(|| format!("cannot write {}", out.display()))?;
-        println!("wrote {}", out.display());
+        outln!("wrote {}", out.display());
     }
     Ok(if refused { ExitCode::from(2) } else { ExitCode::SUCCESS })
 }

@@ -26,6 +26,6 @@ pub fn run(args: ConfigArgs) -> anyhow::Result<ExitCode> {
         }
         None => Config::default(),
     };
-    print!("{}", cfg.to_toml());
+    out!("{}", cfg.to_toml());
     Ok(ExitCode::SUCCESS)
 }

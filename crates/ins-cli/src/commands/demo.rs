@@ -47,6 +47,6 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
         engine: args.engine,
     };
     let code = replay(&rec, cfg, &replay_args)?;
-    println!("wrote {} and {}", out.display(), summary.display());
+    outln!("wrote {} and {}", out.display(), summary.display());
     Ok(code)
 }

@@ -281,11 +281,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     let line = |cells: Vec<&str>| {
         cells.iter().zip(widths).map(|(c, w)| format!("{c:>w$}")).collect::<Vec<_>>().join(" ")
     };
-    println!("{}", line(header.split(',').collect()));
+    outln!("{}", line(header.split(',').collect()));
     for r in &rows {
-        println!("{}", line(r.split(',').collect()));
+        outln!("{}", line(r.split(',').collect()));
     }
-    println!(
+    outln!(
         "mean over {} recordings: ARMSE-2D {} m, ARMSE-3D {} m, F1 {}, false still {} | published: SHOE {} m, best {} m",
         totals.recordings,
         fmt(totals.mean_armse_2d_m, 3),

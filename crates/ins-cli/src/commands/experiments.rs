@@ -107,7 +107,7 @@ pub fn run(args: ExperimentsArgs) -> anyhow::Result<ExitCode> {
     );
     for t in &tables {
         if !args.quiet || t.id == "summary" || t.id == "targets" {
-            println!("{}", t.to_text());
+            outln!("{}", t.to_text());
         }
         all.push_str(&t.to_markdown());
         all.push('\n');

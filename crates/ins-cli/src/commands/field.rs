@@ -44,14 +44,14 @@ pub struct FieldArgs {
 
 /// Print the field components.
 pub fn print_field(f: &Field, model: &str, date: &str) {
-    println!("model        {model}, {date}");
-    println!("declination  D = {:9.4} deg (east +)", f.declination_deg);
-    println!("inclination  I = {:9.4} deg (down +)", f.inclination_deg);
-    println!("horizontal   H = {:9.1} nT", f.horizontal_nt);
-    println!("north        X = {:9.1} nT", f.north_nt);
-    println!("east         Y = {:9.1} nT", f.east_nt);
-    println!("vertical     Z = {:9.1} nT (down +)", f.down_nt);
-    println!("total        F = {:9.1} nT ({:.4} µT)", f.total_nt, f.total_nt / 1000.0);
+    outln!("model        {model}, {date}");
+    outln!("declination  D = {:9.4} deg (east +)", f.declination_deg);
+    outln!("inclination  I = {:9.4} deg (down +)", f.inclination_deg);
+    outln!("horizontal   H = {:9.1} nT", f.horizontal_nt);
+    outln!("north        X = {:9.1} nT", f.north_nt);
+    outln!("east         Y = {:9.1} nT", f.east_nt);
+    outln!("vertical     Z = {:9.1} nT (down +)", f.down_nt);
+    outln!("total        F = {:9.1} nT ({:.4} µT)", f.total_nt, f.total_nt / 1000.0);
 }
 
 /// Run `ins-cli field`.

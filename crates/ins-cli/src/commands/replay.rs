@@ -262,11 +262,15 @@ pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> 
     }
     if !args.quiet {
         let n = &report.navigation;
-        println!(
+        outln!(
             "{}: {} samples ({} rejected), {:.1} s, mode {}",
-            report.input, report.samples_read, report.lines_rejected, n.duration_s, report.mode
+            report.input,
+            report.samples_read,
+            report.lines_rejected,
+            n.duration_s,
+            report.mode
         );
-        println!(
+        outln!(
             "final position E {:.3} N {:.3} U {:.3} m; 2D path {:.2} m; start-to-end {:.3} m ({:.2} % of path); still {:.1} %",
             n.final_position_m[0],
             n.final_position_m[1],
@@ -293,7 +297,7 @@ fn pace(started: Instant, due_s: f64) {
 
 fn print_sinks(s: &SinksReport) {
     if let Some(m) = &s.mcap {
-        println!(
+        outln!(
             "mcap: {} messages, {} bytes; engine waited {:.3} s on the logger{}",
             m.sink.total_messages,
             m.sink.bytes,
@@ -306,7 +310,7 @@ fn print_sinks(s: &SinksReport) {
         );
     }
     if let Some(r) = &s.rerun {
-        println!(
+        outln!(
             "rerun: {} of {} frames logged, {} dropped (queue full){}",
             r.frames - r.dropped_frames,
             r.frames,

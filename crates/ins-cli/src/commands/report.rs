@@ -347,7 +347,7 @@ pub fn run(args: ReportArgs) -> anyhow::Result<ExitCode> {
     }
     html.push_str("</body></html>\n");
     std::fs::write(args.out_dir.join("index.html"), html)?;
-    print!("{text}");
-    println!("wrote {} figures, summary.txt and index.html to {}", figures.len(), args.out_dir.display());
+    out!("{text}");
+    outln!("wrote {} figures, summary.txt and index.html to {}", figures.len(), args.out_dir.display());
     Ok(ExitCode::SUCCESS)
 }

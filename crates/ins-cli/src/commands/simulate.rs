@@ -179,7 +179,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
 fn stream_on_pty(cfg: SimConfig, quiet: bool) -> anyhow::Result<ExitCode> {
     let scenario = cfg.scenario;
     let device = crate::live::simdev::SimDevice::start(cfg, 1.0)?;
-    println!("{}", device.path());
+    outln!("{}", device.path());
     std::io::stdout().flush()?;
     while !device.is_done() {
         std::thread::sleep(std::time::Duration::from_millis(50));

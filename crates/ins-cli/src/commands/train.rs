@@ -289,7 +289,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
             })
             .collect(),
     };
-    println!(
+    outln!(
         "trained {} epochs (best {}, stopped by {stop}); wrote {}",
         report.epochs,
         report.best_epoch,
@@ -297,9 +297,15 @@ pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
     );
     for s in &report.splits {
         let c = s.confusion;
-        println!(
+        outln!(
             "  {:<10} {:>7} samples  mse {:.4}  still→still {} still→moving {} moving→still {} moving→moving {}",
-            s.split, s.samples, s.mse, c[0][0], c[0][1], c[1][0], c[1][1]
+            s.split,
+            s.samples,
+            s.mse,
+            c[0][0],
+            c[0][1],
+            c[1][0],
+            c[1][1]
         );
     }
     if let Some(p) = &args.report {

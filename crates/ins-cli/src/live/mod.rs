@@ -447,12 +447,15 @@ fn summarise(
 
 fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
     let src = &s.source;
-    println!("== live summary: {} @ {} baud, mode {}, {:.1} s", s.port, s.baud, s.mode, s.wall_s);
-    println!(
+    outln!("== live summary: {} @ {} baud, mode {}, {:.1} s", s.port, s.baud, s.mode, s.wall_s);
+    outln!(
         "lines {}  samples {}  rejected {}  ({})",
-        src.lines, src.samples, src.lines_rejected, report.snapshot.source.rejected
+        src.lines,
+        src.samples,
+        src.lines_rejected,
+        report.snapshot.source.rejected
     );
-    println!(
+    outln!(
         "device: connects {}  losses {}  failed attempts {}  down {:.1} s  gaps {} (longest {:.3} s)  duplicates {}  rate changes {}  rate {:.1} Hz",
         src.connects,
         src.losses,
@@ -464,7 +467,7 @@ fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
         src.rate_changes,
         src.device_rate_hz
     );
-    println!(
+    outln!(
         "engine: calibrations {}  gaps {}  duplicates {}  lookahead {}  latency median {:.1} µs  p99 {:.1} µs  max {:.1} µs",
         s.engine.calibrations,
         s.engine.gaps,
@@ -475,7 +478,7 @@ fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
         s.latency_us.max
     );
     for q in &s.queues {
-        println!(
+        outln!(
             "queue {:<10} {:<5} cap {:>5}  pushed {:>8}  dropped {:>6}  lost {:>6}  waits {:>6}  high-water {:>5}{}",
             q.name,
             q.policy,
@@ -489,7 +492,7 @@ fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
         );
     }
     if let Some(n) = &s.navigation {
-        println!(
+        outln!(
             "final position E {:.3} N {:.3} U {:.3} m; 2D path {:.2} m; start-to-end {:.3} m; still {:.1} %",
             n.final_position_m[0],
             n.final_position_m[1],
@@ -500,10 +503,10 @@ fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
         );
     }
     if let Some(m) = &s.mcap {
-        println!("mcap: {} messages, {} bytes", m.total_messages, m.bytes);
+        outln!("mcap: {} messages, {} bytes", m.total_messages, m.bytes);
     }
     if let Some(r) = &s.rerun {
-        println!(
+        outln!(
             "rerun: {} inputs and {} outputs logged{}",
             r.inputs_logged,
             r.outputs_logged,
@@ -511,9 +514,14 @@ fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
         );
     }
     if let Some(sim) = &s.sim {
-        println!(
+        outln!(
             "simulated {} (seed {}, {:.0} Hz): {} lines sent; tracked end vs truth: 2D {:.3} m, 3D {:.3} m",
-            sim.scenario, sim.seed, sim.rate_hz, sim.lines_sent, sim.error_2d_m, sim.error_3d_m
+            sim.scenario,
+            sim.seed,
+            sim.rate_hz,
+            sim.lines_sent,
+            sim.error_2d_m,
+            sim.error_3d_m
         );
     }
 }
