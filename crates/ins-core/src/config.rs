@@ -837,6 +837,14 @@ impl Config {
             "eskf.startup_s",
             "must be in [0, calibration.startup_timeout_s]",
         )?;
+        let ef = &self.eskf.filter;
+        for (v, name) in [
+            (ef.heading_sigma, "eskf.filter.heading_sigma"),
+            (ef.heading_bias_sigma, "eskf.filter.heading_bias_sigma"),
+        ] {
+            check(v.is_finite() && v >= 0.0, name, "must be >= 0")?;
+        }
+        check(pos(ef.heading_bias_tau_s), "eskf.filter.heading_bias_tau_s", "must be positive")?;
         check(
             self.eskf.zupt_statistic_ref.is_finite() && self.eskf.zupt_statistic_ref >= 0.0,
             "eskf.zupt_statistic_ref",
@@ -955,5 +963,19 @@ mod tests {
         assert!(err.contains("eskf.smoother.still_samples"), "{err}");
         let err = Config::from_toml("[eskf.smoother]\nmax_samples = 1\n").unwrap_err().to_string();
         assert!(err.contains("eskf.smoother.max_samples"), "{err}");
+    }
+
+    #[test]
+    fn heading_error_settings_are_checked() {
+        let ok = Config::from_toml("[eskf.filter]\nheading_bias_sigma = 0.0\n").unwrap();
+        assert_eq!(ok.eskf.filter.heading_bias_sigma, 0.0);
+        for (toml, field) in [
+            ("[eskf.filter]\nheading_bias_tau_s = 0.0\n", "eskf.filter.heading_bias_tau_s"),
+            ("[eskf.filter]\nheading_bias_sigma = -0.1\n", "eskf.filter.heading_bias_sigma"),
+            ("[eskf.filter]\nheading_sigma = nan\n", "eskf.filter.heading_sigma"),
+        ] {
+            let err = Config::from_toml(toml).unwrap_err().to_string();
+            assert!(err.contains(field), "{err}");
+        }
     }
 }

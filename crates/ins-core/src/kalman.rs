@@ -19,7 +19,8 @@
 //! diagonal R):
 //! - zero-velocity update (ZUPT): `z = 0`, `h = v̂`;
 //! - zero-angular-rate update (ZARU): `z = ω_m`, `h = b̂_g`;
-//! - magnetometer heading: `z = ψ_mag`, `h = ψ(q̂)`, `H = e_z` on `δθ`.
+//! - magnetometer heading: `z = ψ_mag`, `h = ψ(q̂)`, `H = e_z` on `δθ`, with a
+//!   time-correlated error (see [`Eskf::heading`]).
 //!
 //! Covariance: stored as its packed upper triangle ([`PackedCov`]), so it is
 //! symmetric by construction; propagation `P ← F P Fᵀ + Q` with `F = I + A·dt`
@@ -149,8 +150,17 @@ pub struct EskfConfig {
     pub zaru_max_dps: f64,
     /// Standard deviation of a zero-angular-rate pseudo-measurement, rad/s.
     pub zaru_sigma: f64,
-    /// Standard deviation of a magnetometer heading, rad.
+    /// Standard deviation of the white part of a magnetometer heading's error
+    /// (sensor noise, the sample-and-hold of the magnetometer's output), rad.
     pub heading_sigma: f64,
+    /// Standard deviation of the correlated part of a magnetometer heading's
+    /// error (residual hard and soft iron, local disturbances of the field), rad.
+    /// It is a first-order Gauss–Markov process with correlation time
+    /// `heading_bias_tau_s`, so repeated headings do not average it away (see
+    /// [`Eskf::heading`]). 0 treats every heading as independent.
+    pub heading_bias_sigma: f64,
+    /// Correlation time of the correlated heading error, s.
+    pub heading_bias_tau_s: f64,
     /// Initial attitude uncertainty (roll, pitch), rad.
     pub init_tilt_sigma: f64,
     /// Initial heading uncertainty, rad.
@@ -173,6 +183,8 @@ impl Default for EskfConfig {
             zaru_max_dps: 1.0,
             zaru_sigma: 0.005,
             heading_sigma: 0.05,
+            heading_bias_sigma: 0.05,
+            heading_bias_tau_s: 60.0,
             init_tilt_sigma: 0.02,
             init_heading_sigma: 0.001,
             init_acc_bias_sigma: 0.05,
@@ -199,6 +211,9 @@ pub struct Eskf {
     cov: PackedCov,
     dx: SVector<f64, 15>,
     pending: bool,
+    /// Time since the last heading update (or since the start, whose heading is
+    /// taken as one), s: the correlation of the next heading's error with it.
+    heading_age_s: f64,
     /// What the smoother needs of the current step, when recording.
     log: Option<Box<StepLog>>,
 }
@@ -291,6 +306,7 @@ impl Eskf {
             cov,
             dx: SVector::zeros(),
             pending: false,
+            heading_age_s: 0.0,
             log: None,
         }
     }
@@ -360,6 +376,7 @@ impl Eskf {
             self.p += self.v * dt + a * (0.5 * dt * dt);
             self.v += a * dt;
             self.q = crate::attitude::integrate_gyro(&self.q, &(w_b - self.b_g), dt);
+            self.heading_age_s += dt;
             self.propagate_covariance(&r, &rf, dt);
         } else if let Some(log) = self.log.as_mut() {
             log.transition = Transition::identity();
@@ -489,10 +506,59 @@ impl Eskf {
     }
 
     /// Heading update: `yaw` is the measured ENU yaw (rad).
+    ///
+    /// The error of a magnetometer heading is `e = b + w`: white noise `w`
+    /// (σ `heading_sigma`) and a slowly varying part `b` — residual hard and
+    /// soft iron, whose heading error is fixed while the unit keeps its heading,
+    /// and disturbances of the local field — modelled as a first-order
+    /// Gauss–Markov process (σ `heading_bias_sigma`, correlation time τ
+    /// `heading_bias_tau_s`). Updating at every still sample with white noise
+    /// alone would count `b` once per sample, and the filter would trust a
+    /// biased heading to a fraction of a degree within a second.
+    ///
+    /// The correlation is accounted for in the noise: with `ρ = exp(−Δt/τ)` for
+    /// the time `Δt` since the previous heading, the whitened measurement
+    /// `z_k − ρ z_{k−1} = (1 − ρ) ψ + u_k` (`var u_k = σ_b² (1 − ρ²)`) carries
+    /// the information `(1 − ρ) / ((1 + ρ) σ_b²)` about a constant heading `ψ`,
+    /// which is what an update with `z_k` and the variance
+    ///
+    /// ```text
+    /// r_k = σ_w² + σ_b² (1 + ρ) / (1 − ρ)
+    /// ```
+    ///
+    /// gives. So the information the filter gathers from a run of headings is
+    /// that of the correlated sequence, `(1 + T/(2τ)) / σ_b²` over a still
+    /// period of `T` seconds, not `n / σ²` for its `n` samples: a long still
+    /// period cannot make the filter's heading variance much smaller than
+    /// `σ_b²`, while over times beyond τ the magnetometer still bounds the
+    /// gyroscope's heading drift. The first heading after a long time without
+    /// one (`ρ → 0`) has `r = σ_w² + σ_b²`. The start counts as a heading at
+    /// `Δt = 0`: the engine's initial heading comes from the magnetometer.
+    /// `heading_bias_sigma = 0` gives the white model, `r = σ_w²`.
     pub fn heading(&mut self, yaw: f64) {
-        let var = self.cfg.heading_sigma * self.cfg.heading_sigma;
+        let var = self.heading_variance();
+        if !var.is_finite() {
+            return; // no time since the last heading: nothing new to learn
+        }
         let y = crate::attitude::wrap_pi(yaw - crate::attitude::yaw_of(&self.q));
         self.update_scalar(idx::TH + 2, y, var);
+        self.heading_age_s = 0.0;
+    }
+
+    /// The noise variance the next heading update would use (rad², see
+    /// [`Eskf::heading`]); infinite while the correlated error allows no new
+    /// information (no time has passed since the last heading).
+    pub fn heading_variance(&self) -> f64 {
+        let c = &self.cfg;
+        let white = c.heading_sigma * c.heading_sigma;
+        let sb2 = c.heading_bias_sigma * c.heading_bias_sigma;
+        if sb2 == 0.0 {
+            return white;
+        }
+        // (1 + ρ)/(1 − ρ) = 1/tanh(Δt/(2τ)), computed without cancellation
+        let x = self.heading_age_s / (2.0 * c.heading_bias_tau_s);
+        let t = x.tanh();
+        if t > 0.0 { white + sb2 / t } else { f64::INFINITY }
     }
 
     /// Apply the accumulated error estimate to the nominal state and reset it.
@@ -636,5 +702,163 @@ mod tests {
         }
         assert!((f.b_g - bias).norm() < 1e-4, "{:?}", f.b_g);
         assert!(f.v.norm() < 1e-3);
+    }
+
+    /// A still, level unit whose gyroscope has no bias: only the heading moves.
+    fn still_step(f: &mut Eskf, dt: f64) {
+        f.predict(&Vector3::new(0.0, 0.0, 9.80665), &Vector3::zeros(), dt);
+        f.zupt();
+        f.zaru(&Vector3::zeros());
+    }
+
+    fn yaw_var(f: &Eskf) -> f64 {
+        f.cov.get(idx::TH + 2, idx::TH + 2)
+    }
+
+    #[test]
+    fn heading_variance_follows_the_gauss_markov_correlation() {
+        let cfg = EskfConfig {
+            heading_sigma: 0.02,
+            heading_bias_sigma: 0.05,
+            heading_bias_tau_s: 60.0,
+            ..Default::default()
+        };
+        let mut f = Eskf::new(cfg, UnitQuaternion::identity(), 9.80665);
+        // the start counts as a heading: at once nothing new can be learnt
+        assert_eq!(f.heading_variance(), f64::INFINITY);
+        let p0 = f.covariance();
+        f.heading(0.3);
+        assert_eq!(f.covariance(), p0, "an infinitely noisy heading must change nothing");
+        for dt in [0.01, 1.0, 30.0, 600.0] {
+            let mut g = Eskf::new(cfg, UnitQuaternion::identity(), 9.80665);
+            g.predict(&Vector3::new(0.0, 0.0, 9.80665), &Vector3::zeros(), dt);
+            let rho = (-dt / 60.0f64).exp();
+            let want = 0.02f64.powi(2) + 0.05f64.powi(2) * (1.0 + rho) / (1.0 - rho);
+            assert!(
+                (g.heading_variance() / want - 1.0).abs() < 1e-9,
+                "dt {dt}: {} vs {want}",
+                g.heading_variance()
+            );
+            // an update restarts the correlation
+            g.heading(0.0);
+            assert_eq!(g.heading_variance(), f64::INFINITY);
+        }
+        // long after the last heading the error is independent: σ_w² + σ_b²
+        let mut g = Eskf::new(cfg, UnitQuaternion::identity(), 9.80665);
+        g.predict(&Vector3::new(0.0, 0.0, 9.80665), &Vector3::zeros(), 1e4);
+        assert!((g.heading_variance() - (0.02f64.powi(2) + 0.05f64.powi(2))).abs() < 1e-12);
+        // without a correlated part every heading is white
+        let white = EskfConfig { heading_bias_sigma: 0.0, ..cfg };
+        assert_eq!(Eskf::new(white, UnitQuaternion::identity(), 9.80665).heading_variance(), 0.02f64.powi(2));
+    }
+
+    /// 30 s still at 100 Hz, a heading at every sample that is 0.05 rad off (a
+    /// biased magnetometer), from an uncertain start.
+    fn biased_still_period(cfg: EskfConfig) -> Eskf {
+        let cfg = EskfConfig { init_heading_sigma: 0.5, ..cfg };
+        let mut f = Eskf::new(cfg, UnitQuaternion::identity(), 9.80665);
+        for _ in 0..3000 {
+            still_step(&mut f, 0.01);
+            f.heading(0.05);
+            f.inject();
+        }
+        f
+    }
+
+    #[test]
+    fn a_long_biased_still_period_does_not_make_the_filter_overconfident() {
+        let cfg = EskfConfig::default();
+        let (sb, tau, t) = (cfg.heading_bias_sigma, cfg.heading_bias_tau_s, 30.0);
+        let f = biased_still_period(cfg);
+        // the information of a correlated sequence over T seconds is at most
+        // (1 + T/(2τ))/σ_b², whatever the number of samples
+        let floor = sb * sb / (1.0 + t / (2.0 * tau));
+        assert!(yaw_var(&f) >= floor, "heading variance {} below {floor}", yaw_var(&f));
+        assert!(yaw_var(&f).sqrt() >= 0.85 * sb, "σ_ψ {} rad", yaw_var(&f).sqrt());
+        // the white model of every sample (the old filter) would claim a fraction of that
+        let white = biased_still_period(EskfConfig { heading_bias_sigma: 0.0, ..cfg });
+        assert!(yaw_var(&white) < 0.05 * floor, "{}", yaw_var(&white));
+    }
+
+    #[test]
+    fn the_magnetometer_still_bounds_the_heading_over_long_times() {
+        // the filter starts 0.2 rad off the magnetometer's heading and stays
+        // still for 10 correlation times: the heading follows the magnetometer
+        let mut f = Eskf::new(EskfConfig::default(), UnitQuaternion::identity(), 9.80665);
+        let mut yaw_at_10s = 0.0;
+        for k in 0..60_000 {
+            still_step(&mut f, 0.01);
+            f.heading(0.2);
+            f.inject();
+            if k == 999 {
+                yaw_at_10s = crate::attitude::yaw_of(&f.q);
+            }
+        }
+        let yaw = crate::attitude::yaw_of(&f.q);
+        assert!((yaw - 0.2).abs() < 0.01, "yaw {yaw}");
+        // … but not within seconds, as 0.05 rad of white noise per sample did
+        assert!(yaw_at_10s < 0.1, "yaw after 10 s {yaw_at_10s}");
+    }
+
+    #[test]
+    fn the_heading_variance_is_consistent_with_correlated_errors() {
+        // Monte Carlo: headings with a Gauss–Markov error (σ_b, τ) plus white
+        // noise, one per sample for 20 s; the filter's variance must match the
+        // spread of its heading errors (a white model is off by a factor > 20)
+        fn spread(correlated_model: bool, trials: u32) -> f64 {
+            let (sb, tau, sw, dt) = (0.05, 60.0, 0.05, 0.01);
+            let mut seed = 12345u64;
+            let mut gauss = move || {
+                let mut u = || {
+                    seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    ((seed >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+                };
+                let (a, b) = (u(), u());
+                (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+            };
+            let cfg = EskfConfig {
+                gyr_noise: 0.0,
+                gyr_bias_walk: 0.0,
+                init_gyr_bias_sigma: 1e-9,
+                init_heading_sigma: 0.5,
+                heading_sigma: sw,
+                heading_bias_sigma: if correlated_model { sb } else { 0.0 },
+                heading_bias_tau_s: tau,
+                ..Default::default()
+            };
+            // a filter long after its start, so that its start is independent of the first heading
+            let start = |yaw0: f64| {
+                let mut f = Eskf::new(cfg, UnitQuaternion::from_euler_angles(0.0, 0.0, yaw0), 9.80665);
+                f.predict(&Vector3::new(0.0, 0.0, 9.80665), &Vector3::zeros(), 100.0 * tau);
+                f
+            };
+            let rho = (-dt / tau).exp();
+            let mut sum_sq = 0.0;
+            for _ in 0..trials {
+                // the true heading is 0; the start is off by N(0, 0.5²) as the filter assumes
+                let mut f = start(0.5 * gauss());
+                let mut b = gauss() * sb;
+                for _ in 0..2000 {
+                    still_step(&mut f, dt);
+                    b = rho * b + gauss() * sb * (1.0 - rho * rho).sqrt();
+                    f.heading(b + gauss() * sw);
+                    f.inject();
+                }
+                sum_sq += crate::attitude::yaw_of(&f.q).powi(2);
+            }
+            // the variance does not depend on the data: that of one run
+            let mut f = start(0.0);
+            for _ in 0..2000 {
+                still_step(&mut f, dt);
+                f.heading(0.0);
+                f.inject();
+            }
+            // mean squared error over the filter's variance
+            sum_sq / f64::from(trials) / yaw_var(&f)
+        }
+        let correlated = spread(true, 300);
+        assert!((0.6..1.6).contains(&correlated), "squared error / variance {correlated}");
+        let white = spread(false, 100);
+        assert!(white > 20.0, "{white}");
     }
 }
