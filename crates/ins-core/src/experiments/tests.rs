@@ -130,3 +130,27 @@ fn ann_modes_without_a_model_fail_with_the_mode_named() {
     let bad = Settings { duration_s: Some(-1.0), ..s };
     assert!(run(&bad).unwrap_err().to_string().contains("duration_s"));
 }
+
+/// Issue 7's step-and-stop target in the default configuration, over the five
+/// seeds the docs quote (docs/experiments.md): back at A after 40 steps, the 2D
+/// error is at most 0.10 m on average. With the white heading model of every
+/// still sample (`heading_bias_sigma = 0`) the mean was 0.375 m.
+#[test]
+fn step_and_stop_closes_within_the_target_on_average() {
+    let target = |seed: u64, cfg: &Config| {
+        let s = Settings { seed, config: cfg.clone(), ..settings(&[Case::III], &[Mode::Eskf], None) };
+        let ex = run(&s).unwrap();
+        let t = ex.targets();
+        assert_eq!(t.len(), 1, "{:?}", t.iter().map(|t| t.name).collect::<Vec<_>>());
+        t[0].value_m
+    };
+    let cfg = Config::default();
+    let errors: Vec<f64> = (1..=5).map(|seed| target(seed, &cfg)).collect();
+    let mean = errors.iter().sum::<f64>() / 5.0;
+    assert!(mean <= 0.10, "2D errors after 40 steps {errors:?}, mean {mean}");
+    // the white heading model fails it (the heading follows each side's magnetometer bias)
+    let mut white = Config::default();
+    white.eskf.filter.heading_bias_sigma = 0.0;
+    let white_mean = (1..=5).map(|seed| target(seed, &white)).sum::<f64>() / 5.0;
+    assert!(white_mean > 0.2, "white model: mean {white_mean}");
+}
