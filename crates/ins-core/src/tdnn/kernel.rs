@@ -22,6 +22,8 @@
 //! has it (module `avx2`, the one place of the crate that needs `unsafe`; its
 //! comment says why).
 
+use super::fft::{FftConv, FftScratch};
+
 /// Floats per vector chunk (one AVX register).
 pub(crate) const LANES: usize = 8;
 /// Hidden rows per group of the single-sample kernel (`hpad` is a multiple).
@@ -487,6 +489,40 @@ mod avx2 {
         }
     }
 
+    /// [`output_sums`] for each `hpad`-row of `a` into the `Kp`-rows of `n`.
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn output_sums_block(lw: &[f64], b: &[f64], a: &[f32], n: &mut [f64]) {
+        let (kp, hpad) = (b.len(), lw.len() / b.len().max(1));
+        for (at, nt) in a.chunks_exact(hpad).zip(n.chunks_exact_mut(kp)) {
+            for (r, nr) in nt.iter_mut().enumerate() {
+                let row = &lw[r * hpad..(r + 1) * hpad];
+                // SAFETY: AVX2+FMA present; 4-element loads from 4-element chunks.
+                unsafe {
+                    // two accumulators: two FMA chains of hpad/8
+                    let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+                    for (ac, wc) in at.chunks_exact(8).zip(row.chunks_exact(8)) {
+                        let (al, ah) = (&ac[..4], &ac[4..]);
+                        let (wl, wh) = (&wc[..4], &wc[4..]);
+                        a0 = _mm256_fmadd_pd(
+                            _mm256_loadu_pd(wl.as_ptr()),
+                            _mm256_cvtps_pd(_mm_loadu_ps(al.as_ptr())),
+                            a0,
+                        );
+                        a1 = _mm256_fmadd_pd(
+                            _mm256_loadu_pd(wh.as_ptr()),
+                            _mm256_cvtps_pd(_mm_loadu_ps(ah.as_ptr())),
+                            a1,
+                        );
+                    }
+                    let acc = _mm256_add_pd(a0, a1);
+                    let s = _mm_add_pd(_mm256_castpd256_pd128(acc), _mm256_extractf128_pd::<1>(acc));
+                    let s = _mm_add_sd(s, _mm_unpackhi_pd(s, s));
+                    *nr = b[r] + _mm_cvtsd_f64(s);
+                }
+            }
+        }
+    }
+
     #[target_feature(enable = "avx2,fma")]
     unsafe fn activate(f: super::super::Transfer, z: &mut [f64]) {
         super::activate_generic(f, z)
@@ -515,6 +551,21 @@ mod avx2 {
         unsafe { output_sums(lw, b, a, n) }
     }
 
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn fft_round(f: &FftConv, p: &[f32], z: &mut [f32], s: &mut FftScratch) {
+        f.round::<true>(p, z, s)
+    }
+
+    pub(super) fn fft_round_checked(f: &FftConv, p: &[f32], z: &mut [f32], s: &mut FftScratch) {
+        // SAFETY: the CPU has AVX2 and FMA (see above).
+        unsafe { fft_round(f, p, z, s) }
+    }
+
+    pub(super) fn output_sums_block_checked(lw: &[f64], b: &[f64], a: &[f32], n: &mut [f64]) {
+        // SAFETY: the CPU has AVX2 and FMA (see above).
+        unsafe { output_sums_block(lw, b, a, n) }
+    }
+
     pub(super) fn activate_checked(f: super::super::Transfer, z: &mut [f64]) {
         // SAFETY: the CPU has AVX2 and FMA (see above).
         unsafe { activate(f, z) }
@@ -538,6 +589,16 @@ pub(crate) fn batch(kernel: Kernel, w: &Weights, p: &[f32], cp: usize, n: usize,
         Kernel::Portable => batch_generic(w, p, cp, n, z),
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2Fma => avx2::batch_checked(w, p, cp, n, z),
+    }
+}
+
+/// One round of the FFT batch path ([`FftConv::round`]), compiled for AVX2+FMA
+/// where the CPU has them.
+pub(crate) fn fft_round(kernel: Kernel, f: &FftConv, p: &[f32], z: &mut [f32], s: &mut FftScratch) {
+    match kernel {
+        Kernel::Portable => f.round::<false>(p, z, s),
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2Fma => avx2::fft_round_checked(f, p, z, s),
     }
 }
 
@@ -575,6 +636,21 @@ pub(crate) fn output_sums(kernel: Kernel, lw: &[f64], b: &[f64], a: &[f32], n: &
         }
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2Fma => avx2::output_sums_checked(lw, b, a, n),
+    }
+}
+
+/// [`output_sums`] of a block: `a` is `T × hpad`, `n` receives `T × Kp`
+/// (`Kp = b.len()`); `hpad` must be a multiple of 8.
+pub(crate) fn output_sums_block(kernel: Kernel, lw: &[f64], b: &[f64], a: &[f32], n: &mut [f64]) {
+    match kernel {
+        Kernel::Portable => {
+            let (kp, hpad) = (b.len(), lw.len() / b.len().max(1));
+            for (at, nt) in a.chunks_exact(hpad).zip(n.chunks_exact_mut(kp)) {
+                output_sums(kernel, lw, b, at, nt);
+            }
+        }
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2Fma => avx2::output_sums_block_checked(lw, b, a, n),
     }
 }
 
@@ -764,6 +840,17 @@ mod tests {
             for r in 0..3 {
                 let want: f64 = b[r] + (0..16).map(|i| lw[r * 16 + i] * f64::from(a[i])).sum::<f64>();
                 assert!((n[r] - want).abs() < 1e-12, "{k:?} row {r}");
+            }
+            // the block form: the same rows for each of two samples
+            let a2: Vec<f32> = a.iter().chain(a.iter().rev()).copied().collect();
+            let mut nb = [0.0; 6];
+            output_sums_block(k, &lw, &b, &a2, &mut nb);
+            for t in 0..2 {
+                let mut want = [0.0; 3];
+                output_sums(Kernel::Portable, &lw, &b, &a2[t * 16..(t + 1) * 16], &mut want);
+                for r in 0..3 {
+                    assert!((nb[t * 3 + r] - want[r]).abs() < 1e-12, "{k:?} block t={t} row {r}");
+                }
             }
         }
     }

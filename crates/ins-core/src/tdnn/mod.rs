@@ -30,6 +30,7 @@
 //! `max(delays)` on, outputs equal MATLAB's exactly (up to `f32` rounding, below
 //! 1e-5 on the fixtures).
 
+mod fft;
 mod kernel;
 mod model;
 mod npz;

@@ -1,5 +1,6 @@
 //! [`TdnnModel`]: a validated [`TdnnSpec`] with weights laid out for the kernel.
 
+use super::fft::{self, FftConv};
 use super::kernel::{self, Kernel, LANES, ROWS, Weights};
 use super::spec::{Channel, TdnnSpec, Transfer};
 use super::{TdnnError, TdnnState};
@@ -83,6 +84,24 @@ fn ffa_pays(direct: &Weights, f: &Ffa) -> bool {
     f.taps1 >= 2 && 10 * (chunks(&f.w0) + chunks(&f.w1) + chunks(&f.w01)) + 40 < 18 * chunks(direct)
 }
 
+/// Whether the FFT batch path is worth it: its vector operations per sample
+/// (three radix-2 FFTs of ~8 operations per butterfly per `2L` samples for the
+/// thesis shape, plus 4 FMAs per bin, channel and hidden group) against the
+/// direct window's FMAs (chunks × rows), with a margin for the FFT's memory
+/// traffic. Short windows (a few taps) keep the direct kernel.
+fn fft_pays(direct: &Weights, taps: usize, cp: usize) -> bool {
+    if taps < 8 {
+        return false;
+    }
+    let n = (4 * (taps - 1)).max(64).next_power_of_two();
+    let (ci, hv) = (cp.div_ceil(LANES), direct.hpad / LANES);
+    let log2n = n.trailing_zeros() as usize;
+    let per_round = (ci + hv) * 8 * (n / 2) * log2n + n * cp * hv * 4;
+    let fft = per_round as f64 / (2 * (n + 1 - taps)) as f64;
+    let direct = (direct.stride / LANES * direct.h) as f64;
+    2.0 * fft < direct
+}
+
 /// An immutable, validated network. Cheap to share between streams with
 /// [`Arc`]; each stream runs its own [`TdnnState`] (see [`TdnnModel::state`]).
 #[derive(Debug, Clone)]
@@ -117,6 +136,10 @@ pub struct TdnnModel {
     /// Whether [`TdnnState`] and [`TdnnModel::predict_batch`] run [`Ffa`]
     /// (chosen by [`ffa_pays`]; tests force both ways).
     pub(crate) use_ffa: bool,
+    /// The input layer's filter spectra for [`TdnnModel::predict_batch`]'s
+    /// FFT overlap-save path (see [`super::fft`]); `None` where it does not pay
+    /// ([`fft_pays`]; tests force both ways).
+    pub(crate) fft: Option<Arc<FftConv>>,
     /// Hidden biases, padded to `hpad` with zeros.
     pub(crate) b1: Vec<f32>,
     /// `LW`, `Kp × hpad` row-major, padded columns zero.
@@ -167,6 +190,7 @@ impl TdnnModel {
             w01: layout(&dense, dims, taps0, |f| [2 * (taps0 - 1 - f), 2 * (taps0 - 1 - f) + 1]),
         };
         let use_ffa = ffa_pays(&w, &ffa);
+        let fft = fft_pays(&w, taps, cp).then(|| Arc::new(FftConv::new(&dense, dims)));
         let stride = w.stride;
         let (in_off, in_gain, in_ymin) = match &spec.input_map {
             Some(m) => ((0..cp).map(|i| m.xmin[i]).collect(), (0..cp).map(|i| m.gain(i)).collect(), m.ymin),
@@ -208,6 +232,7 @@ impl TdnnModel {
             w,
             ffa,
             use_ffa,
+            fft,
             b1,
             lw,
             b2: spec.b2.as_slice().to_vec(),
@@ -229,6 +254,27 @@ impl TdnnModel {
     #[cfg(test)]
     pub(crate) fn with_ffa(mut self, on: bool) -> Self {
         self.use_ffa = on && self.ffa.taps1 >= 1;
+        self
+    }
+
+    /// Force the FFT batch path on (`true`, any window length) or off.
+    #[cfg(test)]
+    pub(crate) fn with_fft(mut self, on: bool) -> Self {
+        self.fft = match on {
+            true => {
+                let spec = &self.spec;
+                let mut dense = vec![0f64; self.h * self.taps * self.cp];
+                for r in 0..self.h {
+                    for (j, &d) in spec.input_delays.iter().enumerate() {
+                        for ch in 0..self.cp {
+                            dense[(r * self.taps + d) * self.cp + ch] = spec.iw[(r, j * self.cp + ch)];
+                        }
+                    }
+                }
+                Some(Arc::new(FftConv::new(&dense, (self.h, self.hpad, self.taps, self.cp))))
+            }
+            false => None,
+        };
         self
     }
 
@@ -277,17 +323,12 @@ impl TdnnModel {
         TdnnState::new(Arc::clone(self))
     }
 
-    /// Input preprocessing of kept channel `j`: `mapminmax` as MATLAB applies it.
-    #[inline(always)]
-    pub(crate) fn pre(&self, j: usize, x: f64) -> f64 {
-        (x - self.in_off[j]) * self.in_gain[j] + self.in_ymin
-    }
-
     /// Preprocess one raw sample (`C` values) into a frame (`Cp` floats).
     #[inline(always)]
     pub(crate) fn frame(&self, x: &[f64], frame: &mut [f32]) {
-        for (j, (v, &ch)) in frame.iter_mut().zip(&self.keep).enumerate() {
-            *v = self.pre(j, x[ch]) as f32;
+        let params = self.keep.iter().zip(&self.in_off).zip(&self.in_gain);
+        for (v, ((&ch, off), gain)) in frame.iter_mut().zip(params) {
+            *v = ((x[ch] - off) * gain + self.in_ymin) as f32;
         }
     }
 
@@ -296,9 +337,15 @@ impl TdnnModel {
     pub(crate) fn output_layer(&self, a: &[f32], n2: &mut [f64], y: &mut [f64]) {
         kernel::output_sums(self.kernel, &self.lw, &self.b2, &a[..self.hpad], n2);
         kernel::activate(self.kernel, self.spec.output_transfer, n2);
+        self.postprocess(n2, y);
+    }
+
+    /// Output `mapminmax` reverse and constant rows: `n2` (`Kp`) → `y` (`K`).
+    #[inline(always)]
+    fn postprocess(&self, n2: &mut [f64], y: &mut [f64]) {
         if let Some((m, ymin)) = &self.out_map {
-            for (r, n) in n2.iter_mut().enumerate() {
-                *n = (*n - ymin) / m[r].1 + m[r].0;
+            for (n, (xmin, gain)) in n2.iter_mut().zip(m) {
+                *n = (*n - ymin) / gain + xmin;
             }
         }
         match &self.spec.output_constants {
@@ -346,8 +393,12 @@ impl TdnnModel {
         }
         let mut first = vec![0f32; self.cp];
         self.frame(&inputs[..self.c], &mut first);
+        if let Some(f) = &self.fft {
+            self.batch_fft(f, &first, inputs, out);
+            return Ok(());
+        }
         let mut z = vec![0f32; BLOCK * self.hpad];
-        let mut n2 = vec![0f64; self.kp];
+        let mut n2 = Vec::new();
         if self.use_ffa {
             let mut fb = FfaBatch::new(self, &first);
             let mut t0 = 0;
@@ -380,11 +431,60 @@ impl TdnnModel {
         Ok(())
     }
 
-    /// Hidden activations and output layer of a block of hidden sums.
-    fn finish_block(&self, z: &mut [f32], out: &mut [f64], n2: &mut [f64]) {
+    /// [`TdnnModel::predict_batch`] by FFT overlap-save (see [`super::fft`]):
+    /// rounds of `2L` samples, each run by the direct kernel instead when one of
+    /// its preprocessed inputs is not within [`fft::INPUT_LIMIT`].
+    fn batch_fft(&self, f: &FftConv, first: &[f32], inputs: &[f64], out: &mut [f64]) {
+        let (cp, hist, hpad) = (self.cp, self.taps - 1, self.hpad);
+        let (n, round) = (inputs.len() / self.c, f.round_len());
+        let mut p = vec![0f32; (hist + round) * cp + self.stride];
+        for fr in p[..hist * cp].chunks_exact_mut(cp) {
+            fr.copy_from_slice(first);
+        }
+        let mut z = vec![0f32; round * hpad];
+        let mut n2 = Vec::new();
+        let mut s = f.scratch();
+        let mut t0 = 0;
+        while t0 < n {
+            let b = round.min(n - t0);
+            let mut tame = true;
+            for (t, x) in inputs[t0 * self.c..(t0 + b) * self.c].chunks_exact(self.c).enumerate() {
+                let fr = &mut p[(hist + t) * cp..(hist + t + 1) * cp];
+                self.frame(x, fr);
+                // false for NaN too
+                tame &= fr.iter().all(|v| v.abs() <= fft::INPUT_LIMIT);
+            }
+            p[(hist + b) * cp..(hist + round) * cp].iter_mut().for_each(|v| *v = 0.0);
+            if tame {
+                kernel::fft_round(self.kernel, f, &p, &mut z, &mut s);
+            } else {
+                kernel::batch(self.kernel, &self.w, &p, cp, b, &mut z);
+            }
+            self.finish_block(&mut z[..b * hpad], &mut out[t0 * self.k..(t0 + b) * self.k], &mut n2);
+            if b == round {
+                p.copy_within(b * cp..(b + hist) * cp, 0);
+            }
+            t0 += b;
+        }
+    }
+
+    /// Hidden activations and output layer of a block of hidden sums; `n2`
+    /// is scratch (resized to the block's `T × Kp`).
+    fn finish_block(&self, z: &mut [f32], out: &mut [f64], n2: &mut Vec<f64>) {
         kernel::hidden(self.kernel, self.spec.hidden_transfer, z, &self.b1);
-        for (zt, y) in z.chunks_exact(self.hpad).zip(out.chunks_exact_mut(self.k)) {
-            self.output_layer(zt, n2, y);
+        let (nt, kp) = (z.len() / self.hpad, self.kp);
+        n2.resize(nt * kp, 0.0);
+        kernel::output_sums_block(self.kernel, &self.lw, &self.b2, z, n2);
+        match self.spec.output_transfer {
+            Transfer::Softmax => n2.chunks_exact_mut(kp).for_each(|n| Transfer::Softmax.apply(n)),
+            f => kernel::activate(self.kernel, f, n2),
+        }
+        if self.out_map.is_none() && self.spec.output_constants.is_none() {
+            out.copy_from_slice(&n2[..nt * kp]);
+            return;
+        }
+        for (n, y) in n2.chunks_exact_mut(kp).zip(out.chunks_exact_mut(self.k)) {
+            self.postprocess(n, y);
         }
     }
 }

@@ -60,8 +60,8 @@ fn compare(spec: TdnnSpec, n: usize, tol: f64) {
     let want = spec.reference_forward(&x);
     // both kernels × the direct window and the fast FIR split; the batch also
     // over a length that ends mid-pair and mid-block
-    for (portable, ffa) in [(false, false), (false, true), (true, false), (true, true)] {
-        let mut m = TdnnModel::new(spec.clone()).unwrap().with_ffa(ffa);
+    for (portable, ffa, fft) in (0..8).map(|i| (i & 1 == 1, i & 2 == 2, i & 4 == 4)) {
+        let mut m = TdnnModel::new(spec.clone()).unwrap().with_ffa(ffa).with_fft(fft);
         if portable {
             m = m.with_portable_kernel();
         }
@@ -74,12 +74,13 @@ fn compare(spec: TdnnSpec, n: usize, tol: f64) {
         let k = want.len() / n;
         let mut part = vec![0.0; odd * k];
         m.predict_batch(&x[..odd * c], &mut part).unwrap();
+        let how = format!("portable={portable} ffa={ffa} fft={fft}");
         for (i, ((g, b), w)) in got.iter().zip(&batch).zip(&want).enumerate() {
-            assert!((g - w).abs() < tol, "portable={portable} ffa={ffa} stream [{i}] {g} vs {w}");
-            assert!((b - w).abs() < tol, "portable={portable} ffa={ffa} batch [{i}] {b} vs {w}");
+            assert!((g - w).abs() < tol, "{how} stream [{i}] {g} vs {w}");
+            assert!((b - w).abs() < tol, "{how} batch [{i}] {b} vs {w}");
         }
         for (i, (p, w)) in part.iter().zip(&want).enumerate() {
-            assert!((p - w).abs() < tol, "portable={portable} ffa={ffa} odd batch [{i}] {p} vs {w}");
+            assert!((p - w).abs() < tol, "{how} odd batch [{i}] {p} vs {w}");
         }
     }
 }
@@ -89,6 +90,28 @@ fn thesis_shape_matches_reference_both_kernels() {
     let mut rng = Rng(1);
     let s = spec(&mut rng, &Channel::THESIS, (0..=40).collect(), 15, 1, Transfer::Tansig, Transfer::Purelin);
     compare(s, 1500, 1e-5);
+}
+
+#[test]
+fn fft_batch_falls_back_on_outliers_and_keeps_nan_local() {
+    // a NaN and an outlier (preprocessed ~33, past fft::INPUT_LIMIT) in
+    // different rounds: the batch equals the stream, NaN exactly where the
+    // window holds the NaN (the stream's fast FIR split may carry it one
+    // sample longer through its pair sums)
+    let mut rng = Rng(7);
+    let s = spec(&mut rng, &Channel::THESIS, (0..=40).collect(), 15, 1, Transfer::Tansig, Transfer::Purelin);
+    let m = Arc::new(TdnnModel::new(s).unwrap().with_fft(true));
+    let mut x = Rng(8).vec(1500 * 6, 2.5);
+    x[700 * 6 + 2] = f64::NAN;
+    x[1100 * 6] = 100.0;
+    let mut st = m.state();
+    let want: Vec<f64> = x.chunks_exact(6).map(|s| st.push(s)[0]).collect();
+    let mut got = vec![0.0; 1500];
+    m.predict_batch(&x, &mut got).unwrap();
+    for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+        assert_eq!(g.is_nan(), (700..741).contains(&i), "[{i}] {g}");
+        assert!(g.is_nan() || w.is_nan() && i == 741 || (g - w).abs() < 1e-5, "[{i}] {g} vs {w}");
+    }
 }
 
 #[test]
@@ -334,15 +357,19 @@ fn push_does_not_depend_on_ring_position() {
 }
 
 #[test]
-fn thesis_model_runs_the_fast_fir_split_by_default() {
+fn thesis_model_runs_the_fast_fir_split_and_fft_batch_by_default() {
     // 41 taps × 6 channels: 23.5 chunks per sample on average instead of 31
     let m = thesis_model();
     assert!(m.use_ffa);
     assert_eq!((m.ffa.taps0, m.ffa.taps1), (21, 20));
-    // a short window does not pay for the split
+    // and the batch runs the FFT path: n = 256, two blocks of 216 per round
+    let f = m.fft.as_ref().unwrap();
+    assert_eq!((f.n, f.valid), (256, 216));
+    // a short window pays for neither
     let mut rng = Rng(8);
     let s = spec(&mut rng, &Channel::THESIS, vec![0, 1, 2], 4, 1, Transfer::Tansig, Transfer::Purelin);
-    assert!(!TdnnModel::new(s).unwrap().use_ffa);
+    let short = TdnnModel::new(s).unwrap();
+    assert!(!short.use_ffa && short.fft.is_none());
 }
 
 #[test]
