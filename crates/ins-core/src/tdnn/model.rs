@@ -444,16 +444,33 @@ impl TdnnModel {
         let mut z = vec![0f32; round * hpad];
         let mut n2 = Vec::new();
         let mut s = f.scratch();
+        let flat = (self.keep.iter().copied().eq(0..self.c)).then(|| {
+            let rep = |v: &[f64]| v.iter().cycle().take(4 * cp).copied().collect::<Vec<_>>();
+            (rep(&self.in_off), rep(&self.in_gain))
+        });
         let mut t0 = 0;
         while t0 < n {
             let b = round.min(n - t0);
-            let mut tame = true;
-            for (t, x) in inputs[t0 * self.c..(t0 + b) * self.c].chunks_exact(self.c).enumerate() {
-                let fr = &mut p[(hist + t) * cp..(hist + t + 1) * cp];
-                self.frame(x, fr);
-                // false for NaN too
-                tame &= fr.iter().all(|v| v.abs() <= fft::INPUT_LIMIT);
+            let (x, fr) = (&inputs[t0 * self.c..(t0 + b) * self.c], &mut p[hist * cp..(hist + b) * cp]);
+            match &flat {
+                // every channel kept: inputs and frames share the flat index, so
+                // runs of 4 samples are one vectorisable loop
+                Some((off, gain)) => {
+                    let run = off.len();
+                    for (xs, fs) in x.chunks(run).zip(fr.chunks_mut(run)) {
+                        for (((f, x), o), g) in fs.iter_mut().zip(xs).zip(off).zip(gain) {
+                            *f = ((x - o) * g + self.in_ymin) as f32;
+                        }
+                    }
+                }
+                None => {
+                    for (x, f) in x.chunks_exact(self.c).zip(fr.chunks_exact_mut(cp)) {
+                        self.frame(x, f);
+                    }
+                }
             }
+            // false for NaN too; a fold, not `all`, so that it vectorises
+            let tame = fr.iter().fold(true, |t, v| t & (v.abs() <= fft::INPUT_LIMIT));
             p[(hist + b) * cp..(hist + round) * cp].iter_mut().for_each(|v| *v = 0.0);
             if tame {
                 kernel::fft_round(self.kernel, f, &p, &mut z, &mut s);
