@@ -362,8 +362,10 @@ impl TdnnModel {
     /// Run a whole recording from a fresh state: `inputs` is `N × C` row-major
     /// (channel order of [`TdnnModel::channels`], model rate), `out` receives
     /// `N × K` row-major. Equals pushing the samples one by one into a new
-    /// [`TdnnState`] (up to `f32` summation order); faster, since consecutive
-    /// windows share their loads. Allocates scratch for one block of samples.
+    /// [`TdnnState`] (up to `f32` rounding); faster: for windows of 8 taps or
+    /// more the input layer runs as FFT block convolutions (see `docs/model-format.md`),
+    /// otherwise consecutive windows share their loads. Allocates scratch for
+    /// one round of samples.
     pub fn predict_batch(&self, inputs: &[f64], out: &mut [f64]) -> Result<(), TdnnError> {
         if inputs.len() % self.c != 0 {
             return Err(TdnnError::Length {
