@@ -362,3 +362,33 @@ fn spec_validation_names_arrays() {
     s.channels[1] = Channel::GyrX;
     assert_eq!(TdnnModel::new(s).unwrap_err().to_string(), "channels: `gyr_x` listed twice");
 }
+
+#[test]
+fn shipped_models_batch_equals_stream_and_reference() {
+    // the committed models over several FFT rounds (432 samples each), inputs
+    // sweeping each channel's training range and a little beyond
+    for name in ["default.npz", "sim-handheld.npz"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models").join(name);
+        let m = Arc::new(TdnnModel::from_npz(std::fs::File::open(&path).unwrap()).unwrap());
+        let (c, k, n) = (m.channels().len(), m.outputs(), 2000);
+        let range = |i: usize| match &m.spec().input_map {
+            Some(map) => (map.xmin[i], map.xmax[i]),
+            None => (-1.0, 1.0),
+        };
+        let x: Vec<f64> = (0..n * c)
+            .map(|j| {
+                let (t, i) = ((j / c) as f64, j % c);
+                let (lo, hi) = range(i);
+                let s = (0.05 * t * (1.0 + i as f64 * 0.37)).sin() * 0.6 + (0.31 * t + i as f64).cos() * 0.5;
+                0.5 * (lo + hi) + 0.5 * (hi - lo) * s
+            })
+            .collect();
+        let mut st = m.state();
+        let streamed: Vec<f64> = x.chunks_exact(c).flat_map(|s| st.push(s).to_vec()).collect();
+        let mut batch = vec![0.0; n * k];
+        m.predict_batch(&x, &mut batch).unwrap();
+        let r = m.spec().reference_forward(&x);
+        let (d_sr, d_br) = (max_abs_diff(&streamed, &r), max_abs_diff(&batch, &r));
+        assert!(d_sr < TOL && d_br < TOL, "{name}: stream {d_sr:e}, batch {d_br:e} vs f64 reference");
+    }
+}
