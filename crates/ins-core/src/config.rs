@@ -304,11 +304,13 @@ impl Default for ClassicalConfig {
 /// with the gait: its per-trial optimum on the pyshoe VICON trials spans
 /// 10⁴ (slow walking) to 2·10⁶ (running). The detector follows the quietest
 /// part of the recent gait cycles, a running minimum `m` of the statistic
-/// that drops at once to any lower value and otherwise rises by
-/// `rise_decades_per_s` decades per second, and declares still when
-/// `T < clamp(factor · m, gamma_min, gamma_max)`. Standing still pulls `m`
-/// to the noise floor, so the threshold falls to `gamma_min`; each stance of
-/// a run holds `m` at the run's stance level, so the threshold scales with it.
+/// that drops at once to any lower value, holds for `hold_s` after the last
+/// still sample and then rises by `rise_decades_per_s` decades per second,
+/// never below `gamma_min / factor`; still when
+/// `T < clamp(factor · m, gamma_min, gamma_max)`. Standing still and walking
+/// keep the threshold at `gamma_min`; when a run's stances stop being found
+/// `m` climbs from the walking level to the run's stance level within a
+/// stride or two, and each stance of the run holds it there.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AdaptiveConfig {
@@ -323,8 +325,17 @@ pub struct AdaptiveConfig {
     pub gamma_max: f64,
     /// Threshold as a multiple of the running minimum.
     pub factor: f64,
-    /// How fast the running minimum rises without a lower value, decades per second.
+    /// How fast the running minimum rises, once `hold_s` has passed without
+    /// a still sample, decades per second. With the hold, a fast rise only
+    /// acts when stances are being missed (2: a run's stance level, 10–30×
+    /// the walking one, is reached in about a second of missed stances).
     pub rise_decades_per_s: f64,
+    /// The running minimum holds (does not rise) until this long after the
+    /// last still sample, seconds: the longest swing of a gait cycle. The bar
+    /// at each heel strike is then set by the previous stance, not by how long
+    /// the swing took; it rises only when the stances stop being found (the
+    /// gait got faster). 0: it rises from every sample on.
+    pub hold_s: f64,
 }
 
 impl Default for AdaptiveConfig {
@@ -335,7 +346,8 @@ impl Default for AdaptiveConfig {
             gamma_min: 1e5,
             gamma_max: 3e6,
             factor: 3.0,
-            rise_decades_per_s: 1.0,
+            rise_decades_per_s: 2.0,
+            hold_s: 0.5,
         }
     }
 }
@@ -801,6 +813,7 @@ impl Config {
             "detector.adaptive.rise_decades_per_s",
             "must be >= 0",
         )?;
+        check(ad.hold_s.is_finite() && ad.hold_s >= 0.0, "detector.adaptive.hold_s", "must be >= 0")?;
         for (k, name) in [
             (&self.ann.kf, "ann.kf"),
             (&self.filters.acc_kf.kf, "filters.acc_kf.kf"),

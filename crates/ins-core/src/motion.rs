@@ -342,6 +342,8 @@ pub struct WindowDetector {
     adaptive: crate::config::AdaptiveConfig,
     /// Running minimum of the statistic (adaptive kind).
     floor: f64,
+    /// Adaptive kind: seconds since the last still decision.
+    since_still_s: f64,
     gravity: f64,
     acc: Vec<Vector3<f64>>,
     w2: Vec<f64>,
@@ -376,6 +378,7 @@ impl WindowDetector {
             cfg: *cfg,
             adaptive: *adaptive,
             floor: f64::INFINITY,
+            since_still_s: 0.0,
             gravity,
             acc: vec![Vector3::zeros(); w],
             w2: vec![0.0; w],
@@ -476,11 +479,20 @@ impl WindowDetector {
         let t = self.statistic();
         if self.kind == crate::config::DetectorKind::Adaptive {
             // the running minimum drops to any lower value at once and rises
-            // geometrically otherwise; compare with the threshold from before
-            // this sample so that a sample never lowers its own bar
-            let rise = 10f64.powf(self.adaptive.rise_decades_per_s * dt.max(0.0));
+            // geometrically otherwise (after the hold); compare with the
+            // threshold from before this sample so that a sample never lowers
+            // its own bar
+            let a = self.adaptive;
+            let dt = dt.max(0.0);
             let still = t < self.threshold();
-            self.floor = t.min(self.floor * rise);
+            // the floor holds through a swing (`hold_s` after the last still
+            // sample), then rises; it never sinks below the level whose bar is
+            // `gamma_min`, so a rise after standing starts from the walking bar
+            self.since_still_s = if still { 0.0 } else { self.since_still_s + dt };
+            let rise =
+                if self.since_still_s >= a.hold_s { 10f64.powf(a.rise_decades_per_s * dt) } else { 1.0 };
+            let lowest = if a.factor > 0.0 { a.gamma_min / a.factor } else { 0.0 };
+            self.floor = t.min(self.floor * rise).max(lowest);
             return still;
         }
         t < self.threshold()
@@ -505,6 +517,7 @@ impl MotionDetector for WindowDetector {
         self.sum_a2 = 0.0;
         self.sum_w2 = 0.0;
         self.floor = f64::INFINITY;
+        self.since_still_s = 0.0;
     }
 }
 
@@ -600,6 +613,7 @@ mod window_tests {
             gamma_max: 1e6,
             factor: 10.0,
             rise_decades_per_s: 1.0,
+            hold_s: 0.0,
         };
         let mut d = WindowDetector::with_adaptive(DetectorKind::Adaptive, &cfg, &ad, 9.80665);
         let up = Vector3::new(0.0, 0.0, 1.0);
@@ -638,6 +652,49 @@ mod window_tests {
         assert!((d.threshold() - 1e3).abs() < 1e-6);
         d.reset();
         assert_eq!(d.threshold(), 1e3);
+    }
+
+    #[test]
+    fn adaptive_floor_holds_through_a_swing_and_starts_rising_from_the_walking_bar() {
+        let cfg = ClassicalConfig { window: 1, ..ClassicalConfig::default() };
+        let ad = crate::config::AdaptiveConfig {
+            sigma_a: 0.01,
+            gamma_min: 1e3,
+            gamma_max: 1e6,
+            factor: 10.0,
+            rise_decades_per_s: 1.0,
+            hold_s: 0.5,
+        };
+        let mut d = WindowDetector::with_adaptive(DetectorKind::Adaptive, &cfg, &ad, 9.80665);
+        let up = Vector3::new(0.0, 0.0, 1.0);
+        let push = |d: &mut WindowDetector, t: f64| {
+            let w = t.sqrt() * cfg.shoe_sigma_w;
+            d.push_vectors(&Vector3::new(w.to_degrees(), 0.0, 0.0), &up, 0.01)
+        };
+        // standing at statistic 1: the floor stops at gamma_min / factor = 100
+        for _ in 0..100 {
+            assert!(push(&mut d, 1.0));
+        }
+        assert!((d.threshold() - 1e3).abs() < 1e-6, "{}", d.threshold());
+        // a swing: for 0.5 s after the last still sample the bar stays
+        for _ in 0..45 {
+            assert!(!push(&mut d, 1e7));
+        }
+        assert!((d.threshold() - 1e3).abs() < 1e-6, "{}", d.threshold());
+        // then it rises one decade per second, from the walking level 100
+        // (to within the one sample at which the hold ends)
+        for _ in 0..105 {
+            assert!(!push(&mut d, 1e7));
+        }
+        assert!((d.threshold() / 1e4 - 1.0).abs() < 0.05, "{}", d.threshold());
+        // a stance sample below the bar is still and brings the floor down to it
+        assert!(push(&mut d, 500.0));
+        assert!((d.threshold() - 5e3).abs() < 1e-6 * 5e3, "{}", d.threshold());
+        // and after it the bar holds again through the next swing
+        for _ in 0..40 {
+            assert!(!push(&mut d, 1e7));
+        }
+        assert!((d.threshold() - 5e3).abs() < 1e-6 * 5e3, "{}", d.threshold());
     }
 
     #[test]
