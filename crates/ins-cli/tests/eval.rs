@@ -145,3 +145,51 @@ fn eval_reports_loop_error_without_truth() {
     let p = r["loop_"]["path_length_2d_m"].as_f64().unwrap();
     assert!(p > 20.0 && l < 0.05 * p);
 }
+
+/// `configs/adaptive-gait.toml` keeps the running trials on track: the gait-adapted
+/// detector finds the stances of a run (the default SillyStatus: 32 m ARMSE-2D on
+/// this run) and stays as good as the default on a walk (docs/navigation.md).
+#[test]
+fn adaptive_gait_config_finds_the_stances_of_a_run() {
+    let Some(data) = shared_data("adaptive_gait_config_finds_the_stances_of_a_run") else { return };
+    let dir = TempDir::new("eval-adaptive").unwrap();
+    // a walk (0.9 m/s) and a run (1.5 m/s)
+    let trials = ["2017-11-22-11-22-03", "2017-11-27-11-19-16"];
+    for t in trials {
+        for kind in ["imu", "truth"] {
+            let f = format!("{t}_{kind}.csv");
+            std::fs::copy(data.join("pyshoe_vicon").join(&f), dir.path().join(&f)).unwrap();
+        }
+    }
+    std::fs::copy(
+        data.join("pyshoe_vicon/pyshoe_published_errors.json"),
+        dir.path().join("pyshoe_published_errors.json"),
+    )
+    .unwrap();
+    let json = dir.path().join("eval.json");
+    let out = Command::new(BIN)
+        .arg("eval")
+        .arg(dir.path())
+        .arg("--config")
+        .arg(ins_tests::repo_root().join("configs/adaptive-gait.toml"))
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let armse = |name: &str| {
+        v["results"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|r| r["name"] == name)
+            .and_then(|r| r["armse"]["armse_2d_m"].as_f64())
+            .unwrap()
+    };
+    // measured 0.053 m and 0.105 m (pyshoe, SHOE tuned per trial: 0.032 m, 0.109 m)
+    let walk = armse("2017-11-22-11-22-03");
+    let run = armse("2017-11-27-11-19-16");
+    assert!(walk < 0.08, "walk ARMSE-2D {walk}");
+    assert!(run < 0.2, "run ARMSE-2D {run}");
+}
