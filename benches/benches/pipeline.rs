@@ -8,7 +8,15 @@
 //!   unit conversion, calibration, the TDNN (the committed 41-tap, 15-hidden,
 //!   6-channel MATLAB-layout fixture model), the filter and the integration.
 //!
-//! Both report elements (samples) per second.
+//! - `stages/*`: the parts of `pipeline_step` alone, over the same samples:
+//!   `parse` (Arduino line → raw integers), `units` (raw → physical units),
+//!   `tdnn` (the network detector at its model rate, resampling included),
+//!   `eskf_predict` (propagation of the nominal state and the covariance),
+//!   `eskf_predict_update` (the same plus a heading update, a zero-velocity
+//!   and a zero-angular-rate update and the injection, every sample: the
+//!   still-sample cost).
+//!
+//! All report elements (samples) per second.
 
 // Benchmarks are not library code: criterion's macros generate undocumented
 // functions, and a broken default configuration should abort the bench.
@@ -68,6 +76,67 @@ fn bench(c: &mut Criterion) {
                         let t = raw.millis.map_or(k as f64 / 400.0, |m| f64::from(m) / 1000.0);
                         black_box(e.step(&units.to_sample(&raw, t)));
                     }
+                }
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+
+    let mut g = c.benchmark_group("stages");
+    g.throughput(Throughput::Elements(N as u64));
+    g.sample_size(20);
+    g.bench_function("parse", |b| {
+        b.iter(|| {
+            for line in &lines {
+                let _ = black_box(ins_serial::arduino::parse_line(black_box(line)));
+            }
+        })
+    });
+    let raws: Vec<_> = lines.iter().filter_map(|l| ins_serial::arduino::parse_line(l).ok()).collect();
+    g.bench_function("units", |b| {
+        b.iter(|| {
+            for (k, raw) in raws.iter().enumerate() {
+                black_box(units.to_sample(black_box(raw), k as f64 / 400.0));
+            }
+        })
+    });
+    g.bench_function("tdnn", |b| {
+        b.iter_batched_ref(
+            || ins_core::tdnn::TdnnScorer::new(model.clone()),
+            |sc| {
+                for s in &samples {
+                    black_box(sc.push_sample(black_box(s)));
+                }
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    let gravity = 9.80665;
+    let imu: Vec<_> = samples.iter().map(|s| (s.acc_g * gravity, s.gyr_dps.map(f64::to_radians))).collect();
+    let new_filter =
+        || ins_core::kalman::Eskf::new(Default::default(), nalgebra::UnitQuaternion::identity(), gravity);
+    g.bench_function("eskf_predict", |b| {
+        b.iter_batched_ref(
+            new_filter,
+            |f| {
+                for (acc, gyr) in &imu {
+                    black_box(f.predict(acc, gyr, 1.0 / 400.0));
+                }
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.bench_function("eskf_predict_update", |b| {
+        b.iter_batched_ref(
+            new_filter,
+            |f| {
+                for (acc, gyr) in &imu {
+                    black_box(f.predict(acc, gyr, 1.0 / 400.0));
+                    f.heading(0.1);
+                    f.zupt();
+                    f.zaru(gyr);
+                    f.inject();
                 }
             },
             BatchSize::LargeInput,

@@ -25,7 +25,9 @@
 //! symmetric by construction; propagation `P ← F P Fᵀ + Q` with `F = I + A·dt`
 //! on the 3 × 3 blocks that `F` changes (no dense 15×15 product); updates in
 //! Joseph form `P ← (I − K h)P(I − K h)ᵀ + r K Kᵀ`, expanded into two products
-//! per element, which keeps it the Joseph form for any gain rounding.
+//! per element, which keeps it the Joseph form for any gain rounding. The
+//! scalar updates of one step are applied to the triangle together, in one
+//! pass, at [`Eskf::inject`] (see `UpdateBatch`: same gains, same order).
 //!
 //! With [`Eskf::record_steps`] the filter keeps a [`StepLog`] of each step for
 //! the stride smoother ([`crate::smoother`]).
@@ -197,6 +199,8 @@ pub struct Eskf {
     /// Gyroscope bias, rad/s.
     pub b_g: Vector3<f64>,
     cov: PackedCov,
+    /// Scalar updates whose gains are computed but not yet applied to `cov`.
+    batch: UpdateBatch,
     dx: SVector<f64, 15>,
     pending: bool,
     /// What the smoother needs of the current step, when recording.
@@ -258,6 +262,111 @@ pub struct StepLog {
     pub updates: Vec<ScalarUpdate>,
 }
 
+/// Most scalar updates held before they are applied to the covariance (a
+/// still sample makes at most seven: heading, three ZUPT, three ZARU).
+const MAX_BATCH: usize = 8;
+
+/// Sequential scalar updates whose covariance changes are deferred and then
+/// applied in one pass over the packed triangle.
+///
+/// Scalar update `m` (state `j`, column `c = P⁽ᵐ⁻¹⁾ eⱼ` of the covariance it
+/// sees, gain `k = c/s`) changes the covariance by the rank-two term
+/// `d kᵀ − k cᵀ` (`d = s k − c`, see [`Eskf::update_scalar`]). A later update
+/// needs only its own column of the updated covariance, which is the stored
+/// column plus the terms so far evaluated at that one column (15 × 2m
+/// multiply-adds); the whole triangle is touched once, at [`Eskf::inject`] (or
+/// before anything else reads or changes it), with all terms together:
+/// `P ← P + Σₘ (dₘ kₘᵀ − kₘ cₘᵀ)`. The gains, the error estimate and the
+/// covariance are those of the sequential updates, in the same order (only the
+/// order of the floating-point additions differs); the triangle is loaded and
+/// stored once per batch instead of once per update, and the sum over terms
+/// vectorises.
+///
+/// Stored as `P += Σᵣ u_r v_rᵀ` with `u = (d₁, −k₁, d₂, −k₂, …)` and
+/// `v = (k₁, c₁, k₂, c₂, …)`, rows padded to 16.
+#[derive(Debug, Clone)]
+struct UpdateBatch {
+    n: usize,
+    u: [[f64; 16]; 2 * MAX_BATCH],
+    v: [[f64; 16]; 2 * MAX_BATCH],
+}
+
+impl UpdateBatch {
+    fn new() -> Self {
+        UpdateBatch { n: 0, u: [[0.0; 16]; 2 * MAX_BATCH], v: [[0.0; 16]; 2 * MAX_BATCH] }
+    }
+
+    /// Column `j` of the covariance with the held terms applied.
+    #[inline]
+    fn column(&self, cov: &PackedCov, j: usize) -> [f64; 15] {
+        let mut c: [f64; 15] = std::array::from_fn(|i| cov.get(i, j));
+        for (u, v) in self.u[..2 * self.n].iter().zip(&self.v[..2 * self.n]) {
+            let vj = v[j];
+            for (ci, ui) in c.iter_mut().zip(u) {
+                *ci += ui * vj;
+            }
+        }
+        c
+    }
+
+    /// Hold one update: gain `k`, its column `c`, `d = s k − c`.
+    #[inline]
+    fn push(&mut self, k: &[f64; 15], c: &[f64; 15], d: &[f64; 15]) {
+        let r = 2 * self.n;
+        self.u[r][..15].copy_from_slice(d);
+        self.v[r][..15].copy_from_slice(k);
+        for i in 0..15 {
+            self.u[r + 1][i] = -k[i];
+        }
+        self.v[r + 1][..15].copy_from_slice(c);
+        self.n += 1;
+    }
+
+    /// Apply the held terms to `cov` and empty the batch.
+    #[inline]
+    fn apply(&mut self, cov: &mut PackedCov) {
+        self.apply_to(cov);
+        self.n = 0;
+    }
+
+    /// Apply the held terms to `cov`, keeping them.
+    #[inline]
+    fn apply_to(&self, cov: &mut PackedCov) {
+        let n = self.n;
+        macro_rules! go {
+            ($($m:literal)*) => {
+                match n {
+                    0 => {}
+                    $($m => apply_terms::<{ 2 * $m }>(cov, &self.u, &self.v),)*
+                    _ => apply_terms::<{ 2 * MAX_BATCH }>(cov, &self.u, &self.v),
+                }
+            };
+        }
+        go!(1 2 3 4 5 6 7);
+    }
+}
+
+/// `P += Σ_{r<R} u_r v_rᵀ` on the packed upper triangle, one pass: each
+/// element is loaded and stored once, the sum over `r` kept in a register.
+#[inline(always)]
+fn apply_terms<const R: usize>(
+    cov: &mut PackedCov,
+    u: &[[f64; 16]; 2 * MAX_BATCH],
+    v: &[[f64; 16]; 2 * MAX_BATCH],
+) {
+    for b in 0..15 {
+        let vb: [f64; R] = std::array::from_fn(|r| v[r][b]);
+        let col = &mut cov.0[tri(b)..tri(b) + b + 1];
+        for (a, p) in col.iter_mut().enumerate() {
+            let mut acc = *p;
+            for r in 0..R {
+                acc += u[r][a] * vb[r];
+            }
+            *p = acc;
+        }
+    }
+}
+
 #[inline]
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
@@ -289,6 +398,7 @@ impl Eskf {
             b_a: Vector3::zeros(),
             b_g: Vector3::zeros(),
             cov,
+            batch: UpdateBatch::new(),
             dx: SVector::zeros(),
             pending: false,
             log: None,
@@ -310,14 +420,23 @@ impl Eskf {
         self.log.as_deref()
     }
 
-    /// The covariance (a copy, as a full matrix).
+    /// The covariance (a copy, as a full matrix), with the updates made so far.
     pub fn covariance(&self) -> Cov15 {
-        self.cov.to_dense()
+        self.packed_covariance().to_dense()
     }
 
-    /// The covariance as it is stored: the packed upper triangle.
-    pub fn packed_covariance(&self) -> &PackedCov {
-        &self.cov
+    /// The covariance as it is stored, the packed upper triangle (a copy),
+    /// with the updates made so far.
+    pub fn packed_covariance(&self) -> PackedCov {
+        let mut c = self.cov;
+        self.batch.apply_to(&mut c);
+        c
+    }
+
+    /// Apply the held covariance updates (see [`UpdateBatch`]).
+    #[inline]
+    fn flush(&mut self) {
+        self.batch.apply(&mut self.cov);
     }
 
     /// Re-start at attitude `q` keeping position (after a recalibration).
@@ -331,6 +450,7 @@ impl Eskf {
 
     /// Reset position (and velocity) to zero.
     pub fn reset_position(&mut self) {
+        self.flush();
         self.p = Vector3::zeros();
         self.v = Vector3::zeros();
         for i in 0..6 {
@@ -351,6 +471,7 @@ impl Eskf {
     /// Propagate over `dt` with specific force `f_b` (m/s², body) and angular rate
     /// `w_b` (rad/s, body). Returns the linear acceleration used.
     pub fn predict(&mut self, f_b: &Vector3<f64>, w_b: &Vector3<f64>, dt: f64) -> Vector3<f64> {
+        self.flush();
         let f = f_b - self.b_a;
         let r = self.q.to_rotation_matrix().into_inner();
         let rf = r * f;
@@ -444,7 +565,10 @@ impl Eskf {
     /// predicted), noise variance `var`. Accumulates the error estimate; call
     /// [`Eskf::inject`] after the last update of a batch.
     pub fn update_scalar(&mut self, j: usize, y: f64, var: f64) {
-        let c: [f64; 15] = std::array::from_fn(|i| self.cov.get(i, j));
+        if self.batch.n == MAX_BATCH {
+            self.flush();
+        }
+        let c = self.batch.column(&self.cov, j);
         let s = c[j] + var;
         if s.is_nan() || s <= 0.0 {
             return;
@@ -460,15 +584,10 @@ impl Eskf {
         // Joseph form (I − k eⱼᵀ) P (I − k eⱼᵀ)ᵀ + var k kᵀ = P − k cᵀ − c kᵀ + s k kᵀ
         // = P − k cᵀ + d kᵀ with d = s k − c (zero but for rounding): the same
         // expression for any gain, in two products per element of the packed
-        // upper triangle
+        // upper triangle, applied with the other updates of this step in one
+        // pass (UpdateBatch)
         let d: [f64; 15] = std::array::from_fn(|i| s * k[i] - c[i]);
-        for b in 0..15 {
-            let col = &mut self.cov.0[tri(b)..tri(b) + b + 1];
-            let (cb, kb) = (c[b], k[b]);
-            for (a, p) in col.iter_mut().enumerate() {
-                *p += d[a] * kb - k[a] * cb;
-            }
-        }
+        self.batch.push(&k, &c, &d);
         self.pending = true;
     }
 
@@ -497,6 +616,7 @@ impl Eskf {
 
     /// Apply the accumulated error estimate to the nominal state and reset it.
     pub fn inject(&mut self) {
+        self.flush();
         if !self.pending {
             return;
         }

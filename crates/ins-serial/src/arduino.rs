@@ -133,7 +133,84 @@ fn is_separator(c: char) -> bool {
 }
 
 /// The fields of a line (no terminator, already length- and UTF-8-checked).
+///
+/// A well-formed line is read in one pass over its bytes ([`parse_fast`]);
+/// anything the fast pass does not accept goes through the field-by-field
+/// reader below, which names what is wrong. Both accept exactly the same
+/// lines with the same values (tested, and by a property test).
 fn parse_fields(text: &str) -> Result<RawSample, LineError> {
+    match parse_fast(text.as_bytes()) {
+        Some(raw) => Ok(raw),
+        None => parse_checked(text),
+    }
+}
+
+/// One pass over a line: fields of an optional sign and 1–18 ASCII digits
+/// separated by spaces or tabs, 9 to 11 of them, each within its range.
+/// `None` for anything else (the caller then finds the error). Eighteen
+/// digits cannot overflow an `i64`; longer fields are out of range for every
+/// field type and are left to the checked reader.
+#[inline]
+fn parse_fast(bytes: &[u8]) -> Option<RawSample> {
+    let mut vals = [0i64; 11];
+    let mut count = 0usize;
+    let mut i = 0usize;
+    let n = bytes.len();
+    loop {
+        while i < n && (bytes[i] == b' ' || bytes[i] == b'\t') {
+            i += 1;
+        }
+        if i == n {
+            break;
+        }
+        if count == vals.len() {
+            return None;
+        }
+        let neg = bytes[i] == b'-';
+        if neg || bytes[i] == b'+' {
+            i += 1;
+        }
+        let start = i;
+        let mut v = 0i64;
+        while i < n && bytes[i].is_ascii_digit() {
+            if i - start == 18 {
+                return None;
+            }
+            v = v * 10 + i64::from(bytes[i] - b'0');
+            i += 1;
+        }
+        if i == start || (i < n && bytes[i] != b' ' && bytes[i] != b'\t') {
+            return None;
+        }
+        vals[count] = if neg { -v } else { v };
+        count += 1;
+    }
+    if count < 9 {
+        return None;
+    }
+    let mut sensors = [0i16; 9];
+    for (slot, &v) in sensors.iter_mut().zip(&vals) {
+        *slot = i16::try_from(v).ok()?;
+    }
+    let millis = if count >= 10 { Some(u32::try_from(vals[9]).ok()?) } else { None };
+    let button = match (count, vals[10]) {
+        (11, 0) => Some(false),
+        (11, 1) => Some(true),
+        (11, _) => return None,
+        _ => None,
+    };
+    Some(RawSample {
+        mag: [sensors[0], sensors[1], sensors[2]],
+        gyr: [sensors[3], sensors[4], sensors[5]],
+        acc: [sensors[6], sensors[7], sensors[8]],
+        millis,
+        button,
+    })
+}
+
+/// The field-by-field reader: the same lines as [`parse_fast`], and for any
+/// other line the error that names the field.
+fn parse_checked(text: &str) -> Result<RawSample, LineError> {
     let mut fields: [&str; 11] = [""; 11];
     let mut count = 0usize;
     for field in text.split(is_separator).filter(|f| !f.is_empty()) {
@@ -378,6 +455,29 @@ mod tests {
         #[test]
         fn never_panics_on_number_soup(s in "[-+0-9 \t\r\n]{0,120}") {
             let _ = parse_line(&s);
+        }
+
+        #[test]
+        fn fast_and_checked_readers_agree(s in "[-+0-9 \t]{0,120}") {
+            // a valid line is read by the fast pass exactly as the checked reader reads it,
+            // and every line the fast pass refuses the checked reader refuses too
+            match parse_fast(s.as_bytes()) {
+                Some(raw) => prop_assert_eq!(parse_checked(&s), Ok(raw)),
+                None => prop_assert!(parse_checked(&s).is_err(), "{:?}", s),
+            }
+        }
+
+        #[test]
+        fn fast_and_checked_readers_agree_on_near_valid_lines(
+            vals in proptest::collection::vec(-70000i64..70000, 8..13),
+            wide in any::<bool>(),
+        ) {
+            let sep = if wide { " \t " } else { " " };
+            let s = vals.iter().map(i64::to_string).collect::<Vec<_>>().join(sep);
+            match parse_fast(s.as_bytes()) {
+                Some(raw) => prop_assert_eq!(parse_checked(&s), Ok(raw)),
+                None => prop_assert!(parse_checked(&s).is_err(), "{:?}", s),
+            }
         }
 
         #[test]

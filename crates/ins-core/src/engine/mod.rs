@@ -502,7 +502,7 @@ impl Engine {
         if let Some(s) = self.smoother.as_mut() {
             match self.eskf.as_ref().and_then(|f| Some((f, f.step_log()?))) {
                 Some((f, log)) if self.cfg.mode == Mode::Eskf && !out.calibrating => {
-                    s.push(&out, f.packed_covariance(), log)
+                    s.push(&out, &f.packed_covariance(), log)
                 }
                 _ => s.pass(&out),
             }

@@ -106,7 +106,7 @@ fn backward_pass_equals_the_rts_recursion() {
         assert_eq!(log.updates.len(), if moving { 0 } else { 7 });
         let o = output(k as u64, &f, !moving);
         outs.push(o);
-        sm.push(&o, f.packed_covariance(), log);
+        sm.push(&o, &f.packed_covariance(), log);
     }
     let smoothed: Vec<Output> = std::iter::from_fn(|| sm.pop()).collect();
     assert_eq!(smoothed.len(), outs.len(), "one smoothed output per sample");
@@ -180,7 +180,7 @@ fn a_stride_with_an_unknown_bias_is_corrected_backwards() {
         let o = output(k as u64, &f, still);
         outs.push(o);
         truth.push(Vector3::new(p, 0.0, 0.0));
-        sm.push(&o, f.packed_covariance(), f.step_log().unwrap());
+        sm.push(&o, &f.packed_covariance(), f.step_log().unwrap());
     }
     sm.finish();
     let smoothed: Vec<Output> = std::iter::from_fn(|| sm.pop()).collect();
@@ -213,7 +213,7 @@ fn memory_is_bounded_and_every_sample_comes_out_once() {
             f.zupt();
         }
         f.inject();
-        sm.push(&output(k as u64, &f, !moving), f.packed_covariance(), f.step_log().unwrap());
+        sm.push(&output(k as u64, &f, !moving), &f.packed_covariance(), f.step_log().unwrap());
         assert!(sm.held() <= max as usize);
         while let Some(o) = sm.pop() {
             indices.push(o.index);
