@@ -24,10 +24,11 @@
 //! Covariance: stored as its packed upper triangle ([`PackedCov`]), so it is
 //! symmetric by construction; propagation `P ← F P Fᵀ + Q` with `F = I + A·dt`
 //! on the 3 × 3 blocks that `F` changes (no dense 15×15 product); updates in
-//! Joseph form `P ← (I − K h)P(I − K h)ᵀ + r K Kᵀ`, expanded into two products
-//! per element, which keeps it the Joseph form for any gain rounding. The
-//! scalar updates of one step are applied to the triangle together, in one
-//! pass, at [`Eskf::inject`] (see `UpdateBatch`: same gains, same order).
+//! `P ← P − k cᵀ` per scalar update, which is the Joseph form
+//! `(I − K h)P(I − K h)ᵀ + r K Kᵀ` to floating-point rounding for the gain
+//! `k = c/s` it computes (see [`Eskf::update_scalar`]). The scalar updates of
+//! one step are applied to the triangle together, in one pass, at
+//! [`Eskf::inject`] (see `UpdateBatch`: same gains, same order).
 //!
 //! With [`Eskf::record_steps`] the filter keeps a [`StepLog`] of each step for
 //! the stride smoother ([`crate::smoother`]).
@@ -111,6 +112,40 @@ fn mm(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
 fn mmt(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
     let e = |i: usize, j: usize| a[(i, 0)] * b[(j, 0)] + a[(i, 1)] * b[(j, 1)] + a[(i, 2)] * b[(j, 2)];
     Matrix3::new(e(0, 0), e(0, 1), e(0, 2), e(1, 0), e(1, 1), e(1, 2), e(2, 0), e(2, 1), e(2, 2))
+}
+
+/// The three products with `S = [w]×` (a skew matrix) that the propagation
+/// needs, written without the zero terms: `S b`, `S bᵀ` and `m Sᵀ`. Each
+/// element adds the two non-zero products in the order [`mm`] / [`mmt`] add
+/// them, and a dropped `0·x` term never changes a sum, so the results are
+/// bit-identical to the dense products (a third fewer multiplies).
+#[inline(always)]
+fn skew_mm(w: &Vector3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| match i {
+        0 => -w.z * b[(1, j)] + w.y * b[(2, j)],
+        1 => w.z * b[(0, j)] + -w.x * b[(2, j)],
+        _ => -w.y * b[(0, j)] + w.x * b[(1, j)],
+    })
+}
+
+/// `[w]× bᵀ` (see [`skew_mm`]).
+#[inline(always)]
+fn skew_mmt(w: &Vector3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| match i {
+        0 => -w.z * b[(j, 1)] + w.y * b[(j, 2)],
+        1 => w.z * b[(j, 0)] + -w.x * b[(j, 2)],
+        _ => -w.y * b[(j, 0)] + w.x * b[(j, 1)],
+    })
+}
+
+/// `m [w]×ᵀ` (see [`skew_mm`]).
+#[inline(always)]
+fn mm_skewt(m: &Matrix3<f64>, w: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| match j {
+        0 => m[(i, 1)] * -w.z + m[(i, 2)] * w.y,
+        1 => m[(i, 0)] * w.z + m[(i, 2)] * -w.x,
+        _ => m[(i, 0)] * -w.y + m[(i, 1)] * w.x,
+    })
 }
 
 /// Index of the first element of each error-state block.
@@ -270,55 +305,52 @@ const MAX_BATCH: usize = 8;
 /// applied in one pass over the packed triangle.
 ///
 /// Scalar update `m` (state `j`, column `c = P⁽ᵐ⁻¹⁾ eⱼ` of the covariance it
-/// sees, gain `k = c/s`) changes the covariance by the rank-two term
-/// `d kᵀ − k cᵀ` (`d = s k − c`, see [`Eskf::update_scalar`]). A later update
-/// needs only its own column of the updated covariance, which is the stored
-/// column plus the terms so far evaluated at that one column (15 × 2m
-/// multiply-adds); the whole triangle is touched once, at [`Eskf::inject`] (or
-/// before anything else reads or changes it), with all terms together:
-/// `P ← P + Σₘ (dₘ kₘᵀ − kₘ cₘᵀ)`. The gains, the error estimate and the
-/// covariance are those of the sequential updates, in the same order (only the
-/// order of the floating-point additions differs); the triangle is loaded and
-/// stored once per batch instead of once per update, and the sum over terms
-/// vectorises.
-///
-/// Stored as `P += Σᵣ u_r v_rᵀ` with `u = (d₁, −k₁, d₂, −k₂, …)` and
-/// `v = (k₁, c₁, k₂, c₂, …)`, rows padded to 16.
+/// sees, gain `k = c/s`) changes the covariance by `−k cᵀ` (see
+/// [`Eskf::update_scalar`] for why this is the Joseph form to rounding). A
+/// later update needs only its own column of the updated covariance: the
+/// stored column plus the held terms evaluated at that one column (15 · m
+/// multiply-adds). The triangle itself is touched once, at [`Eskf::inject`]
+/// (or before anything else reads or changes it), with all terms together:
+/// `P ← P − Σₘ kₘ cₘᵀ`. Gains, error estimate and covariance are those of the
+/// sequential updates in the same order; only the order of the floating-point
+/// additions differs. Stored as `u_m = −kₘ`, `v_m = cₘ`, padded to 16.
 #[derive(Debug, Clone)]
 struct UpdateBatch {
     n: usize,
-    u: [[f64; 16]; 2 * MAX_BATCH],
-    v: [[f64; 16]; 2 * MAX_BATCH],
+    u: [[f64; 16]; MAX_BATCH],
+    v: [[f64; 16]; MAX_BATCH],
 }
 
 impl UpdateBatch {
     fn new() -> Self {
-        UpdateBatch { n: 0, u: [[0.0; 16]; 2 * MAX_BATCH], v: [[0.0; 16]; 2 * MAX_BATCH] }
+        UpdateBatch { n: 0, u: [[0.0; 16]; MAX_BATCH], v: [[0.0; 16]; MAX_BATCH] }
     }
 
     /// Column `j` of the covariance with the held terms applied.
     #[inline]
     fn column(&self, cov: &PackedCov, j: usize) -> [f64; 15] {
-        let mut c: [f64; 15] = std::array::from_fn(|i| cov.get(i, j));
-        for (u, v) in self.u[..2 * self.n].iter().zip(&self.v[..2 * self.n]) {
+        // padded to 16 and summed term by term: independent lanes that vectorise
+        let mut c = [0.0; 16];
+        for (i, ci) in c.iter_mut().take(15).enumerate() {
+            *ci = cov.get(i, j);
+        }
+        for (u, v) in self.u[..self.n].iter().zip(&self.v[..self.n]) {
             let vj = v[j];
             for (ci, ui) in c.iter_mut().zip(u) {
                 *ci += ui * vj;
             }
         }
-        c
+        std::array::from_fn(|i| c[i])
     }
 
-    /// Hold one update: gain `k`, its column `c`, `d = s k − c`.
+    /// Hold one update: gain `k` and the column `c` it was computed from.
     #[inline]
-    fn push(&mut self, k: &[f64; 15], c: &[f64; 15], d: &[f64; 15]) {
-        let r = 2 * self.n;
-        self.u[r][..15].copy_from_slice(d);
-        self.v[r][..15].copy_from_slice(k);
-        for i in 0..15 {
-            self.u[r + 1][i] = -k[i];
+    fn push(&mut self, k: &[f64; 15], c: &[f64; 15]) {
+        let m = self.n;
+        for (u, ki) in self.u[m].iter_mut().zip(k) {
+            *u = -ki;
         }
-        self.v[r + 1][..15].copy_from_slice(c);
+        self.v[m][..15].copy_from_slice(c);
         self.n += 1;
     }
 
@@ -337,8 +369,8 @@ impl UpdateBatch {
             ($($m:literal)*) => {
                 match n {
                     0 => {}
-                    $($m => apply_terms::<{ 2 * $m }>(cov, &self.u, &self.v),)*
-                    _ => apply_terms::<{ 2 * MAX_BATCH }>(cov, &self.u, &self.v),
+                    $($m => apply_terms::<$m>(cov, &self.u, &self.v),)*
+                    _ => apply_terms::<MAX_BATCH>(cov, &self.u, &self.v),
                 }
             };
         }
@@ -346,24 +378,41 @@ impl UpdateBatch {
     }
 }
 
-/// `P += Σ_{r<R} u_r v_rᵀ` on the packed upper triangle, one pass: each
-/// element is loaded and stored once, the sum over `r` kept in a register.
+/// `P += Σ_{r<R} u_r v_rᵀ` on the packed upper triangle, one pass over it.
+/// Each column's increment is summed term by term over a fixed 4, 8, 12 or 16 rows
+/// (independent lanes, which vectorise and keep no long chain of dependent
+/// additions), then added to the column's `b + 1` stored elements.
 #[inline(always)]
-fn apply_terms<const R: usize>(
-    cov: &mut PackedCov,
-    u: &[[f64; 16]; 2 * MAX_BATCH],
-    v: &[[f64; 16]; 2 * MAX_BATCH],
-) {
-    for b in 0..15 {
-        let vb: [f64; R] = std::array::from_fn(|r| v[r][b]);
-        let col = &mut cov.0[tri(b)..tri(b) + b + 1];
-        for (a, p) in col.iter_mut().enumerate() {
-            let mut acc = *p;
-            for r in 0..R {
-                acc += u[r][a] * vb[r];
+fn apply_terms<const R: usize>(cov: &mut PackedCov, u: &[[f64; 16]; MAX_BATCH], v: &[[f64; 16]; MAX_BATCH]) {
+    #[inline(always)]
+    fn column<const R: usize, const L: usize>(
+        cov: &mut PackedCov,
+        u: &[[f64; 16]; MAX_BATCH],
+        v: &[[f64; 16]; MAX_BATCH],
+        b: usize,
+    ) {
+        let mut t = [0.0; L];
+        for r in 0..R {
+            let vb = v[r][b];
+            for (ti, ui) in t.iter_mut().zip(&u[r][..L]) {
+                *ti += ui * vb;
             }
-            *p = acc;
         }
+        for (p, ti) in cov.0[tri(b)..tri(b) + b + 1].iter_mut().zip(&t) {
+            *p += ti;
+        }
+    }
+    for b in 0..4 {
+        column::<R, 4>(cov, u, v, b);
+    }
+    for b in 4..8 {
+        column::<R, 8>(cov, u, v, b);
+    }
+    for b in 8..12 {
+        column::<R, 12>(cov, u, v, b);
+    }
+    for b in 12..15 {
+        column::<R, 16>(cov, u, v, b);
     }
 }
 
@@ -504,10 +553,11 @@ impl Eskf {
         let (p11, p12, p13, p14) = (b(1, 1), b(1, 2), b(1, 3), b(1, 4));
         let (p22, p23, p24) = (b(2, 2), b(2, 3), b(2, 4));
         let (p33, p34, p44) = (b(3, 3), b(3, 4), b(4, 4));
-        let f12 = skew(rf) * -dt;
+        // F₁₂ = [w]× with w = −dt R f (products with it skip its zeros)
+        let w12 = rf * -dt;
         let fr = r * -dt; // F₁₃ = F₂₄
         if let Some(log) = self.log.as_mut() {
-            log.transition = Transition { dt, f_v_th: f12, f_r: fr };
+            log.transition = Transition { dt, f_v_th: skew(&w12), f_r: fr };
             log.updates.clear();
         }
         // M = F P, the blocks that M Fᵀ reads
@@ -516,18 +566,18 @@ impl Eskf {
         let m02 = p02 + p12 * dt;
         let m03 = p03 + p13 * dt;
         let m04 = p04 + p14 * dt;
-        let m11 = p11 + mmt(&f12, &p12) + mmt(&fr, &p13);
-        let m12 = p12 + mm(&f12, &p22) + mmt(&fr, &p23);
-        let m13 = p13 + mm(&f12, &p23) + mm(&fr, &p33);
-        let m14 = p14 + mm(&f12, &p24) + mm(&fr, &p34);
+        let m11 = p11 + skew_mmt(&w12, &p12) + mmt(&fr, &p13);
+        let m12 = p12 + skew_mm(&w12, &p22) + mmt(&fr, &p23);
+        let m13 = p13 + skew_mm(&w12, &p23) + mm(&fr, &p33);
+        let m14 = p14 + skew_mm(&w12, &p24) + mm(&fr, &p34);
         let m22 = p22 + mmt(&fr, &p24);
         let m23 = p23 + mmt(&fr, &p34);
         let m24 = p24 + mm(&fr, &p44);
         // P' = M Fᵀ, upper blocks (of the diagonal ones only the upper triangle is kept)
         let n00 = m00 + m01 * dt;
-        let n01 = m01 + mmt(&m02, &f12) + mmt(&m03, &fr);
+        let n01 = m01 + mm_skewt(&m02, &w12) + mmt(&m03, &fr);
         let n02 = m02 + mmt(&m04, &fr);
-        let mut n11 = m11 + mmt(&m12, &f12) + mmt(&m13, &fr);
+        let mut n11 = m11 + mm_skewt(&m12, &w12) + mmt(&m13, &fr);
         let n12 = m12 + mmt(&m14, &fr);
         let mut n22 = m22 + mmt(&m24, &fr);
         let c = &self.cfg;
@@ -581,13 +631,17 @@ impl Eskf {
         if let Some(log) = self.log.as_mut() {
             log.updates.push(ScalarUpdate { state: j, innovation_over_var: innovation / s, gain: k });
         }
-        // Joseph form (I − k eⱼᵀ) P (I − k eⱼᵀ)ᵀ + var k kᵀ = P − k cᵀ − c kᵀ + s k kᵀ
-        // = P − k cᵀ + d kᵀ with d = s k − c (zero but for rounding): the same
-        // expression for any gain, in two products per element of the packed
-        // upper triangle, applied with the other updates of this step in one
-        // pass (UpdateBatch)
-        let d: [f64; 15] = std::array::from_fn(|i| s * k[i] - c[i]);
-        self.batch.push(&k, &c, &d);
+        // The Joseph form (I − k eⱼᵀ) P (I − k eⱼᵀ)ᵀ + var k kᵀ expands to
+        // P − k cᵀ − c kᵀ + s k kᵀ = P − k cᵀ + d kᵀ with d = s k − c. With the
+        // gain computed as k = c/s, d is the rounding of that division,
+        // |dᵢ| ≤ ε|cᵢ|, so d kᵀ is below the rounding of k cᵀ itself: the
+        // expanded Joseph form and P − k cᵀ agree to floating-point noise (the
+        // expansion never had the Joseph form's sum-of-PSD-terms property), and
+        // the covariance update is P − k cᵀ on the packed upper triangle
+        // (symmetric by construction), applied with the other updates of this
+        // step in one pass (UpdateBatch). Positive definiteness over hour-long
+        // runs is tested below.
+        self.batch.push(&k, &c);
         self.pending = true;
     }
 
@@ -705,6 +759,39 @@ mod tests {
         assert!((f.covariance() - p_want).amax() < 1e-12);
         f.inject();
         assert!((f.v - (v0 + dx.fixed_rows::<3>(idx::V))).norm() < 1e-12);
+    }
+
+    #[test]
+    fn batched_updates_equal_sequential_joseph_updates() {
+        // more updates than a batch holds (the batch flushes in between), on
+        // correlated states, read mid-batch: each against the dense Joseph update
+        let mut f =
+            Eskf::new(EskfConfig::default(), UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3), 9.80665);
+        for k in 0..50 {
+            let s = f64::from(k) * 0.1;
+            f.predict(&Vector3::new(s.sin(), 0.5, 9.8), &Vector3::new(0.2, -0.1 * s.cos(), 0.3), 0.01);
+        }
+        let mut p = f.covariance();
+        let mut dx = SVector::<f64, 15>::zeros();
+        let updates =
+            [(3, 0.1, 1e-4), (4, -0.2, 1e-4), (5, 0.05, 1e-4), (8, 0.01, 2.5e-3), (12, 1e-3, 2.5e-5)];
+        for (n, &(j, y, var)) in updates.iter().cycle().take(13).enumerate() {
+            f.update_scalar(j, y, var);
+            let mut h = SMatrix::<f64, 1, 15>::zeros();
+            h[j] = 1.0;
+            let s = p[(j, j)] + var;
+            let k = p.column(j) / s;
+            dx += k * (y - dx[j]);
+            let ikh = Cov15::identity() - k * h;
+            p = ikh * p * ikh.transpose() + k * k.transpose() * var;
+            let got = f.covariance();
+            assert!((got - p).amax() < 1e-12, "update {n}: {}", (got - p).amax());
+            assert!((f.packed_covariance().to_dense() - p).amax() < 1e-12);
+            assert!((f.dx - dx).amax() < 1e-12);
+        }
+        f.inject();
+        assert!((f.cov.to_dense() - p).amax() < 1e-12);
+        assert!(min_eig(&f.covariance()) > 0.0);
     }
 
     #[test]
