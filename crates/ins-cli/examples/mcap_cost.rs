@@ -1,6 +1,7 @@
 //! What the MCAP logger costs per sample, on one thread, for each chunk
-//! compression, in CPU time of the measuring thread (wall time means little on
-//! a shared machine). The profiling tool behind docs/mcap.md, "Cost":
+//! compression and `--viz-rate` (50 Hz, the default, or 0: every sample), in
+//! CPU time of the measuring thread (wall time means little on a shared
+//! machine). The profiling tool behind docs/mcap.md, "Cost":
 //!
 //! ```sh
 //! cargo run --release -p ins-cli --example mcap_cost [RECORDING]
@@ -35,13 +36,20 @@ fn main() {
     }
     let n = rec.records.len() as f64;
     println!("{path}: {n} samples; engine {:.3} us/sample", (cpu() - t) / n * 1e6);
-    let variants = [("lz4", Compression::Lz4), ("zstd1", Compression::Zstd(1)), ("none", Compression::None)];
+    // the default --viz-rate (50 Hz), and every sample (--viz-rate 0)
+    let variants = [
+        ("lz4", Compression::Lz4, 50.0),
+        ("zstd1", Compression::Zstd(1), 50.0),
+        ("none", Compression::None, 50.0),
+        ("lz4-all", Compression::Lz4, 0.0),
+        ("none-all", Compression::None, 0.0),
+    ];
     for round in 0..2 {
-        for (name, compression) in variants {
+        for (name, compression, viz_rate_hz) in variants {
             if std::env::var("ONLY").is_ok_and(|v| v != name) {
                 continue;
             }
-            let opts = McapOptions { compression, ..Default::default() };
+            let opts = McapOptions { compression, viz_rate_hz, ..Default::default() };
             let t = cpu();
             let mut l =
                 McapLogger::new(Cursor::new(Vec::with_capacity(64 << 20)), &SinkMeta::default(), opts)
@@ -54,7 +62,7 @@ fn main() {
             let dt = cpu() - t;
             if round == 1 {
                 println!(
-                    "{name:6} {:7.3} us/sample  {:6.2} MB  {} msgs  {:.0} payload B/sample",
+                    "{name:8} {:7.3} us/sample  {:6.2} MB  {} msgs  {:.0} payload B/sample",
                     dt / n * 1e6,
                     w.into_inner().len() as f64 / 1e6,
                     stats.total_messages,

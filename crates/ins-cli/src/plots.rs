@@ -70,6 +70,9 @@ pub struct Series {
     pub acc_enu: Option<Vec<[f64; 3]>>,
     /// ENU acceleration after the KF, m/s².
     pub acc_enu_kf: Option<Vec<[f64; 3]>>,
+    /// Samples of the run when the series hold fewer (an MCAP file whose
+    /// output channels were logged at `--viz-rate`).
+    pub samples: Option<u64>,
 }
 
 fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {

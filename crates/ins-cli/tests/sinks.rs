@@ -104,14 +104,23 @@ fn close_f32(logged: &serde_json::Value, x: f64) -> bool {
 }
 
 /// The decoded output messages agree with the trajectory CSV of the same run
-/// (columns: t, E N U, vE vN vU, qw qx qy qz, ...).
+/// (columns: t, E N U, vE vN vU, qw qx qy qz, ...): `/imu` has every output,
+/// `/ins/navigation` and `/tf` the first, the last, and those of the default
+/// `--viz-rate` (50 Hz of sensor time) between.
 fn outputs_match_trajectory(c: &McapContents, rows: &[Vec<f64>]) {
-    assert_eq!(c.navigation.len(), rows.len());
-    assert_eq!(c.tf.len(), rows.len());
-    for k in [0, rows.len() / 3, rows.len() / 2, rows.len() - 1] {
-        let (nav, tf, row) = (&c.navigation[k], &c.tf[k], &rows[k]);
+    assert_eq!(c.imu.len(), rows.len());
+    let duration = rows[rows.len() - 1][0] - rows[0][0];
+    let expect = (duration * 50.0).floor() as usize + 1;
+    assert!((expect..=expect + 2).contains(&c.navigation.len()), "{} vs {expect}", c.navigation.len());
+    assert_eq!(c.tf.len(), c.navigation.len());
+    let index: Vec<usize> = c.navigation.iter().map(|n| n["index"].as_u64().unwrap() as usize).collect();
+    assert_eq!((index[0], index[index.len() - 1]), (0, rows.len() - 1), "first and last output");
+    assert!(index.windows(2).all(|w| w[0] < w[1]));
+    let nav = c.navigation.len();
+    for j in [0, nav / 3, nav / 2, nav - 1] {
+        let k = index[j];
+        let (nav, tf, row) = (&c.navigation[j], &c.tf[j], &rows[k]);
         assert!((nav["time_s"].as_f64().unwrap() - row[0]).abs() <= 5e-7);
-        assert_eq!(nav["index"].as_u64().unwrap(), k as u64);
         for j in 0..3 {
             assert!(close_f32(&nav["position_enu_m"][j], row[1 + j]), "{nav} vs {row:?}");
             assert!(close_f32(&nav["velocity_enu_mps"][j], row[4 + j]), "{nav} vs {row:?}");
@@ -130,11 +139,29 @@ fn outputs_match_trajectory(c: &McapContents, rows: &[Vec<f64>]) {
             tf["timestamp"]["sec"].as_f64().unwrap() + tf["timestamp"]["nsec"].as_f64().unwrap() * 1e-9;
         assert!((stamp - row[0]).abs() <= 6e-7);
         let imu = &c.imu[k];
+        assert!((imu.stamp.secs() - nav["time_s"].as_f64().unwrap()).abs() < 1e-6);
         assert!((imu.stamp.secs() - row[0]).abs() < 1e-6);
         assert_eq!(imu.frame_id, "imu");
         let q = [row[8], row[9], row[10], row[7]]; // x y z w
         for j in 0..4 {
             assert!((imu.orientation[j] - q[j]).abs() < 1e-7, "{:?} vs {q:?}", imu.orientation);
+        }
+    }
+}
+
+/// The channels that get every sample (the others: `--viz-rate`).
+const FULL_RATE: [&str; 4] = ["/ins/raw", "/ins/input", "/imu", "/imu/mag"];
+
+/// Every channel has one message per sample, or, rate-limited, as many as
+/// `/ins/navigation` (`/ins/state` at least as many: it adds state changes).
+fn channel_counts(c: &McapContents, n: u64) {
+    let nav = c.counts["/ins/navigation"];
+    assert!(nav < n, "rate-limited: {nav} of {n}");
+    for (topic, &count) in &c.counts {
+        match topic.as_str() {
+            t if FULL_RATE.contains(&t) => assert_eq!(count, n, "{topic}: one message per sample"),
+            "/ins/state" => assert!(count >= nav, "{topic}: {count}"),
+            _ => assert_eq!(count, nav, "{topic}"),
         }
     }
 }
@@ -175,9 +202,9 @@ fn mcap_of_an_arduino_run_reads_back_and_replays_identically() {
     assert_eq!(c.topics.len(), ARDUINO_CHANNELS.len(), "{:?}", c.topics.keys());
     for (topic, schema, schema_enc, enc) in ARDUINO_CHANNELS {
         assert_eq!(c.topics[topic], (schema.into(), schema_enc.into(), enc.into()), "{topic}");
-        assert_eq!(c.counts[topic], n, "{topic}: one message per sample");
     }
-    assert_eq!(s["sinks"]["mcap"]["total_messages"].as_u64().unwrap(), 9 * n);
+    channel_counts(&c, n);
+    assert_eq!(s["sinks"]["mcap"]["total_messages"].as_u64().unwrap(), c.counts.values().sum::<u64>());
     assert_eq!(s["sinks"]["mcap"]["dropped_frames"].as_u64().unwrap(), 0, "replay never drops");
     // decoded messages agree with the trajectory the same run wrote
     outputs_match_trajectory(&c, &rows);
@@ -226,9 +253,9 @@ fn live_sim_mcap_reads_back_and_replays_the_live_run() {
     assert_eq!(c.topics.len(), ARDUINO_CHANNELS.len(), "{:?}", c.topics.keys());
     for (topic, schema, schema_enc, enc) in ARDUINO_CHANNELS {
         assert_eq!(c.topics[topic], (schema.into(), schema_enc.into(), enc.into()), "{topic}");
-        assert_eq!(c.counts[topic], n, "{topic}: one message per sample");
     }
-    assert_eq!(s["mcap"]["total_messages"].as_u64().unwrap(), 9 * n);
+    channel_counts(&c, n);
+    assert_eq!(s["mcap"]["total_messages"].as_u64().unwrap(), c.counts.values().sum::<u64>());
     assert!(c.raw_lines.windows(2).all(|w| w[0] < w[1]), "raw lines in order");
     outputs_match_trajectory(&c, &rows);
     // the raw channel rebuilds the live input: its replay is the live run
@@ -248,7 +275,10 @@ fn live_sim_mcap_reads_back_and_replays_the_live_run() {
         let rows = ins_cli::sinks::rerun::rrd_rows(&rrd).unwrap();
         let rows: BTreeMap<String, u64> =
             rows.into_iter().map(|(k, v)| (k.trim_start_matches('/').to_string(), v)).collect();
-        assert_eq!(rows["world/imu"], outputs + 1, "transforms + the static axis length");
+        let viz = r["viz_logged"].as_u64().unwrap();
+        // 50 Hz of an 86 Hz sensor's time (the live run is 5 times as fast)
+        assert!(viz > outputs / 2 && viz < outputs * 2 / 3, "--viz-rate 50: {viz} of {outputs}");
+        assert_eq!(rows["world/imu"], viz + 1, "transforms + the static axis length");
         assert_eq!(rows["plots/raw/acc"], inputs + 1);
         assert_eq!(rows["plots/position"], outputs + 1);
     }
@@ -443,8 +473,17 @@ fn report_from_a_raw_recording_a_trajectory_and_an_mcap() {
     check_report(&out, &all);
     let text_mcap = std::fs::read_to_string(out.join("summary.txt")).unwrap();
     // the same run gives the same numbers whichever file the report reads
+    // (the MCAP file's outputs are at --viz-rate: the path length is that of
+    // fewer points, within a few mm here)
     let tail = |t: &str| t.lines().skip(1).map(str::to_string).collect::<Vec<_>>();
-    assert_eq!(tail(&text_traj)[..4], tail(&text_mcap)[..4]);
+    assert_eq!(tail(&text_traj)[..3], tail(&text_mcap)[..3], "samples, duration, final position");
+    let path = |t: &str| -> f64 {
+        let line = t.lines().find(|l| l.starts_with("2D path length: ")).unwrap();
+        line["2D path length: ".len()..].trim_end_matches(" m").parse().unwrap()
+    };
+    let (a, b) = (path(&text_traj), path(&text_mcap));
+    assert!((a - b).abs() <= 0.01 + 0.002 * a, "path length {a} vs {b}");
+    assert!(text_mcap.contains("plotted outputs: "), "{text_mcap}");
 }
 
 #[test]
@@ -488,8 +527,10 @@ fn rrd_reads_back_with_every_entity() {
         // +1: the static SeriesLines row
         assert_eq!(rows.get(path).copied(), Some(expect + 1), "{path}: {rows:?}");
     }
-    assert_eq!(rows["world/imu"], outputs + 1, "transforms + the static axis length");
-    assert_eq!(rows["world/heading"], outputs);
+    let viz = r["viz_logged"].as_u64().unwrap();
+    assert!(viz > outputs / 2 && viz < outputs * 2 / 3, "--viz-rate 50 of 86 Hz: {viz} of {outputs}");
+    assert_eq!(rows["world/imu"], viz + 1, "transforms + the static axis length");
+    assert_eq!(rows["world/heading"], viz);
     assert_eq!(rows["world/imu/cube"], 1);
     assert!(rows.keys().any(|k| k.starts_with("world/trajectory/")));
 }

@@ -98,6 +98,7 @@ fn nan3(a: [Option<f64>; 3]) -> [f64; 3] {
 
 #[derive(serde::Deserialize)]
 struct NavigationMsg {
+    index: u64,
     time_s: f64,
     position_enu_m: [Option<f64>; 3],
     velocity_enu_mps: [Option<f64>; 3],
@@ -112,6 +113,7 @@ struct AttitudeMsg {
 
 #[derive(serde::Deserialize)]
 struct StateMsg {
+    index: u64,
     still: bool,
     #[serde(default)]
     sillystatus_still: bool,
@@ -136,6 +138,11 @@ pub fn series_from_mcap(path: &Path) -> anyhow::Result<Series> {
         ..Default::default()
     };
     let bad = |topic: &str| format!("{}: bad {topic} message", path.display());
+    // `/ins/state` has the outputs of `/ins/navigation` (logged at the same
+    // rate, docs/mcap.md) and those around each change of its flags: keep the
+    // ones navigation has (both channels are in index order)
+    let mut states = Vec::<StateMsg>::new();
+    let mut nav_index = Vec::<u64>::new();
     for m in stream {
         // a truncated file (logger killed): keep what was read
         let Ok(m) = m else { break };
@@ -143,6 +150,7 @@ pub fn series_from_mcap(path: &Path) -> anyhow::Result<Series> {
             TOPIC_NAVIGATION => {
                 let v: NavigationMsg =
                     serde_json::from_slice(&m.data).with_context(|| bad(TOPIC_NAVIGATION))?;
+                nav_index.push(v.index);
                 s.time_s.push(v.time_s);
                 s.position_m.push(nan3(v.position_enu_m));
                 s.velocity_mps.push(nan3(v.velocity_enu_mps));
@@ -156,19 +164,28 @@ pub fn series_from_mcap(path: &Path) -> anyhow::Result<Series> {
                 s.euler_deg.push(nan3(v.euler_deg));
             }
             TOPIC_STATE => {
-                let v: StateMsg = serde_json::from_slice(&m.data).with_context(|| bad(TOPIC_STATE))?;
-                s.still.push(v.still);
-                if let Some(x) = s.silly_still.as_mut() {
-                    x.push(v.sillystatus_still);
-                }
-                if let Some(x) = s.nn_raw.as_mut() {
-                    x.push(v.network_raw.unwrap_or(f64::NAN));
-                }
-                if let Some(x) = s.nn_filtered.as_mut() {
-                    x.push(v.network_filtered.unwrap_or(f64::NAN));
-                }
+                states.push(serde_json::from_slice(&m.data).with_context(|| bad(TOPIC_STATE))?);
             }
             _ => {}
+        }
+    }
+    let mut at = nav_index.iter().peekable();
+    for v in states {
+        // (the logger writes a state for every navigation message; a file cut
+        // short ends early, which the truncation below handles)
+        while at.next_if(|&&k| k < v.index).is_some() {}
+        if at.next_if(|&&k| k == v.index).is_none() {
+            continue;
+        }
+        s.still.push(v.still);
+        if let Some(x) = s.silly_still.as_mut() {
+            x.push(v.sillystatus_still);
+        }
+        if let Some(x) = s.nn_raw.as_mut() {
+            x.push(v.network_raw.unwrap_or(f64::NAN));
+        }
+        if let Some(x) = s.nn_filtered.as_mut() {
+            x.push(v.network_filtered.unwrap_or(f64::NAN));
         }
     }
     anyhow::ensure!(
@@ -179,6 +196,10 @@ pub fn series_from_mcap(path: &Path) -> anyhow::Result<Series> {
     // a cut file may end between the channels of one output
     let n = [s.time_s.len(), s.euler_deg.len(), s.still.len()].into_iter().min().unwrap_or(0);
     truncate(&mut s, n);
+    let samples = nav_index.get(n.wrapping_sub(1)).map_or(0, |&k| k + 1);
+    if samples > n as u64 {
+        s.samples = Some(samples);
+    }
     if s.nn_raw.as_ref().is_some_and(|v| v.iter().all(|x| x.is_nan())) {
         s.nn_raw = None;
         s.nn_filtered = None;
@@ -306,7 +327,7 @@ pub fn summary_text(input: &Path, kind: ReportInput, s: &Series) -> String {
         s.velocity_mps.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f64::max);
     let mut t = String::new();
     let _ = writeln!(t, "input: {} ({:?})", input.display(), kind);
-    let _ = writeln!(t, "samples: {}", s.time_s.len());
+    let _ = writeln!(t, "samples: {}", s.samples.unwrap_or(s.time_s.len() as u64));
     let _ = writeln!(t, "duration: {:.2} s", n.duration_s);
     let _ = writeln!(
         t,
@@ -321,6 +342,13 @@ pub fn summary_text(input: &Path, kind: ReportInput, s: &Series) -> String {
     );
     let _ = writeln!(t, "still: {:.1} % of samples", 100.0 * still as f64 / s.still.len().max(1) as f64);
     let _ = writeln!(t, "highest speed: {max_speed:.2} m/s");
+    if s.samples.is_some() {
+        let _ = writeln!(
+            t,
+            "plotted outputs: {} (the MCAP file's output channels, at its --viz-rate)",
+            s.time_s.len()
+        );
+    }
     t
 }
 

@@ -19,9 +19,9 @@
 //! in nanoseconds (negative times clamp to 0); the CDR headers and the
 //! Foxglove timestamps carry the same time.
 
-use super::SinkMeta;
 use super::cdr;
 use super::json::{Num, Obj};
+use super::{RateLimiter, SinkMeta};
 use ::mcap::records::MessageHeader;
 use ins_core::Output;
 use ins_serial::Record;
@@ -152,6 +152,12 @@ pub struct McapOptions {
     pub flush_interval: Duration,
     /// Chunk compression.
     pub compression: Compression,
+    /// Rate of the derived and visualization channels (`/ins/attitude`,
+    /// `/ins/navigation`, `/ins/state`, `/ins/pose`, `/tf`), Hz of sensor
+    /// time; 0 = every output. `/ins/state` also gets the outputs on both
+    /// sides of every change of its flags, and the last output goes to every
+    /// channel.
+    pub viz_rate_hz: f64,
 }
 
 impl Default for McapOptions {
@@ -160,6 +166,7 @@ impl Default for McapOptions {
             chunk_size: 4 << 20,
             flush_interval: Duration::from_secs(1),
             compression: Compression::Lz4,
+            viz_rate_hz: super::DEFAULT_VIZ_RATE_HZ,
         }
     }
 }
@@ -253,24 +260,34 @@ trait Put {
 }
 
 /// The CPU half of the logger: turns inputs and outputs into message
-/// payloads (JSON and CDR), into a reused buffer.
+/// payloads (JSON and CDR), into a reused buffer; decides which outputs the
+/// rate-limited channels get.
 pub struct Encoder {
     buf: Vec<u8>,
     imu: cdr::Imu,
     mag: cdr::MagneticField,
+    viz: RateLimiter,
+    /// The previous output, and whether its `/ins/state` and its other
+    /// derived messages went out.
+    prev: Option<(Output, bool, bool)>,
 }
 
-impl Default for Encoder {
-    fn default() -> Self {
+/// The flags of `/ins/state` whose changes are all logged.
+fn state_flags(o: &Output) -> [bool; 4] {
+    [o.still, o.silly_still, o.calibrating, o.mag_heading_used]
+}
+
+impl Encoder {
+    fn new(viz_rate_hz: f64) -> Self {
         Encoder {
             buf: Vec::with_capacity(512),
             imu: cdr::Imu { frame_id: FRAME_IMU.into(), ..Default::default() },
             mag: cdr::MagneticField { frame_id: FRAME_IMU.into(), ..Default::default() },
+            viz: RateLimiter::new(viz_rate_hz),
+            prev: None,
         }
     }
-}
 
-impl Encoder {
     /// `/ins/input`, and `/ins/raw` when the record carries an Arduino line.
     /// Full precision: a replay of the file must reproduce the run.
     fn input<P: Put>(&mut self, r: &Record, out: &mut P) -> Result<(), McapSinkError> {
@@ -294,8 +311,43 @@ impl Encoder {
         out.put(Ch::Input, t, &self.buf)
     }
 
-    /// Every output channel.
+    /// Every output channel: the CDR ones always, the derived ones when the
+    /// rate limiter takes the output; `/ins/state` also for the outputs on both
+    /// sides of a change of its flags (so its steps are exact in a plot).
     fn output<P: Put>(&mut self, o: &Output, out: &mut P) -> Result<(), McapSinkError> {
+        let changed = match self.prev {
+            Some((p, state_done, _)) if state_flags(&p) != state_flags(o) => {
+                if !state_done {
+                    self.state(&p, &Num::f64(p.time_s), out)?;
+                }
+                true
+            }
+            _ => false,
+        };
+        self.calibrated(o, out)?;
+        let take = self.viz.take(o.time_s);
+        if take {
+            self.derived(o, true, out)?;
+        } else if changed {
+            self.state(o, &Num::f64(o.time_s), out)?;
+        }
+        self.prev = Some((*o, take || changed, take));
+        Ok(())
+    }
+
+    /// The end of the stream: the last output goes to every channel it has
+    /// not reached (a plot ends where the run ends).
+    fn finish<P: Put>(&mut self, out: &mut P) -> Result<(), McapSinkError> {
+        if let Some((p, state_done, derived_done)) = self.prev.take() {
+            if !derived_done {
+                self.derived(&p, !state_done, out)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// `/imu`, `/imu/mag`: every output.
+    fn calibrated<P: Put>(&mut self, o: &Output, out: &mut P) -> Result<(), McapSinkError> {
         let t = o.time_s;
         let stamp = cdr::Stamp::from_secs(t);
         let q = o.attitude.quaternion();
@@ -311,6 +363,24 @@ impl Encoder {
             cdr::encode_magnetic_field(&self.mag, &mut self.buf);
             out.put(Ch::Mag, t, &self.buf)?;
         }
+        Ok(())
+    }
+
+    /// `/ins/state`.
+    fn state<P: Put>(&mut self, o: &Output, time: &Num, out: &mut P) -> Result<(), McapSinkError> {
+        let mut j = Obj::start(&mut self.buf);
+        j.u64("index", o.index).num("time_s", time);
+        j.bool("still", o.still).bool("sillystatus_still", o.silly_still);
+        j.opt_f32("network_raw", o.nn_raw).opt_f32("network_filtered", o.nn_filtered);
+        j.bool("calibrating", o.calibrating).bool("mag_heading_used", o.mag_heading_used).end();
+        out.put(Ch::State, o.time_s, &self.buf)
+    }
+
+    /// `/ins/attitude`, `/ins/navigation`, `/ins/pose`, `/tf`, and `/ins/state`
+    /// when `with_state`.
+    fn derived<P: Put>(&mut self, o: &Output, with_state: bool, out: &mut P) -> Result<(), McapSinkError> {
+        let t = o.time_s;
+        let q = o.attitude.quaternion();
         // numbers that appear in several messages are formatted once
         let time = Num::f64(t);
         let [qw, qx, qy, qz] = [q.w, q.i, q.j, q.k].map(Num::f32);
@@ -332,12 +402,9 @@ impl Encoder {
         j.end();
         out.put(Ch::Navigation, t, &self.buf)?;
 
-        let mut j = Obj::start(&mut self.buf);
-        head(&mut j);
-        j.bool("still", o.still).bool("sillystatus_still", o.silly_still);
-        j.opt_f32("network_raw", o.nn_raw).opt_f32("network_filtered", o.nn_filtered);
-        j.bool("calibrating", o.calibrating).bool("mag_heading_used", o.mag_heading_used).end();
-        out.put(Ch::State, t, &self.buf)?;
+        if with_state {
+            self.state(o, &time, out)?;
+        }
 
         let ns = nanos(t);
         let stamp = |j: &mut Obj<'_>| {
@@ -490,7 +557,8 @@ impl<W: Write + Seek> McapLogger<W> {
     /// Start an MCAP stream on `w`: header, and a metadata record `ins` with
     /// `meta`.
     pub fn new(w: W, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
-        Ok(McapLogger { enc: Encoder::default(), out: ChannelWriter::new(w, meta, options)? })
+        let enc = Encoder::new(options.viz_rate_hz);
+        Ok(McapLogger { enc, out: ChannelWriter::new(w, meta, options)? })
     }
 
     /// Log one input record: `/ins/input`, and `/ins/raw` when it carries an
@@ -519,7 +587,8 @@ impl<W: Write + Seek> McapLogger<W> {
 
     /// Write the summary (channels, statistics, chunk indexes) and the footer;
     /// returns the counts and the writer.
-    pub fn finish(self) -> Result<(McapStats, W), McapSinkError> {
+    pub fn finish(mut self) -> Result<(McapStats, W), McapSinkError> {
+        self.enc.finish(&mut self.out)?;
         self.out.finish()
     }
 }
@@ -564,6 +633,7 @@ impl McapFileSink {
     /// Create the file and start the writer thread.
     pub fn create(path: &Path, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
         let interval = options.flush_interval;
+        let enc = Encoder::new(options.viz_rate_hz);
         let mut out = ChannelWriter::new(create_file(path)?, meta, options)?;
         let (tx, rx) = mpsc::sync_channel::<Batch>(4);
         let (back_tx, recycled) = mpsc::sync_channel::<Batch>(8);
@@ -592,7 +662,7 @@ impl McapFileSink {
             })
             .map_err(io)?;
         Ok(McapFileSink {
-            enc: Encoder::default(),
+            enc,
             batch: Batch::default(),
             tx: Some(tx),
             recycled,
@@ -645,6 +715,7 @@ impl McapFileSink {
 
     /// Finish the file; the stats include its size.
     pub fn close(mut self) -> Result<McapStats, McapSinkError> {
+        self.enc.finish(&mut self.batch)?;
         self.send()?;
         self.tx = None;
         let stats = match self.handle.take().map(JoinHandle::join) {
@@ -725,7 +796,7 @@ mod tests {
     #[test]
     fn logged_messages_read_back() {
         for compression in [Compression::Lz4, Compression::Zstd(1), Compression::None] {
-            let opts = McapOptions { compression, chunk_size: 4096, ..Default::default() };
+            let opts = McapOptions { compression, chunk_size: 4096, viz_rate_hz: 0.0, ..Default::default() };
             let mut l = McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), opts).unwrap();
             for k in 0..50 {
                 l.write_input(&record(k)).unwrap();
@@ -843,6 +914,61 @@ mod tests {
             assert_eq!(seen.len(), 9);
             assert_eq!(seen.values().sum::<u64>(), stats.total_messages);
         }
+    }
+
+    /// At 12.8 Hz over 128 Hz outputs (times exact in binary): the input and CDR channels get every
+    /// sample; the derived channels every tenth and the last; `/ins/state`
+    /// besides the outputs on both sides of every change of its flags.
+    #[test]
+    fn derived_channels_follow_the_viz_rate() {
+        let opts = McapOptions { viz_rate_hz: 12.8, ..Default::default() };
+        let mut l = McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), opts).unwrap();
+        let n = 95;
+        let outs: Vec<Output> = (0..n)
+            .map(|k| {
+                let mut o = output(k);
+                o.time_s = k as f64 / 128.0;
+                o.mag_ut = None;
+                o.still = (30..41).contains(&k); // one still interval
+                o.calibrating = false;
+                o
+            })
+            .collect();
+        for (k, o) in outs.iter().enumerate() {
+            l.write_input(&record(k as u64)).unwrap();
+            l.write(o).unwrap();
+        }
+        let (stats, w) = l.finish().unwrap();
+        let bytes = w.into_inner();
+        let mut index = BTreeMap::<String, Vec<u64>>::new();
+        for m in ::mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            let k = match m.channel.topic.as_str() {
+                TOPIC_IMU => m.log_time / 7_812_500,
+                TOPIC_RAW | TOPIC_INPUT => continue,
+                TOPIC_POSE | TOPIC_TF => {
+                    let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+                    let ns = v["timestamp"]["sec"].as_u64().unwrap() * 1_000_000_000
+                        + v["timestamp"]["nsec"].as_u64().unwrap();
+                    ns / 7_812_500
+                }
+                _ => serde_json::from_slice::<serde_json::Value>(&m.data).unwrap()["index"].as_u64().unwrap(),
+            };
+            index.entry(m.channel.topic.clone()).or_default().push(k);
+        }
+        assert_eq!(stats.messages[TOPIC_INPUT], n);
+        assert_eq!(stats.messages[TOPIC_RAW], n);
+        assert_eq!(index[TOPIC_IMU], (0..n).collect::<Vec<_>>());
+        let every_tenth: Vec<u64> = (0..n).step_by(10).chain([n - 1]).collect();
+        for topic in [TOPIC_ATTITUDE, TOPIC_NAVIGATION, TOPIC_POSE, TOPIC_TF] {
+            assert_eq!(index[topic], every_tenth, "{topic}");
+        }
+        // still from 30 to 40: 29 | 30 and 40 | 41 on both sides of the steps
+        // (30 and 40 are on the 10 Hz grid already)
+        assert_eq!(index[TOPIC_STATE], [0, 10, 20, 29, 30, 40, 41, 50, 60, 70, 80, 90, 94]);
+        assert!(!stats.messages.contains_key(TOPIC_MAG));
+        let total: u64 = stats.messages.values().sum();
+        assert_eq!(total, stats.total_messages);
     }
 
     /// The two-thread file sink writes the very bytes the one-thread logger

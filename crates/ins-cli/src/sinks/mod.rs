@@ -301,8 +301,12 @@ pub struct SinkMeta {
     pub mode: String,
 }
 
+/// Default rate of the visualization channels, Hz of sensor time
+/// ([`SinkArgs::viz_rate`]).
+pub const DEFAULT_VIZ_RATE_HZ: f64 = 50.0;
+
 /// Sink options shared by `replay` and `live`.
-#[derive(Debug, Clone, Default, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct SinkArgs {
     /// Log inputs and outputs to an MCAP file (channels: docs/mcap.md).
     #[arg(long, value_name = "FILE")]
@@ -315,6 +319,64 @@ pub struct SinkArgs {
     /// Save a rerun recording (.rrd) without a viewer. Needs the `rerun` Cargo feature.
     #[arg(long, value_name = "FILE")]
     pub rrd: Option<PathBuf>,
+    /// Rate of the visualization and derived channels, Hz of sensor time
+    /// (0 = every sample): MCAP `/ins/attitude`, `/ins/navigation`,
+    /// `/ins/state` (plus every change of its flags), `/ins/pose`, `/tf`; rerun
+    /// `world/imu`, `world/heading`, the trajectory. The input channels, the
+    /// calibrated IMU (`/imu`, `/imu/mag`) and the rerun time series keep every
+    /// sample (docs/mcap.md, docs/rerun.md).
+    #[arg(long, value_name = "HZ", default_value_t = DEFAULT_VIZ_RATE_HZ, value_parser = parse_rate)]
+    pub viz_rate: f64,
+}
+
+impl Default for SinkArgs {
+    fn default() -> Self {
+        SinkArgs { mcap: None, rerun: None, rrd: None, viz_rate: DEFAULT_VIZ_RATE_HZ }
+    }
+}
+
+fn parse_rate(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err(format!("{s:?} is not a rate in Hz (a number >= 0; 0 = every sample)")),
+    }
+}
+
+/// Picks the outputs a rate-limited channel gets: the first one, then the
+/// first one at or after each multiple of the period (on a grid of sensor
+/// time, so 50 Hz over 400 Hz input is 50 messages per second on average, not
+/// one every 8 samples); a time that goes backwards starts the grid anew.
+/// Rate 0: every output.
+#[derive(Debug, Clone, Copy)]
+pub struct RateLimiter {
+    period_s: f64,
+    next_s: f64,
+    last_s: f64,
+}
+
+impl RateLimiter {
+    /// A limiter for `rate_hz` (0 or less: no limit).
+    pub fn new(rate_hz: f64) -> Self {
+        let period_s = if rate_hz > 0.0 { 1.0 / rate_hz } else { 0.0 };
+        RateLimiter { period_s, next_s: f64::NEG_INFINITY, last_s: f64::NEG_INFINITY }
+    }
+
+    /// True when the output at sensor time `t` goes out.
+    pub fn take(&mut self, t: f64) -> bool {
+        if self.period_s <= 0.0 {
+            return true;
+        }
+        let back = t < self.last_s;
+        self.last_s = t;
+        if !(back || t >= self.next_s || t.is_nan()) {
+            return false;
+        }
+        self.next_s += self.period_s;
+        if back || self.next_s <= t || !self.next_s.is_finite() {
+            self.next_s = t + self.period_s;
+        }
+        true
+    }
 }
 
 /// Counters of the rerun sink.
@@ -326,6 +388,9 @@ pub struct RerunStats {
     pub outputs_logged: u64,
     /// Input frames logged.
     pub inputs_logged: u64,
+    /// Rows of the rate-limited entities (`world/imu`, `world/heading`, the
+    /// trajectory points) logged.
+    pub viz_logged: u64,
     /// Column batches sent.
     pub batches: u64,
     /// `.rrd` file size, bytes (0 without a file).
@@ -367,7 +432,8 @@ impl OpenSinks {
     pub fn open(args: &SinkArgs, meta: &SinkMeta) -> anyhow::Result<OpenSinks> {
         let mut sinks = OpenSinks::default();
         if let Some(path) = &args.mcap {
-            sinks.mcap = Some(mcap::McapFileSink::create(path, meta, mcap::McapOptions::default())?);
+            let options = mcap::McapOptions { viz_rate_hz: args.viz_rate, ..Default::default() };
+            sinks.mcap = Some(mcap::McapFileSink::create(path, meta, options)?);
         }
         if args.rerun.is_some() || args.rrd.is_some() {
             sinks.open_rerun(args, meta)?;
@@ -377,7 +443,8 @@ impl OpenSinks {
 
     #[cfg(feature = "rerun")]
     fn open_rerun(&mut self, args: &SinkArgs, meta: &SinkMeta) -> anyhow::Result<()> {
-        self.rerun = Some(rerun::RerunSink::open(args.rerun.as_deref(), args.rrd.as_deref(), meta)?);
+        self.rerun =
+            Some(rerun::RerunSink::open(args.rerun.as_deref(), args.rrd.as_deref(), meta, args.viz_rate)?);
         Ok(())
     }
 
@@ -525,6 +592,33 @@ mod tests {
                 return o;
             }
         }
+    }
+
+    #[test]
+    fn rate_limiter_keeps_a_grid_of_sensor_time() {
+        // 400 Hz input, 50 Hz out: 50 per second on average, the first always
+        let mut r = RateLimiter::new(50.0);
+        let taken: Vec<usize> = (0..4000).filter(|&k| r.take(k as f64 / 400.0)).collect();
+        assert_eq!(taken.len(), 500);
+        assert_eq!(&taken[..3], &[0, 8, 16]);
+        // 86 Hz input: every 20 ms slot has a sample, so still 50 per second
+        let mut r = RateLimiter::new(50.0);
+        let n = (0..860).filter(|&k| r.take(k as f64 / 86.0)).count();
+        assert!((499..=501).contains(&n), "{n}");
+        // a gap does not cause a burst afterwards; time going back restarts
+        let mut r = RateLimiter::new(10.0);
+        assert!(r.take(0.0) && !r.take(0.05) && r.take(5.0) && !r.take(5.01) && !r.take(5.099));
+        assert!(r.take(5.1) && r.take(1.0) && !r.take(1.05) && r.take(1.1));
+        // rate 0: everything
+        let mut r = RateLimiter::new(0.0);
+        assert!((0..100).all(|k| r.take(k as f64 * 1e-4)));
+    }
+
+    #[test]
+    fn viz_rate_parses_and_refuses_nonsense() {
+        assert_eq!(parse_rate("0"), Ok(0.0));
+        assert_eq!(parse_rate("60"), Ok(60.0));
+        assert!(parse_rate("-1").is_err() && parse_rate("inf").is_err() && parse_rate("x").is_err());
     }
 
     #[test]

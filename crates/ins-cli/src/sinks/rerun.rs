@@ -18,7 +18,7 @@
 //!   `plots/state/{still,sillystatus,network_raw,network_filtered}`.
 
 use super::mcap::heading_deg;
-use super::{FrameSink, RerunStats, SinkMeta};
+use super::{FrameSink, RateLimiter, RerunStats, SinkMeta};
 use anyhow::Context;
 use ins_core::Output;
 use ins_serial::Record;
@@ -33,8 +33,9 @@ use std::path::{Path, PathBuf};
 pub const TIMELINE: &str = "sensor_time";
 /// Application id of the recordings.
 pub const APP_ID: &str = "ins";
-/// Outputs per column batch.
-const BATCH: usize = 512;
+/// Frames per column batch: one chunk per entity per batch (with live input
+/// the batch also goes whenever the queue runs empty).
+const BATCH: usize = 2048;
 
 const RED: u32 = 0xE0_40_40_FF;
 const GREEN: u32 = 0x30_B0_30_FF;
@@ -114,6 +115,11 @@ pub struct RerunSink {
     rrd: Option<PathBuf>,
     inputs: Columns,
     outputs: Columns,
+    viz: RateLimiter,
+    /// Times of the rate-limited rows (transform, arrow, trajectory).
+    viz_t: Vec<f64>,
+    /// The last output when the rate limiter skipped it (logged at the end).
+    skipped: Option<Output>,
     translations: Vec<[f32; 3]>,
     rotations: Vec<[f32; 4]>,
     heading_vec: Vec<[f32; 3]>,
@@ -214,7 +220,14 @@ fn send_blueprint(rec: &RecordingStream) -> anyhow::Result<()> {
 impl RerunSink {
     /// Open the stream: `viewer` is `Some("spawn")` (spawn or reuse a viewer
     /// on the default port), `Some(URL)` (connect), or `None`; `rrd` a file to save.
-    pub fn open(viewer: Option<&str>, rrd: Option<&Path>, meta: &SinkMeta) -> anyhow::Result<RerunSink> {
+    /// `viz_rate_hz` limits the transform, the heading arrow and the
+    /// trajectory (0 = every output; the time series get every frame).
+    pub fn open(
+        viewer: Option<&str>,
+        rrd: Option<&Path>,
+        meta: &SinkMeta,
+        viz_rate_hz: f64,
+    ) -> anyhow::Result<RerunSink> {
         let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
         let mut targets = Vec::new();
         if let Some(v) = viewer {
@@ -276,6 +289,9 @@ impl RerunSink {
             rrd: rrd.map(Path::to_path_buf),
             inputs: Columns::default(),
             outputs: Columns::default(),
+            viz: RateLimiter::new(viz_rate_hz),
+            viz_t: Vec::new(),
+            skipped: None,
             translations: Vec::new(),
             rotations: Vec::new(),
             heading_vec: Vec::new(),
@@ -317,17 +333,22 @@ impl RerunSink {
             self.inputs.clear();
             self.stats.batches += 1;
         }
-        if self.outputs.t.is_empty() {
+        if !self.outputs.t.is_empty() {
+            let t = &self.outputs.t;
+            let time_column = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
+            for (k, v) in self.outputs.v.iter().enumerate() {
+                // series that are absent (no network) have fewer values: skip them
+                if v.len() >= t.len() {
+                    self.send_scalars(&time_column, t.len(), SERIES[k].0, v)?;
+                }
+            }
+            self.outputs.clear();
+            self.stats.batches += 1;
+        }
+        if self.viz_t.is_empty() {
             return Ok(());
         }
-        let t = &self.outputs.t;
-        let time_column = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
-        for (k, v) in self.outputs.v.iter().enumerate() {
-            // series that are absent (no network) have fewer values: skip them
-            if v.len() >= t.len() {
-                self.send_scalars(&time_column, t.len(), SERIES[k].0, v)?;
-            }
-        }
+        let time_column = TimeColumn::new_duration_secs(TIMELINE, self.viz_t.iter().copied());
         let time = || [time_column.clone()];
         self.rec.send_columns(
             "world/imu",
@@ -349,7 +370,7 @@ impl RerunSink {
         let mut strip: Vec<[f32; 3]> = self.last_point.into_iter().collect();
         strip.extend_from_slice(&self.translations);
         self.last_point = self.translations.last().copied();
-        if let Some(&t_last) = t.last() {
+        if let Some(&t_last) = self.viz_t.last() {
             self.rec.set_duration_secs(TIMELINE, t_last);
             self.rec.log(
                 format!("world/trajectory/{:05}", self.segment),
@@ -357,12 +378,43 @@ impl RerunSink {
             )?;
             self.segment += 1;
         }
-        self.outputs.clear();
+        self.stats.viz_logged += self.viz_t.len() as u64;
+        self.viz_t.clear();
         self.translations.clear();
         self.rotations.clear();
         self.heading_vec.clear();
-        self.stats.batches += 1;
         Ok(())
+    }
+
+    fn push_viz(&mut self, row: VizRow) {
+        self.viz_t.push(row.t);
+        self.translations.push(row.translation);
+        self.rotations.push(row.rotation);
+        self.heading_vec.push(row.heading);
+    }
+}
+
+/// One row of the rate-limited entities.
+#[derive(Debug, Clone, Copy)]
+struct VizRow {
+    t: f64,
+    translation: [f32; 3],
+    rotation: [f32; 4],
+    heading: [f32; 3],
+}
+
+impl VizRow {
+    fn of(o: &Output) -> VizRow {
+        let q = o.attitude;
+        let x = o.attitude * nalgebra::Vector3::x();
+        let h = nalgebra::Vector3::new(x.x, x.y, 0.0);
+        let h = if h.norm() > 1e-9 { h.normalize() * 0.5 } else { h };
+        VizRow {
+            t: o.time_s,
+            translation: f32x3(&o.position_m),
+            rotation: [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
+            heading: f32x3(&h),
+        }
     }
 }
 
@@ -419,13 +471,12 @@ impl FrameSink for RerunSink {
         let start = *self.start.get_or_insert(v3(&o.position_m));
         let d = o.position_m - nalgebra::Vector3::from(start);
         c.push(DISTANCE, &[d.norm()]);
-        self.translations.push(f32x3(&o.position_m));
-        let q = o.attitude;
-        self.rotations.push([q.i as f32, q.j as f32, q.k as f32, q.w as f32]);
-        let x = o.attitude * nalgebra::Vector3::x();
-        let h = nalgebra::Vector3::new(x.x, x.y, 0.0);
-        let h = if h.norm() > 1e-9 { h.normalize() * 0.5 } else { h };
-        self.heading_vec.push(f32x3(&h));
+        if self.viz.take(o.time_s) {
+            self.push_viz(VizRow::of(o));
+            self.skipped = None;
+        } else {
+            self.skipped = Some(*o);
+        }
         self.stats.outputs_logged += 1;
         if self.outputs.t.len() >= BATCH {
             self.flush_batch()?;
@@ -438,6 +489,9 @@ impl FrameSink for RerunSink {
     }
 
     fn finish(mut self) -> anyhow::Result<RerunStats> {
+        if let Some(o) = self.skipped.take() {
+            self.push_viz(VizRow::of(&o)); // the IMU ends where the run ends
+        }
         self.flush_batch()?;
         self.rec.flush_blocking();
         drop(self.rec);
