@@ -10,13 +10,20 @@
 #
 #   bash benches/sinks.sh [RECORDING] [RUNS]
 #
-# Builds the release binary with the rerun feature (minutes the first time).
+# Builds the release binary with the rerun feature (minutes the first time),
+# or runs the binary INS_CLI names (e.g. a copy of an older build, to compare
+# two versions in the same minute). SINK_ARGS are added to every run with a
+# sink (e.g. SINK_ARGS="--viz-rate 0": every channel at every sample).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 input="${1:-../shared/data/xio_long_walk.csv}"
 runs="${2:-5}"
-cargo build --release --locked -p ins-cli --features rerun >&2
-bin="${CARGO_TARGET_DIR:-target}/release/ins-cli"
+if [ -n "${INS_CLI:-}" ]; then
+    bin="$INS_CLI"
+else
+    cargo build --release --locked -p ins-cli --features rerun >&2
+    bin="${CARGO_TARGET_DIR:-target}/release/ins-cli"
+fi
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
 
@@ -25,13 +32,18 @@ run_one() { # name, round, extra args...
     rm -f "$out/x.mcap" "$out/x.rrd"
     local t0 t1
     t0=$(date +%s.%N)
-    "$bin" replay "$input" --quiet --summary "$out/$name-$k.json" "$@"
+    # shellcheck disable=SC2086 # SINK_ARGS is a list of words
+    if [ "$name" = none ]; then
+        "$bin" replay "$input" --quiet --summary "$out/$name-$k.json" "$@"
+    else
+        "$bin" replay "$input" --quiet --summary "$out/$name-$k.json" "$@" ${SINK_ARGS:-}
+    fi
     t1=$(date +%s.%N)
     echo "$t0 $t1" > "$out/$name-$k.wall"
     if [ -f "$out/x.mcap" ]; then cp "$out/x.mcap" "$out/keep.mcap"; fi
 }
 
-echo "input: $input; $runs interleaved rounds; load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "input: $input; $runs interleaved rounds; sink options: ${SINK_ARGS:-(defaults)}; load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 for k in $(seq "$runs"); do
     run_one none "$k"
     run_one mcap "$k" --mcap "$out/x.mcap"
@@ -65,7 +77,8 @@ for name in ["none", "mcap", "rrd", "both"]:
     if "rerun" in sinks:
         r = sinks["rerun"]
         dropped = statistics.median(x[0]["sinks"]["rerun"]["dropped_frames"] for x in rows)
-        extra.append(f"rrd {r['rrd_bytes']/1e6:.2f} MB, dropped {dropped:.0f} of {r['frames']} frames (median)")
+        extra.append(f"rrd {r['rrd_bytes']/1e6:.2f} MB, dropped {dropped:.0f} of {r['frames']} frames (median)"
+                     + (f", {r['viz_logged']} 3D rows" if 'viz_logged' in r else ""))
     ratio = sps / med["none"]
     print(f"{name:5s} {s['samples_read']:7d} samples  median {sps:9.0f} samples/s  x{ratio:4.2f} of none  "
           f"(engine loop {eng:.3f} s + drain {drain:.3f} s; process {wall:.2f} s)  " + "; ".join(extra))
