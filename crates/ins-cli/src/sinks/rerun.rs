@@ -22,12 +22,16 @@ use super::{FrameSink, RateLimiter, RerunStats, SinkMeta};
 use anyhow::Context;
 use ins_core::Output;
 use ins_serial::Record;
+use rerun::external::re_log_encoding::{EncodingOptions, encoder::DroppableEncoder};
 use rerun::external::re_log_types::BlueprintActivationCommand;
+use rerun::external::re_log_types::LogMsg;
 use rerun::external::re_types::blueprint::archetypes as bp;
 use rerun::external::re_types::blueprint::components::ContainerKind;
 use rerun::{RecordingStream, TimeColumn};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, mpsc};
+use std::thread::JoinHandle;
 
 /// The timeline every entity is logged on.
 pub const TIMELINE: &str = "sensor_time";
@@ -113,6 +117,8 @@ pub struct RerunSink {
     rec: RecordingStream,
     stats: RerunStats,
     rrd: Option<PathBuf>,
+    /// The first error of the `.rrd` writer thread.
+    rrd_error: Option<Arc<Mutex<Option<String>>>>,
     inputs: Columns,
     outputs: Columns,
     viz: RateLimiter,
@@ -147,6 +153,106 @@ fn uuid_for(name: &str) -> [u8; 16] {
 fn uuid_string(b: &[u8; 16]) -> String {
     let hex: String = b.iter().map(|x| format!("{x:02x}")).collect();
     format!("{}-{}-{}-{}-{}", &hex[0..8], &hex[8..12], &hex[12..16], &hex[16..20], &hex[20..32])
+}
+
+enum RrdCmd {
+    Msg(Box<LogMsg>),
+    Flush(mpsc::SyncSender<()>),
+}
+
+/// The `.rrd` file: rerun's encoder on a thread of its own (`ins-rrd-write`),
+/// writing the messages **uncompressed**. rerun's own `FileSink` compresses
+/// every message with lz4, which was the largest cost of the rerun sink (a
+/// fifth of a replay's CPU in perf) for files only about a quarter smaller:
+/// the f64 series barely compress. The viewer and rerun's decoder read both.
+struct RrdFile {
+    tx: Mutex<Option<mpsc::Sender<RrdCmd>>>,
+    handle: Mutex<Option<JoinHandle<()>>>,
+    error: Arc<Mutex<Option<String>>>,
+}
+
+impl RrdFile {
+    fn create(path: &Path) -> anyhow::Result<RrdFile> {
+        let file =
+            std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut enc = DroppableEncoder::new(
+            rerun::external::re_build_info::CrateVersion::LOCAL,
+            EncodingOptions::PROTOBUF_UNCOMPRESSED,
+            std::io::BufWriter::with_capacity(1 << 20, file),
+        )
+        .with_context(|| format!("cannot start {}", path.display()))?;
+        let (tx, rx) = mpsc::channel::<RrdCmd>();
+        let error = Arc::new(Mutex::new(None));
+        let err = Arc::clone(&error);
+        let name = path.display().to_string();
+        let handle = std::thread::Builder::new()
+            .name("ins-rrd-write".into())
+            .spawn(move || {
+                let fail = |e: String| {
+                    if let Ok(mut g) = err.lock() {
+                        g.get_or_insert(format!("{name}: {e}"));
+                    }
+                };
+                for cmd in rx {
+                    match cmd {
+                        RrdCmd::Msg(m) => {
+                            if let Err(e) = enc.append(&m) {
+                                fail(e.to_string());
+                                return;
+                            }
+                        }
+                        RrdCmd::Flush(done) => {
+                            if let Err(e) = enc.flush_blocking() {
+                                fail(e.to_string());
+                            }
+                            let _ = done.send(());
+                        }
+                    }
+                }
+                if let Err(e) = enc.finish() {
+                    fail(e.to_string());
+                }
+                if let Err(e) = enc.flush_blocking() {
+                    fail(e.to_string());
+                }
+            })
+            .context("cannot start the rrd writer thread")?;
+        Ok(RrdFile { tx: Mutex::new(Some(tx)), handle: Mutex::new(Some(handle)), error })
+    }
+}
+
+impl rerun::sink::LogSink for RrdFile {
+    fn send(&self, msg: LogMsg) {
+        if let Ok(g) = self.tx.lock() {
+            if let Some(tx) = g.as_ref() {
+                let _ = tx.send(RrdCmd::Msg(Box::new(msg)));
+            }
+        }
+    }
+
+    fn flush_blocking(&self) {
+        let (done, wait) = mpsc::sync_channel(1);
+        let sent =
+            self.tx.lock().ok().and_then(|g| g.as_ref().map(|tx| tx.send(RrdCmd::Flush(done)).is_ok()));
+        if sent == Some(true) {
+            let _ = wait.recv();
+        }
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+}
+
+impl Drop for RrdFile {
+    fn drop(&mut self) {
+        if let Ok(mut g) = self.tx.lock() {
+            g.take(); // the thread finishes the file and ends
+        }
+        if let Some(h) = self.handle.lock().ok().and_then(|mut g| g.take()) {
+            let _ = h.join();
+        }
+    }
 }
 
 /// Log the default layout into a blueprint stream and send it with `rec`.
@@ -249,10 +355,11 @@ impl RerunSink {
             sinks.push(Box::new(rerun::sink::GrpcSink::new(uri, rerun::default_flush_timeout())));
             targets.push(url);
         }
+        let mut rrd_error = None;
         if let Some(p) = rrd {
-            sinks.push(Box::new(
-                rerun::sink::FileSink::new(p).with_context(|| format!("cannot create {}", p.display()))?,
-            ));
+            let file = RrdFile::create(p)?;
+            rrd_error = Some(Arc::clone(&file.error));
+            sinks.push(Box::new(file));
             targets.push(p.display().to_string());
         }
         let rec = rerun::RecordingStreamBuilder::new(APP_ID)
@@ -287,6 +394,7 @@ impl RerunSink {
             rec,
             stats: RerunStats { targets, ..Default::default() },
             rrd: rrd.map(Path::to_path_buf),
+            rrd_error,
             inputs: Columns::default(),
             outputs: Columns::default(),
             viz: RateLimiter::new(viz_rate_hz),
@@ -495,6 +603,9 @@ impl FrameSink for RerunSink {
         self.flush_batch()?;
         self.rec.flush_blocking();
         drop(self.rec);
+        if let Some(e) = self.rrd_error.as_ref().and_then(|e| e.lock().ok().and_then(|g| g.clone())) {
+            anyhow::bail!("cannot write the rerun recording {e}");
+        }
         if let Some(p) = &self.rrd {
             self.stats.rrd_bytes = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
         }
