@@ -57,11 +57,15 @@ struct McapContents {
 }
 
 fn read_mcap(path: &Path) -> McapContents {
+    read_mcap_compressed(path, "lz4")
+}
+
+fn read_mcap_compressed(path: &Path, compression: &str) -> McapContents {
     let bytes = std::fs::read(path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().expect("the file has a summary");
     assert!(!summary.chunk_indexes.is_empty(), "chunked and indexed");
     for ci in &summary.chunk_indexes {
-        assert_eq!(ci.compression, "lz4");
+        assert_eq!(ci.compression, compression);
     }
     let mut c = McapContents {
         topics: BTreeMap::new(),
@@ -282,6 +286,30 @@ fn live_sim_mcap_reads_back_and_replays_the_live_run() {
         assert_eq!(rows["plots/raw/acc"], inputs + 1);
         assert_eq!(rows["plots/position"], outputs + 1);
     }
+}
+
+/// `--mcap-compression none` and `--viz-rate 0`: uncompressed chunks, every
+/// channel at every sample, the same run.
+#[test]
+fn mcap_uncompressed_every_sample() {
+    let dir = TempDir::new("mcap-none").unwrap();
+    let log = simulated(&dir, "10");
+    let mcap_path = dir.path().join("run.mcap");
+    let args = [os("--mcap"), mcap_path.as_os_str(), os("--mcap-compression"), os("none")];
+    let s = replay(&log, &dir.path().join("traj.csv"), &[&args[..], &[os("--viz-rate"), os("0")]].concat());
+    let n = s["samples_read"].as_u64().unwrap();
+    let c = read_mcap_compressed(&mcap_path, "");
+    for (topic, ..) in ARDUINO_CHANNELS {
+        assert_eq!(c.counts[topic], n, "{topic}: every sample");
+    }
+    let s2 = replay(&mcap_path, &dir.path().join("traj2.csv"), &[]);
+    assert_eq!(s2["samples_read"].as_u64().unwrap(), n);
+    let (_, a) = read_trajectory(&dir.path().join("traj.csv")).unwrap();
+    let (_, b) = read_trajectory(&dir.path().join("traj2.csv")).unwrap();
+    trajectories_match(&a, &b);
+    let out = Command::new(BIN).args([os("replay"), log.as_os_str(), os("--viz-rate=-1")]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a rate in Hz"));
 }
 
 /// CSV input on real data: no raw channel, the input channel rebuilds the run.

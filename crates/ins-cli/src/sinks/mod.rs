@@ -327,11 +327,43 @@ pub struct SinkArgs {
     /// sample (docs/mcap.md, docs/rerun.md).
     #[arg(long, value_name = "HZ", default_value_t = DEFAULT_VIZ_RATE_HZ, value_parser = parse_rate)]
     pub viz_rate: f64,
+    /// Chunk compression of the MCAP file: lz4 (fast, the default), zstd
+    /// (level 1: about a quarter smaller, slower) or none (the fastest,
+    /// files about twice as large).
+    #[arg(long, value_name = "CODEC", value_enum, default_value_t = McapCompression::Lz4)]
+    pub mcap_compression: McapCompression,
+}
+
+/// `--mcap-compression`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum McapCompression {
+    /// LZ4 frames.
+    Lz4,
+    /// zstd level 1.
+    Zstd,
+    /// Uncompressed chunks.
+    None,
+}
+
+impl From<McapCompression> for mcap::Compression {
+    fn from(c: McapCompression) -> Self {
+        match c {
+            McapCompression::Lz4 => mcap::Compression::Lz4,
+            McapCompression::Zstd => mcap::Compression::Zstd(1),
+            McapCompression::None => mcap::Compression::None,
+        }
+    }
 }
 
 impl Default for SinkArgs {
     fn default() -> Self {
-        SinkArgs { mcap: None, rerun: None, rrd: None, viz_rate: DEFAULT_VIZ_RATE_HZ }
+        SinkArgs {
+            mcap: None,
+            rerun: None,
+            rrd: None,
+            viz_rate: DEFAULT_VIZ_RATE_HZ,
+            mcap_compression: McapCompression::Lz4,
+        }
     }
 }
 
@@ -432,7 +464,11 @@ impl OpenSinks {
     pub fn open(args: &SinkArgs, meta: &SinkMeta) -> anyhow::Result<OpenSinks> {
         let mut sinks = OpenSinks::default();
         if let Some(path) = &args.mcap {
-            let options = mcap::McapOptions { viz_rate_hz: args.viz_rate, ..Default::default() };
+            let options = mcap::McapOptions {
+                viz_rate_hz: args.viz_rate,
+                compression: args.mcap_compression.into(),
+                ..Default::default()
+            };
             sinks.mcap = Some(mcap::McapFileSink::create(path, meta, options)?);
         }
         if args.rerun.is_some() || args.rrd.is_some() {
