@@ -18,23 +18,28 @@
 //!   `plots/state/{still,sillystatus,network_raw,network_filtered}`.
 
 use super::mcap::heading_deg;
-use super::{FrameSink, RerunStats, SinkMeta};
+use super::{FrameSink, RateLimiter, RerunStats, SinkMeta};
 use anyhow::Context;
 use ins_core::Output;
 use ins_serial::Record;
+use rerun::external::re_log_encoding::{EncodingOptions, encoder::DroppableEncoder};
 use rerun::external::re_log_types::BlueprintActivationCommand;
+use rerun::external::re_log_types::LogMsg;
 use rerun::external::re_types::blueprint::archetypes as bp;
 use rerun::external::re_types::blueprint::components::ContainerKind;
 use rerun::{RecordingStream, TimeColumn};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, mpsc};
+use std::thread::JoinHandle;
 
 /// The timeline every entity is logged on.
 pub const TIMELINE: &str = "sensor_time";
 /// Application id of the recordings.
 pub const APP_ID: &str = "ins";
-/// Outputs per column batch.
-const BATCH: usize = 512;
+/// Frames per column batch: one chunk per entity per batch (with live input
+/// the batch also goes whenever the queue runs empty).
+const BATCH: usize = 2048;
 
 const RED: u32 = 0xE0_40_40_FF;
 const GREEN: u32 = 0x30_B0_30_FF;
@@ -112,8 +117,15 @@ pub struct RerunSink {
     rec: RecordingStream,
     stats: RerunStats,
     rrd: Option<PathBuf>,
+    /// The first error of the `.rrd` writer thread.
+    rrd_error: Option<Arc<Mutex<Option<String>>>>,
     inputs: Columns,
     outputs: Columns,
+    viz: RateLimiter,
+    /// Times of the rate-limited rows (transform, arrow, trajectory).
+    viz_t: Vec<f64>,
+    /// The last output when the rate limiter skipped it (logged at the end).
+    skipped: Option<Output>,
     translations: Vec<[f32; 3]>,
     rotations: Vec<[f32; 4]>,
     heading_vec: Vec<[f32; 3]>,
@@ -141,6 +153,106 @@ fn uuid_for(name: &str) -> [u8; 16] {
 fn uuid_string(b: &[u8; 16]) -> String {
     let hex: String = b.iter().map(|x| format!("{x:02x}")).collect();
     format!("{}-{}-{}-{}-{}", &hex[0..8], &hex[8..12], &hex[12..16], &hex[16..20], &hex[20..32])
+}
+
+enum RrdCmd {
+    Msg(Box<LogMsg>),
+    Flush(mpsc::SyncSender<()>),
+}
+
+/// The `.rrd` file: rerun's encoder on a thread of its own (`ins-rrd-write`),
+/// writing the messages **uncompressed**. rerun's own `FileSink` compresses
+/// every message with lz4, which was the largest cost of the rerun sink (a
+/// fifth of a replay's CPU in perf) for files only about a quarter smaller:
+/// the f64 series barely compress. The viewer and rerun's decoder read both.
+struct RrdFile {
+    tx: Mutex<Option<mpsc::Sender<RrdCmd>>>,
+    handle: Mutex<Option<JoinHandle<()>>>,
+    error: Arc<Mutex<Option<String>>>,
+}
+
+impl RrdFile {
+    fn create(path: &Path) -> anyhow::Result<RrdFile> {
+        let file =
+            std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut enc = DroppableEncoder::new(
+            rerun::external::re_build_info::CrateVersion::LOCAL,
+            EncodingOptions::PROTOBUF_UNCOMPRESSED,
+            std::io::BufWriter::with_capacity(1 << 20, file),
+        )
+        .with_context(|| format!("cannot start {}", path.display()))?;
+        let (tx, rx) = mpsc::channel::<RrdCmd>();
+        let error = Arc::new(Mutex::new(None));
+        let err = Arc::clone(&error);
+        let name = path.display().to_string();
+        let handle = std::thread::Builder::new()
+            .name("ins-rrd-write".into())
+            .spawn(move || {
+                let fail = |e: String| {
+                    if let Ok(mut g) = err.lock() {
+                        g.get_or_insert(format!("{name}: {e}"));
+                    }
+                };
+                for cmd in rx {
+                    match cmd {
+                        RrdCmd::Msg(m) => {
+                            if let Err(e) = enc.append(&m) {
+                                fail(e.to_string());
+                                return;
+                            }
+                        }
+                        RrdCmd::Flush(done) => {
+                            if let Err(e) = enc.flush_blocking() {
+                                fail(e.to_string());
+                            }
+                            let _ = done.send(());
+                        }
+                    }
+                }
+                if let Err(e) = enc.finish() {
+                    fail(e.to_string());
+                }
+                if let Err(e) = enc.flush_blocking() {
+                    fail(e.to_string());
+                }
+            })
+            .context("cannot start the rrd writer thread")?;
+        Ok(RrdFile { tx: Mutex::new(Some(tx)), handle: Mutex::new(Some(handle)), error })
+    }
+}
+
+impl rerun::sink::LogSink for RrdFile {
+    fn send(&self, msg: LogMsg) {
+        if let Ok(g) = self.tx.lock() {
+            if let Some(tx) = g.as_ref() {
+                let _ = tx.send(RrdCmd::Msg(Box::new(msg)));
+            }
+        }
+    }
+
+    fn flush_blocking(&self) {
+        let (done, wait) = mpsc::sync_channel(1);
+        let sent =
+            self.tx.lock().ok().and_then(|g| g.as_ref().map(|tx| tx.send(RrdCmd::Flush(done)).is_ok()));
+        if sent == Some(true) {
+            let _ = wait.recv();
+        }
+    }
+
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
+    }
+}
+
+impl Drop for RrdFile {
+    fn drop(&mut self) {
+        if let Ok(mut g) = self.tx.lock() {
+            g.take(); // the thread finishes the file and ends
+        }
+        if let Some(h) = self.handle.lock().ok().and_then(|mut g| g.take()) {
+            let _ = h.join();
+        }
+    }
 }
 
 /// Log the default layout into a blueprint stream and send it with `rec`.
@@ -214,7 +326,14 @@ fn send_blueprint(rec: &RecordingStream) -> anyhow::Result<()> {
 impl RerunSink {
     /// Open the stream: `viewer` is `Some("spawn")` (spawn or reuse a viewer
     /// on the default port), `Some(URL)` (connect), or `None`; `rrd` a file to save.
-    pub fn open(viewer: Option<&str>, rrd: Option<&Path>, meta: &SinkMeta) -> anyhow::Result<RerunSink> {
+    /// `viz_rate_hz` limits the transform, the heading arrow and the
+    /// trajectory (0 = every output; the time series get every frame).
+    pub fn open(
+        viewer: Option<&str>,
+        rrd: Option<&Path>,
+        meta: &SinkMeta,
+        viz_rate_hz: f64,
+    ) -> anyhow::Result<RerunSink> {
         let mut sinks: Vec<Box<dyn rerun::sink::LogSink>> = Vec::new();
         let mut targets = Vec::new();
         if let Some(v) = viewer {
@@ -236,10 +355,11 @@ impl RerunSink {
             sinks.push(Box::new(rerun::sink::GrpcSink::new(uri, rerun::default_flush_timeout())));
             targets.push(url);
         }
+        let mut rrd_error = None;
         if let Some(p) = rrd {
-            sinks.push(Box::new(
-                rerun::sink::FileSink::new(p).with_context(|| format!("cannot create {}", p.display()))?,
-            ));
+            let file = RrdFile::create(p)?;
+            rrd_error = Some(Arc::clone(&file.error));
+            sinks.push(Box::new(file));
             targets.push(p.display().to_string());
         }
         let rec = rerun::RecordingStreamBuilder::new(APP_ID)
@@ -274,8 +394,12 @@ impl RerunSink {
             rec,
             stats: RerunStats { targets, ..Default::default() },
             rrd: rrd.map(Path::to_path_buf),
+            rrd_error,
             inputs: Columns::default(),
             outputs: Columns::default(),
+            viz: RateLimiter::new(viz_rate_hz),
+            viz_t: Vec::new(),
+            skipped: None,
             translations: Vec::new(),
             rotations: Vec::new(),
             heading_vec: Vec::new(),
@@ -317,17 +441,22 @@ impl RerunSink {
             self.inputs.clear();
             self.stats.batches += 1;
         }
-        if self.outputs.t.is_empty() {
+        if !self.outputs.t.is_empty() {
+            let t = &self.outputs.t;
+            let time_column = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
+            for (k, v) in self.outputs.v.iter().enumerate() {
+                // series that are absent (no network) have fewer values: skip them
+                if v.len() >= t.len() {
+                    self.send_scalars(&time_column, t.len(), SERIES[k].0, v)?;
+                }
+            }
+            self.outputs.clear();
+            self.stats.batches += 1;
+        }
+        if self.viz_t.is_empty() {
             return Ok(());
         }
-        let t = &self.outputs.t;
-        let time_column = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
-        for (k, v) in self.outputs.v.iter().enumerate() {
-            // series that are absent (no network) have fewer values: skip them
-            if v.len() >= t.len() {
-                self.send_scalars(&time_column, t.len(), SERIES[k].0, v)?;
-            }
-        }
+        let time_column = TimeColumn::new_duration_secs(TIMELINE, self.viz_t.iter().copied());
         let time = || [time_column.clone()];
         self.rec.send_columns(
             "world/imu",
@@ -349,7 +478,7 @@ impl RerunSink {
         let mut strip: Vec<[f32; 3]> = self.last_point.into_iter().collect();
         strip.extend_from_slice(&self.translations);
         self.last_point = self.translations.last().copied();
-        if let Some(&t_last) = t.last() {
+        if let Some(&t_last) = self.viz_t.last() {
             self.rec.set_duration_secs(TIMELINE, t_last);
             self.rec.log(
                 format!("world/trajectory/{:05}", self.segment),
@@ -357,12 +486,43 @@ impl RerunSink {
             )?;
             self.segment += 1;
         }
-        self.outputs.clear();
+        self.stats.viz_logged += self.viz_t.len() as u64;
+        self.viz_t.clear();
         self.translations.clear();
         self.rotations.clear();
         self.heading_vec.clear();
-        self.stats.batches += 1;
         Ok(())
+    }
+
+    fn push_viz(&mut self, row: VizRow) {
+        self.viz_t.push(row.t);
+        self.translations.push(row.translation);
+        self.rotations.push(row.rotation);
+        self.heading_vec.push(row.heading);
+    }
+}
+
+/// One row of the rate-limited entities.
+#[derive(Debug, Clone, Copy)]
+struct VizRow {
+    t: f64,
+    translation: [f32; 3],
+    rotation: [f32; 4],
+    heading: [f32; 3],
+}
+
+impl VizRow {
+    fn of(o: &Output) -> VizRow {
+        let q = o.attitude;
+        let x = o.attitude * nalgebra::Vector3::x();
+        let h = nalgebra::Vector3::new(x.x, x.y, 0.0);
+        let h = if h.norm() > 1e-9 { h.normalize() * 0.5 } else { h };
+        VizRow {
+            t: o.time_s,
+            translation: f32x3(&o.position_m),
+            rotation: [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
+            heading: f32x3(&h),
+        }
     }
 }
 
@@ -419,13 +579,12 @@ impl FrameSink for RerunSink {
         let start = *self.start.get_or_insert(v3(&o.position_m));
         let d = o.position_m - nalgebra::Vector3::from(start);
         c.push(DISTANCE, &[d.norm()]);
-        self.translations.push(f32x3(&o.position_m));
-        let q = o.attitude;
-        self.rotations.push([q.i as f32, q.j as f32, q.k as f32, q.w as f32]);
-        let x = o.attitude * nalgebra::Vector3::x();
-        let h = nalgebra::Vector3::new(x.x, x.y, 0.0);
-        let h = if h.norm() > 1e-9 { h.normalize() * 0.5 } else { h };
-        self.heading_vec.push(f32x3(&h));
+        if self.viz.take(o.time_s) {
+            self.push_viz(VizRow::of(o));
+            self.skipped = None;
+        } else {
+            self.skipped = Some(*o);
+        }
         self.stats.outputs_logged += 1;
         if self.outputs.t.len() >= BATCH {
             self.flush_batch()?;
@@ -438,9 +597,15 @@ impl FrameSink for RerunSink {
     }
 
     fn finish(mut self) -> anyhow::Result<RerunStats> {
+        if let Some(o) = self.skipped.take() {
+            self.push_viz(VizRow::of(&o)); // the IMU ends where the run ends
+        }
         self.flush_batch()?;
         self.rec.flush_blocking();
         drop(self.rec);
+        if let Some(e) = self.rrd_error.as_ref().and_then(|e| e.lock().ok().and_then(|g| g.clone())) {
+            anyhow::bail!("cannot write the rerun recording {e}");
+        }
         if let Some(p) = &self.rrd {
             self.stats.rrd_bytes = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
         }
