@@ -146,9 +146,22 @@ fn eval_reports_loop_error_without_truth() {
     assert!(p > 20.0 && l < 0.05 * p);
 }
 
+/// ARMSE-2D of one recording in an `eval --json` file.
+fn armse_2d(json: &std::path::Path, name: &str) -> f64 {
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
+    v["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["name"] == name)
+        .and_then(|r| r["armse"]["armse_2d_m"].as_f64())
+        .unwrap()
+}
+
 /// `configs/adaptive-gait.toml` keeps the running trials on track: the gait-adapted
-/// detector finds the stances of a run (the default SillyStatus: 32 m ARMSE-2D on
-/// this run) and stays as good as the default on a walk (docs/navigation.md).
+/// detector finds the stances of a run (SillyStatus alone: 32 m ARMSE-2D on this
+/// run) and stays as good as the default on a walk; the default finds the run
+/// through its fallback (docs/navigation.md).
 #[test]
 fn adaptive_gait_config_finds_the_stances_of_a_run() {
     let Some(data) = shared_data("adaptive_gait_config_finds_the_stances_of_a_run") else { return };
@@ -177,19 +190,28 @@ fn adaptive_gait_config_finds_the_stances_of_a_run() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let armse = |name: &str| {
-        v["results"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|r| r["name"] == name)
-            .and_then(|r| r["armse"]["armse_2d_m"].as_f64())
-            .unwrap()
-    };
+    let armse = |name: &str| armse_2d(&json, name);
     // measured 0.053 m and 0.105 m (pyshoe, SHOE tuned per trial: 0.032 m, 0.109 m)
     let walk = armse("2017-11-22-11-22-03");
     let run = armse("2017-11-27-11-19-16");
     assert!(walk < 0.08, "walk ARMSE-2D {walk}");
     assert!(run < 0.2, "run ARMSE-2D {run}");
+
+    // The default keeps SillyStatus on the walk and falls back to the adaptive
+    // detector in the run (measured 0.048 m and 0.436 m); SillyStatus alone
+    // loses the run (32.5 m), so the fallback is what finds it.
+    let silly = dir.path().join("silly.toml");
+    std::fs::write(&silly, "[detector]\nkind = \"sillystatus\"\n").unwrap();
+    for (config, walk_max, run_range) in [(None, 0.06, 0.0..1.0), (Some(&silly), 0.06, 5.0..1e9)] {
+        let mut cmd = Command::new(BIN);
+        cmd.arg("eval").arg(dir.path()).arg("--json").arg(&json);
+        if let Some(c) = config {
+            cmd.arg("--config").arg(c);
+        }
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let (walk, run) = (armse_2d(&json, trials[0]), armse_2d(&json, trials[1]));
+        assert!(walk < walk_max, "{config:?}: walk ARMSE-2D {walk}");
+        assert!(run_range.contains(&run), "{config:?}: run ARMSE-2D {run}, expected in {run_range:?}");
+    }
 }

@@ -380,6 +380,12 @@ pub struct DetectorConfig {
     /// With a window detector (`kind` other than `sillystatus`): also still
     /// whenever SillyStatus (with its profile) says still.
     pub or_sillystatus: bool,
+    /// With a window detector: SillyStatus decides, and the window detector's
+    /// "still" counts only once SillyStatus has found no still sample for this
+    /// long, seconds (a run: the foot is never as quiet as SillyStatus' limits
+    /// during its short stances); SillyStatus' next still hands back. 0 = off
+    /// (the window detector alone, or with `or_sillystatus`).
+    pub fallback_after_s: f64,
 }
 
 impl Default for DetectorConfig {
@@ -391,10 +397,11 @@ impl Default for DetectorConfig {
             auto_foot_gyro_dps: 250.0,
             auto_foot_acc_g: 2.5,
             lookahead: 4,
-            kind: DetectorKind::Sillystatus,
+            kind: DetectorKind::Adaptive,
             classical: ClassicalConfig::default(),
             adaptive: AdaptiveConfig::default(),
             or_sillystatus: false,
+            fallback_after_s: 2.5,
         }
     }
 }
@@ -713,6 +720,11 @@ impl Config {
             if ok { Ok(()) } else { Err(ConfigError::Invalid { field, reason: reason.to_string() }) }
         }
         let pos = |v: f64| v.is_finite() && v > 0.0;
+        check(
+            self.detector.fallback_after_s.is_finite() && self.detector.fallback_after_s >= 0.0,
+            "detector.fallback_after_s",
+            "must be zero (off) or a positive number of seconds",
+        )?;
         check(pos(self.units.acc_g_per_lsb), "units.acc_g_per_lsb", "must be positive")?;
         check(pos(self.units.gyr_dps_per_lsb), "units.gyr_dps_per_lsb", "must be positive")?;
         check(pos(self.units.mag_gauss_per_lsb), "units.mag_gauss_per_lsb", "must be positive")?;

@@ -344,6 +344,11 @@ pub struct WindowDetector {
     floor: f64,
     /// Adaptive kind: seconds since the last still decision.
     since_still_s: f64,
+    /// Adaptive kind: the last step's `dt` and its rise factor (the power is
+    /// computed again only when the step changes: at a fixed rate, once).
+    rise: (f64, f64),
+    /// [`Self::statistic`] after the last [`Self::push_vectors`].
+    last_statistic: f64,
     gravity: f64,
     acc: Vec<Vector3<f64>>,
     w2: Vec<f64>,
@@ -379,6 +384,8 @@ impl WindowDetector {
             adaptive: *adaptive,
             floor: f64::INFINITY,
             since_still_s: 0.0,
+            rise: (f64::NAN, 1.0),
+            last_statistic: f64::INFINITY,
             gravity,
             acc: vec![Vector3::zeros(); w],
             w2: vec![0.0; w],
@@ -428,6 +435,12 @@ impl WindowDetector {
         }
     }
 
+    /// The statistic as of the last sample fed (what [`Self::statistic`] returns
+    /// then, without computing it again).
+    pub fn last_statistic(&self) -> f64 {
+        self.last_statistic
+    }
+
     /// The threshold the current statistic is compared with.
     pub fn threshold(&self) -> f64 {
         use crate::config::DetectorKind;
@@ -466,17 +479,21 @@ impl WindowDetector {
         self.sum_a += a;
         self.sum_a2 += a.norm_squared();
         self.sum_w2 += w2;
-        self.next = (self.next + 1) % self.acc.len();
+        self.next += 1;
+        if self.next == self.acc.len() {
+            self.next = 0;
+        }
         // running sums drift by rounding: rebuild them once per window
         if self.next == 0 {
             self.sum_a = self.acc.iter().sum();
             self.sum_a2 = self.acc.iter().map(|v| v.norm_squared()).sum();
             self.sum_w2 = self.w2.iter().sum();
         }
+        let t = self.statistic();
+        self.last_statistic = t;
         if self.len < self.acc.len() {
             return false;
         }
-        let t = self.statistic();
         if self.kind == crate::config::DetectorKind::Adaptive {
             // the running minimum drops to any lower value at once and rises
             // geometrically otherwise (after the hold); compare with the
@@ -489,8 +506,14 @@ impl WindowDetector {
             // sample), then rises; it never sinks below the level whose bar is
             // `gamma_min`, so a rise after standing starts from the walking bar
             self.since_still_s = if still { 0.0 } else { self.since_still_s + dt };
-            let rise =
-                if self.since_still_s >= a.hold_s { 10f64.powf(a.rise_decades_per_s * dt) } else { 1.0 };
+            let rise = if self.since_still_s >= a.hold_s {
+                if self.rise.0 != dt {
+                    self.rise = (dt, 10f64.powf(a.rise_decades_per_s * dt));
+                }
+                self.rise.1
+            } else {
+                1.0
+            };
             let lowest = if a.factor > 0.0 { a.gamma_min / a.factor } else { 0.0 };
             self.floor = t.min(self.floor * rise).max(lowest);
             return still;
@@ -518,6 +541,7 @@ impl MotionDetector for WindowDetector {
         self.sum_w2 = 0.0;
         self.floor = f64::INFINITY;
         self.since_still_s = 0.0;
+        self.last_statistic = f64::INFINITY;
     }
 }
 

@@ -135,6 +135,8 @@ pub struct Engine {
     network: Option<NetworkDetector>,
     lookahead: LookAhead<Pending>,
     last_detector_still: bool,
+    /// Seconds since SillyStatus last said still (`detector.fallback_after_s`).
+    silly_quiet_s: f64,
     next_index: u64,
     want_recalibration: bool,
     want_position_reset: bool,
@@ -213,6 +215,7 @@ impl Engine {
             network,
             lookahead: LookAhead::new(cfg.detector.lookahead as usize),
             last_detector_still: false,
+            silly_quiet_s: 0.0,
             next_index: 0,
             want_recalibration: false,
             want_position_reset: false,
@@ -447,7 +450,18 @@ impl Engine {
         let (classical, window_statistic) = match self.window.as_mut() {
             Some(w) => {
                 let still = w.push_vectors(&gyr_corrected, &acc, dt);
-                (still || (self.cfg.detector.or_sillystatus && silly), Some(w.statistic()))
+                let d = &self.cfg.detector;
+                let classical = if d.fallback_after_s > 0.0 {
+                    self.silly_quiet_s = if silly { 0.0 } else { self.silly_quiet_s + dt };
+                    // Only for a foot mounting (the `foot` profile, or `auto` once it
+                    // has seen foot dynamics): SHOE is a stance detector, and in a
+                    // hand it calls fluent motion still (case V: 2.9 % of moving
+                    // samples instead of 0.2 %).
+                    silly || (still && self.silly.is_foot() && self.silly_quiet_s >= d.fallback_after_s)
+                } else {
+                    still || (d.or_sillystatus && silly)
+                };
+                (classical, Some(w.last_statistic()))
             }
             None => (silly, None),
         };

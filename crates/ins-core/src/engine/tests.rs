@@ -306,6 +306,7 @@ fn window_detectors_drive_the_filter() {
     ] {
         let mut c = cfg(Mode::Eskf);
         c.detector.kind = kind;
+        c.detector.fallback_after_s = 0.0; // the window detector alone
         let out = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
         assert_eq!(out.len(), samples.len());
         let stance_still = out.iter().filter(|o| !o.calibrating && !moving_truth(o) && o.still).count();
@@ -333,6 +334,41 @@ fn window_detectors_drive_the_filter() {
             "{kind:?}: zupt_statistic_ref had no effect"
         );
     }
+}
+
+#[test]
+fn adaptive_detector_takes_over_only_after_sillystatus_has_been_silent() {
+    use crate::config::{DetectorKind, Profile};
+    // A "run": foot limits SillyStatus cannot meet, so after the first swing
+    // (3 s) it never says still again; the adaptive detector finds every stance.
+    let samples = strides(200.0, 10);
+    let stance_still = |c: &Config, from: f64, to: f64| {
+        let out = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
+        let stance: Vec<_> = out
+            .iter()
+            .filter(|o| o.time_s >= from && o.time_s < to && (o.time_s - 3.0).rem_euclid(1.0) >= 0.45)
+            .collect();
+        stance.iter().filter(|o| o.still).count() as f64 / stance.len() as f64
+    };
+    let mut c = cfg(Mode::Eskf);
+    c.detector.foot.acc_limit_g = 1e-9;
+    assert_eq!((c.detector.kind, c.detector.fallback_after_s), (DetectorKind::Adaptive, 2.5));
+    // silent since the swing at 3 s: the fallback counts from 5.5 s on
+    let before = stance_still(&c, 3.0, 5.5);
+    let after = stance_still(&c, 6.0, 13.0);
+    assert!(before < 0.05, "fallback before 2.5 s of silence: {before}");
+    assert!(after > 0.8, "fallback found {after} of the stances");
+    // SillyStatus alone finds none of them
+    let mut alone = c.clone();
+    alone.detector.kind = DetectorKind::Sillystatus;
+    let none = stance_still(&alone, 6.0, 13.0);
+    assert!(none < 0.05, "SillyStatus alone: {none}");
+    // and a hand-held unit never falls back (SHOE is a stance detector)
+    let mut hand = c.clone();
+    hand.detector.profile = Profile::Handheld;
+    hand.detector.handheld = hand.detector.foot;
+    let hand_share = stance_still(&hand, 6.0, 13.0);
+    assert!(hand_share < 0.05, "hand-held fallback: {hand_share}");
 }
 
 #[test]
