@@ -59,14 +59,7 @@ fn bench(c: &mut Criterion) {
         )
     });
     let units = Units::default();
-    let model_file =
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../crates/ins-core/tests/fixtures/tdnn/matlab.npz");
-    let model = std::sync::Arc::new(
-        ins_core::tdnn::TdnnModel::from_npz(std::io::BufReader::new(
-            std::fs::File::open(model_file).expect("fixture"),
-        ))
-        .expect("fixture model"),
-    );
+    let model = std::sync::Arc::new(ins_benches::matlab_fixture_model());
     g.bench_function("pipeline_step", |b| {
         b.iter_batched_ref(
             || ins_core::tdnn::engine_with_model(Config::default(), model.clone()).expect("default config"),

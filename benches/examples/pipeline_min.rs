@@ -43,14 +43,7 @@ fn main() {
     let samples = ins_benches::walk_samples(N);
     let lines = ins_benches::arduino_lines(&samples);
     let units = Units::default();
-    let model_file =
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../crates/ins-core/tests/fixtures/tdnn/matlab.npz");
-    let model = std::sync::Arc::new(
-        ins_core::tdnn::TdnnModel::from_npz(std::io::BufReader::new(
-            std::fs::File::open(model_file).expect("fixture"),
-        ))
-        .expect("fixture model"),
-    );
+    let model = std::sync::Arc::new(ins_benches::matlab_fixture_model());
     let report = |name: &str, ns: f64| println!("{name:<22} {ns:8.1} ns/sample  {:6.2} M/s", 1e3 / ns);
     if want("pipeline") {
         let ns = measure(

@@ -130,3 +130,12 @@ pub fn thesis_tdnn_model() -> TdnnModel {
         Err(e) => panic!("bench model invalid: {e}"),
     }
 }
+
+/// The committed 41-tap, 15-hidden, 6-channel MATLAB-layout fixture model
+/// (`crates/ins-core/tests/fixtures/tdnn/matlab.npz`) that `pipeline_step` runs.
+#[allow(clippy::expect_used)]
+pub fn matlab_fixture_model() -> TdnnModel {
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../crates/ins-core/tests/fixtures/tdnn/matlab.npz");
+    TdnnModel::from_npz(std::io::BufReader::new(std::fs::File::open(file).expect("fixture")))
+        .expect("fixture model")
+}

@@ -28,17 +28,7 @@ fn eval_agrees_with_the_independent_evaluator() {
     let Some(py) = python_with_numpy("eval_agrees_with_the_independent_evaluator") else { return };
     let dir = TempDir::new("eval").unwrap();
     let trials = ["2017-11-22-11-22-03", "2018-02-22-10-08-52"];
-    for t in trials {
-        for kind in ["imu", "truth"] {
-            let f = format!("{t}_{kind}.csv");
-            std::fs::copy(data.join("pyshoe_vicon").join(&f), dir.path().join(&f)).unwrap();
-        }
-    }
-    std::fs::copy(
-        data.join("pyshoe_vicon/pyshoe_published_errors.json"),
-        dir.path().join("pyshoe_published_errors.json"),
-    )
-    .unwrap();
+    copy_trials(&data, &trials, dir.path());
     let eval = |axes: &str| -> Vec<serde_json::Value> {
         let json = dir.path().join(format!("eval-{axes}.json"));
         let out = Command::new(BIN)
@@ -146,6 +136,21 @@ fn eval_reports_loop_error_without_truth() {
     assert!(p > 20.0 && l < 0.05 * p);
 }
 
+/// Copy pyshoe trials (IMU, truth) and the published errors into `dir`.
+fn copy_trials(data: &std::path::Path, trials: &[&str], dir: &std::path::Path) {
+    for t in trials {
+        for kind in ["imu", "truth"] {
+            let f = format!("{t}_{kind}.csv");
+            std::fs::copy(data.join("pyshoe_vicon").join(&f), dir.join(&f)).unwrap();
+        }
+    }
+    std::fs::copy(
+        data.join("pyshoe_vicon/pyshoe_published_errors.json"),
+        dir.join("pyshoe_published_errors.json"),
+    )
+    .unwrap();
+}
+
 /// ARMSE-2D of one recording in an `eval --json` file.
 fn armse_2d(json: &std::path::Path, name: &str) -> f64 {
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
@@ -168,17 +173,7 @@ fn adaptive_gait_config_finds_the_stances_of_a_run() {
     let dir = TempDir::new("eval-adaptive").unwrap();
     // a walk (0.9 m/s) and a run (1.5 m/s)
     let trials = ["2017-11-22-11-22-03", "2017-11-27-11-19-16"];
-    for t in trials {
-        for kind in ["imu", "truth"] {
-            let f = format!("{t}_{kind}.csv");
-            std::fs::copy(data.join("pyshoe_vicon").join(&f), dir.path().join(&f)).unwrap();
-        }
-    }
-    std::fs::copy(
-        data.join("pyshoe_vicon/pyshoe_published_errors.json"),
-        dir.path().join("pyshoe_published_errors.json"),
-    )
-    .unwrap();
+    copy_trials(&data, &trials, dir.path());
     let json = dir.path().join("eval.json");
     let out = Command::new(BIN)
         .arg("eval")

@@ -628,8 +628,9 @@ mod window_tests {
         w * w / (cfg.shoe_sigma_w * cfg.shoe_sigma_w)
     }
 
-    #[test]
-    fn adaptive_threshold_follows_the_quietest_recent_stance() {
+    /// An adaptive detector over single samples: bar 1e3..1e6, factor 10, the
+    /// floor rising one decade per second after `hold_s`.
+    fn adaptive_one_sample(hold_s: f64) -> (ClassicalConfig, WindowDetector) {
         let cfg = ClassicalConfig { window: 1, ..ClassicalConfig::default() };
         let ad = crate::config::AdaptiveConfig {
             sigma_a: 0.01,
@@ -637,9 +638,14 @@ mod window_tests {
             gamma_max: 1e6,
             factor: 10.0,
             rise_decades_per_s: 1.0,
-            hold_s: 0.0,
+            hold_s,
         };
-        let mut d = WindowDetector::with_adaptive(DetectorKind::Adaptive, &cfg, &ad, 9.80665);
+        (cfg, WindowDetector::with_adaptive(DetectorKind::Adaptive, &cfg, &ad, 9.80665))
+    }
+
+    #[test]
+    fn adaptive_threshold_follows_the_quietest_recent_stance() {
+        let (cfg, mut d) = adaptive_one_sample(0.0);
         let up = Vector3::new(0.0, 0.0, 1.0);
         let push = |d: &mut WindowDetector, w_rad: f64, dt: f64| {
             d.push_vectors(&Vector3::new(w_rad.to_degrees(), 0.0, 0.0), &up, dt)
@@ -680,16 +686,7 @@ mod window_tests {
 
     #[test]
     fn adaptive_floor_holds_through_a_swing_and_starts_rising_from_the_walking_bar() {
-        let cfg = ClassicalConfig { window: 1, ..ClassicalConfig::default() };
-        let ad = crate::config::AdaptiveConfig {
-            sigma_a: 0.01,
-            gamma_min: 1e3,
-            gamma_max: 1e6,
-            factor: 10.0,
-            rise_decades_per_s: 1.0,
-            hold_s: 0.5,
-        };
-        let mut d = WindowDetector::with_adaptive(DetectorKind::Adaptive, &cfg, &ad, 9.80665);
+        let (cfg, mut d) = adaptive_one_sample(0.5);
         let up = Vector3::new(0.0, 0.0, 1.0);
         let push = |d: &mut WindowDetector, t: f64| {
             let w = t.sqrt() * cfg.shoe_sigma_w;
