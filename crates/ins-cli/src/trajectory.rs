@@ -174,18 +174,10 @@ mod tests {
             time_s: t,
             position_m: Vector3::from(p),
             velocity_mps: Vector3::new(1.0, 2.0, 3.0),
-            acc_nav_mps2: Vector3::zeros(),
-            acc_nav_filtered_mps2: Vector3::zeros(),
             attitude: UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3),
-            gyr_dps: Vector3::zeros(),
-            acc_g: Vector3::zeros(),
-            mag_ut: None,
             still,
             silly_still: still,
-            nn_raw: None,
-            nn_filtered: None,
-            mag_heading_used: false,
-            calibrating: false,
+            ..Output::default()
         }
     }
 

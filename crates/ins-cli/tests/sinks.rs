@@ -170,6 +170,18 @@ fn channel_counts(c: &McapContents, n: u64) {
     }
 }
 
+/// Read the MCAP file of an Arduino run of `n` samples and check its channel
+/// list, schemas and message counts against [`ARDUINO_CHANNELS`].
+fn read_arduino_mcap(path: &Path, n: u64) -> McapContents {
+    let c = read_mcap(path);
+    assert_eq!(c.topics.len(), ARDUINO_CHANNELS.len(), "{:?}", c.topics.keys());
+    for (topic, schema, schema_enc, enc) in ARDUINO_CHANNELS {
+        assert_eq!(c.topics[topic], (schema.into(), schema_enc.into(), enc.into()), "{topic}");
+    }
+    channel_counts(&c, n);
+    c
+}
+
 /// Every channel the logger writes for Arduino input, with its schema and encodings.
 const ARDUINO_CHANNELS: [(&str, &str, &str, &str); 9] = [
     ("/ins/raw", "ins.RawSample", "jsonschema", "json"),
@@ -202,12 +214,7 @@ fn mcap_of_an_arduino_run_reads_back_and_replays_identically() {
     let (_, rows) = read_trajectory(&dir.path().join("traj.csv")).unwrap();
     assert_eq!(rows.len() as u64, n);
 
-    let c = read_mcap(&mcap_path);
-    assert_eq!(c.topics.len(), ARDUINO_CHANNELS.len(), "{:?}", c.topics.keys());
-    for (topic, schema, schema_enc, enc) in ARDUINO_CHANNELS {
-        assert_eq!(c.topics[topic], (schema.into(), schema_enc.into(), enc.into()), "{topic}");
-    }
-    channel_counts(&c, n);
+    let c = read_arduino_mcap(&mcap_path, n);
     assert_eq!(s["sinks"]["mcap"]["total_messages"].as_u64().unwrap(), c.counts.values().sum::<u64>());
     assert_eq!(s["sinks"]["mcap"]["dropped_frames"].as_u64().unwrap(), 0, "replay never drops");
     // decoded messages agree with the trajectory the same run wrote
@@ -253,12 +260,7 @@ fn live_sim_mcap_reads_back_and_replays_the_live_run() {
     let (_, rows) = read_trajectory(&traj).unwrap();
     assert_eq!(rows.len() as u64, n);
 
-    let c = read_mcap(&mcap_path);
-    assert_eq!(c.topics.len(), ARDUINO_CHANNELS.len(), "{:?}", c.topics.keys());
-    for (topic, schema, schema_enc, enc) in ARDUINO_CHANNELS {
-        assert_eq!(c.topics[topic], (schema.into(), schema_enc.into(), enc.into()), "{topic}");
-    }
-    channel_counts(&c, n);
+    let c = read_arduino_mcap(&mcap_path, n);
     assert_eq!(s["mcap"]["total_messages"].as_u64().unwrap(), c.counts.values().sum::<u64>());
     assert!(c.raw_lines.windows(2).all(|w| w[0] < w[1]), "raw lines in order");
     outputs_match_trajectory(&c, &rows);

@@ -38,8 +38,9 @@ pub struct Sample {
 }
 
 /// Everything the engine knows after one sample: the row of `ins-cli replay --out`
-/// and the quantities of the thesis' Table 7.2.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// and the quantities of the thesis' Table 7.2. `Default` is sample 0 at the
+/// origin, at rest, level and moving, with nothing measured.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Output {
     /// Index of the input sample this output belongs to (0-based).
     pub index: u64,

@@ -307,18 +307,8 @@ pub fn summary_text(input: &Path, kind: ReportInput, s: &Series) -> String {
             time_s: s.time_s[k],
             position_m: Vector3::from(*p),
             velocity_mps: Vector3::from(s.velocity_mps[k]),
-            acc_nav_mps2: Vector3::zeros(),
-            acc_nav_filtered_mps2: Vector3::zeros(),
-            attitude: UnitQuaternion::identity(),
-            gyr_dps: Vector3::zeros(),
-            acc_g: Vector3::zeros(),
-            mag_ut: None,
             still: s.still[k],
-            silly_still: false,
-            nn_raw: None,
-            nn_filtered: None,
-            mag_heading_used: false,
-            calibrating: false,
+            ..ins_core::Output::default()
         });
         still += usize::from(s.still[k]);
     }

@@ -13,18 +13,10 @@ fn output(k: u64, f: &Eskf, still: bool) -> Output {
         time_s: k as f64 * 0.01,
         position_m: f.p,
         velocity_mps: f.v,
-        acc_nav_mps2: Vector3::zeros(),
-        acc_nav_filtered_mps2: Vector3::zeros(),
         attitude: f.q,
-        gyr_dps: Vector3::zeros(),
-        acc_g: Vector3::zeros(),
-        mag_ut: None,
         still,
         silly_still: still,
-        nn_raw: None,
-        nn_filtered: None,
-        mag_heading_used: false,
-        calibrating: false,
+        ..Output::default()
     }
 }
 
