@@ -210,3 +210,60 @@ fn adaptive_gait_config_finds_the_stances_of_a_run() {
         assert!(run_range.contains(&run), "{config:?}: run ARMSE-2D {run}, expected in {run_range:?}");
     }
 }
+
+/// `--still-from "Still shoe"` runs the filter on pyshoe's own tuned labels:
+/// on a walk whose first second is walking (so the detector's start differs)
+/// it lands close to pyshoe's published figure, and with a label column of
+/// "moving" everywhere the filter gets no update and runs away; each run's
+/// trajectory is written by `--trajectories` and scores the same through the
+/// independent evaluator.
+#[test]
+fn still_from_a_truth_column_drives_the_filter() {
+    let Some(data) = shared_data("still_from_a_truth_column_drives_the_filter") else { return };
+    let dir = TempDir::new("eval-still-from").unwrap();
+    let trial = "2017-11-22-11-49-03";
+    copy_trials(&data, &[trial], dir.path());
+    let run = |column: &str, tag: &str| -> (f64, std::path::PathBuf) {
+        let json = dir.path().join(format!("{tag}.json"));
+        let trajs = dir.path().join(tag);
+        let out = Command::new(BIN)
+            .arg("eval")
+            .arg(dir.path())
+            .args(["--still-from", column, "--json"])
+            .arg(&json)
+            .arg("--trajectories")
+            .arg(&trajs)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        (armse_2d(&json, trial), trajs.join(format!("{trial}_traj.csv")))
+    };
+    // measured 0.051 m (pyshoe's EKF with the same labels: 0.028 m)
+    let (labelled, traj) = run("Still shoe", "shoe");
+    assert!(labelled < 0.07, "ARMSE-2D with pyshoe's labels {labelled}");
+    let rows = std::fs::read_to_string(&traj).unwrap().lines().count();
+    assert!(rows > 4000, "{rows} trajectory rows");
+    if let Some(py) = python_with_numpy("still_from_a_truth_column_drives_the_filter") {
+        let tool = ins_tests::repo_root().join("../shared/tools/ins_eval.py");
+        let o = Command::new(&py).arg(&tool).arg("loop").arg(&traj).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert!(v["path_length_2d_m"].as_f64().unwrap() > 5.0, "{v}");
+    }
+    // a column that is never still: no zero-velocity update at all
+    let truth = dir.path().join(format!("{trial}_truth.csv"));
+    let text = std::fs::read_to_string(&truth).unwrap();
+    let mut lines = text.lines();
+    let mut out = format!("{},Never\n", lines.next().unwrap());
+    for l in lines {
+        out.push_str(l);
+        out.push_str(",0\n");
+    }
+    std::fs::write(&truth, out).unwrap();
+    let (never, _) = run("Never", "never");
+    assert!(never > 10.0 * labelled, "no updates: {never} m against {labelled} m");
+    // a column that does not exist is an error naming it
+    let o = Command::new(BIN).arg("eval").arg(dir.path()).args(["--still-from", "Nope"]).output().unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("Nope"), "{}", String::from_utf8_lossy(&o.stderr));
+}

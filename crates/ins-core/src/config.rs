@@ -133,6 +133,29 @@ pub enum FieldSource {
     Configured,
 }
 
+/// Which start-up windows set the gyro bias (`calibration.startup_gyro_bias`).
+///
+/// A start-up window that motion cut short (or that timed out) ends because
+/// the unit started to move, and its last part is the slow beginning of that
+/// motion, not bias; and even a full window of a foot "standing" holds slow
+/// sway of a few tenths of a degree per second, which a good gyroscope's bias
+/// is far below (docs/navigation.md, "Start-up gyro bias"). Where the window's
+/// mean is not taken, the bias starts at zero — the sensor's own calibration —
+/// for the filter's bias state (zero-angular-rate updates) and the soft
+/// recalibration to refine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum StartupBias {
+    /// Every window, also one cut short by motion or timed out (the thesis,
+    /// and the default before 2026-12-14).
+    AnyWindow,
+    /// Only a window that lasted its full length (the default).
+    #[default]
+    FullWindow,
+    /// None: the bias starts at zero.
+    Zero,
+}
+
 /// Calibration (sections 4.4 and 7.2.2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -147,6 +170,9 @@ pub struct CalibrationConfig {
     /// Give up waiting for a quiet start-up window after this long, seconds, and
     /// calibrate on the last window anyway.
     pub startup_timeout_s: f64,
+    /// Which start-up windows set the gyro bias to their mean rate
+    /// ([`StartupBias`]).
+    pub startup_gyro_bias: StartupBias,
     /// Accelerometer per-axis minimum seen while turning the unit (4.4.14–15), g.
     pub acc_min: Option<[f64; 3]>,
     /// Accelerometer per-axis maximum, g.
@@ -197,6 +223,7 @@ impl Default for CalibrationConfig {
             startup_min_s: 0.1,
             startup_gyro_limit_dps: 10.0,
             startup_timeout_s: 10.0,
+            startup_gyro_bias: StartupBias::FullWindow,
             acc_min: None,
             acc_max: None,
             mag_min: None,

@@ -47,6 +47,18 @@ pub struct EvalArgs {
     /// (`[eskf.smoother]`, docs/navigation.md) instead of the causal one.
     #[arg(long)]
     pub smoothed: bool,
+    /// Use the truth column COLUMN (still when > 0.5, e.g. `Still vicon`, the
+    /// motion capture's zero-velocity labels) as the detector instead of the
+    /// configured one: the filter then runs on a reference labelling, which
+    /// separates its errors from the detector's (docs/navigation.md).
+    /// Recordings without that column are an error.
+    #[arg(long, value_name = "COLUMN")]
+    pub still_from: Option<String>,
+    /// Write each evaluated trajectory to DIR/NAME_traj.csv (the format of
+    /// `ins-cli replay --out`), e.g. for `../shared/tools/ins_eval.py` or a plot
+    /// against the truth. The folder is created.
+    #[arg(long, value_name = "DIR")]
+    pub trajectories: Option<PathBuf>,
     /// Engine options.
     #[command(flatten)]
     pub engine: EngineArgs,
@@ -175,18 +187,45 @@ fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
         cfg.eskf.smoother.enabled = true;
     }
     let rec = ins_serial::read_file(&job.imu, Format::Auto, &cfg.units)?;
-    let mut engine = build_engine(&args.engine, cfg)?;
-    let outputs = if args.smoothed {
-        ins_core::engine::run_all_smoothed(&mut engine, rec.samples()).1
-    } else {
-        ins_core::engine::run_all(&mut engine, rec.samples())
+    let truth = match &job.truth {
+        Some(tp) => Some(ins_serial::truth::read_truth_file(tp)?),
+        None => None,
     };
+    let labels: Vec<Option<bool>> = match &args.still_from {
+        Some(col) => {
+            let truth = truth.as_ref().with_context(|| {
+                format!("--still-from {col:?}: {} has no truth file beside it", job.imu.display())
+            })?;
+            let times: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
+            still_labels(&times, truth.time()?, truth.column(col)?)
+        }
+        None => vec![None; rec.samples().len()],
+    };
+    let frame = cfg.frame;
+    let mut engine = build_engine(&args.engine, cfg)?;
+    let input = rec.samples().zip(labels.iter().copied());
+    let outputs = if args.smoothed {
+        ins_core::engine::run_all_smoothed_with_still(&mut engine, input).1
+    } else {
+        ins_core::engine::run_all_with_still(&mut engine, input)
+    };
+    if let Some(dir) = &args.trajectories {
+        let path = dir.join(format!("{}_traj.csv", job.name));
+        let write = || -> std::io::Result<()> {
+            let f = std::io::BufWriter::new(std::fs::File::create(&path)?);
+            let mut w = crate::trajectory::TrajectoryWriter::new(f, frame)?;
+            for o in &outputs {
+                w.write(o)?;
+            }
+            w.finish().map(drop)
+        };
+        write().with_context(|| format!("cannot write {}", path.display()))?;
+    }
     let t: Vec<f64> = outputs.iter().map(|o| o.time_s).collect();
     let p: Vec<Vector3<f64>> = outputs.iter().map(|o| o.position_m).collect();
     let still: Vec<bool> = outputs.iter().map(|o| o.still).collect();
     let (mut a, mut d, mut axes) = (None, None, None);
-    if let Some(tp) = &job.truth {
-        let truth = ins_serial::truth::read_truth_file(tp)?;
+    if let Some(truth) = &truth {
         let gt_t = truth.time()?;
         let gt_p: Vec<Vector3<f64>> = truth.positions()?.into_iter().map(Vector3::from).collect();
         let ax = match args.truth_axes {
@@ -215,6 +254,17 @@ fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
     })
 }
 
+/// A truth label per sample: by index when the truth has one row per sample
+/// (the pyshoe layout), else the label interpolated at the sample's time
+/// (still when above 0.5, numpy's `interp`: held at the ends).
+fn still_labels(sample_t: &[f64], truth_t: &[f64], label: &[f64]) -> Vec<Option<bool>> {
+    if truth_t.len() == sample_t.len() {
+        label.iter().map(|&v| Some(v > 0.5)).collect()
+    } else {
+        ins_core::eval::interp(truth_t, label, sample_t).into_iter().map(|v| Some(v > 0.5)).collect()
+    }
+}
+
 fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
     let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
     (n > 0).then(|| s / n as f64)
@@ -227,6 +277,9 @@ fn fmt(v: Option<f64>, digits: usize) -> String {
 /// Run the command.
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     let jobs = jobs(&args.paths)?;
+    if let Some(dir) = &args.trajectories {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
     let mut results = Vec::with_capacity(jobs.len());
     for j in &jobs {
         results.push(evaluate(j, &args).with_context(|| format!("evaluating {}", j.imu.display()))?);

@@ -27,7 +27,7 @@
 use crate::attitude;
 use crate::calibration::{Affine, Correction, MinMax, SoftCalibration, StartupCalibration};
 use crate::config::DetectorKind;
-use crate::config::{Config, EskfDetector, FieldSource, MagHeading, Mode};
+use crate::config::{Config, EskfDetector, FieldSource, MagHeading, Mode, StartupBias};
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
 use crate::motion::{LookAhead, MotionDetector, NetworkDetector, SillyStatus, WindowDetector};
@@ -108,6 +108,9 @@ struct Pending {
     window_statistic: Option<f64>,
     reset_position: bool,
     zero_velocity: bool,
+    /// A still decision given from outside ([`Engine::step_with_still`]),
+    /// which replaces the mode's detector (and its look-ahead) for this sample.
+    external_still: Option<bool>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -316,6 +319,19 @@ impl Engine {
     /// earlier once the delay line is full; `None` before that and for a sample
     /// with a non-finite value (counted in [`EngineStats::rejected_nonfinite`]).
     pub fn step(&mut self, sample: &Sample) -> Option<Output> {
+        self.step_with_still(sample, None)
+    }
+
+    /// [`Engine::step`] with the still decision of the mode's detector given
+    /// from outside: `Some(still)` replaces the detector (SillyStatus, the
+    /// window detector, the network; the look-ahead delay is not applied to
+    /// it) for this sample, so the filter runs on a reference labelling — the
+    /// zero-velocity labels of a motion-capture truth, say — and its errors
+    /// separate from the detector's (`ins-cli eval --still-from COLUMN`). The
+    /// detectors still run (their state and the SillyStatus channel of the
+    /// output are unchanged); the start-up calibration is the engine's own.
+    /// `None` is [`Engine::step`].
+    pub fn step_with_still(&mut self, sample: &Sample, still: Option<bool>) -> Option<Output> {
         let finite = sample.time_s.is_finite()
             && sample.gyr_dps.iter().all(|v| v.is_finite())
             && sample.acc_g.iter().all(|v| v.is_finite())
@@ -324,7 +340,11 @@ impl Engine {
             self.stats.rejected_nonfinite += 1;
             return None;
         }
-        let pending = self.stage_a(sample);
+        let mut pending = self.stage_a(sample);
+        if let Some(s) = still {
+            pending.0.external_still = Some(s);
+            self.last_detector_still = s;
+        }
         let still = [self.last_detector_still, pending.1];
         let (item, delayed) = self.lookahead.push(pending.0, still)?;
         Some(self.stage_b(&item, delayed))
@@ -404,8 +424,14 @@ impl Engine {
                 if r.timed_out {
                     self.stats.startup_timeouts += 1;
                 }
-                self.gyro_bias = r.gyro_bias_dps;
-                self.startup_bias = r.gyro_bias_dps;
+                let full = !(r.shortened || r.timed_out);
+                let bias = match self.cfg.calibration.startup_gyro_bias {
+                    StartupBias::AnyWindow => r.gyro_bias_dps,
+                    StartupBias::FullWindow if full => r.gyro_bias_dps,
+                    StartupBias::FullWindow | StartupBias::Zero => Vector3::zeros(),
+                };
+                self.gyro_bias = bias;
+                self.startup_bias = bias;
                 let field = match self.cfg.calibration.local_field_source {
                     FieldSource::Startup => r.field_strength_ut,
                     FieldSource::Configured => Some(self.cfg.calibration.local_field_ut),
@@ -499,6 +525,7 @@ impl Engine {
             window_statistic,
             reset_position,
             zero_velocity,
+            external_still: None,
         };
         (pending, silly)
     }
@@ -507,6 +534,7 @@ impl Engine {
     /// `[mode detector, SillyStatus]`.
     fn stage_b(&mut self, p: &Pending, delayed: [bool; 2]) -> Output {
         let [detector_still, silly_still] = delayed;
+        let detector_still = p.external_still.unwrap_or(detector_still);
         if let Some(s) = self.smoother.as_mut() {
             if p.reset_position || p.zero_velocity || p.init.is_some() {
                 s.break_chain();
@@ -809,10 +837,19 @@ pub fn run_all_smoothed<'a>(
     engine: &mut Engine,
     samples: impl IntoIterator<Item = &'a Sample>,
 ) -> (Vec<Output>, Vec<Output>) {
+    run_all_smoothed_with_still(engine, samples.into_iter().map(|s| (s, None)))
+}
+
+/// [`run_all_smoothed`] with a still decision per sample given from outside
+/// (see [`Engine::step_with_still`]; `None` leaves the sample to the detector).
+pub fn run_all_smoothed_with_still<'a>(
+    engine: &mut Engine,
+    samples: impl IntoIterator<Item = (&'a Sample, Option<bool>)>,
+) -> (Vec<Output>, Vec<Output>) {
     let mut out = Vec::new();
     let mut smoothed = Vec::new();
-    for s in samples {
-        if let Some(o) = engine.step(s) {
+    for (s, still) in samples {
+        if let Some(o) = engine.step_with_still(s, still) {
             out.push(o);
         }
         smoothed.extend(std::iter::from_fn(|| engine.pop_smoothed()));
@@ -827,9 +864,18 @@ pub fn run_all_smoothed<'a>(
 
 /// Run a whole recording through a fresh engine, collecting every output.
 pub fn run_all<'a>(engine: &mut Engine, samples: impl IntoIterator<Item = &'a Sample>) -> Vec<Output> {
+    run_all_with_still(engine, samples.into_iter().map(|s| (s, None)))
+}
+
+/// [`run_all`] with a still decision per sample given from outside (see
+/// [`Engine::step_with_still`]; `None` leaves the sample to the detector).
+pub fn run_all_with_still<'a>(
+    engine: &mut Engine,
+    samples: impl IntoIterator<Item = (&'a Sample, Option<bool>)>,
+) -> Vec<Output> {
     let mut out = Vec::new();
-    for s in samples {
-        if let Some(o) = engine.step(s) {
+    for (s, still) in samples {
+        if let Some(o) = engine.step_with_still(s, still) {
             out.push(o);
         }
     }

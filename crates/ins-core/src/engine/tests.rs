@@ -397,3 +397,76 @@ fn smoother_leaves_the_causal_output_alone_and_follows_it_row_for_row() {
     let (out, smoothed) = run_all_smoothed(&mut Engine::new(z).unwrap(), &samples);
     assert_eq!(out, smoothed);
 }
+
+/// Still 0.6 s with a gyro bias, then a turn about z at 30 °/s: the start-up
+/// window (1 s in the `eskf` mode) is cut short by the turn.
+fn short_start(bias: Vector3<f64>) -> Vec<Sample> {
+    let mut noise = Noise(3);
+    let q = UnitQuaternion::identity();
+    (0..300)
+        .map(|k| {
+            let t = k as f64 / 100.0;
+            let mut s = still_sample(t, bias, &mut noise, &q);
+            if t >= 0.6 {
+                s.gyr_dps.z += 30.0;
+            }
+            s
+        })
+        .collect()
+}
+
+#[test]
+fn startup_gyro_bias_comes_only_from_the_windows_chosen() {
+    use crate::config::StartupBias;
+    let bias = Vector3::new(0.3, -0.2, 0.5);
+    let run = |which: StartupBias, samples: &[Sample]| {
+        let mut c = cfg(Mode::Eskf);
+        c.calibration.startup_gyro_bias = which;
+        let mut e = Engine::new(c).unwrap();
+        run_all(&mut e, samples);
+        e.gyro_bias()
+    };
+    // cut short by motion: only `any-window` takes its mean
+    let short = short_start(bias);
+    assert!((run(StartupBias::AnyWindow, &short) - bias).norm() < 0.05);
+    assert_eq!(run(StartupBias::FullWindow, &short), Vector3::zeros());
+    assert_eq!(run(StartupBias::Zero, &short), Vector3::zeros());
+    // a full window: `full-window` takes it too, `zero` never
+    let mut noise = Noise(5);
+    let still: Vec<Sample> = (0..300)
+        .map(|k| still_sample(k as f64 / 100.0, bias, &mut noise, &UnitQuaternion::identity()))
+        .collect();
+    assert!((run(StartupBias::FullWindow, &still) - bias).norm() < 0.05);
+    assert!((run(StartupBias::AnyWindow, &still) - bias).norm() < 0.05);
+    assert_eq!(run(StartupBias::Zero, &still), Vector3::zeros());
+}
+
+#[test]
+fn external_still_labels_replace_the_detector() {
+    // strides: the labels say "moving" throughout, so the filter gets no
+    // zero-velocity update and drifts; with the detector's own decisions it
+    // does not, and labels equal to the detector's decisions reproduce its run
+    let samples = strides(100.0, 6);
+    let c = cfg(Mode::Eskf);
+    let mut e = Engine::new(c.clone()).unwrap();
+    let own = run_all(&mut e, &samples);
+    let labels: Vec<Option<bool>> = own.iter().map(|o| Some(o.still)).collect();
+    let mut e = Engine::new(c.clone()).unwrap();
+    let same = run_all_with_still(&mut e, samples.iter().zip(labels.iter().copied()));
+    assert_eq!(own.len(), same.len());
+    for (a, b) in own.iter().zip(&same) {
+        assert_eq!(a.still, b.still);
+    }
+    let end = |o: &[Output]| o.last().unwrap().position_m;
+    // the look-ahead is not applied to given labels, so the runs differ a little
+    assert!((end(&own) - end(&same)).norm() < 0.05, "{:?} vs {:?}", end(&own), end(&same));
+    let mut e = Engine::new(c).unwrap();
+    let moving = run_all_with_still(&mut e, samples.iter().map(|s| (s, Some(false))));
+    assert!(moving.iter().filter(|o| !o.calibrating).all(|o| !o.still));
+    assert!(
+        (end(&moving) - end(&own)).norm() > 10.0 * (end(&own) - end(&same)).norm().max(1e-3),
+        "no updates should drift: {:?} vs {:?}",
+        end(&moving),
+        end(&own)
+    );
+}
