@@ -11,6 +11,8 @@
 //! - `stages/*`: the parts of `pipeline_step` alone, over the same samples:
 //!   `parse` (Arduino line → raw integers), `units` (raw → physical units),
 //!   `tdnn` (the network detector at its model rate, resampling included),
+//!   `window_detector` (the default configuration's adaptive SHOE detector,
+//!   SillyStatus' fallback, on every sample),
 //!   `eskf_predict` (propagation of the nominal state and the covariance),
 //!   `eskf_predict_update` (the same plus a heading update, a zero-velocity
 //!   and a zero-angular-rate update and the injection, every sample: the
@@ -100,6 +102,25 @@ fn bench(c: &mut Criterion) {
             |sc| {
                 for s in &samples {
                     black_box(sc.push_sample(black_box(s)));
+                }
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    let detector = Config::default().detector;
+    g.bench_function("window_detector", |b| {
+        b.iter_batched_ref(
+            || {
+                ins_core::motion::WindowDetector::with_adaptive(
+                    detector.kind,
+                    &detector.classical,
+                    &detector.adaptive,
+                    9.80665,
+                )
+            },
+            |d| {
+                for s in &samples {
+                    black_box(ins_core::motion::MotionDetector::push(d, black_box(s)));
                 }
             },
             BatchSize::LargeInput,

@@ -640,18 +640,20 @@ impl Eskf {
         if s.is_nan() || s <= 0.0 {
             return;
         }
-        let k: [f64; 15] = std::array::from_fn(|i| c[i] / s);
+        // one division: k = c · (1/s), within 2 ulp of c/s
+        let inv_s = 1.0 / s;
+        let k: [f64; 15] = std::array::from_fn(|i| c[i] * inv_s);
         let innovation = y - self.dx[j];
         for (d, ki) in self.dx.iter_mut().zip(&k) {
             *d += ki * innovation;
         }
         if let Some(log) = self.log.as_mut() {
-            log.updates.push(ScalarUpdate { state: j, innovation_over_var: innovation / s, gain: k });
+            log.updates.push(ScalarUpdate { state: j, innovation_over_var: innovation * inv_s, gain: k });
         }
         // The Joseph form (I − k eⱼᵀ) P (I − k eⱼᵀ)ᵀ + var k kᵀ expands to
         // P − k cᵀ − c kᵀ + s k kᵀ = P − k cᵀ + d kᵀ with d = s k − c. With the
-        // gain computed as k = c/s, d is the rounding of that division,
-        // |dᵢ| ≤ ε|cᵢ|, so d kᵀ is below the rounding of k cᵀ itself: the
+        // gain computed as k = c · (1/s), d is the rounding of that division
+        // and product, |dᵢ| ≤ 2ε|cᵢ|, so d kᵀ is at the rounding of k cᵀ itself: the
         // expanded Joseph form and P − k cᵀ agree to floating-point noise (the
         // expansion never had the Joseph form's sum-of-PSD-terms property), and
         // the covariance update is P − k cᵀ on the packed upper triangle

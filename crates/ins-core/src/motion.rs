@@ -344,9 +344,13 @@ pub struct WindowDetector {
     floor: f64,
     /// Adaptive kind: seconds since the last still decision.
     since_still_s: f64,
-    /// Adaptive kind: the last step's `dt` and its rise factor (the power is
-    /// computed again only when the step changes: at a fixed rate, once).
-    rise: (f64, f64),
+    /// Adaptive kind: the last two steps `dt` and their rise factors (the
+    /// power is computed again only for a new step: once at a fixed rate, and
+    /// twice for millisecond stamps that alternate between two steps; see
+    /// `push_vectors` for what counts as the same step).
+    rise: [(f64, f64); 2],
+    /// `1/σ_a²` and `1/σ_ω²` of the SHOE statistic, (m/s²)⁻² and (rad/s)⁻².
+    inv_sigma2: (f64, f64),
     /// [`Self::statistic`] after the last [`Self::push_vectors`].
     last_statistic: f64,
     gravity: f64,
@@ -354,6 +358,8 @@ pub struct WindowDetector {
     w2: Vec<f64>,
     next: usize,
     len: usize,
+    /// `1 / len`.
+    inv_len: f64,
     sum_a: Vector3<f64>,
     sum_a2: f64,
     sum_w2: f64,
@@ -378,19 +384,23 @@ impl WindowDetector {
         gravity: f64,
     ) -> Self {
         let w = cfg.window.max(1) as usize;
+        let sigma_a =
+            if kind == crate::config::DetectorKind::Adaptive { adaptive.sigma_a } else { cfg.shoe_sigma_a };
         WindowDetector {
             kind,
             cfg: *cfg,
             adaptive: *adaptive,
             floor: f64::INFINITY,
             since_still_s: 0.0,
-            rise: (f64::NAN, 1.0),
+            rise: [(f64::NAN, 1.0); 2],
+            inv_sigma2: (1.0 / (sigma_a * sigma_a), 1.0 / (cfg.shoe_sigma_w * cfg.shoe_sigma_w)),
             last_statistic: f64::INFINITY,
             gravity,
             acc: vec![Vector3::zeros(); w],
             w2: vec![0.0; w],
             next: 0,
             len: 0,
+            inv_len: f64::INFINITY,
             sum_a: Vector3::zeros(),
             sum_a2: 0.0,
             sum_w2: 0.0,
@@ -399,40 +409,42 @@ impl WindowDetector {
     }
 
     /// The test statistic of the current window.
+    // Inlined into `push_vectors`, so that the sums just updated stay in
+    // registers: reading them back from memory stalled on store forwarding.
+    #[inline(always)]
     pub fn statistic(&self) -> f64 {
         use crate::config::DetectorKind;
         if self.len == 0 {
             return f64::INFINITY;
         }
-        let n = self.len as f64;
-        let mean = self.sum_a / n;
-        // Σ‖a − ā‖² = Σ‖a‖² − n‖ā‖²; Σ‖a − g â‖² = Σ‖a‖² − 2 g n ‖ā‖ + n g²
-        let var_sum = (self.sum_a2 - n * mean.norm_squared()).max(0.0);
+        let inv_n = self.inv_len;
+        // Written for the per-sample cost (no division, one square root):
+        // Σ‖a − ā‖² = Σ‖a‖² − ‖Σa‖²/n and Σ‖a − g â‖² = Σ‖a‖² − 2 g ‖Σa‖ + n g²
+        // (â = Σa/‖Σa‖), 1/n and the noise weights as precomputed reciprocals.
         match self.kind {
-            DetectorKind::Ared => self.sum_w2 / n,
-            DetectorKind::Amvd => var_sum / n,
-            DetectorKind::Mbgtd => {
-                let mut d2 = 0.0f64;
-                for i in 0..self.len {
-                    for j in 0..i {
-                        d2 = d2.max((self.acc[i] - self.acc[j]).norm_squared());
-                    }
-                }
-                d2.sqrt()
-            }
+            DetectorKind::Ared => self.sum_w2 * inv_n,
+            DetectorKind::Amvd => (self.sum_a2 - self.sum_a.norm_squared() * inv_n).max(0.0) * inv_n,
+            DetectorKind::Mbgtd => self.largest_distance(),
             DetectorKind::Shoe | DetectorKind::Sillystatus | DetectorKind::Adaptive => {
                 let g = self.gravity;
-                let acc_term = (self.sum_a2 - 2.0 * g * n * mean.norm() + n * g * g).max(0.0);
-                let sigma_a = if self.kind == DetectorKind::Adaptive {
-                    self.adaptive.sigma_a
-                } else {
-                    self.cfg.shoe_sigma_a
-                };
-                (acc_term / (sigma_a * sigma_a)
-                    + self.sum_w2 / (self.cfg.shoe_sigma_w * self.cfg.shoe_sigma_w))
-                    / n
+                let n = self.len as f64;
+                let acc_term = (self.sum_a2 - 2.0 * g * self.sum_a.norm() + n * g * g).max(0.0);
+                let (inv_a, inv_w) = self.inv_sigma2;
+                (acc_term * inv_a + self.sum_w2 * inv_w) * inv_n
             }
         }
+    }
+
+    /// MBGTD's statistic: the largest distance between two accelerations of the window.
+    #[inline(never)]
+    fn largest_distance(&self) -> f64 {
+        let mut d2 = 0.0f64;
+        for i in 0..self.len {
+            for j in 0..i {
+                d2 = d2.max((self.acc[i] - self.acc[j]).norm_squared());
+            }
+        }
+        d2.sqrt()
     }
 
     /// The statistic as of the last sample fed (what [`Self::statistic`] returns
@@ -465,7 +477,8 @@ impl WindowDetector {
     /// `dt` seconds; returns the decision.
     pub fn push_vectors(&mut self, gyr_dps: &Vector3<f64>, acc_g: &Vector3<f64>, dt: f64) -> bool {
         let a = acc_g * self.gravity;
-        let w2 = gyr_dps.map(f64::to_radians).norm_squared();
+        const RAD_PER_DEG_SQ: f64 = (std::f64::consts::PI / 180.0) * (std::f64::consts::PI / 180.0);
+        let w2 = gyr_dps.norm_squared() * RAD_PER_DEG_SQ;
         if self.len == self.acc.len() {
             let old = self.acc[self.next];
             self.sum_a -= old;
@@ -473,6 +486,7 @@ impl WindowDetector {
             self.sum_w2 -= self.w2[self.next];
         } else {
             self.len += 1;
+            self.inv_len = 1.0 / self.len as f64;
         }
         self.acc[self.next] = a;
         self.w2[self.next] = w2;
@@ -507,10 +521,19 @@ impl WindowDetector {
             // `gamma_min`, so a rise after standing starts from the walking bar
             self.since_still_s = if still { 0.0 } else { self.since_still_s + dt };
             let rise = if self.since_still_s >= a.hold_s {
-                if self.rise.0 != dt {
-                    self.rise = (dt, 10f64.powf(a.rise_decades_per_s * dt));
+                // a step within a millionth of a cached one reuses its factor
+                // (relative error ln 10 · rate · 1e-6 · dt, 1e-8 at 400 Hz): the
+                // differences of floating-point stamps differ in the last bits
+                let near = |c: f64| (dt - c).abs() <= 1e-6 * c;
+                if !near(self.rise[0].0) {
+                    if near(self.rise[1].0) {
+                        self.rise.swap(0, 1);
+                    } else {
+                        self.rise[1] = self.rise[0];
+                        self.rise[0] = (dt, 10f64.powf(a.rise_decades_per_s * dt));
+                    }
                 }
-                self.rise.1
+                self.rise[0].1
             } else {
                 1.0
             };
@@ -528,7 +551,7 @@ impl MotionDetector for WindowDetector {
         self.last_t = sample.time_s;
         Detection {
             still: self.push_vectors(&sample.gyr_dps, &sample.acc_g, dt),
-            raw: Some(self.statistic()),
+            raw: Some(self.last_statistic),
             filtered: None,
         }
     }
@@ -536,6 +559,7 @@ impl MotionDetector for WindowDetector {
     fn reset(&mut self) {
         self.next = 0;
         self.len = 0;
+        self.inv_len = f64::INFINITY;
         self.sum_a = Vector3::zeros();
         self.sum_a2 = 0.0;
         self.sum_w2 = 0.0;
