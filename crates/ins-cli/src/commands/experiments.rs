@@ -6,7 +6,7 @@
 //! `experiments.md` with all of them. The command only translates arguments and
 //! writes files; every number comes from `ins_core::experiments`.
 
-use super::simulate::ErrorPreset;
+use super::simulate::SensorArgs;
 use anyhow::Context;
 use ins_core::Config;
 use ins_core::config::Mode;
@@ -47,12 +47,9 @@ pub struct ExperimentsArgs {
     /// Engine configuration (TOML); each run sets its own mode.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Sensor error levels of the simulator.
-    #[arg(long, value_enum, default_value = "calibrated")]
-    pub errors: ErrorPreset,
-    /// Scale of the simulated hand tremor (1 = documented levels, 0 = none).
-    #[arg(long, default_value_t = 1.0, value_name = "SCALE")]
-    pub tremor: f64,
+    /// Sensor error levels and tremor of the simulator.
+    #[command(flatten)]
+    pub sensor: SensorArgs,
     /// Print only the summary and the targets.
     #[arg(long, short = 'q')]
     pub quiet: bool,
@@ -96,8 +93,8 @@ pub fn run(args: ExperimentsArgs) -> anyhow::Result<ExitCode> {
         duration_s: args.duration,
         times_s: experiments::thesis::TIMES_S.to_vec(),
         model: Some(load_model(args.model.as_ref())?),
-        errors: args.errors.errors(),
-        tremor_scale: args.tremor,
+        errors: args.sensor.errors.errors(),
+        tremor_scale: args.sensor.tremor,
         config,
     };
     let ex = experiments::run(&settings)?;

@@ -39,6 +39,17 @@ impl ErrorPreset {
     }
 }
 
+/// The simulated sensor's flags, shared by `simulate` and `experiments`.
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct SensorArgs {
+    /// Sensor error levels.
+    #[arg(long, value_enum, default_value = "calibrated")]
+    pub errors: ErrorPreset,
+    /// Scale of the hand tremor (1 = documented levels, 0 = none).
+    #[arg(long, default_value_t = 1.0, value_name = "SCALE")]
+    pub tremor: f64,
+}
+
 /// Arguments of `ins-cli simulate`.
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
@@ -60,12 +71,9 @@ pub struct SimulateArgs {
     /// Duration, s (default: the scenario's).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// Sensor error levels.
-    #[arg(long, value_enum, default_value = "calibrated")]
-    pub errors: ErrorPreset,
-    /// Scale of the hand tremor (1 = documented levels, 0 = none).
-    #[arg(long, default_value_t = 1.0, value_name = "SCALE")]
-    pub tremor: f64,
+    /// Sensor error levels and tremor.
+    #[command(flatten)]
+    pub sensor: SensorArgs,
     /// Print nothing but errors.
     #[arg(long, short = 'q')]
     pub quiet: bool,
@@ -110,8 +118,8 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<ExitCode> {
     let mut cfg = SimConfig::new(args.scenario).with_seed(args.seed);
     cfg.rate_hz = args.rate;
     cfg.duration_s = args.duration;
-    cfg.tremor_scale = args.tremor;
-    cfg.errors = args.errors.errors();
+    cfg.tremor_scale = args.sensor.tremor;
+    cfg.errors = args.sensor.errors.errors();
     if args.pty {
         return stream_on_pty(cfg, args.quiet);
     }
