@@ -411,7 +411,9 @@ pub struct DetectorConfig {
     /// "still" counts only once SillyStatus has found no still sample for this
     /// long, seconds (a run: the foot is never as quiet as SillyStatus' limits
     /// during its short stances); SillyStatus' next still hands back. 0 = off
-    /// (the window detector alone, or with `or_sillystatus`).
+    /// (the window detector alone, or with `or_sillystatus`). The clock starts
+    /// again when the `auto` profile switches to the foot limits, so motion
+    /// before the first step does not count (docs/navigation.md).
     pub fallback_after_s: f64,
 }
 
@@ -428,7 +430,7 @@ impl Default for DetectorConfig {
             classical: ClassicalConfig::default(),
             adaptive: AdaptiveConfig::default(),
             or_sillystatus: false,
-            fallback_after_s: 2.5,
+            fallback_after_s: 1.25,
         }
     }
 }

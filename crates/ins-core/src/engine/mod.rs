@@ -472,7 +472,13 @@ impl Engine {
         let detector_input =
             Sample { time_s: s.time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
         self.detector_input = detector_input;
+        let was_foot = self.silly.is_foot();
         let silly = self.silly.push_vectors(&gyr_corrected, &acc);
+        if !was_foot && self.silly.is_foot() {
+            // the fallback's clock starts with the foot dynamics: motion before
+            // the first step (weight shift, heel lift) does not count
+            self.silly_quiet_s = 0.0;
+        }
         let (classical, window_statistic) = match self.window.as_mut() {
             Some(w) => {
                 let still = w.push_vectors(&gyr_corrected, &acc, dt);

@@ -352,12 +352,28 @@ fn adaptive_detector_takes_over_only_after_sillystatus_has_been_silent() {
     };
     let mut c = cfg(Mode::Eskf);
     c.detector.foot.acc_limit_g = 1e-9;
-    assert_eq!((c.detector.kind, c.detector.fallback_after_s), (DetectorKind::Adaptive, 2.5));
-    // silent since the swing at 3 s: the fallback counts from 5.5 s on
-    let before = stance_still(&c, 3.0, 5.5);
-    let after = stance_still(&c, 6.0, 13.0);
-    assert!(before < 0.05, "fallback before 2.5 s of silence: {before}");
+    assert_eq!((c.detector.kind, c.detector.fallback_after_s), (DetectorKind::Adaptive, 1.25));
+    // silent since the swing at 3 s, foot limits from ~3.1 s: the fallback
+    // counts from ~4.4 s on
+    let before = stance_still(&c, 3.0, 4.3);
+    let after = stance_still(&c, 5.0, 13.0);
+    assert!(before < 0.05, "fallback before 1.25 s of silence: {before}");
     assert!(after > 0.8, "fallback found {after} of the stances");
+    // the clock starts at the switch to the foot limits: 2 s of silence on
+    // the hand-held limits before the first step do not count
+    let mut quiet_before = c.clone();
+    quiet_before.detector.handheld.acc_limit_g = 1e-9;
+    let early = stance_still(&quiet_before, 3.0, 4.3);
+    assert!(early < 0.05, "silence before the first step counted: {early}");
+    assert!(stance_still(&quiet_before, 5.0, 13.0) > 0.8);
+    // a foot profile silent on its limits since the start-up has no switch to
+    // restart the clock: its first stance falls back at once (the check above
+    // can fail)
+    let mut foot_from_start = quiet_before.clone();
+    foot_from_start.detector.profile = Profile::Foot;
+    foot_from_start.detector.foot.acc_limit_g = 1e-9;
+    let at_once = stance_still(&foot_from_start, 3.0, 4.3);
+    assert!(at_once > 0.5, "a foot profile silent since 1 s falls back at once: {at_once}");
     // SillyStatus alone finds none of them
     let mut alone = c.clone();
     alone.detector.kind = DetectorKind::Sillystatus;
