@@ -469,19 +469,33 @@ mod avx2 {
         }
     }
 
-    /// `n[r] = b[r] + Σ_i lw[r·hpad + i]·a[i]` in `f64`, 4 lanes at a time.
+    /// `n[r] = b[r] + Σ_i lw[r·hpad + i]·a[i]` in `f64`, 4 lanes at a time
+    /// into two accumulators (`hpad` is a multiple of 8): half the FMA
+    /// latency chain on the path every output waits on.
     #[target_feature(enable = "avx2,fma")]
     unsafe fn output_sums(lw: &[f64], b: &[f64], a: &[f32], n: &mut [f64]) {
         let hpad = a.len();
         for (r, nr) in n.iter_mut().enumerate() {
             let row = &lw[r * hpad..(r + 1) * hpad];
-            // SAFETY: AVX2+FMA present; 4-element loads from 4-element chunks.
+            // SAFETY: AVX2+FMA present; 4-element loads from 4-element halves
+            // of 8-element chunks.
             unsafe {
-                let mut acc = _mm256_setzero_pd();
-                for (ac, wc) in a.chunks_exact(4).zip(row.chunks_exact(4)) {
-                    let av = _mm256_cvtps_pd(_mm_loadu_ps(ac.as_ptr()));
-                    acc = _mm256_fmadd_pd(_mm256_loadu_pd(wc.as_ptr()), av, acc);
+                let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+                for (ac, wc) in a.chunks_exact(8).zip(row.chunks_exact(8)) {
+                    let (al, ah) = (&ac[..4], &ac[4..]);
+                    let (wl, wh) = (&wc[..4], &wc[4..]);
+                    a0 = _mm256_fmadd_pd(
+                        _mm256_loadu_pd(wl.as_ptr()),
+                        _mm256_cvtps_pd(_mm_loadu_ps(al.as_ptr())),
+                        a0,
+                    );
+                    a1 = _mm256_fmadd_pd(
+                        _mm256_loadu_pd(wh.as_ptr()),
+                        _mm256_cvtps_pd(_mm_loadu_ps(ah.as_ptr())),
+                        a1,
+                    );
                 }
+                let acc = _mm256_add_pd(a0, a1);
                 let s = _mm_add_pd(_mm256_castpd256_pd128(acc), _mm256_extractf128_pd::<1>(acc));
                 let s = _mm_add_sd(s, _mm_unpackhi_pd(s, s));
                 *nr = b[r] + _mm_cvtsd_f64(s);
@@ -623,7 +637,7 @@ pub(crate) fn hidden(kernel: Kernel, f: super::Transfer, z: &mut [f32], b: &[f32
 }
 
 /// Output-layer sums `n[r] = b[r] + lw[r]·a` in `f64`; `lw` is `n.len() × a.len()`
-/// row-major (`a.len()` = `hpad`, a multiple of 4; padded columns zero).
+/// row-major (`a.len()` = `hpad`, a multiple of 8; padded columns zero).
 #[inline]
 pub(crate) fn output_sums(kernel: Kernel, lw: &[f64], b: &[f64], a: &[f32], n: &mut [f64]) {
     match kernel {

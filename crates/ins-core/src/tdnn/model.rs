@@ -145,7 +145,9 @@ pub struct TdnnModel {
     /// `LW`, `Kp × hpad` row-major, padded columns zero.
     pub(crate) lw: Vec<f64>,
     pub(crate) b2: Vec<f64>,
-    /// `(xmin, gain)` per net output and `ymin` of the output `mapminmax`, if any.
+    /// `(xmin, gain)` per net output and `ymin` of the output `mapminmax`, if
+    /// any and the output layer is not linear (a linear one has it folded into
+    /// `lw` and `b2`).
     pub(crate) out_map: Option<(Vec<(f64, f64)>, f64)>,
     pub(crate) fb: Option<FeedbackLayout>,
     score: usize,
@@ -215,6 +217,20 @@ impl TdnnModel {
                 .collect(),
             map: map_layout(&f.map),
         });
+        let mut b2 = spec.b2.as_slice().to_vec();
+        let mut out_map = map_layout(&spec.output_map);
+        // A linear output layer absorbs the output `mapminmax` reverse,
+        // `y = (b2 + LW·a − ymin)/gain + xmin`, into its weights and biases:
+        // one division less on the path every output waits on (results differ
+        // from the two-step form by rounding, ~1e-16 relative).
+        if spec.output_transfer == Transfer::Purelin {
+            if let Some((m, ymin)) = out_map.take() {
+                for (r, (xmin, gain)) in m.iter().enumerate() {
+                    lw[r * hpad..(r + 1) * hpad].iter_mut().for_each(|w| *w /= gain);
+                    b2[r] = (b2[r] - ymin) / gain + xmin;
+                }
+            }
+        }
         Ok(TdnnModel {
             kernel: Kernel::detect(),
             c,
@@ -235,8 +251,8 @@ impl TdnnModel {
             fft,
             b1,
             lw,
-            b2: spec.b2.as_slice().to_vec(),
-            out_map: map_layout(&spec.output_map),
+            b2,
+            out_map,
             fb,
             score: spec.score_index(),
             spec,
@@ -336,7 +352,9 @@ impl TdnnModel {
     #[inline]
     pub(crate) fn output_layer(&self, a: &[f32], n2: &mut [f64], y: &mut [f64]) {
         kernel::output_sums(self.kernel, &self.lw, &self.b2, &a[..self.hpad], n2);
-        kernel::activate(self.kernel, self.spec.output_transfer, n2);
+        if self.spec.output_transfer != Transfer::Purelin {
+            kernel::activate(self.kernel, self.spec.output_transfer, n2);
+        }
         self.postprocess(n2, y);
     }
 

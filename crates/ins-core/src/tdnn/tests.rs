@@ -173,6 +173,27 @@ fn feedback_and_constant_rows_match_reference() {
 }
 
 #[test]
+fn linear_output_layer_absorbs_the_output_mapminmax() {
+    // purelin output with a mapminmax: folded into LW and b2 at load time
+    let mut rng = Rng(11);
+    let mut s =
+        spec(&mut rng, &Channel::THESIS, (0..=40).collect(), 15, 2, Transfer::Tansig, Transfer::Purelin);
+    s.output_map = Some(MapMinMax::new(vec![-1.0, 0.5], vec![1.0, 4.0]));
+    assert!(TdnnModel::new(s.clone()).unwrap().out_map.is_none());
+    compare(s.clone(), 400, 1e-5);
+    // with output feedback, whose own mapminmax reads the outputs after the reverse map
+    s.feedback = Some(Feedback {
+        delays: vec![1, 2],
+        weights: DMatrix::from_row_slice(15, 4, &rng.vec(60, 0.3)),
+        map: Some(MapMinMax::new(vec![-1.0; 2], vec![2.0; 2])),
+    });
+    compare(s.clone(), 300, 1e-5);
+    // a non-linear output layer keeps the map as a step of its own
+    s.output_transfer = Transfer::Tansig;
+    assert!(TdnnModel::new(s).unwrap().out_map.is_some());
+}
+
+#[test]
 fn removeconstantrows_on_inputs() {
     let mut rng = Rng(5);
     let mut s =
