@@ -185,7 +185,7 @@ fn read_arduino_mcap(path: &Path, n: u64) -> McapContents {
 /// Every channel the logger writes for Arduino input, with its schema and encodings.
 const ARDUINO_CHANNELS: [(&str, &str, &str, &str); 9] = [
     ("/ins/raw", "ins.RawSample", "jsonschema", "json"),
-    ("/ins/input", "ins.InputSample", "jsonschema", "json"),
+    ("/ins/input", "ins_msgs/msg/InputSample", "ros2msg", "cdr"),
     ("/imu", "sensor_msgs/msg/Imu", "ros2msg", "cdr"),
     ("/imu/mag", "sensor_msgs/msg/MagneticField", "ros2msg", "cdr"),
     ("/ins/attitude", "ins.Attitude", "jsonschema", "json"),

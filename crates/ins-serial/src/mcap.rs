@@ -4,8 +4,10 @@
 //! - [`TOPIC_RAW`] (`ins.RawSample`, JSON): the Arduino line in sensor LSB, its
 //!   `millis` and button, and the time the reader gave it; present when the
 //!   input was Arduino lines;
-//! - [`TOPIC_INPUT`] (`ins.InputSample`, JSON): the sample in physical units as
-//!   the engine received it; always present.
+//! - [`TOPIC_INPUT`]: the sample in physical units as the engine received it;
+//!   always present. Binary since 2026-12 (`ins_msgs/msg/InputSample`, CDR:
+//!   [`InputMessage::write_cdr`], schema [`SCHEMA_INPUT_ROS2MSG`]); files
+//!   written before carry it as JSON (`ins.InputSample`), read as well.
 //!
 //! [`read_mcap`] rebuilds the recording from the raw channel when there is one
 //! (converting with the caller's [`Units`], so a new unit configuration applies)
@@ -38,6 +40,29 @@ pub const SCHEMA_RAW: &str = "ins.RawSample";
 /// Schema name of [`InputMessage`].
 pub const SCHEMA_INPUT: &str = "ins.InputSample";
 
+/// Schema name of the CDR [`InputMessage`] (what the logger writes).
+pub const SCHEMA_INPUT_CDR: &str = "ins_msgs/msg/InputSample";
+
+/// ROS 2 message definition of the CDR [`InputMessage`] (schema encoding
+/// `ros2msg`, message encoding `cdr`: Foxglove decodes it).
+pub const SCHEMA_INPUT_ROS2MSG: &str = "\
+# One input sample in physical units, body axes, as the engine received it (before calibration)
+# 1-based line (record) number in the source
+uint64 line
+# sample time, s (full precision: a replay reproduces the run)
+float64 time_s
+# angular rate, deg/s
+float64[3] gyr_dps
+# specific force, g
+float64[3] acc_g
+# the input has a magnetometer (mag_ut is zero otherwise)
+bool has_mag
+# magnetic field, uT
+float64[3] mag_ut
+# button / label column: -1 absent, 0 released, 1 pressed
+int8 button
+";
+
 /// JSON schema of [`RawMessage`] (the MCAP schema record's data).
 pub const SCHEMA_RAW_JSON: &str = r#"{
   "title": "ins.RawSample",
@@ -55,7 +80,7 @@ pub const SCHEMA_RAW_JSON: &str = r#"{
   "required": ["line", "time_s", "mag", "gyr", "acc"]
 }"#;
 
-/// JSON schema of [`InputMessage`].
+/// JSON schema of [`InputMessage`] (files written before 2026-12).
 pub const SCHEMA_INPUT_JSON: &str = r#"{
   "title": "ins.InputSample",
   "description": "One input sample in physical units, body axes, as the engine received it",
@@ -138,6 +163,66 @@ impl InputMessage {
             mag_ut: s.mag_ut.map(Into::into),
             button: s.button,
         }
+    }
+
+    /// Bytes of the CDR message ([`Self::write_cdr`]).
+    pub const CDR_LEN: usize = 101;
+
+    /// The message as little-endian plain CDR with its 4-byte encapsulation
+    /// header (layout: [`SCHEMA_INPUT_ROS2MSG`]; offsets after the header:
+    /// `line` 0, `time_s` 8, `gyr_dps` 16, `acc_g` 40, `has_mag` 64, `mag_ut`
+    /// 72 (8-aligned), `button` 96), into `buf` (cleared first).
+    pub fn write_cdr(&self, buf: &mut Vec<u8>) {
+        buf.clear();
+        buf.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
+        buf.extend_from_slice(&self.line.to_le_bytes());
+        for x in [self.time_s].iter().chain(&self.gyr_dps).chain(&self.acc_g) {
+            buf.extend_from_slice(&x.to_le_bytes());
+        }
+        buf.push(u8::from(self.mag_ut.is_some()));
+        buf.extend_from_slice(&[0; 7]);
+        for x in self.mag_ut.unwrap_or_default() {
+            buf.extend_from_slice(&x.to_le_bytes());
+        }
+        buf.push(match self.button {
+            None => 0xff,
+            Some(b) => u8::from(b),
+        });
+    }
+
+    /// Parse a CDR message ([`Self::write_cdr`]).
+    pub fn parse_cdr(data: &[u8]) -> Result<Self, String> {
+        if data.len() < Self::CDR_LEN {
+            return Err(format!("CDR message of {} bytes, expected {}", data.len(), Self::CDR_LEN));
+        }
+        if data[..2] != [0x00, 0x01] {
+            return Err(format!("not little-endian plain CDR (header {:02x} {:02x})", data[0], data[1]));
+        }
+        let b = &data[4..];
+        let u = |at: usize| {
+            let mut x = [0u8; 8];
+            x.copy_from_slice(&b[at..at + 8]);
+            x
+        };
+        let f = |at: usize| f64::from_le_bytes(u(at));
+        let v = |at: usize| [f(at), f(at + 8), f(at + 16)];
+        Ok(InputMessage {
+            line: u64::from_le_bytes(u(0)),
+            time_s: f(8),
+            gyr_dps: v(16),
+            acc_g: v(40),
+            mag_ut: match b[64] {
+                0 => None,
+                1 => Some(v(72)),
+                x => return Err(format!("has_mag is {x}, not a bool")),
+            },
+            button: match b[96] as i8 {
+                -1 => None,
+                0 => Some(false),
+                1 => Some(true),
+                x => return Err(format!("button is {x}, expected -1, 0 or 1")),
+            },
+        })
     }
 
     /// The sample.
@@ -421,7 +506,11 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
                 Ok(r) => raw.push(r),
                 Err(e) => reject(&mut counts, messages, "bad_message", format!("{TOPIC_RAW}: {e}")),
             },
-            TOPIC_INPUT => match InputMessage::parse(&m.data) {
+            TOPIC_INPUT => match if m.channel.message_encoding == "cdr" {
+                InputMessage::parse_cdr(&m.data)
+            } else {
+                InputMessage::parse(&m.data)
+            } {
                 Ok(r) => input.push(r),
                 Err(e) => reject(&mut counts, messages, "bad_message", format!("{TOPIC_INPUT}: {e}")),
             },
@@ -482,6 +571,52 @@ mod tests {
         assert_eq!(e.source_name(), "y.mcap");
     }
 
+    /// Files of both generations read: `/ins/input` as JSON (before 2026-12)
+    /// and as CDR (since), told apart by the channel's message encoding.
+    #[test]
+    fn json_and_cdr_input_channels_both_read() {
+        let samples: Vec<InputMessage> = (0..5)
+            .map(|k| InputMessage {
+                line: k + 1,
+                time_s: k as f64 / 3.0,
+                gyr_dps: [0.1 * k as f64, -1.0 / 7.0, 2e-9],
+                acc_g: [0.0, 0.0, 1.0 + 1e-15],
+                mag_ut: (k % 2 == 0).then_some([20.0, -3.5, 40.25]),
+                button: Some(k == 3),
+            })
+            .collect();
+        for (schema, schema_encoding, schema_text, encoding) in [
+            (SCHEMA_INPUT, "jsonschema", SCHEMA_INPUT_JSON, "json"),
+            (SCHEMA_INPUT_CDR, "ros2msg", SCHEMA_INPUT_ROS2MSG, "cdr"),
+        ] {
+            let mut w = ::mcap::Writer::new(std::io::Cursor::new(Vec::new())).unwrap();
+            let sid = w.add_schema(schema, schema_encoding, schema_text.as_bytes()).unwrap();
+            let ch = w.add_channel(sid, TOPIC_INPUT, encoding, &Default::default()).unwrap();
+            let mut buf = Vec::new();
+            for (k, m) in samples.iter().enumerate() {
+                if encoding == "cdr" {
+                    m.write_cdr(&mut buf);
+                } else {
+                    buf = serde_json::to_vec(m).unwrap();
+                }
+                let header = ::mcap::records::MessageHeader {
+                    channel_id: ch,
+                    sequence: k as u32,
+                    log_time: k as u64,
+                    publish_time: k as u64,
+                };
+                w.write_to_known_channel(&header, &buf).unwrap();
+            }
+            w.finish().unwrap();
+            let bytes = w.into_inner().into_inner();
+            let rec = read_mcap(&bytes, "x.mcap", &Units::default()).unwrap();
+            let got: Vec<Sample> = rec.records.iter().map(|r| r.sample).collect();
+            let want: Vec<Sample> = samples.iter().map(InputMessage::sample).collect();
+            assert_eq!(got, want, "{encoding}");
+            assert_eq!(rec.records[4].line, 5);
+        }
+    }
+
     #[test]
     fn messages_round_trip_through_json() {
         let raw = RawSample {
@@ -501,6 +636,19 @@ mod tests {
         assert_eq!(back.sample(), s);
         assert!(RawMessage::parse(b"{\"line\": 1}").unwrap_err().contains("time_s"));
         assert!(InputMessage::parse(b"not json").is_err());
+        // CDR: exact, with and without magnetometer and button
+        let mut buf = Vec::new();
+        for (mag, button) in
+            [(None, None), (Some([20.5, -1.0 / 3.0, 1e-300]), Some(true)), (None, Some(false))]
+        {
+            let i = InputMessage { mag_ut: mag, button, time_s: 1.0 / 7.0, ..i };
+            i.write_cdr(&mut buf);
+            assert_eq!(buf.len(), InputMessage::CDR_LEN);
+            assert_eq!(InputMessage::parse_cdr(&buf).unwrap(), i);
+        }
+        assert!(InputMessage::parse_cdr(&buf[..50]).unwrap_err().contains("50 bytes"));
+        buf[4 + 96] = 7;
+        assert!(InputMessage::parse_cdr(&buf).unwrap_err().contains("button"));
         assert_eq!(parse_flat(" { } ").unwrap(), vec![]);
         for schema in [SCHEMA_RAW_JSON, SCHEMA_INPUT_JSON] {
             let v: serde_json::Value = serde_json::from_str(schema).unwrap();

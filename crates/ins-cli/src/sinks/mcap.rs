@@ -10,7 +10,8 @@
 //! so indexed readers refuse it; `ins-cli replay` reads what it can).
 //!
 //! Two halves: an `Encoder` turns inputs and outputs into payloads (JSON
-//! written by hand, [`super::json`]; CDR, [`super::cdr`]), a channel writer
+//! written by hand, [`super::json`]; CDR, [`super::cdr`] and
+//! `ins_serial::mcap::InputMessage::write_cdr`), a channel writer
 //! hands them to the crate. [`McapLogger`] runs both on the caller's thread;
 //! [`McapFileSink`] (what `replay` and `live` use) runs the writer on a thread
 //! of its own.
@@ -26,7 +27,7 @@ use ::mcap::records::MessageHeader;
 use ins_core::Output;
 use ins_serial::Record;
 use ins_serial::mcap::{
-    SCHEMA_INPUT, SCHEMA_INPUT_JSON, SCHEMA_RAW, SCHEMA_RAW_JSON, TOPIC_INPUT, TOPIC_RAW,
+    InputMessage, SCHEMA_INPUT_CDR, SCHEMA_INPUT_ROS2MSG, SCHEMA_RAW, SCHEMA_RAW_JSON, TOPIC_INPUT, TOPIC_RAW,
 };
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -223,7 +224,7 @@ impl Ch {
     fn spec(self) -> (&'static str, &'static str, &'static str, &'static str, &'static str) {
         match self {
             Ch::Raw => (TOPIC_RAW, SCHEMA_RAW, "jsonschema", SCHEMA_RAW_JSON, "json"),
-            Ch::Input => (TOPIC_INPUT, SCHEMA_INPUT, "jsonschema", SCHEMA_INPUT_JSON, "json"),
+            Ch::Input => (TOPIC_INPUT, SCHEMA_INPUT_CDR, "ros2msg", SCHEMA_INPUT_ROS2MSG, "cdr"),
             Ch::Imu => (TOPIC_IMU, "sensor_msgs/msg/Imu", "ros2msg", cdr::IMU_SCHEMA, "cdr"),
             Ch::Mag => {
                 (TOPIC_MAG, "sensor_msgs/msg/MagneticField", "ros2msg", cdr::MAGNETIC_FIELD_SCHEMA, "cdr")
@@ -304,10 +305,8 @@ impl Encoder {
             o.opt_bool("button", raw.button).end();
             out.put(Ch::Raw, t, &self.buf)?;
         }
-        let mut o = Obj::start(&mut self.buf);
-        o.u64("line", r.line).f64("time_s", t).f64s("gyr_dps", &v3(&s.gyr_dps)).f64s("acc_g", &v3(&s.acc_g));
-        o.opt_f64s("mag_ut", s.mag_ut.as_ref().map(v3).as_ref().map(|a| &a[..]));
-        o.opt_bool("button", s.button).end();
+        // binary: exact, and no float formatting (which was a tenth of the logger)
+        InputMessage::new(r.line, s).write_cdr(&mut self.buf);
         out.put(Ch::Input, t, &self.buf)
     }
 
@@ -826,13 +825,10 @@ mod tests {
                     }
                     TOPIC_INPUT => {
                         let r = record(*n);
-                        let got: InputMessage = serde_json::from_slice(&m.data).unwrap();
-                        let s = &r.sample;
-                        assert_eq!(exact(text, "time_s"), [s.time_s]);
-                        assert_eq!(exact(text, "gyr_dps"), v3(&s.gyr_dps));
-                        assert_eq!(exact(text, "acc_g"), v3(&s.acc_g));
-                        assert_eq!(exact(text, "mag_ut"), v3(&s.mag_ut.unwrap()));
-                        assert_eq!((got.line, got.button), (r.line, s.button));
+                        assert_eq!(m.channel.message_encoding, "cdr");
+                        let got = InputMessage::parse_cdr(&m.data).unwrap();
+                        assert_eq!(got, InputMessage::new(r.line, &r.sample), "exact");
+                        assert_eq!(got.sample(), r.sample);
                         assert_eq!(m.log_time, nanos(r.sample.time_s));
                     }
                     TOPIC_IMU => {
@@ -914,6 +910,86 @@ mod tests {
             assert_eq!(seen.len(), 9);
             assert_eq!(seen.values().sum::<u64>(), stats.total_messages);
         }
+    }
+
+    /// The files pass the `mcap` crate's own checks: every CRC (chunks, data
+    /// section, summary), the summary's statistics and chunk indexes, the
+    /// message indexes (an indexed read finds every message).
+    #[test]
+    fn files_pass_the_mcap_crates_checks() {
+        use ::mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+        for compression in [Compression::Lz4, Compression::Zstd(1), Compression::None] {
+            let opts = McapOptions { compression, chunk_size: 16 << 10, ..Default::default() };
+            let mut l = McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), opts).unwrap();
+            for k in 0..2000 {
+                l.write_input(&record(k)).unwrap();
+                l.write(&output(k)).unwrap();
+            }
+            let (stats, w) = l.finish().unwrap();
+            let bytes = w.into_inner();
+            let mut reader = LinearReader::new_with_options(
+                LinearReaderOptions::default()
+                    .with_validate_chunk_crcs(true)
+                    .with_validate_data_section_crc(true)
+                    .with_validate_summary_section_crc(true),
+            );
+            let mut input = &bytes[..];
+            let mut ops = BTreeMap::<u8, u64>::new();
+            while let Some(event) = reader.next_event() {
+                match event.unwrap() {
+                    LinearReadEvent::ReadRequest(n) => {
+                        let k = n.min(input.len());
+                        reader.insert(k).copy_from_slice(&input[..k]);
+                        input = &input[k..];
+                        reader.notify_read(k);
+                    }
+                    LinearReadEvent::Record { data, opcode } => {
+                        ::mcap::parse_record(opcode, data).unwrap();
+                        *ops.entry(opcode).or_default() += 1;
+                    }
+                }
+            }
+            let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
+            let st = summary.stats.as_ref().unwrap();
+            assert_eq!(st.message_count, stats.total_messages);
+            assert_eq!(ops[&0x05], stats.total_messages, "{compression:?}");
+            assert_eq!(st.chunk_count as usize, summary.chunk_indexes.len());
+            assert!(summary.chunk_indexes.len() > 10, "16 KiB chunks");
+            assert_eq!((st.channel_count, st.metadata_count), (9, 1));
+            let mut indexed = 0;
+            for ci in &summary.chunk_indexes {
+                let idx = summary.read_message_indexes(&bytes, ci).unwrap();
+                for (channel, entries) in &idx {
+                    for e in entries {
+                        let m = summary.seek_message(&bytes, ci, e).unwrap();
+                        assert_eq!(m.channel.id, channel.id);
+                        assert_eq!(m.log_time, e.log_time);
+                        indexed += 1;
+                    }
+                }
+            }
+            assert_eq!(indexed, stats.total_messages);
+            let md = ::mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
+            assert_eq!(md.name, "ins");
+            assert_eq!(md.metadata["ins_version"], env!("CARGO_PKG_VERSION"));
+        }
+    }
+
+    /// A run without a sample still makes a valid file (summary, no chunk),
+    /// which `replay` refuses with its usual error.
+    #[test]
+    fn an_empty_run_is_a_valid_file() {
+        let l =
+            McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), McapOptions::default()).unwrap();
+        let (stats, w) = l.finish().unwrap();
+        let bytes = w.into_inner();
+        assert_eq!(stats.total_messages, 0);
+        let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
+        assert_eq!(summary.stats.as_ref().map(|s| s.message_count), Some(0));
+        assert!(summary.chunk_indexes.is_empty() && summary.channels.is_empty());
+        assert_eq!(::mcap::MessageStream::new(&bytes).unwrap().count(), 0);
+        let e = ins_serial::mcap::read_mcap(&bytes, "e.mcap", &Default::default()).unwrap_err();
+        assert!(e.to_string().contains("no /ins/raw or /ins/input sample"), "{e}");
     }
 
     /// At 12.8 Hz over 128 Hz outputs (times exact in binary): the input and CDR channels get every

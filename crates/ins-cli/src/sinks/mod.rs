@@ -88,7 +88,9 @@ pub struct QueueOptions {
     pub batch: usize,
     /// Batches the queue holds.
     pub capacity: usize,
-    /// A partial batch is handed over after this long (live input).
+    /// A partial batch is handed over after this long (live input);
+    /// `Duration::MAX`: only full batches (a replay as fast as possible, which
+    /// then reads no clock per frame).
     pub max_latency: Duration,
     /// Overflow policy.
     pub overflow: Overflow,
@@ -140,6 +142,9 @@ type ThreadResult<R> = anyhow::Result<(R, Duration)>;
 pub struct Background<S: FrameSink> {
     name: &'static str,
     tx: Option<SyncSender<Vec<Frame>>>,
+    /// Emptied batches coming back from the thread (no allocation, no fresh
+    /// pages per batch on the producer's thread).
+    recycled: Receiver<Vec<Frame>>,
     pending: Vec<Frame>,
     since: Option<Instant>,
     options: QueueOptions,
@@ -153,13 +158,15 @@ impl<S: FrameSink> Background<S> {
     /// Start the thread (named `name`) that owns `sink`.
     pub fn spawn(name: &'static str, sink: S, options: QueueOptions) -> anyhow::Result<Self> {
         let (tx, rx) = mpsc::sync_channel::<Vec<Frame>>(options.capacity.max(1));
+        let (back, recycled) = mpsc::sync_channel::<Vec<Frame>>(options.capacity.max(1) + 2);
         let handle = std::thread::Builder::new()
             .name(format!("ins-{name}"))
-            .spawn(move || run_sink(sink, rx))
+            .spawn(move || run_sink(sink, rx, back))
             .with_context(|| format!("cannot start the {name} thread"))?;
         Ok(Background {
             name,
             tx: Some(tx),
+            recycled,
             pending: Vec::with_capacity(options.batch),
             since: None,
             options,
@@ -183,8 +190,12 @@ impl<S: FrameSink> Background<S> {
     fn push(&mut self, f: Frame) -> anyhow::Result<()> {
         self.frames += 1;
         self.pending.push(f);
-        let since = *self.since.get_or_insert_with(Instant::now);
-        if self.pending.len() >= self.options.batch || since.elapsed() >= self.options.max_latency {
+        // no clock read per frame when there is no latency to keep
+        // (`Duration::MAX`: a replay as fast as possible)
+        let max = self.options.max_latency;
+        if self.pending.len() >= self.options.batch
+            || (max < Duration::MAX && self.since.get_or_insert_with(Instant::now).elapsed() >= max)
+        {
             self.hand_over(self.options.overflow)?;
         }
         Ok(())
@@ -195,7 +206,8 @@ impl<S: FrameSink> Background<S> {
         if self.pending.is_empty() {
             return Ok(());
         }
-        let batch = std::mem::replace(&mut self.pending, Vec::with_capacity(self.options.batch));
+        let next = self.recycled.try_recv().unwrap_or_else(|_| Vec::with_capacity(self.options.batch));
+        let batch = std::mem::replace(&mut self.pending, next);
         let Some(tx) = &self.tx else { return Ok(()) };
         let n = batch.len() as u64;
         let stopped = match overflow {
@@ -255,10 +267,14 @@ impl<S: FrameSink> Background<S> {
     }
 }
 
-fn run_sink<S: FrameSink>(mut sink: S, rx: Receiver<Vec<Frame>>) -> ThreadResult<S::Report> {
+fn run_sink<S: FrameSink>(
+    mut sink: S,
+    rx: Receiver<Vec<Frame>>,
+    back: SyncSender<Vec<Frame>>,
+) -> ThreadResult<S::Report> {
     let mut busy = Duration::ZERO;
     let mut batch = rx.recv().ok();
-    while let Some(frames) = batch.take() {
+    while let Some(mut frames) = batch.take() {
         let t = Instant::now();
         for f in &frames {
             match f {
@@ -267,6 +283,8 @@ fn run_sink<S: FrameSink>(mut sink: S, rx: Receiver<Vec<Frame>>) -> ThreadResult
             }
         }
         busy += t.elapsed();
+        frames.clear();
+        let _ = back.try_send(frames);
         batch = match rx.try_recv() {
             Ok(b) => Some(b),
             Err(TryRecvError::Disconnected) => None,
@@ -502,8 +520,16 @@ impl Sinks {
     pub fn open(args: &SinkArgs, meta: &SinkMeta, paced: bool) -> anyhow::Result<Sinks> {
         let open = OpenSinks::open(args, meta)?;
         let mut sinks = Sinks::default();
+        // paced: hand partial batches over within their latency; as fast as
+        // possible: full batches only (the run is over in a fraction of a second)
+        let latency = |mut q: QueueOptions| {
+            if !paced {
+                q.max_latency = Duration::MAX;
+            }
+            q
+        };
         if let Some(sink) = open.mcap {
-            let mut q = QueueOptions::logger();
+            let mut q = latency(QueueOptions::logger());
             if paced {
                 q.overflow = Overflow::Drop;
             }
@@ -511,7 +537,7 @@ impl Sinks {
         }
         #[cfg(feature = "rerun")]
         if let Some(sink) = open.rerun {
-            sinks.rerun = Some(Background::spawn("rerun", sink, QueueOptions::viewer())?);
+            sinks.rerun = Some(Background::spawn("rerun", sink, latency(QueueOptions::viewer()))?);
         }
         Ok(sinks)
     }

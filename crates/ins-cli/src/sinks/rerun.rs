@@ -38,7 +38,10 @@ pub const TIMELINE: &str = "sensor_time";
 /// Application id of the recordings.
 pub const APP_ID: &str = "ins";
 /// Frames per column batch: one chunk per entity per batch (with live input
-/// the batch also goes whenever the queue runs empty).
+/// the batch also goes whenever the queue runs empty). Larger batches save
+/// the `.rrd` encoder an Arrow schema per chunk, but 8192 and 16384 changed
+/// neither the sink's CPU nor its drops measurably in `benches/sinks.sh`,
+/// and make its work come in longer bursts.
 const BATCH: usize = 2048;
 
 const RED: u32 = 0xE0_40_40_FF;
@@ -178,7 +181,9 @@ impl RrdFile {
         let mut enc = DroppableEncoder::new(
             rerun::external::re_build_info::CrateVersion::LOCAL,
             EncodingOptions::PROTOBUF_UNCOMPRESSED,
-            std::io::BufWriter::with_capacity(1 << 20, file),
+            // small: the encoder's messages (tens to hundreds of kB) bypass
+            // the buffer instead of being copied through it
+            std::io::BufWriter::with_capacity(16 << 10, file),
         )
         .with_context(|| format!("cannot start {}", path.display()))?;
         let (tx, rx) = mpsc::channel::<RrdCmd>();
