@@ -164,7 +164,10 @@ pub struct McapOptions {
 impl Default for McapOptions {
     fn default() -> Self {
         McapOptions {
-            chunk_size: 4 << 20,
+            // the crate's own default (`WriteOptions::DEFAULT_CHUNK_SIZE`):
+            // the same CPU as 4 MiB in measured replays, and a chunk
+            // completes (readable after a kill) four times as often in a fast replay
+            chunk_size: ::mcap::WriteOptions::DEFAULT_CHUNK_SIZE,
             flush_interval: Duration::from_secs(1),
             compression: Compression::Lz4,
             viz_rate_hz: super::DEFAULT_VIZ_RATE_HZ,
@@ -450,6 +453,14 @@ impl<W: Write + Seek> ChannelWriter<W> {
             Compression::Zstd(level) => (Some(::mcap::Compression::Zstd), level),
             Compression::None => (None, 0),
         };
+        // The crate's other options stay at its defaults, measured
+        // (docs/mcap.md, "Cost"): the chunk, data-section and summary CRCs
+        // cost about 4 % of the logger's CPU and let readers check the file;
+        // the message indexes (about 16 % of the file, 2 % of the CPU) make
+        // indexed reads work; lz4 level 1 or other `BufWriter` sizes changed
+        // nothing measurable. What the crate's lz4 path costs beyond
+        // compressing (the frames' content checksum, one compressor call per
+        // record field) is not reachable through `WriteOptions`.
         let mut writer = ::mcap::WriteOptions::new()
             .compression(compression)
             .compression_level(level)
