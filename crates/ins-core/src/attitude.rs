@@ -70,8 +70,15 @@ pub fn attitude_from_accel_keep_yaw(acc: &Vector3<f64>, yaw: f64) -> UnitQuatern
 /// heading is undefined.
 #[inline]
 pub fn x_axis_vertical(q: &UnitQuaternion<f64>, limit_deg: f64) -> bool {
+    x_axis_within(q, limit_deg.to_radians().cos())
+}
+
+/// [`x_axis_vertical`] with the limit given as its cosine
+/// (`limit_deg.to_radians().cos()`, computed once by a per-sample caller).
+#[inline]
+pub fn x_axis_within(q: &UnitQuaternion<f64>, cos_limit: f64) -> bool {
     let x_nav = q * Vector3::x();
-    x_nav.z.abs() >= limit_deg.to_radians().cos()
+    x_nav.z.abs() >= cos_limit
 }
 
 /// Correct the tilt of `q` to match the measured specific force by the smallest
@@ -86,8 +93,11 @@ pub fn correct_tilt(q: &UnitQuaternion<f64>, acc: &Vector3<f64>) -> UnitQuaterni
 /// declination (east positive, radians). Returns `None` for a vertical field.
 pub fn yaw_from_mag(q_flat: &UnitQuaternion<f64>, mag: &Vector3<f64>, declination_rad: f64) -> Option<f64> {
     let m = q_flat * mag;
-    let h = m.x.hypot(m.y);
-    if h.is_nan() || h <= 1e-9 * m.norm().max(1e-300) {
+    // the horizontal part against a billionth of the field, squared (no
+    // `hypot`: a field in µT cannot overflow the squares)
+    let h2 = m.x * m.x + m.y * m.y;
+    let tiny = 1e-9 * m.norm().max(1e-300);
+    if h2.is_nan() || h2 <= tiny * tiny {
         return None;
     }
     let azimuth = m.y.atan2(m.x) + declination_rad;

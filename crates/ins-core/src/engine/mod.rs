@@ -138,6 +138,8 @@ pub struct Engine {
     network: Option<NetworkDetector>,
     lookahead: LookAhead<Pending>,
     last_detector_still: bool,
+    /// `cos(attitude.singular_limit_deg)`, once per run rather than per sample.
+    singular_cos: f64,
     /// Seconds since SillyStatus last said still (`detector.fallback_after_s`).
     silly_quiet_s: f64,
     next_index: u64,
@@ -218,6 +220,7 @@ impl Engine {
             network,
             lookahead: LookAhead::new(cfg.detector.lookahead as usize),
             last_detector_still: false,
+            singular_cos: cfg.attitude.singular_limit_deg.to_radians().cos(),
             silly_quiet_s: 0.0,
             next_index: 0,
             want_recalibration: false,
@@ -445,7 +448,7 @@ impl Engine {
                             attitude::field_passes_gate(m, f, self.cfg.calibration.field_gate)
                         })
                     })
-                    .filter(|_| !attitude::x_axis_vertical(&flat, self.cfg.attitude.singular_limit_deg))
+                    .filter(|_| !attitude::x_axis_within(&flat, self.singular_cos))
                     .and_then(|m| attitude::yaw_from_mag(&flat, &m, decl))
                     .unwrap_or(0.0);
                 let q0 = attitude::with_yaw(&flat, yaw);
@@ -646,7 +649,7 @@ impl Engine {
             }
         }
 
-        let singular = attitude::x_axis_vertical(&self.q, self.cfg.attitude.singular_limit_deg);
+        let singular = attitude::x_axis_within(&self.q, self.singular_cos);
         if singular {
             self.stats.singular_samples += 1;
         }
@@ -753,7 +756,7 @@ impl Engine {
         let g = self.cfg.strapdown.gravity_mps2;
         let gated = self.gated_mag(p);
         let decl = self.cfg.calibration.declination_deg.to_radians();
-        let limit = self.cfg.attitude.singular_limit_deg;
+        let singular_cos = self.singular_cos;
         let mag_heading = self.cfg.attitude.mag_heading;
         let zaru = self.cfg.eskf.filter.zaru && p.gyr.amax() < self.cfg.eskf.filter.zaru_max_dps;
         let (t_ref, zupt_sigma) = (self.cfg.eskf.zupt_statistic_ref, self.cfg.eskf.filter.zupt_sigma);
@@ -766,7 +769,7 @@ impl Engine {
         });
         let w_b = p.gyr.map(f64::to_radians);
         let a = f.predict(&(p.acc * g), &w_b, p.dt);
-        let singular = attitude::x_axis_vertical(&f.q, limit);
+        let singular = attitude::x_axis_within(&f.q, singular_cos);
         let use_mag = match mag_heading {
             MagHeading::Never => false,
             MagHeading::Still => still,
