@@ -52,7 +52,22 @@ pub fn yaw_of(q: &UnitQuaternion<f64>) -> f64 {
 /// Remove the rotation about the vertical (6.1.7): the result has yaw 0.
 #[inline]
 pub fn remove_yaw(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
-    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -yaw_of(q)) * q
+    // `from_axis_angle(z, −yaw_of(q)) * q` without the trigonometry (it runs
+    // at every still sample with a heading): with (a, b) = (cos ψ, sin ψ)·r the
+    // arguments of `yaw_of`'s atan2, the half angle's (cos ψ/2, sin ψ/2) is
+    // the direction of (r + a, b), or of (|b|, sign(b)(r − a)) when a < 0,
+    // where r + a cancels (the two are parallel: (r + a)(r − a) = b²).
+    let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+    let a = 1.0 - 2.0 * (y * y + z * z);
+    let b = 2.0 * (w * z + x * y);
+    let r = (a * a + b * b).sqrt();
+    let (c, s) = if a >= 0.0 { (r + a, b) } else { (b.abs(), (r - a).copysign(b)) };
+    let n = (c * c + s * s).sqrt();
+    if n.is_nan() || n <= 0.0 {
+        return *q; // yaw undefined (atan2(0, 0) = 0) or not finite
+    }
+    let undo = UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(c / n, 0.0, 0.0, -s / n));
+    undo * q
 }
 
 /// Apply a yaw (about the navigation vertical) to a level-referenced attitude.
@@ -161,6 +176,16 @@ mod tests {
             let est = attitude_from_accel_keep_yaw(&acc_body, yaw_of(&q));
             prop_assume!(!x_axis_vertical(&q, 5.0));
             prop_assert!(est.angle_to(&q) < 1e-7, "angle {}", est.angle_to(&q));
+        }
+
+        #[test]
+        fn remove_yaw_equals_the_rotation_by_minus_the_yaw(q in arb_quat(), flip in any::<bool>()) {
+            // also about ψ = ±π, where the first half-angle form cancels
+            let q = if flip { UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI) * q } else { q };
+            let want = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -yaw_of(&q)) * q;
+            let got = remove_yaw(&q);
+            prop_assert!(got.angle_to(&want) < 1e-12, "{got} vs {want}");
+            prop_assert!((got.norm() - 1.0).abs() < 1e-14);
         }
 
         #[test]
