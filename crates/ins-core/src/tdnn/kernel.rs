@@ -508,32 +508,8 @@ mod avx2 {
     unsafe fn output_sums_block(lw: &[f64], b: &[f64], a: &[f32], n: &mut [f64]) {
         let (kp, hpad) = (b.len(), lw.len() / b.len().max(1));
         for (at, nt) in a.chunks_exact(hpad).zip(n.chunks_exact_mut(kp)) {
-            for (r, nr) in nt.iter_mut().enumerate() {
-                let row = &lw[r * hpad..(r + 1) * hpad];
-                // SAFETY: AVX2+FMA present; 4-element loads from 4-element chunks.
-                unsafe {
-                    // two accumulators: two FMA chains of hpad/8
-                    let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-                    for (ac, wc) in at.chunks_exact(8).zip(row.chunks_exact(8)) {
-                        let (al, ah) = (&ac[..4], &ac[4..]);
-                        let (wl, wh) = (&wc[..4], &wc[4..]);
-                        a0 = _mm256_fmadd_pd(
-                            _mm256_loadu_pd(wl.as_ptr()),
-                            _mm256_cvtps_pd(_mm_loadu_ps(al.as_ptr())),
-                            a0,
-                        );
-                        a1 = _mm256_fmadd_pd(
-                            _mm256_loadu_pd(wh.as_ptr()),
-                            _mm256_cvtps_pd(_mm_loadu_ps(ah.as_ptr())),
-                            a1,
-                        );
-                    }
-                    let acc = _mm256_add_pd(a0, a1);
-                    let s = _mm_add_pd(_mm256_castpd256_pd128(acc), _mm256_extractf128_pd::<1>(acc));
-                    let s = _mm_add_sd(s, _mm_unpackhi_pd(s, s));
-                    *nr = b[r] + _mm_cvtsd_f64(s);
-                }
-            }
+            // SAFETY: AVX2+FMA present (this function's own requirement).
+            unsafe { output_sums(lw, b, at, nt) }
         }
     }
 
