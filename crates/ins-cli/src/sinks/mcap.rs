@@ -767,6 +767,17 @@ mod tests {
         }
     }
 
+    /// `n` records and their outputs logged into memory: the statistics and the file.
+    fn log_records(opts: McapOptions, n: u64) -> (McapStats, Vec<u8>) {
+        let mut l = McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), opts).unwrap();
+        for k in 0..n {
+            l.write_input(&record(k)).unwrap();
+            l.write(&output(k)).unwrap();
+        }
+        let (stats, w) = l.finish().unwrap();
+        (stats, w.into_inner())
+    }
+
     fn record(k: u64) -> Record {
         let x = k as f64;
         Record {
@@ -807,13 +818,7 @@ mod tests {
     fn logged_messages_read_back() {
         for compression in [Compression::Lz4, Compression::Zstd(1), Compression::None] {
             let opts = McapOptions { compression, chunk_size: 4096, viz_rate_hz: 0.0, ..Default::default() };
-            let mut l = McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), opts).unwrap();
-            for k in 0..50 {
-                l.write_input(&record(k)).unwrap();
-                l.write(&output(k)).unwrap();
-            }
-            let (stats, w) = l.finish().unwrap();
-            let bytes = w.into_inner();
+            let (stats, bytes) = log_records(opts, 50);
             assert_eq!(stats.total_messages, 50 * 8 + 25);
             assert_eq!(stats.messages[TOPIC_MAG], 25);
             let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
@@ -931,13 +936,7 @@ mod tests {
         use ::mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
         for compression in [Compression::Lz4, Compression::Zstd(1), Compression::None] {
             let opts = McapOptions { compression, chunk_size: 16 << 10, ..Default::default() };
-            let mut l = McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), opts).unwrap();
-            for k in 0..2000 {
-                l.write_input(&record(k)).unwrap();
-                l.write(&output(k)).unwrap();
-            }
-            let (stats, w) = l.finish().unwrap();
-            let bytes = w.into_inner();
+            let (stats, bytes) = log_records(opts, 2000);
             let mut reader = LinearReader::new_with_options(
                 LinearReaderOptions::default()
                     .with_validate_chunk_crcs(true)
