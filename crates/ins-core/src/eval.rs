@@ -48,6 +48,13 @@ pub struct ArmseMetrics {
     pub final_error_2d_m: f64,
 }
 
+/// A still label per time of `at` from a truth label column (`label` at
+/// `truth_t`, still when above 0.5), interpolated as [`interp`] (exact where
+/// the times coincide, held at the ends).
+pub fn labels_at(truth_t: &[f64], label: &[f64], at: &[f64]) -> Vec<bool> {
+    interp(truth_t, label, at).into_iter().map(|v| v > 0.5).collect()
+}
+
 /// Linear interpolation of `v` sampled at `t` (increasing) onto `at`, holding the
 /// end values outside (numpy's `interp`).
 pub fn interp(t: &[f64], v: &[f64], at: &[f64]) -> Vec<f64> {
@@ -184,7 +191,7 @@ pub fn detector_metrics(
 ) -> DetectorMetrics {
     let est: Vec<bool> = if est_still.len() != truth.len() {
         let as_f: Vec<f64> = est_still.iter().map(|&b| f64::from(u8::from(b))).collect();
-        interp(est_t, &as_f, truth_t).into_iter().map(|x| x > 0.5).collect()
+        labels_at(est_t, &as_f, truth_t)
     } else {
         est_still.to_vec()
     };

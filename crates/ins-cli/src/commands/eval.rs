@@ -197,7 +197,10 @@ fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
                 format!("--still-from {col:?}: {} has no truth file beside it", job.imu.display())
             })?;
             let times: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
-            still_labels(&times, truth.time()?, truth.column(col)?)
+            ins_core::eval::labels_at(truth.time()?, truth.column(col)?, &times)
+                .into_iter()
+                .map(Some)
+                .collect()
         }
         None => vec![None; rec.samples().len()],
     };
@@ -252,17 +255,6 @@ fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
         truth_axes: axes,
         published,
     })
-}
-
-/// A truth label per sample: by index when the truth has one row per sample
-/// (the pyshoe layout), else the label interpolated at the sample's time
-/// (still when above 0.5, numpy's `interp`: held at the ends).
-fn still_labels(sample_t: &[f64], truth_t: &[f64], label: &[f64]) -> Vec<Option<bool>> {
-    if truth_t.len() == sample_t.len() {
-        label.iter().map(|&v| Some(v > 0.5)).collect()
-    } else {
-        ins_core::eval::interp(truth_t, label, sample_t).into_iter().map(|v| Some(v > 0.5)).collect()
-    }
 }
 
 fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {

@@ -188,7 +188,7 @@ fn labelled(path: &Path, args: &TrainArgs, channels: &[Channel]) -> anyhow::Resu
         let col = truth.column(&args.labels)?;
         let tt = truth.time()?;
         let t: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
-        ins_core::eval::interp(tt, col, &t).into_iter().map(|v| v > 0.5).collect()
+        ins_core::eval::labels_at(tt, col, &t)
     };
     let samples: Vec<ins_core::Sample> = rec.samples().copied().collect();
     let (inputs, targets) = engine_training_data(&cfg, &samples, &still, channels, args.rate)?;
