@@ -56,6 +56,7 @@
 //! ```
 
 pub mod arduino;
+pub mod cdr;
 pub mod csv;
 pub mod error;
 pub mod format;

@@ -173,24 +173,21 @@ impl InputMessage {
     /// `line` 0, `time_s` 8, `gyr_dps` 16, `acc_g` 40, `has_mag` 64, `mag_ut`
     /// 72 (8-aligned), `button` 96), into `buf` (cleared first).
     pub fn write_cdr(&self, buf: &mut Vec<u8>) {
-        buf.clear();
-        buf.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
-        buf.extend_from_slice(&self.line.to_le_bytes());
-        for x in [self.time_s].iter().chain(&self.gyr_dps).chain(&self.acc_g) {
-            buf.extend_from_slice(&x.to_le_bytes());
-        }
-        buf.push(u8::from(self.mag_ut.is_some()));
-        buf.extend_from_slice(&[0; 7]);
-        for x in self.mag_ut.unwrap_or_default() {
-            buf.extend_from_slice(&x.to_le_bytes());
-        }
-        buf.push(match self.button {
+        let mut w = crate::cdr::CdrWriter::new(buf);
+        w.u64(self.line);
+        w.f64(self.time_s);
+        w.f64s(&self.gyr_dps);
+        w.f64s(&self.acc_g);
+        w.u8(u8::from(self.mag_ut.is_some()));
+        w.f64s(&self.mag_ut.unwrap_or_default());
+        w.u8(match self.button {
             None => 0xff,
             Some(b) => u8::from(b),
         });
     }
 
-    /// Parse a CDR message ([`Self::write_cdr`]).
+    /// Parse a CDR message ([`Self::write_cdr`]): a fixed layout, read at its
+    /// offsets (options bytes of the header are not checked).
     pub fn parse_cdr(data: &[u8]) -> Result<Self, String> {
         if data.len() < Self::CDR_LEN {
             return Err(format!("CDR message of {} bytes, expected {}", data.len(), Self::CDR_LEN));

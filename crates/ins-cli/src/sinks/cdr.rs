@@ -2,12 +2,12 @@
 //! MCAP channels that Foxglove and rerun's MCAP importer decode natively:
 //! `sensor_msgs/msg/Imu` and `sensor_msgs/msg/MagneticField`.
 //!
-//! The encoding is small enough to write by hand: a 4-byte encapsulation
-//! header (`00 01 00 00`, CDR little-endian), then every field in order, each
-//! primitive aligned to its own size counted from the end of the header;
-//! strings are a `u32` length (including the terminating NUL), the bytes and a
-//! NUL; fixed arrays (`float64[9]`) have no length. The decoders exist for the
-//! tests and for anyone checking a file.
+//! The encoding (header, alignment, primitives) is [`ins_serial::cdr`]'s, the
+//! one `/ins/input` uses too; here are the message layouts. The decoders exist
+//! for the tests and for anyone checking a file.
+
+pub use ins_serial::cdr::CdrError;
+use ins_serial::cdr::{CdrReader, CdrWriter};
 
 /// `ros2msg` schema text of `sensor_msgs/msg/Imu` with its dependencies, as
 /// rosbag2 stores it in the MCAP schema record.
@@ -119,56 +119,23 @@ pub struct MagneticField {
     pub magnetic_field: [f64; 3],
 }
 
-/// Little-endian CDR writer into a reused buffer.
-struct Writer<'a> {
-    out: &'a mut Vec<u8>,
+/// The `std_msgs/Header` fields.
+fn write_header(w: &mut CdrWriter<'_>, stamp: Stamp, frame_id: &str) {
+    w.i32(stamp.sec);
+    w.u32(stamp.nanosec);
+    w.string(frame_id);
 }
 
-impl<'a> Writer<'a> {
-    fn new(out: &'a mut Vec<u8>) -> Self {
-        out.clear();
-        out.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
-        Writer { out }
-    }
-    fn align(&mut self, n: usize) {
-        while (self.out.len() - 4) % n != 0 {
-            self.out.push(0);
-        }
-    }
-    fn u32(&mut self, v: u32) {
-        self.align(4);
-        self.out.extend_from_slice(&v.to_le_bytes());
-    }
-    fn i32(&mut self, v: i32) {
-        self.align(4);
-        self.out.extend_from_slice(&v.to_le_bytes());
-    }
-    fn f64(&mut self, v: f64) {
-        self.align(8);
-        self.out.extend_from_slice(&v.to_le_bytes());
-    }
-    fn string(&mut self, s: &str) {
-        // lengths beyond u32 cannot occur for our frame ids
-        self.u32(u32::try_from(s.len() + 1).unwrap_or(u32::MAX));
-        self.out.extend_from_slice(s.as_bytes());
-        self.out.push(0);
-    }
-    fn header(&mut self, stamp: Stamp, frame_id: &str) {
-        self.i32(stamp.sec);
-        self.u32(stamp.nanosec);
-        self.string(frame_id);
-    }
-    fn f64s(&mut self, v: &[f64]) {
-        for x in v {
-            self.f64(*x);
-        }
-    }
+/// The `std_msgs/Header` fields.
+fn read_header(r: &mut CdrReader<'_>) -> Result<(Stamp, String), CdrError> {
+    let (sec, nanosec) = (r.i32()?, r.u32()?);
+    Ok((Stamp { sec, nanosec }, r.string()?))
 }
 
 /// Encode an `Imu` into `out` (cleared first).
 pub fn encode_imu(m: &Imu, out: &mut Vec<u8>) {
-    let mut w = Writer::new(out);
-    w.header(m.stamp, &m.frame_id);
+    let mut w = CdrWriter::new(out);
+    write_header(&mut w, m.stamp, &m.frame_id);
     w.f64s(&m.orientation);
     w.f64s(&[0.0; 9]);
     w.f64s(&m.angular_velocity);
@@ -179,73 +146,16 @@ pub fn encode_imu(m: &Imu, out: &mut Vec<u8>) {
 
 /// Encode a `MagneticField` into `out` (cleared first).
 pub fn encode_magnetic_field(m: &MagneticField, out: &mut Vec<u8>) {
-    let mut w = Writer::new(out);
-    w.header(m.stamp, &m.frame_id);
+    let mut w = CdrWriter::new(out);
+    write_header(&mut w, m.stamp, &m.frame_id);
     w.f64s(&m.magnetic_field);
     w.f64s(&[0.0; 9]);
 }
 
-/// Error decoding a CDR message.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum CdrError {
-    /// Not little-endian plain CDR.
-    #[error("unsupported CDR encapsulation {0:02x?}")]
-    Encapsulation([u8; 4]),
-    /// The message ended early.
-    #[error("CDR message ends at byte {0}")]
-    Short(usize),
-    /// A string is not UTF-8 or not NUL-terminated.
-    #[error("bad CDR string")]
-    BadString,
-}
-
-struct Reader<'a> {
-    buf: &'a [u8],
-    pos: usize,
-}
-
-impl<'a> Reader<'a> {
-    fn new(buf: &'a [u8]) -> Result<Self, CdrError> {
-        let head: [u8; 4] = buf.get(..4).and_then(|h| h.try_into().ok()).ok_or(CdrError::Short(buf.len()))?;
-        if head != [0x00, 0x01, 0x00, 0x00] {
-            return Err(CdrError::Encapsulation(head));
-        }
-        Ok(Reader { buf, pos: 4 })
-    }
-    fn take<const N: usize>(&mut self) -> Result<[u8; N], CdrError> {
-        while (self.pos - 4) % N != 0 {
-            self.pos += 1;
-        }
-        let b = self.buf.get(self.pos..self.pos + N).ok_or(CdrError::Short(self.buf.len()))?;
-        self.pos += N;
-        b.try_into().map_err(|_| CdrError::Short(self.buf.len()))
-    }
-    fn f64(&mut self) -> Result<f64, CdrError> {
-        Ok(f64::from_le_bytes(self.take::<8>()?))
-    }
-    fn f64s<const N: usize>(&mut self) -> Result<[f64; N], CdrError> {
-        let mut v = [0.0; N];
-        for x in &mut v {
-            *x = self.f64()?;
-        }
-        Ok(v)
-    }
-    fn header(&mut self) -> Result<(Stamp, String), CdrError> {
-        let sec = i32::from_le_bytes(self.take::<4>()?);
-        let nanosec = u32::from_le_bytes(self.take::<4>()?);
-        let len = u32::from_le_bytes(self.take::<4>()?) as usize;
-        let bytes = self.buf.get(self.pos..self.pos + len).ok_or(CdrError::Short(self.buf.len()))?;
-        self.pos += len;
-        let text = bytes.strip_suffix(&[0]).ok_or(CdrError::BadString)?;
-        let frame = std::str::from_utf8(text).map_err(|_| CdrError::BadString)?.to_string();
-        Ok((Stamp { sec, nanosec }, frame))
-    }
-}
-
 /// Decode an `Imu` (covariances are skipped).
 pub fn decode_imu(buf: &[u8]) -> Result<Imu, CdrError> {
-    let mut r = Reader::new(buf)?;
-    let (stamp, frame_id) = r.header()?;
+    let mut r = CdrReader::new(buf)?;
+    let (stamp, frame_id) = read_header(&mut r)?;
     let orientation = r.f64s::<4>()?;
     r.f64s::<9>()?;
     let angular_velocity = r.f64s::<3>()?;
@@ -257,8 +167,8 @@ pub fn decode_imu(buf: &[u8]) -> Result<Imu, CdrError> {
 
 /// Decode a `MagneticField`.
 pub fn decode_magnetic_field(buf: &[u8]) -> Result<MagneticField, CdrError> {
-    let mut r = Reader::new(buf)?;
-    let (stamp, frame_id) = r.header()?;
+    let mut r = CdrReader::new(buf)?;
+    let (stamp, frame_id) = read_header(&mut r)?;
     let magnetic_field = r.f64s::<3>()?;
     r.f64s::<9>()?;
     Ok(MagneticField { stamp, frame_id, magnetic_field })
