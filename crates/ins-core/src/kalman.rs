@@ -34,6 +34,8 @@
 //! With [`Eskf::record_steps`] the filter keeps a [`StepLog`] of each step for
 //! the stride smoother ([`crate::smoother`]).
 
+mod blocks;
+
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -79,74 +81,6 @@ impl PackedCov {
         }
         PackedCov(p)
     }
-
-    /// Block `(i, j)`, `i ≤ j`, of the 5 × 5 grid of 3 × 3 blocks.
-    #[inline(always)]
-    fn block(&self, i: usize, j: usize) -> Matrix3<f64> {
-        let e = |r: usize, c: usize| self.0[at(3 * i + r, 3 * j + c)];
-        Matrix3::new(e(0, 0), e(0, 1), e(0, 2), e(1, 0), e(1, 1), e(1, 2), e(2, 0), e(2, 1), e(2, 2))
-    }
-
-    /// Set block `(i, j)`, `i ≤ j` (of a diagonal block, the upper triangle).
-    #[inline(always)]
-    fn set_block(&mut self, i: usize, j: usize, m: &Matrix3<f64>) {
-        for c in 0..3 {
-            for r in 0..3 {
-                if i < j || r <= c {
-                    self.0[at(3 * i + r, 3 * j + c)] = m[(r, c)];
-                }
-            }
-        }
-    }
-}
-
-/// `a b` for 3 × 3 matrices, written out (27 multiply-adds, no loop left to
-/// the optimiser).
-#[inline(always)]
-fn mm(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
-    let e = |i: usize, j: usize| a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)];
-    Matrix3::new(e(0, 0), e(0, 1), e(0, 2), e(1, 0), e(1, 1), e(1, 2), e(2, 0), e(2, 1), e(2, 2))
-}
-
-/// `a bᵀ`.
-#[inline(always)]
-fn mmt(a: &Matrix3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
-    let e = |i: usize, j: usize| a[(i, 0)] * b[(j, 0)] + a[(i, 1)] * b[(j, 1)] + a[(i, 2)] * b[(j, 2)];
-    Matrix3::new(e(0, 0), e(0, 1), e(0, 2), e(1, 0), e(1, 1), e(1, 2), e(2, 0), e(2, 1), e(2, 2))
-}
-
-/// The three products with `S = [w]×` (a skew matrix) that the propagation
-/// needs, written without the zero terms: `S b`, `S bᵀ` and `m Sᵀ`. Each
-/// element adds the two non-zero products in the order [`mm`] / [`mmt`] add
-/// them, and a dropped `0·x` term never changes a sum, so the results are
-/// bit-identical to the dense products (a third fewer multiplies).
-#[inline(always)]
-fn skew_mm(w: &Vector3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
-    Matrix3::from_fn(|i, j| match i {
-        0 => -w.z * b[(1, j)] + w.y * b[(2, j)],
-        1 => w.z * b[(0, j)] + -w.x * b[(2, j)],
-        _ => -w.y * b[(0, j)] + w.x * b[(1, j)],
-    })
-}
-
-/// `[w]× bᵀ` (see [`skew_mm`]).
-#[inline(always)]
-fn skew_mmt(w: &Vector3<f64>, b: &Matrix3<f64>) -> Matrix3<f64> {
-    Matrix3::from_fn(|i, j| match i {
-        0 => -w.z * b[(j, 1)] + w.y * b[(j, 2)],
-        1 => w.z * b[(j, 0)] + -w.x * b[(j, 2)],
-        _ => -w.y * b[(j, 0)] + w.x * b[(j, 1)],
-    })
-}
-
-/// `m [w]×ᵀ` (see [`skew_mm`]).
-#[inline(always)]
-fn mm_skewt(m: &Matrix3<f64>, w: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::from_fn(|i, j| match j {
-        0 => m[(i, 1)] * -w.z + m[(i, 2)] * w.y,
-        1 => m[(i, 0)] * w.z + m[(i, 2)] * -w.x,
-        _ => m[(i, 0)] * -w.y + m[(i, 1)] * w.x,
-    })
 }
 
 /// Index of the first element of each error-state block.
@@ -555,77 +489,25 @@ impl Eskf {
         a
     }
 
-    /// `P ← F P Fᵀ + Q` on 3 × 3 blocks. With the blocks of the error state
-    /// numbered 0..5 (`δp, δv, δθ, δb_a, δb_g`), `F = I + A·dt` is the identity
-    /// but for `F₀₁ = dt·I`, `F₁₂ = −dt [R f]×`, `F₁₃ = −dt R`, `F₂₄ = −dt R`.
-    /// `M = F P` changes block rows 0, 1, 2 only, and `M Fᵀ` block columns 0, 1,
-    /// 2 only, so of the fifteen upper blocks of `P` nine are recomputed from
-    /// eighteen 3 × 3 products and the rest are copied. Diagonal blocks are
-    /// mirrored from their upper triangle, so `P` stays exactly symmetric.
+    /// `P ← F P Fᵀ + Q` (see the `blocks` module: which blocks change, and
+    /// how the products are vectorised).
     #[inline]
     fn propagate_covariance(&mut self, r: &Matrix3<f64>, rf: &Vector3<f64>, dt: f64) {
-        let cov = &self.cov;
-        let b = |i: usize, j: usize| cov.block(i, j);
-        let (p00, p01, p02, p03, p04) = (b(0, 0), b(0, 1), b(0, 2), b(0, 3), b(0, 4));
-        let (p11, p12, p13, p14) = (b(1, 1), b(1, 2), b(1, 3), b(1, 4));
-        let (p22, p23, p24) = (b(2, 2), b(2, 3), b(2, 4));
-        let (p33, p34, p44) = (b(3, 3), b(3, 4), b(4, 4));
-        // F₁₂ = [w]× with w = −dt R f (products with it skip its zeros)
+        // F₁₂ = [w]× with w = −dt R f; F₁₃ = F₂₄ = −dt R
         let w12 = rf * -dt;
-        let fr = r * -dt; // F₁₃ = F₂₄
+        let fr = r * -dt;
         if let Some(log) = self.log.as_mut() {
             log.transition = Transition { dt, f_v_th: skew(&w12), f_r: fr };
             log.updates.clear();
         }
-        // M = F P, the blocks that M Fᵀ reads
-        let m00 = p00 + p01.transpose() * dt;
-        let m01 = p01 + p11 * dt;
-        let m02 = p02 + p12 * dt;
-        let m03 = p03 + p13 * dt;
-        let m04 = p04 + p14 * dt;
-        let m11 = p11 + skew_mmt(&w12, &p12) + mmt(&fr, &p13);
-        let m12 = p12 + skew_mm(&w12, &p22) + mmt(&fr, &p23);
-        let m13 = p13 + skew_mm(&w12, &p23) + mm(&fr, &p33);
-        let m14 = p14 + skew_mm(&w12, &p24) + mm(&fr, &p34);
-        let m22 = p22 + mmt(&fr, &p24);
-        let m23 = p23 + mmt(&fr, &p34);
-        let m24 = p24 + mm(&fr, &p44);
-        // P' = M Fᵀ, upper blocks (of the diagonal ones only the upper triangle is kept)
-        let n00 = m00 + m01 * dt;
-        let n01 = m01 + mm_skewt(&m02, &w12) + mmt(&m03, &fr);
-        let n02 = m02 + mmt(&m04, &fr);
-        let mut n11 = m11 + mm_skewt(&m12, &w12) + mmt(&m13, &fr);
-        let n12 = m12 + mmt(&m14, &fr);
-        let mut n22 = m22 + mmt(&m24, &fr);
         let c = &self.cfg;
-        let q_v = c.acc_noise * c.acc_noise * dt;
-        let q_t = c.gyr_noise * c.gyr_noise * dt;
-        let q_ba = c.acc_bias_walk * c.acc_bias_walk * dt;
-        let q_bg = c.gyr_bias_walk * c.gyr_bias_walk * dt;
-        let mut n33 = p33;
-        let mut n44 = p44;
-        for k in 0..3 {
-            n11[(k, k)] += q_v;
-            n22[(k, k)] += q_t;
-            n33[(k, k)] += q_ba;
-            n44[(k, k)] += q_bg;
-        }
-        let cov = &mut self.cov;
-        let mut put = |i: usize, j: usize, m: &Matrix3<f64>| cov.set_block(i, j, m);
-        put(0, 0, &n00);
-        put(0, 1, &n01);
-        put(0, 2, &n02);
-        put(0, 3, &m03);
-        put(0, 4, &m04);
-        put(1, 1, &n11);
-        put(1, 2, &n12);
-        put(1, 3, &m13);
-        put(1, 4, &m14);
-        put(2, 2, &n22);
-        put(2, 3, &m23);
-        put(2, 4, &m24);
-        put(3, 3, &n33);
-        put(4, 4, &n44);
+        let q = blocks::StepNoise {
+            v: c.acc_noise * c.acc_noise * dt,
+            theta: c.gyr_noise * c.gyr_noise * dt,
+            acc_bias: c.acc_bias_walk * c.acc_bias_walk * dt,
+            gyr_bias: c.gyr_bias_walk * c.gyr_bias_walk * dt,
+        };
+        blocks::propagate(&mut self.cov, &w12, &fr, dt, q);
     }
 
     /// One scalar measurement of error state `j`: innovation `y` (measured minus
