@@ -269,6 +269,27 @@ pub enum Profile {
     Foot,
 }
 
+/// How the look-ahead (`detector.lookahead`, 6.3 step 2) turns the detector's
+/// per-sample decisions into the delayed ones.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum LookaheadRule {
+    /// The thesis: a sample is still only if the detector says still for it
+    /// and the `lookahead` samples after it (a morphological erosion towards
+    /// the future). Every stance loses its last `lookahead` samples, which
+    /// takes a lagging detector's late "still" out at the start of motion.
+    #[default]
+    Erode,
+    /// Morphological opening: a sample is still only if it lies in a run of
+    /// at least `lookahead + 1` consecutive still decisions (decidable with a
+    /// look-ahead of `lookahead` samples). Still runs shorter than that are
+    /// dropped, longer ones are kept whole: for a detector without lag the
+    /// stance keeps its last samples (a perfect detector behind a look-ahead
+    /// of 16 scores F1 0.815 against pyshoe's `Still vicon` instead of 0.726,
+    /// models/README.md).
+    Open,
+}
+
 /// Which detector the `zupt` and `eskf` modes use (the thesis' modes keep
 /// SillyStatus, as Table 7.1 defines them).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -398,6 +419,9 @@ pub struct DetectorConfig {
     /// filter and network lag never lets the accelerometer set the attitude of a
     /// unit that already moves. Outputs are delayed by as many samples.
     pub lookahead: u32,
+    /// How the look-ahead decides ([`LookaheadRule`]; default the thesis'
+    /// `erode`).
+    pub lookahead_rule: LookaheadRule,
     /// Detector of the `zupt` and `eskf` modes.
     pub kind: DetectorKind,
     /// Settings of the classical detectors.
@@ -426,6 +450,7 @@ impl Default for DetectorConfig {
             auto_foot_gyro_dps: 250.0,
             auto_foot_acc_g: 2.5,
             lookahead: 4,
+            lookahead_rule: LookaheadRule::Erode,
             kind: DetectorKind::Adaptive,
             classical: ClassicalConfig::default(),
             adaptive: AdaptiveConfig::default(),

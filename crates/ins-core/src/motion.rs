@@ -2,7 +2,7 @@
 //! (scalar LKF + "NN status boundary", 6.4.1 and 7.2.3) and the look-ahead delay
 //! of 6.3 step 2.
 
-use crate::config::{DetectorConfig, KalmanConstants, Profile, SillyThresholds};
+use crate::config::{DetectorConfig, KalmanConstants, LookaheadRule, Profile, SillyThresholds};
 use crate::filters::{ScalarKalman, below_boundary};
 use crate::types::Sample;
 use nalgebra::Vector3;
@@ -144,34 +144,73 @@ impl MotionDetector for SillyStatus {
     }
 }
 
-/// The look-ahead delay of 6.3 step 2: items wait `n` samples; an item leaves
-/// marked still only if it and the `n` items after it were all judged still.
-/// Whenever the state changes to moving, the samples just before the change are
-/// therefore already processed as moving, which removes the detector's lag.
+/// An item in the look-ahead ring: the item, its two decisions, and per
+/// decision the length of the still run ending at it.
+type Waiting<T> = (T, [bool; 2], [u64; 2]);
+
+/// The look-ahead delay of 6.3 step 2: items wait `n` samples and leave with
+/// their decisions decided over the `n` decisions after them, by the
+/// [`LookaheadRule`]:
+///
+/// - [`LookaheadRule::Erode`] (the thesis): an item leaves marked still only
+///   if it and the `n` items after it were all judged still. Whenever the
+///   state changes to moving, the samples just before the change are
+///   therefore already processed as moving, which removes the detector's lag.
+/// - [`LookaheadRule::Open`]: an item leaves marked still only if it lies in a
+///   run of at least `n + 1` consecutive still decisions (the run may begin
+///   before it), so short still runs are dropped and long ones kept whole.
+///
+/// At the end of a stream ([`LookAhead::finish`]) the future is unknown and
+/// does not veto: an item is still if the rule holds over the items that
+/// remain (for `open`: or its run lasts to the end of the stream).
 ///
 /// Up to two decisions are carried per item (the mode's detector and SillyStatus),
 /// each delayed the same way. The ring is allocated once.
 #[derive(Debug, Clone)]
 pub struct LookAhead<T: Copy> {
     n: usize,
-    ring: Vec<Option<(T, [bool; 2])>>,
+    rule: LookaheadRule,
+    /// Item, its decisions, and per decision the number of consecutive still
+    /// decisions ending at it (0 when moving).
+    ring: Vec<Option<Waiting<T>>>,
     head: usize,
     len: usize,
     /// Number of items pushed so far.
     pushed: u64,
     /// Index of the last item with a moving decision, per channel.
     last_moving: [Option<u64>; 2],
+    /// Consecutive still decisions up to the newest item, per channel.
+    run: [u64; 2],
 }
 
 impl<T: Copy> LookAhead<T> {
-    /// Delay of `n` samples.
+    /// Delay of `n` samples with the thesis' rule ([`LookaheadRule::Erode`]).
     pub fn new(n: usize) -> Self {
-        LookAhead { n, ring: vec![None; n + 1], head: 0, len: 0, pushed: 0, last_moving: [None, None] }
+        Self::with_rule(n, LookaheadRule::Erode)
+    }
+
+    /// Delay of `n` samples with the given rule.
+    pub fn with_rule(n: usize, rule: LookaheadRule) -> Self {
+        LookAhead {
+            n,
+            rule,
+            ring: vec![None; n + 1],
+            head: 0,
+            len: 0,
+            pushed: 0,
+            last_moving: [None, None],
+            run: [0, 0],
+        }
     }
 
     /// The delay in samples.
     pub fn delay(&self) -> usize {
         self.n
+    }
+
+    /// The rule in use.
+    pub fn rule(&self) -> LookaheadRule {
+        self.rule
     }
 
     /// Items waiting.
@@ -189,31 +228,49 @@ impl<T: Copy> LookAhead<T> {
     #[inline]
     pub fn push(&mut self, item: T, still: [bool; 2]) -> Option<(T, [bool; 2])> {
         let idx = self.pushed;
-        for (last, &s) in self.last_moving.iter_mut().zip(&still) {
-            if !s {
+        for ((run, last), &s) in self.run.iter_mut().zip(&mut self.last_moving).zip(&still) {
+            if s {
+                *run = run.saturating_add(1);
+            } else {
+                *run = 0;
                 *last = Some(idx);
             }
         }
         let cap = self.ring.len();
         let slot = (self.head + self.len) % cap;
-        self.ring[slot] = Some((item, still));
+        self.ring[slot] = Some((item, still, self.run));
         self.len += 1;
         self.pushed += 1;
         if self.len > self.n { self.pop() } else { None }
     }
 
     /// Drain one waiting item at the end of a stream: the future is unknown, so
-    /// the item is still only if it and every item after it still waiting are.
+    /// the rule is applied over the items still waiting.
     pub fn finish(&mut self) -> Option<(T, [bool; 2])> {
         if self.len == 0 { None } else { self.pop() }
     }
 
     fn pop(&mut self) -> Option<(T, [bool; 2])> {
         let idx = self.pushed - self.len as u64;
-        let (item, _) = self.ring[self.head].take()?;
+        let (item, still, run_back) = self.ring[self.head]?;
+        let delayed = match self.rule {
+            LookaheadRule::Erode => [0, 1].map(|c| self.last_moving[c].is_none_or(|m| m < idx)),
+            LookaheadRule::Open => [0, 1].map(|c| {
+                if !still[c] {
+                    return false;
+                }
+                // consecutive still decisions from this item on, among those waiting
+                let cap = self.ring.len();
+                let ahead = (0..self.len)
+                    .take_while(|&k| self.ring[(self.head + k) % cap].is_some_and(|e| e.1[c]))
+                    .count() as u64;
+                // the run is `run_back + ahead - 1` long; it must reach `n + 1`
+                ahead == self.len as u64 || run_back[c] + ahead > self.n as u64 + 1
+            }),
+        };
+        self.ring[self.head] = None;
         self.head = (self.head + 1) % self.ring.len();
         self.len -= 1;
-        let delayed = [0, 1].map(|c| self.last_moving[c].is_none_or(|m| m < idx));
         Some((item, delayed))
     }
 
@@ -285,6 +342,83 @@ mod tests {
         let still: Vec<bool> = out.iter().map(|x| x.1).collect();
         // items 2 and 3 see the motion at 4 within their look-ahead of 2
         assert_eq!(still, [true, true, false, false, false, true, true, true]);
+    }
+
+    /// Run `states` through a look-ahead of `n` with `rule`, draining at the end.
+    fn delayed(n: usize, rule: LookaheadRule, states: &[bool]) -> Vec<bool> {
+        let mut la = LookAhead::with_rule(n, rule);
+        let mut out = vec![];
+        for (i, &s) in states.iter().enumerate() {
+            if let Some((item, d)) = la.push(i, [s, !s]) {
+                assert_eq!(item, out.len(), "items leave in order");
+                out.push(d);
+            }
+        }
+        while let Some((item, d)) = la.finish() {
+            assert_eq!(item, out.len());
+            out.push(d);
+        }
+        assert_eq!(out.len(), states.len());
+        out.iter().map(|d| d[0]).collect()
+    }
+
+    /// The morphological opening with a run of `n + 1`, written out plainly:
+    /// still where some window of `n + 1` samples containing the sample is
+    /// all still (windows may run past the end: the unknown future does not veto).
+    fn opening_reference(n: usize, states: &[bool]) -> Vec<bool> {
+        let len = states.len();
+        (0..len)
+            .map(|t| {
+                (t.saturating_sub(n)..=t).any(|start| (start..(start + n + 1).min(len)).all(|k| states[k]))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn lookahead_open_keeps_long_stances_whole_and_drops_short_runs() {
+        let (t, f) = (true, false);
+        // runs of still: 5 (kept whole), 2 (dropped), 3 (= n + 1, kept), 1 (dropped)
+        let states = [t, t, t, t, t, f, t, t, f, f, t, t, t, f, t, f, f];
+        let open = delayed(2, LookaheadRule::Open, &states);
+        assert_eq!(open, [t, t, t, t, t, f, f, f, f, f, t, t, t, f, f, f, f]);
+        // the thesis' rule erodes every run instead
+        let erode = delayed(2, LookaheadRule::Erode, &states);
+        assert_eq!(erode, [t, t, t, f, f, f, f, f, f, f, t, f, f, f, f, f, f]);
+        // at n = 0 both are transparent
+        assert_eq!(delayed(0, LookaheadRule::Open, &states), states);
+    }
+
+    #[test]
+    fn lookahead_open_equals_the_opening_on_random_decisions() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for n in [1, 3, 4, 8, 16] {
+            let states: Vec<bool> = (0..400)
+                .map(|_| {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    x % 7 < 5
+                })
+                .collect();
+            let got = delayed(n, LookaheadRule::Open, &states);
+            assert_eq!(got, opening_reference(n, &states), "n = {n}");
+            // opening never adds still and never removes more than erosion does
+            let erode = delayed(n, LookaheadRule::Erode, &states);
+            for k in 0..states.len() {
+                assert!(!got[k] || states[k], "n = {n}, sample {k}");
+                assert!(got[k] || !erode[k], "n = {n}, sample {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn lookahead_open_decides_each_channel_on_its_own() {
+        let mut la = LookAhead::with_rule(1, LookaheadRule::Open);
+        let input = [[true, false], [true, true], [false, true], [true, false]];
+        let mut out: Vec<[bool; 2]> = input.iter().filter_map(|&s| la.push((), s)).map(|x| x.1).collect();
+        out.extend(std::iter::from_fn(|| la.finish()).map(|x| x.1));
+        assert_eq!(out, [[true, false], [true, true], [false, true], [true, false]]);
+        assert_eq!(la.rule(), LookaheadRule::Open);
     }
 
     #[test]

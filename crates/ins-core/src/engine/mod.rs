@@ -218,7 +218,7 @@ impl Engine {
                 )
             }),
             network,
-            lookahead: LookAhead::new(cfg.detector.lookahead as usize),
+            lookahead: LookAhead::with_rule(cfg.detector.lookahead as usize, cfg.detector.lookahead_rule),
             last_detector_still: false,
             singular_cos: cfg.attitude.singular_limit_deg.to_radians().cos(),
             silly_quiet_s: 0.0,

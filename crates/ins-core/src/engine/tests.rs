@@ -130,6 +130,29 @@ fn lookahead_keeps_the_sample_before_motion_moving() {
 }
 
 #[test]
+fn lookahead_rule_open_keeps_the_end_of_a_stance_still() {
+    let (samples, _) = push_and_turn(100.0);
+    let mut c = cfg(Mode::Zupt);
+    c.detector.profile = Profile::Handheld;
+    c.detector.lookahead = 0;
+    let no_la = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
+    c.detector.lookahead = 6;
+    c.detector.lookahead_rule = crate::config::LookaheadRule::Open;
+    let open = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
+    assert_eq!(Engine::new(c).unwrap().delay(), 6, "the same delay as the thesis' rule");
+    assert_eq!(no_la.len(), open.len());
+    let first_moving = |o: &[Output]| o.iter().position(|x| !x.still && !x.calibrating).unwrap();
+    // the still period before the push is longer than 7 samples: opened, it stays whole
+    assert_eq!(first_moving(&no_la), first_moving(&open));
+    // and no sample is still that the detector called moving
+    assert!(no_la.iter().zip(&open).all(|(a, b)| a.still || !b.still));
+    let parsed = Config::from_toml("[detector]\nlookahead_rule = \"open\"\n").unwrap();
+    assert_eq!(parsed.detector.lookahead_rule, crate::config::LookaheadRule::Open);
+    let err = Config::from_toml("[detector]\nlookahead_rule = \"dilate\"\n").unwrap_err().to_string();
+    assert!(err.contains("dilate"), "{err}");
+}
+
+#[test]
 fn thesis_modes_differ_as_table_7_1_says() {
     let (samples, _) = push_and_turn(100.0);
     let base = |m| {
