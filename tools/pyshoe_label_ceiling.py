@@ -17,6 +17,10 @@ samples as `ins-cli eval`, averaged over trials:
 - behind the look-ahead of L samples (thesis 6.3 step 2 as `ins` runs it: a
   sample is still only if the detector says still for it and the L samples
   after it): what a *perfect* detector reaches at `detector.lookahead = L`;
+- behind the opening look-ahead of L samples (`detector.lookahead_rule =
+  "open"`: still only inside a run of at least L + 1 still decisions, short
+  runs dropped, long stances kept whole): what a *perfect* detector reaches
+  with that rule;
 - the published pyshoe detectors (`Still shoe` … columns of the truth files,
   thresholds tuned per trial by pyshoe);
 - an oracle threshold on |ω| (5-sample centred mean), chosen per trial with
@@ -26,7 +30,7 @@ samples as `ins-cli eval`, averaged over trials:
 
 The delayed and median rows are not bounds for a detector with a look-ahead
 (a detector may decide late about a sample); the look-ahead rows are, for the
-operating point they name.
+operating point and rule they name.
 
 Usage: python tools/pyshoe_label_ceiling.py [DIR] [--trials NAME,NAME,...] [--per-trial]
 (DIR defaults to ../shared/data/pyshoe_vicon; numpy only).
@@ -71,6 +75,17 @@ def behind_lookahead(s, n):
     return np.lib.stride_tricks.sliding_window_view(pad, n + 1).all(axis=1)
 
 
+def opened(s, n):
+    """Still where some window of n + 1 samples containing the sample is all still."""
+    if n == 0:
+        return s
+    er = behind_lookahead(s, n)
+    out = er.copy()
+    for k in range(1, n + 1):
+        out[k:] |= er[:-k]
+    return out
+
+
 def oracle_gyro_threshold(gyr_norm, s, limit=0.02):
     """Best F1 over per-trial |ω| thresholds (deg/s) with at most `limit` false still
     (where no threshold keeps to the limit: the one with the least false still)."""
@@ -111,6 +126,7 @@ def main():
     rows += [(f"median over {w} samples", lambda s, w=w: median(s, w)) for w in (5, 11, 21)]
     rows += [(f"eroded by {k} samples", lambda s, k=k: eroded(s, k)) for k in (1, 2, 4, 10)]
     rows += [(f"behind look-ahead {n}", lambda s, n=n: behind_lookahead(s, n)) for n in (4, 8, 16, 24)]
+    rows += [(f"behind opening look-ahead {n}", lambda s, n=n: opened(s, n)) for n in (2, 4, 8, 16, 24)]
     rows += [("median 5, look-ahead 16", lambda s: behind_lookahead(median(s, 5), 16))]
 
     def show(name, r):
