@@ -1020,6 +1020,14 @@ mod tests {
     }
 
     #[test]
+    fn force_attitude_parses() {
+        let cfg = Config::from_toml("[eskf.filter]\nforce_attitude = \"updated\"\n").unwrap();
+        assert_eq!(cfg.eskf.filter.force_attitude, crate::kalman::ForceAttitude::Updated);
+        let err = Config::from_toml("[eskf.filter]\nforce_attitude = \"later\"\n").unwrap_err().to_string();
+        assert!(err.contains("force_attitude"), "{err}");
+    }
+
+    #[test]
     fn heading_error_settings_are_checked() {
         let ok = Config::from_toml("[eskf.filter]\nheading_bias_sigma = 0.0\n").unwrap();
         assert_eq!(ok.eskf.filter.heading_bias_sigma, 0.0);

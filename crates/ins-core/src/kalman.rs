@@ -206,6 +206,30 @@ pub struct EskfConfig {
     pub init_acc_bias_sigma: f64,
     /// Initial gyroscope-bias uncertainty, rad/s.
     pub init_gyr_bias_sigma: f64,
+    /// Which attitude rotates a sample's specific force into the navigation
+    /// frame in [`Eskf::predict`] (see [`ForceAttitude`]).
+    pub force_attitude: ForceAttitude,
+}
+
+/// Which attitude rotates a sample's specific force in [`Eskf::predict`]
+/// (`eskf.filter.force_attitude`).
+///
+/// A sample at `t_k` carries the rate `ω_k` that turns the attitude from
+/// `q_{k−1}` to `q_k` and the specific force `f_k` measured at `t_k`, in the
+/// body frame of that instant. `f_k` belongs with `q_k`; rotating it with
+/// `q_{k−1}` puts it one sample late in attitude, an error of `ω dt × f` (in a
+/// swing, 5 rad/s · 5 ms · 20 m/s² = 0.5 m/s²) that is systematic over each
+/// stride. pyshoe rotates with `q_k`; the engine's strapdown modes do too.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForceAttitude {
+    /// The attitude before this sample's gyro step, `q_{k−1}` (the filter's
+    /// behaviour before this option existed).
+    #[default]
+    Previous,
+    /// The attitude after this sample's gyro step, `q_k`: the attitude at the
+    /// instant the specific force was measured.
+    Updated,
 }
 
 impl Default for EskfConfig {
@@ -226,6 +250,7 @@ impl Default for EskfConfig {
             init_heading_sigma: 0.001,
             init_acc_bias_sigma: 0.05,
             init_gyr_bias_sigma: 0.002,
+            force_attitude: ForceAttitude::Previous,
         }
     }
 }
@@ -534,18 +559,26 @@ impl Eskf {
     }
 
     /// Propagate over `dt` with specific force `f_b` (m/s², body) and angular rate
-    /// `w_b` (rad/s, body). Returns the linear acceleration used.
+    /// `w_b` (rad/s, body). Returns the linear acceleration used. The specific
+    /// force is rotated with the attitude `force_attitude` names ([`ForceAttitude`]).
     pub fn predict(&mut self, f_b: &Vector3<f64>, w_b: &Vector3<f64>, dt: f64) -> Vector3<f64> {
         self.flush();
         let f = f_b - self.b_a;
-        let r = self.q.to_rotation_matrix().into_inner();
+        let q_prev = self.q;
+        if dt > 0.0 {
+            self.q = crate::attitude::integrate_gyro(&self.q, &(w_b - self.b_g), dt);
+        }
+        let q_force = match self.cfg.force_attitude {
+            ForceAttitude::Previous => q_prev,
+            ForceAttitude::Updated => self.q,
+        };
+        let r = q_force.to_rotation_matrix().into_inner();
         let rf = r * f;
         let mut a = rf;
         a.z -= self.gravity;
         if dt > 0.0 {
             self.p += self.v * dt + a * (0.5 * dt * dt);
             self.v += a * dt;
-            self.q = crate::attitude::integrate_gyro(&self.q, &(w_b - self.b_g), dt);
             self.heading_age_s += dt;
             self.propagate_covariance(&r, &rf, dt);
         } else if let Some(log) = self.log.as_mut() {
@@ -765,6 +798,33 @@ mod tests {
 
     fn min_eig(p: &Cov15) -> f64 {
         p.symmetric_eigenvalues().iter().copied().fold(f64::MAX, f64::min)
+    }
+
+    /// A unit that turns in place about a horizontal axis at a constant rate
+    /// measures at each sample the gravity reaction in its body frame of that
+    /// instant. Rotated with the attitude after the sample's gyro step it is
+    /// exactly gravity again; rotated with the attitude before it, it is one
+    /// sample's rotation off, and the velocity drifts.
+    #[test]
+    fn updated_force_attitude_keeps_a_turning_unit_at_rest() {
+        let (g, dt, w) = (9.80665, 0.005, Vector3::new(2.0, 0.0, 0.0));
+        let drift = |force_attitude| {
+            let cfg = EskfConfig { force_attitude, ..EskfConfig::default() };
+            let mut f = Eskf::new(cfg, UnitQuaternion::identity(), g);
+            let mut q = UnitQuaternion::identity();
+            for _ in 0..200 {
+                q = crate::attitude::integrate_gyro(&q, &w, dt);
+                let fb = q.inverse() * Vector3::new(0.0, 0.0, g);
+                f.predict(&fb, &w, dt);
+            }
+            f.v.norm()
+        };
+        let updated = drift(ForceAttitude::Updated);
+        let previous = drift(ForceAttitude::Previous);
+        assert!(updated < 1e-9, "updated: {updated}");
+        // one sample's turn (0.01 rad) of 9.8 m/s² averages out over whole turns
+        // of the unit only partly: well above rounding
+        assert!(previous > 1e-3, "previous: {previous}");
     }
 
     #[test]
