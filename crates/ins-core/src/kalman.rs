@@ -225,10 +225,10 @@ pub struct EskfConfig {
 pub enum ForceAttitude {
     /// The attitude before this sample's gyro step, `q_{k−1}` (the filter's
     /// behaviour before this option existed).
-    #[default]
     Previous,
     /// The attitude after this sample's gyro step, `q_k`: the attitude at the
-    /// instant the specific force was measured.
+    /// instant the specific force was measured (the default).
+    #[default]
     Updated,
 }
 
@@ -250,7 +250,7 @@ impl Default for EskfConfig {
             init_heading_sigma: 0.001,
             init_acc_bias_sigma: 0.05,
             init_gyr_bias_sigma: 0.002,
-            force_attitude: ForceAttitude::Previous,
+            force_attitude: ForceAttitude::Updated,
         }
     }
 }
