@@ -574,6 +574,36 @@ pub enum EskfDetector {
     AnnSillystatus,
 }
 
+/// Where the `eskf` mode uses the low-passed gyro (`eskf.gyro_lowpass`;
+/// the low-pass is `filters.gyro_lowpass`).
+///
+/// A first-order low-pass has unit gain at zero frequency: it does not make
+/// the integrated angle of a still period less noisy, it delays it. What it
+/// withholds is handed back only slowly, and when the detector says moving
+/// (`alpha_moving` 0 passes the sample through) the withheld part,
+/// `α/(1 − α) · dt` times the change of the filtered rate over the still
+/// period, is never integrated: at a heel strike or toe-off called still the
+/// foot turns at tens of degrees per second, and that rotation goes missing.
+/// Where the low-pass does help is the zero-angular-rate update: its gate
+/// (`zaru_max_dps`) passes the smoothed rate of a still unit far more often,
+/// and the update measures the bias with less noise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum EskfGyroLowpass {
+    /// The low-passed rate everywhere: propagation, ZARU and its gate (before).
+    #[default]
+    All,
+    /// The low-passed rate only for the ZARU and its gate; the propagation
+    /// integrates the rate as measured (bias removed).
+    Zaru,
+    /// The low-passed rate in the propagation only where SillyStatus says
+    /// still too (its limits bound the rate at the edges of its still periods,
+    /// and so the rotation the low-pass withholds); where a window detector
+    /// (the fallback) or given labels alone say still, the propagation
+    /// integrates the rate as measured. ZARU and its gate as `all`.
+    Sillystatus,
+}
+
 /// The `eskf` mode: filter noise settings and its detector.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -588,6 +618,8 @@ pub struct EskfModeConfig {
     /// pins the velocity and its noisier edges (a running foot rolls through)
     /// pull less. 0 keeps `zupt_sigma` for every still sample.
     pub zupt_statistic_ref: f64,
+    /// Where the low-passed gyro is used (see [`EskfGyroLowpass`]).
+    pub gyro_lowpass: EskfGyroLowpass,
     /// Length of the start-up ("hard") calibration in this mode, seconds,
     /// replacing `calibration.startup_s`. Shorter than the thesis' 2 s: the
     /// filter's zero-velocity updates over the rest of the initial stillness
@@ -607,6 +639,7 @@ impl Default for EskfModeConfig {
             detector: EskfDetector::default(),
             filter: crate::kalman::EskfConfig::default(),
             zupt_statistic_ref: 0.0,
+            gyro_lowpass: EskfGyroLowpass::All,
             startup_s: 1.0,
             smoother: crate::smoother::SmootherConfig::default(),
         }
@@ -1020,11 +1053,15 @@ mod tests {
     }
 
     #[test]
-    fn force_attitude_parses() {
+    fn force_attitude_and_gyro_lowpass_parse() {
         let cfg = Config::from_toml("[eskf.filter]\nforce_attitude = \"updated\"\n").unwrap();
         assert_eq!(cfg.eskf.filter.force_attitude, crate::kalman::ForceAttitude::Updated);
         let err = Config::from_toml("[eskf.filter]\nforce_attitude = \"later\"\n").unwrap_err().to_string();
         assert!(err.contains("force_attitude"), "{err}");
+        let cfg = Config::from_toml("[eskf]\ngyro_lowpass = \"sillystatus\"\n").unwrap();
+        assert_eq!(cfg.eskf.gyro_lowpass, EskfGyroLowpass::Sillystatus);
+        let cfg = Config::from_toml("[eskf]\ngyro_lowpass = \"zaru\"\n").unwrap();
+        assert_eq!(cfg.eskf.gyro_lowpass, EskfGyroLowpass::Zaru);
     }
 
     #[test]

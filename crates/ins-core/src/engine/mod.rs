@@ -27,7 +27,7 @@
 use crate::attitude;
 use crate::calibration::{Affine, Correction, MinMax, SoftCalibration, StartupCalibration};
 use crate::config::DetectorKind;
-use crate::config::{Config, EskfDetector, FieldSource, MagHeading, Mode, StartupBias};
+use crate::config::{Config, EskfDetector, EskfGyroLowpass, FieldSource, MagHeading, Mode, StartupBias};
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
 use crate::motion::{LookAhead, MotionDetector, NetworkDetector, SillyStatus, WindowDetector};
@@ -97,6 +97,8 @@ struct Pending {
     gyr_uncorrected: Vector3<f64>,
     /// Gyro with bias removed and low-pass applied, deg/s.
     gyr: Vector3<f64>,
+    /// Gyro with bias removed, before the low-pass, deg/s.
+    gyr_unfiltered: Vector3<f64>,
     acc: Vector3<f64>,
     mag_filtered: Option<Vector3<f64>>,
     calibrating: bool,
@@ -524,6 +526,7 @@ impl Engine {
             dt,
             gyr_uncorrected: gyr_aligned,
             gyr,
+            gyr_unfiltered: gyr_corrected,
             acc,
             mag_filtered,
             calibrating,
@@ -760,6 +763,7 @@ impl Engine {
         let mag_heading = self.cfg.attitude.mag_heading;
         let zaru = self.cfg.eskf.filter.zaru && p.gyr.amax() < self.cfg.eskf.filter.zaru_max_dps;
         let (t_ref, zupt_sigma) = (self.cfg.eskf.zupt_statistic_ref, self.cfg.eskf.filter.zupt_sigma);
+        let gyro_lowpass = self.cfg.eskf.gyro_lowpass;
         let q0 = self.q;
         let record = self.smoother.is_some();
         let f = self.eskf.get_or_insert_with(|| {
@@ -768,7 +772,12 @@ impl Engine {
             f
         });
         let w_b = p.gyr.map(f64::to_radians);
-        let a = f.predict(&(p.acc * g), &w_b, p.dt);
+        let w_prop = match gyro_lowpass {
+            EskfGyroLowpass::All => w_b,
+            EskfGyroLowpass::Sillystatus if silly_still => w_b,
+            EskfGyroLowpass::Zaru | EskfGyroLowpass::Sillystatus => p.gyr_unfiltered.map(f64::to_radians),
+        };
+        let a = f.predict(&(p.acc * g), &w_prop, p.dt);
         let singular = attitude::x_axis_within(&f.q, singular_cos);
         let use_mag = match mag_heading {
             MagHeading::Never => false,

@@ -486,3 +486,68 @@ fn external_still_labels_replace_the_detector() {
         end(&own)
     );
 }
+
+#[test]
+fn gyro_lowpass_zaru_and_sillystatus_keep_a_turn_that_starts_while_still() {
+    // level unit at 100 Hz: 2 s still, a 30° turn about z at 30 °/s whose first
+    // 0.3 s are labelled still (a heel strike called still), then 2 s still.
+    // The low-pass withholds part of the turn while the label says still and
+    // drops it when the label says moving; with the low-passed rate only for
+    // the ZARU the propagation integrates the whole turn.
+    let rate = 100.0;
+    let turn_s = 1.0;
+    let samples: Vec<(Sample, bool)> = (0..(5.0 * rate) as usize)
+        .map(|k| {
+            let t = k as f64 / rate;
+            let turning = t >= 2.0 && t < 2.0 + turn_s;
+            let still = t < 2.3 || t >= 2.0 + turn_s;
+            let gz = if turning { 30.0 } else { 0.0 };
+            let s = Sample {
+                time_s: t,
+                gyr_dps: Vector3::new(0.0, 0.0, gz),
+                acc_g: Vector3::z(),
+                mag_ut: None,
+                button: None,
+            };
+            (s, still)
+        })
+        .collect();
+    let turned = |lp: EskfGyroLowpass| {
+        let mut c = cfg(Mode::Eskf);
+        c.eskf.gyro_lowpass = lp;
+        let mut e = Engine::new(c).unwrap();
+        let out = run_all_with_still(&mut e, samples.iter().map(|(s, l)| (s, Some(*l))));
+        let yaw = |o: &Output| attitude::yaw_of(&o.attitude).to_degrees();
+        let first = out.iter().find(|o| !o.calibrating).unwrap();
+        yaw(out.last().unwrap()) - yaw(first)
+    };
+    let zaru = turned(EskfGyroLowpass::Zaru);
+    let all = turned(EskfGyroLowpass::All);
+    // SillyStatus calls 30 °/s moving: the labelled-still turn is integrated raw
+    let silly = turned(EskfGyroLowpass::Sillystatus);
+    assert!((zaru - 30.0).abs() < 0.05, "zaru: turned {zaru}°");
+    assert!((silly - 30.0).abs() < 0.05, "sillystatus: turned {silly}°");
+    // α 0.9: the withheld 0.9/0.1 samples of 30 °/s, 2.7°, go missing
+    assert!((all - 30.0).abs() > 1.0, "all: turned {all}°");
+}
+
+#[test]
+fn gyro_lowpass_sillystatus_keeps_the_low_pass_where_sillystatus_is_still() {
+    // a noisy unit on the table: SillyStatus says still throughout, so
+    // `sillystatus` propagates the low-passed rate as `all` does, bit for bit;
+    // `zaru` propagates the raw rate and differs
+    let bias = Vector3::new(0.2, -0.1, 0.15);
+    let q = UnitQuaternion::from_euler_angles(0.1, -0.05, 0.7);
+    let mut noise = Noise(11);
+    let samples: Vec<Sample> =
+        (0..86 * 10).map(|k| still_sample(k as f64 / 86.0, bias, &mut noise, &q)).collect();
+    let run = |lp: EskfGyroLowpass| {
+        let mut c = cfg(Mode::Eskf);
+        c.eskf.gyro_lowpass = lp;
+        let mut e = Engine::new(c).unwrap();
+        run_all(&mut e, &samples).last().unwrap().attitude
+    };
+    let all = run(EskfGyroLowpass::All);
+    assert_eq!(run(EskfGyroLowpass::Sillystatus), all);
+    assert_ne!(run(EskfGyroLowpass::Zaru), all);
+}
