@@ -591,7 +591,6 @@ pub enum EskfDetector {
 #[serde(rename_all = "kebab-case")]
 pub enum EskfGyroLowpass {
     /// The low-passed rate everywhere: propagation, ZARU and its gate (before).
-    #[default]
     All,
     /// The low-passed rate only for the ZARU and its gate; the propagation
     /// integrates the rate as measured (bias removed).
@@ -600,7 +599,8 @@ pub enum EskfGyroLowpass {
     /// still too (its limits bound the rate at the edges of its still periods,
     /// and so the rotation the low-pass withholds); where a window detector
     /// (the fallback) or given labels alone say still, the propagation
-    /// integrates the rate as measured. ZARU and its gate as `all`.
+    /// integrates the rate as measured. ZARU and its gate as `all`. The default.
+    #[default]
     Sillystatus,
 }
 
@@ -639,7 +639,7 @@ impl Default for EskfModeConfig {
             detector: EskfDetector::default(),
             filter: crate::kalman::EskfConfig::default(),
             zupt_statistic_ref: 0.0,
-            gyro_lowpass: EskfGyroLowpass::All,
+            gyro_lowpass: EskfGyroLowpass::Sillystatus,
             startup_s: 1.0,
             smoother: crate::smoother::SmootherConfig::default(),
         }
