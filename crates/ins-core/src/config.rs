@@ -616,7 +616,12 @@ pub struct EskfModeConfig {
     /// a value `T₀ > 0`, a still sample with statistic `T` is updated with
     /// `σ = zupt_sigma · max(1, √(T / T₀))`, so the quiet middle of a stance
     /// pins the velocity and its noisier edges (a running foot rolls through)
-    /// pull less. 0 keeps `zupt_sigma` for every still sample.
+    /// pull less. 0 keeps `zupt_sigma` for every still sample. The value is
+    /// in the units of the configured detector's statistic; the default, 3·10³,
+    /// is for the default `adaptive` detector (a standing foot ~2.5·10², a
+    /// walking stance's quiet middle 1.5–5·10⁴: σ 0.02–0.04 m/s there). With
+    /// the default SillyStatus-first detector the window statistic still runs
+    /// on every sample and weights SillyStatus' stills too.
     pub zupt_statistic_ref: f64,
     /// Where the low-passed gyro is used (see [`EskfGyroLowpass`]).
     pub gyro_lowpass: EskfGyroLowpass,
@@ -638,7 +643,7 @@ impl Default for EskfModeConfig {
         EskfModeConfig {
             detector: EskfDetector::default(),
             filter: crate::kalman::EskfConfig::default(),
-            zupt_statistic_ref: 0.0,
+            zupt_statistic_ref: 3e3,
             gyro_lowpass: EskfGyroLowpass::Sillystatus,
             startup_s: 1.0,
             smoother: crate::smoother::SmootherConfig::default(),

@@ -307,6 +307,7 @@ fn window_detectors_drive_the_filter() {
         let mut c = cfg(Mode::Eskf);
         c.detector.kind = kind;
         c.detector.fallback_after_s = 0.0; // the window detector alone
+        c.eskf.zupt_statistic_ref = 0.0; // fixed σ first
         let out = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
         assert_eq!(out.len(), samples.len());
         let stance_still = out.iter().filter(|o| !o.calibrating && !moving_truth(o) && o.still).count();
