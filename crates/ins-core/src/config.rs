@@ -415,6 +415,22 @@ pub struct DetectorConfig {
     /// again when the `auto` profile switches to the foot limits, so motion
     /// before the first step does not count (docs/navigation.md).
     pub fallback_after_s: f64,
+    /// With `fallback_after_s`: a SillyStatus still restarts the fallback's
+    /// clock (and so hands back) only once it has lasted this long, seconds.
+    /// In a run SillyStatus' foot limits are met now and then for a few
+    /// samples at the quietest instant of a stance (a 15–25 ms "still"),
+    /// which is no sign that the walk is back; a walking stance gives it a
+    /// longer still in every stride. 0 = any still sample (docs/navigation.md,
+    /// "Hand-over: short stills and the stance's end").
+    pub fallback_min_still_s: f64,
+    /// With `fallback_after_s`: once a still decision (SillyStatus', or the
+    /// window detector's after the hand-over) has begun a stance, the window
+    /// detector's "still" continues it, with the foot profile in use, until
+    /// the window detector calls motion. A stance SillyStatus' fixed limits
+    /// leave early (a slow or shaken foot) keeps its zero-velocity updates
+    /// to the window detector's end of the stance. false = off
+    /// (docs/navigation.md).
+    pub fallback_extend_stance: bool,
 }
 
 impl Default for DetectorConfig {
@@ -431,6 +447,8 @@ impl Default for DetectorConfig {
             adaptive: AdaptiveConfig::default(),
             or_sillystatus: false,
             fallback_after_s: 1.25,
+            fallback_min_still_s: 0.0,
+            fallback_extend_stance: false,
         }
     }
 }
@@ -754,6 +772,11 @@ impl Config {
             "detector.fallback_after_s",
             "must be zero (off) or a positive number of seconds",
         )?;
+        check(
+            self.detector.fallback_min_still_s.is_finite() && self.detector.fallback_min_still_s >= 0.0,
+            "detector.fallback_min_still_s",
+            "must be zero (any still sample) or a positive number of seconds",
+        )?;
         check(pos(self.units.acc_g_per_lsb), "units.acc_g_per_lsb", "must be positive")?;
         check(pos(self.units.gyr_dps_per_lsb), "units.gyr_dps_per_lsb", "must be positive")?;
         check(pos(self.units.mag_gauss_per_lsb), "units.mag_gauss_per_lsb", "must be positive")?;
@@ -961,6 +984,8 @@ mod tests {
         assert!(Config::from_toml(ok).unwrap().calibration.mag_matrix.is_some());
         let err = Config::from_toml("[alignment]\nbody = \"PXPX\"\n").unwrap_err().to_string();
         assert!(err.contains("PXPX"), "{err}");
+        let err = Config::from_toml("[detector]\nfallback_min_still_s = -0.01\n").unwrap_err().to_string();
+        assert!(err.contains("detector.fallback_min_still_s"), "{err}");
     }
 
     #[test]

@@ -144,6 +144,76 @@ impl MotionDetector for SillyStatus {
     }
 }
 
+/// The hand-over between SillyStatus and a window detector
+/// (`detector.fallback_after_s`, docs/navigation.md "Fallback for runs"):
+/// SillyStatus decides; the window detector's "still" counts once SillyStatus
+/// has found no still for `after_s` (a run), until SillyStatus' next still
+/// hands back. Two refinements, each off by default:
+/// - `min_still_s`: only a SillyStatus still that has lasted this long
+///   restarts the clock (a few samples within its limits at a run stance's
+///   quietest instant do not hand back);
+/// - `extend`: a stance, once begun by either decision, continues while the
+///   window detector says still.
+///
+/// A pure state machine, O(1) per sample.
+#[derive(Debug, Clone)]
+pub struct Handover {
+    after_s: f64,
+    min_still_s: f64,
+    extend: bool,
+    /// Seconds since the last SillyStatus still that counted.
+    quiet_s: f64,
+    /// Length of SillyStatus' current still, seconds (0 while moving).
+    silly_run_s: f64,
+    /// The previous decision.
+    last: bool,
+}
+
+impl Handover {
+    /// Hand over after `after_s` seconds without a SillyStatus still of at
+    /// least `min_still_s`; `extend` continues stances with the window detector.
+    pub fn new(after_s: f64, min_still_s: f64, extend: bool) -> Self {
+        Handover { after_s, min_still_s, extend, quiet_s: 0.0, silly_run_s: 0.0, last: false }
+    }
+
+    /// Start the clock again (the `auto` profile switched to the foot limits:
+    /// motion before the first step does not count).
+    pub fn restart_clock(&mut self) {
+        self.quiet_s = 0.0;
+    }
+
+    /// Seconds since the last SillyStatus still that counted.
+    pub fn quiet_s(&self) -> f64 {
+        self.quiet_s
+    }
+
+    /// Whether the window detector's "still" counts now (the clock has run out).
+    pub fn handed_over(&self) -> bool {
+        self.quiet_s >= self.after_s
+    }
+
+    /// One sample `dt` seconds after the previous one: SillyStatus' and the
+    /// window detector's decisions, and whether the mounting is a foot's (the
+    /// window detector's "still" counts only then: in a hand SHOE calls fluent
+    /// motion still). Returns the combined decision.
+    #[inline]
+    pub fn push(&mut self, silly: bool, window: bool, foot: bool, dt: f64) -> bool {
+        self.silly_run_s = if silly { self.silly_run_s + dt } else { 0.0 };
+        let counts = silly && self.silly_run_s >= self.min_still_s;
+        self.quiet_s = if counts { 0.0 } else { self.quiet_s + dt };
+        let continues = self.extend && self.last;
+        let still = silly || (window && foot && (self.handed_over() || continues));
+        self.last = still;
+        still
+    }
+
+    /// Forget the current stance (after a recalibration); the clock keeps running.
+    pub fn reset(&mut self) {
+        self.silly_run_s = 0.0;
+        self.last = false;
+    }
+}
+
 /// The look-ahead delay of 6.3 step 2: items wait `n` samples; an item leaves
 /// marked still only if it and the `n` items after it were all judged still.
 /// Whenever the state changes to moving, the samples just before the change are
@@ -265,6 +335,78 @@ mod tests {
         assert_eq!(s.thresholds().gyro_limit_dps, 20.0);
         let d: Vec<bool> = (0..4).map(|_| s.push_vectors(&v(5.0, 0.0, 0.0), &v(0.0, 0.0, 1.03))).collect();
         assert_eq!(d, [false, false, false, true]);
+    }
+
+    /// Feed `(silly, window)` pairs at 100 Hz to a foot-mounted hand-over.
+    fn handover_run(h: &mut Handover, seq: &[(bool, bool)]) -> Vec<bool> {
+        seq.iter().map(|&(s, w)| h.push(s, w, true, 0.01)).collect()
+    }
+
+    #[test]
+    fn handover_counts_the_window_detector_after_the_silence() {
+        let mut h = Handover::new(0.05, 0.0, false);
+        // SillyStatus still: still; then 5 samples of silence (0.05 s) with the
+        // window detector still: it counts from the 5th on
+        let d =
+            handover_run(&mut h, &[(true, true), (false, true), (false, true), (false, true), (false, true)]);
+        assert_eq!(d, [true, false, false, false, false]);
+        assert!(!h.handed_over());
+        assert_eq!(
+            handover_run(&mut h, &[(false, true), (false, false), (false, true)]),
+            [true, false, true]
+        );
+        // any SillyStatus still hands back
+        assert_eq!(handover_run(&mut h, &[(true, true), (false, true)]), [true, false]);
+        // never for a hand
+        let mut hand = Handover::new(0.0, 0.0, false);
+        assert!(!hand.push(false, true, false, 0.01));
+        assert!(hand.push(false, true, true, 0.01));
+        h.restart_clock();
+        assert_eq!(h.quiet_s(), 0.0);
+    }
+
+    #[test]
+    fn handover_ignores_short_sillystatus_stills() {
+        // stills shorter than 0.03 s (3 samples at 100 Hz) do not restart the clock
+        let mut h = Handover::new(0.05, 0.03, false);
+        let silent = [(false, false); 5];
+        handover_run(&mut h, &silent);
+        assert!(h.handed_over());
+        // a 2-sample still: still itself, but the fallback stays in charge
+        assert_eq!(handover_run(&mut h, &[(true, false), (true, false), (false, true)]), [true, true, true]);
+        assert!(h.handed_over());
+        // a 3-sample still counts: the window detector waits again
+        assert_eq!(
+            handover_run(&mut h, &[(true, false), (true, false), (true, false), (false, true)]),
+            [true, true, true, false]
+        );
+        assert!(!h.handed_over());
+        // with 0 every still sample counts
+        let mut any = Handover::new(0.05, 0.0, false);
+        handover_run(&mut any, &silent);
+        assert_eq!(handover_run(&mut any, &[(true, false), (false, true)]), [true, false]);
+    }
+
+    #[test]
+    fn handover_extends_a_stance_with_the_window_detector() {
+        let mut h = Handover::new(10.0, 0.0, true);
+        // SillyStatus begins a stance and leaves it; the window detector
+        // continues it until it calls motion, and cannot begin one itself
+        let d = handover_run(
+            &mut h,
+            &[(false, true), (true, true), (false, true), (false, true), (false, false), (false, true)],
+        );
+        assert_eq!(d, [false, true, true, true, false, false]);
+        // off: SillyStatus' end is the stance's end
+        let mut off = Handover::new(10.0, 0.0, false);
+        let d = handover_run(&mut off, &[(true, true), (false, true)]);
+        assert_eq!(d, [true, false]);
+        // not in a hand, and a reset forgets the stance
+        let mut hand = Handover::new(10.0, 0.0, true);
+        assert_eq!([hand.push(true, true, false, 0.01), hand.push(false, true, false, 0.01)], [true, false]);
+        assert!(h.push(true, true, true, 0.01));
+        h.reset();
+        assert!(!h.push(false, true, true, 0.01));
     }
 
     #[test]

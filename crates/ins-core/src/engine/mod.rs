@@ -30,7 +30,7 @@ use crate::config::DetectorKind;
 use crate::config::{Config, EskfDetector, FieldSource, MagHeading, Mode, StartupBias};
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
-use crate::motion::{LookAhead, MotionDetector, NetworkDetector, SillyStatus, WindowDetector};
+use crate::motion::{Handover, LookAhead, MotionDetector, NetworkDetector, SillyStatus, WindowDetector};
 use crate::smoother::{Smoother, SmootherStats};
 use crate::strapdown::{Strapdown, linear_acceleration};
 use crate::timing::{StepKind, Timing};
@@ -140,8 +140,8 @@ pub struct Engine {
     last_detector_still: bool,
     /// `cos(attitude.singular_limit_deg)`, once per run rather than per sample.
     singular_cos: f64,
-    /// Seconds since SillyStatus last said still (`detector.fallback_after_s`).
-    silly_quiet_s: f64,
+    /// SillyStatus and the window detector combined (`detector.fallback_after_s`).
+    handover: Handover,
     next_index: u64,
     want_recalibration: bool,
     want_position_reset: bool,
@@ -221,7 +221,11 @@ impl Engine {
             lookahead: LookAhead::new(cfg.detector.lookahead as usize),
             last_detector_still: false,
             singular_cos: cfg.attitude.singular_limit_deg.to_radians().cos(),
-            silly_quiet_s: 0.0,
+            handover: Handover::new(
+                cfg.detector.fallback_after_s,
+                cfg.detector.fallback_min_still_s,
+                cfg.detector.fallback_extend_stance,
+            ),
             next_index: 0,
             want_recalibration: false,
             want_position_reset: false,
@@ -309,6 +313,7 @@ impl Engine {
         );
         self.startup_done = false;
         self.silly.reset();
+        self.handover.reset();
         if let Some(w) = self.window.as_mut() {
             w.reset();
         }
@@ -480,19 +485,18 @@ impl Engine {
         if !was_foot && self.silly.is_foot() {
             // the fallback's clock starts with the foot dynamics: motion before
             // the first step (weight shift, heel lift) does not count
-            self.silly_quiet_s = 0.0;
+            self.handover.restart_clock();
         }
         let (classical, window_statistic) = match self.window.as_mut() {
             Some(w) => {
                 let still = w.push_vectors(&gyr_corrected, &acc, dt);
                 let d = &self.cfg.detector;
                 let classical = if d.fallback_after_s > 0.0 {
-                    self.silly_quiet_s = if silly { 0.0 } else { self.silly_quiet_s + dt };
                     // Only for a foot mounting (the `foot` profile, or `auto` once it
                     // has seen foot dynamics): SHOE is a stance detector, and in a
                     // hand it calls fluent motion still (case V: 2.9 % of moving
                     // samples instead of 0.2 %).
-                    silly || (still && self.silly.is_foot() && self.silly_quiet_s >= d.fallback_after_s)
+                    self.handover.push(silly, still, self.silly.is_foot(), dt)
                 } else {
                     still || (d.or_sillystatus && silly)
                 };
