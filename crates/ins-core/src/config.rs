@@ -420,8 +420,8 @@ pub struct DetectorConfig {
     /// In a run SillyStatus' foot limits are met now and then for a few
     /// samples at the quietest instant of a stance (a 15–25 ms "still"),
     /// which is no sign that the walk is back; a walking stance gives it a
-    /// longer still in every stride. 0 = any still sample (docs/navigation.md,
-    /// "Hand-over: short stills and the stance's end").
+    /// longer still in every stride. 0 = any still sample; default 0.02 s
+    /// (docs/navigation.md, "Hand-over: short stills and the stance's end").
     pub fallback_min_still_s: f64,
     /// With `fallback_after_s`: once a still decision (SillyStatus', or the
     /// window detector's after the hand-over) has begun a stance, the window
@@ -447,7 +447,7 @@ impl Default for DetectorConfig {
             adaptive: AdaptiveConfig::default(),
             or_sillystatus: false,
             fallback_after_s: 1.25,
-            fallback_min_still_s: 0.0,
+            fallback_min_still_s: 0.02,
             fallback_extend_stance: false,
         }
     }
