@@ -428,7 +428,7 @@ pub struct DetectorConfig {
     /// detector's "still" continues it, with the foot profile in use, until
     /// the window detector calls motion. A stance SillyStatus' fixed limits
     /// leave early (a slow or shaken foot) keeps its zero-velocity updates
-    /// to the window detector's end of the stance. false = off
+    /// to the window detector's end of the stance. false = off; default true
     /// (docs/navigation.md).
     pub fallback_extend_stance: bool,
 }
@@ -448,7 +448,7 @@ impl Default for DetectorConfig {
             or_sillystatus: false,
             fallback_after_s: 1.25,
             fallback_min_still_s: 0.02,
-            fallback_extend_stance: false,
+            fallback_extend_stance: true,
         }
     }
 }
