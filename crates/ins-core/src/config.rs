@@ -410,7 +410,8 @@ pub struct DetectorConfig {
     /// With a window detector: SillyStatus decides, and the window detector's
     /// "still" counts only once SillyStatus has found no still sample for this
     /// long, seconds (a run: the foot is never as quiet as SillyStatus' limits
-    /// during its short stances); SillyStatus' next still hands back. 0 = off
+    /// during its short stances); SillyStatus' next still (of at least
+    /// `fallback_min_still_s`) hands back. 0 = off
     /// (the window detector alone, or with `or_sillystatus`). The clock starts
     /// again when the `auto` profile switches to the foot limits, so motion
     /// before the first step does not count (docs/navigation.md).
