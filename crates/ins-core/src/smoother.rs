@@ -25,8 +25,12 @@
 //!
 //! Latency and memory are bounded: a stride is emitted `still_samples` samples
 //! into the still period that ends it, and at most `max_samples` samples are
-//! held; a longer moving period is emitted unsmoothed up to the newest sample,
-//! which becomes the next anchor.
+//! held. When the buffer is full, the part up to the newest held still sample
+//! that closes a stride is smoothed and emitted (that sample anchors the rest,
+//! which stays held); only a moving period with no still sample in the whole
+//! buffer is emitted unsmoothed up to the newest sample, which becomes the
+//! next anchor. So a long `still_samples` (smoothing over several strides, up
+//! to a real stop) keeps its latency bounded by `max_samples`.
 
 use crate::kalman::{PackedCov, ScalarUpdate, StepLog, Transition};
 use crate::types::Output;
@@ -43,12 +47,15 @@ pub struct SmootherConfig {
     /// `ins-cli eval --smoothed`). Off by default; the causal output is the
     /// same either way.
     pub enabled: bool,
-    /// Still samples (zero-velocity updates) after a stride before it is
-    /// smoothed: more gives the backward pass more information, at that much
-    /// more latency.
+    /// Consecutive still samples (zero-velocity updates) that close a span
+    /// before it is smoothed: more gives the backward pass more information,
+    /// at that much more latency. A shorter still run (a stance) does not
+    /// close the span, so e.g. 200 (1 s at 200 Hz) smooths all the strides up
+    /// to a real stop together.
     pub still_samples: u32,
-    /// Most samples held (memory and latency bound); a moving period longer
-    /// than this is emitted unsmoothed.
+    /// Most samples held (memory and latency bound): a full buffer is smoothed
+    /// up to its newest still sample that follows motion; only a buffer with
+    /// no such sample is emitted unsmoothed.
     pub max_samples: u32,
 }
 
@@ -176,9 +183,24 @@ impl Smoother {
             self.smooth();
         } else if self.entries.len() > self.cfg.max_samples as usize {
             self.stats.overflows += 1;
-            self.emit_held(1);
-            self.re_anchor();
+            match self.last_closed_stride() {
+                // a still sample after motion is held: smooth up to it, keep the rest
+                Some(j) => self.smooth_through(j),
+                None => {
+                    self.emit_held(1);
+                    self.re_anchor();
+                }
+            }
         }
+    }
+
+    /// The newest held still sample that follows a moving one (a zero-velocity
+    /// update that closes a stride), if any: where a full buffer can still be
+    /// smoothed up to.
+    fn last_closed_stride(&self) -> Option<usize> {
+        let held = self.entries.get(1..)?;
+        let j = held.iter().rposition(|e| e.out.still)? + 1;
+        self.entries[1..j].iter().any(|e| !e.out.still).then_some(j)
     }
 
     /// Move the newest entry to the front as the anchor and drop the rest.
@@ -201,9 +223,15 @@ impl Smoother {
 
     /// The backward pass over the held entries, emit them, re-anchor on the newest.
     fn smooth(&mut self) {
-        let n = self.entries.len();
+        self.smooth_through(self.entries.len() - 1);
+    }
+
+    /// The backward pass over entries `1..=j` (`λ = 0` at `j`, which keeps its
+    /// filtered state), emit them; entry `j` becomes the anchor of the entries
+    /// after it, which stay held.
+    fn smooth_through(&mut self, j: usize) {
         let mut lam = SVector::<f64, 15>::zeros();
-        for e in self.entries[1..].iter_mut().rev() {
+        for e in self.entries[1..=j].iter_mut().rev() {
             let d = e.cov.to_dense() * lam;
             apply(&mut e.out, &d);
             for u in self.updates[e.updates.clone()].iter().rev() {
@@ -213,9 +241,32 @@ impl Smoother {
             lam = e.transition.transpose_mul(&lam);
         }
         self.stats.strides += 1;
-        self.stats.smoothed_samples += (n - 1) as u64;
-        self.emit_held(1);
-        self.re_anchor();
+        self.stats.smoothed_samples += j as u64;
+        self.ready.extend(self.entries[1..=j].iter().map(|e| e.out));
+        if j + 1 == self.entries.len() {
+            self.re_anchor();
+            return;
+        }
+        // keep entries j.. with j as the anchor; their updates move to the front
+        let cut = self.entries[j + 1].updates.start;
+        self.updates.drain(..cut);
+        self.entries.drain(..j);
+        self.entries[0].updates = 0..0;
+        for e in &mut self.entries[1..] {
+            e.updates = e.updates.start - cut..e.updates.end - cut;
+        }
+        let mut still_run = 0;
+        let mut moved = false;
+        for e in &self.entries[1..] {
+            if e.out.still {
+                still_run += 1;
+            } else {
+                still_run = 0;
+                moved = true;
+            }
+        }
+        self.still_run = still_run;
+        self.moved = moved;
     }
 }
 

@@ -223,3 +223,50 @@ fn memory_is_bounded_and_every_sample_comes_out_once() {
     assert!(s.overflows >= 6, "{s:?}");
     assert!(s.strides >= 6, "{s:?}");
 }
+
+/// A full buffer whose moving period contains a short still run (fewer than
+/// `still_samples`: it does not close the span) is smoothed up to that still
+/// sample, which anchors what stays held: from there on the output is exactly
+/// that of a smoother started at that sample.
+#[test]
+fn a_full_buffer_is_smoothed_up_to_its_last_still_sample() {
+    let mut f = Eskf::new(EskfConfig::default(), UnitQuaternion::identity(), G);
+    f.record_steps(true);
+    let cfg = SmootherConfig { enabled: true, still_samples: 4, max_samples: 60 };
+    let mut whole = Smoother::new(cfg);
+    let mut from_anchor = Smoother::new(cfg);
+    // still 0..20, moving 20..35, still 35..38, moving 38..90, still 90..200
+    let moving = |k: usize| (20..35).contains(&k) || (38..90).contains(&k);
+    let anchor = 37;
+    let mut causal = vec![];
+    for k in 0..200usize {
+        let (fb, w) = motion(k, moving(k));
+        f.predict(&fb, &w, 0.01);
+        if !moving(k) {
+            f.zupt();
+        }
+        f.inject();
+        let o = output(k as u64, &f, !moving(k));
+        causal.push(o);
+        let (cov, log) = (f.packed_covariance(), f.step_log().unwrap());
+        whole.push(&o, &cov, log);
+        if k >= anchor {
+            from_anchor.push(&o, &cov, log);
+        }
+        assert!(whole.held() <= 60);
+    }
+    whole.finish();
+    from_anchor.finish();
+    let a: Vec<Output> = std::iter::from_fn(|| whole.pop()).collect();
+    let b: Vec<Output> = std::iter::from_fn(|| from_anchor.pop()).collect();
+    assert_eq!(a.len(), 200);
+    assert!(a.iter().enumerate().all(|(k, o)| o.index == k as u64));
+    let s = whole.stats();
+    assert_eq!(s.overflows, 1, "{s:?}");
+    assert_eq!(s.strides, 2, "{s:?}");
+    // the first moving period was smoothed (not emitted as it was)
+    assert!((20..35).any(|k| (a[k].position_m - causal[k].position_m).norm() > 1e-6));
+    // the anchor keeps its filtered state; after it, the same as a fresh start there
+    assert_eq!(a[anchor], causal[anchor]);
+    assert_eq!(&a[anchor..], &b[..]);
+}
