@@ -267,3 +267,39 @@ fn still_from_a_truth_column_drives_the_filter() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("Nope"), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// With truth, `eval` reports the stride smoother's ARMSE beside the causal one
+/// from the same run: the column equals what `--smoothed` reports as its main
+/// figure, and the causal figures are those of `--smoothed`'s causal twin.
+#[test]
+fn eval_reports_the_smoothed_armse_beside_the_causal_one() {
+    let Some(data) = shared_data("eval_reports_the_smoothed_armse_beside_the_causal_one") else { return };
+    let dir = TempDir::new("eval-smoothed-column").unwrap();
+    // a walk whose causal track runs away between stances (0.258 m causal, 0.040 m smoothed)
+    let trial = "2017-11-22-11-50-42";
+    copy_trials(&data, &[trial], dir.path());
+    let run = |extra: &[&str], json: &str| -> serde_json::Value {
+        let json = dir.path().join(json);
+        let out = Command::new(BIN)
+            .arg("eval")
+            .arg(dir.path())
+            .args(extra)
+            .arg("--json")
+            .arg(&json)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(stdout.contains("armse_2d_smoothed_m") && stdout.contains("smoothed ARMSE-2D"), "{stdout}");
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+    };
+    let plain = run(&[], "plain.json");
+    let smoothed = run(&["--smoothed"], "smoothed.json");
+    let r = &plain["results"][0];
+    let s = &smoothed["results"][0];
+    assert_eq!(r["armse_smoothed"], s["armse"]);
+    let (causal, smooth) =
+        (r["armse"]["armse_2d_m"].as_f64().unwrap(), r["armse_smoothed"]["armse_2d_m"].as_f64().unwrap());
+    assert!(smooth < 0.5 * causal, "smoothed {smooth} vs causal {causal}");
+    assert_eq!(plain["totals"]["mean_armse_2d_smoothed_m"].as_f64(), Some(smooth));
+}

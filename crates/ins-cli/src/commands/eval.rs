@@ -45,6 +45,8 @@ pub struct EvalArgs {
     pub csv: Option<PathBuf>,
     /// Evaluate the smoothed trajectory of the stride smoother
     /// (`[eskf.smoother]`, docs/navigation.md) instead of the causal one.
+    /// (Recordings with truth always get the smoothed ARMSE-2D in an extra
+    /// column, `armse_2d_smoothed_m`, beside the causal figures.)
     #[arg(long)]
     pub smoothed: bool,
     /// Use the truth column COLUMN (still when > 0.5, e.g. `Still vicon`, the
@@ -99,6 +101,9 @@ pub struct RecordingResult {
     pub loop_: LoopMetrics,
     /// ARMSE against truth, when there is truth.
     pub armse: Option<ArmseMetrics>,
+    /// ARMSE of the stride smoother's trajectory (`[eskf.smoother]`), when
+    /// there is truth: the same run, so the causal figures are unchanged.
+    pub armse_smoothed: Option<ArmseMetrics>,
     /// Detector agreement, when the truth has the label column.
     pub detector: Option<DetectorMetrics>,
     /// Axes the truth positions were read in, when there is truth.
@@ -116,6 +121,8 @@ pub struct Totals {
     pub mean_armse_2d_m: Option<f64>,
     /// Mean ARMSE-3D, m.
     pub mean_armse_3d_m: Option<f64>,
+    /// Mean ARMSE-2D of the smoothed trajectories, m.
+    pub mean_armse_2d_smoothed_m: Option<f64>,
     /// Mean detector F1.
     pub mean_f1: Option<f64>,
     /// Mean false-still rate.
@@ -183,7 +190,10 @@ fn published_for(file: &Path, name: &str) -> anyhow::Result<Option<Published>> {
 
 fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
     let mut cfg = args.engine.load()?;
-    if args.smoothed {
+    // With truth the smoother always runs: its ARMSE goes in an extra column
+    // (the causal output is the same with it on, tested bit for bit).
+    let smoother = args.smoothed || job.truth.is_some();
+    if smoother {
         cfg.eskf.smoother.enabled = true;
     }
     let rec = ins_serial::read_file(&job.imu, Format::Auto, &cfg.units)?;
@@ -207,10 +217,11 @@ fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
     let frame = cfg.frame;
     let mut engine = build_engine(&args.engine, cfg)?;
     let input = rec.samples().zip(labels.iter().copied());
-    let outputs = if args.smoothed {
-        ins_core::engine::run_all_smoothed_with_still(&mut engine, input).1
+    let (outputs, smoothed) = if smoother {
+        let (causal, smoothed) = ins_core::engine::run_all_smoothed_with_still(&mut engine, input);
+        if args.smoothed { (smoothed, None) } else { (causal, Some(smoothed)) }
     } else {
-        ins_core::engine::run_all_with_still(&mut engine, input)
+        (ins_core::engine::run_all_with_still(&mut engine, input), None)
     };
     if let Some(dir) = &args.trajectories {
         let path = dir.join(format!("{}_traj.csv", job.name));
@@ -227,7 +238,7 @@ fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
     let t: Vec<f64> = outputs.iter().map(|o| o.time_s).collect();
     let p: Vec<Vector3<f64>> = outputs.iter().map(|o| o.position_m).collect();
     let still: Vec<bool> = outputs.iter().map(|o| o.still).collect();
-    let (mut a, mut d, mut axes) = (None, None, None);
+    let (mut a, mut a_smoothed, mut d, mut axes) = (None, None, None, None);
     if let Some(truth) = &truth {
         let gt_t = truth.time()?;
         let gt_p: Vec<Vector3<f64>> = truth.positions()?.into_iter().map(Vector3::from).collect();
@@ -237,7 +248,18 @@ fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
             AxesChoice::Auto => TruthAxes::Enu,
         };
         axes = Some(ax);
-        a = armse(&t, &p, gt_t, &truth_to_enu(&gt_p, ax));
+        let gt_enu = truth_to_enu(&gt_p, ax);
+        a = armse(&t, &p, gt_t, &gt_enu);
+        a_smoothed = match &smoothed {
+            Some(sm) => {
+                let ts: Vec<f64> = sm.iter().map(|o| o.time_s).collect();
+                let ps: Vec<Vector3<f64>> = sm.iter().map(|o| o.position_m).collect();
+                armse(&ts, &ps, gt_t, &gt_enu)
+            }
+            // `--smoothed`: the main figures are the smoothed ones
+            None if args.smoothed => a,
+            None => None,
+        };
         if let Ok(label) = truth.column(&args.truth_column) {
             d = Some(detector_metrics(&t, &still, gt_t, label));
         }
@@ -251,6 +273,7 @@ fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
         samples: outputs.len(),
         loop_: loop_metrics(&p),
         armse: a,
+        armse_smoothed: a_smoothed,
         detector: d,
         truth_axes: axes,
         published,
@@ -280,13 +303,14 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         recordings: results.len(),
         mean_armse_2d_m: mean(results.iter().filter_map(|r| r.armse.map(|a| a.armse_2d_m))),
         mean_armse_3d_m: mean(results.iter().filter_map(|r| r.armse.map(|a| a.armse_3d_m))),
+        mean_armse_2d_smoothed_m: mean(results.iter().filter_map(|r| r.armse_smoothed.map(|a| a.armse_2d_m))),
         mean_f1: mean(results.iter().filter_map(|r| r.detector.map(|d| d.f1))),
         mean_false_still: mean(results.iter().filter_map(|r| r.detector.map(|d| d.false_still_of_moving))),
         mean_published_shoe_m: mean(results.iter().filter_map(|r| r.published.as_ref()?.shoe_armse_2d_m)),
         mean_published_best_m: mean(results.iter().filter_map(|r| r.published.as_ref()?.best_armse_2d_m)),
     };
 
-    let header = "recording,samples,path_2d_m,loop_2d_m,loop_pct,armse_2d_m,armse_3d_m,final_2d_m,f1,false_still,published_shoe_m,published_best_m";
+    let header = "recording,samples,path_2d_m,loop_2d_m,loop_pct,armse_2d_m,armse_3d_m,final_2d_m,f1,false_still,published_shoe_m,published_best_m,armse_2d_smoothed_m";
     let rows: Vec<String> = results
         .iter()
         .map(|r| {
@@ -305,6 +329,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
                 fmt(r.detector.map(|d| d.false_still_of_moving), 4),
                 fmt(r.published.as_ref().and_then(|p| p.shoe_armse_2d_m), 3),
                 fmt(r.published.as_ref().and_then(|p| p.best_armse_2d_m), 3),
+                fmt(r.armse_smoothed.map(|a| a.armse_2d_m), 3),
             ]
             .join(",")
         })
@@ -322,7 +347,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         let text = serde_json::to_string_pretty(&All { results: &results, totals: &totals })?;
         std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
     }
-    let widths = [22, 8, 9, 9, 8, 10, 10, 10, 6, 11, 16, 16];
+    let widths = [22, 8, 9, 9, 8, 10, 10, 10, 6, 11, 16, 16, 19];
     let line = |cells: Vec<&str>| {
         cells.iter().zip(widths).map(|(c, w)| format!("{c:>w$}")).collect::<Vec<_>>().join(" ")
     };
@@ -331,14 +356,15 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         outln!("{}", line(r.split(',').collect()));
     }
     outln!(
-        "mean over {} recordings: ARMSE-2D {} m, ARMSE-3D {} m, F1 {}, false still {} | published: SHOE {} m, best {} m",
+        "mean over {} recordings: ARMSE-2D {} m, ARMSE-3D {} m, F1 {}, false still {} | published: SHOE {} m, best {} m | smoothed ARMSE-2D {} m",
         totals.recordings,
         fmt(totals.mean_armse_2d_m, 3),
         fmt(totals.mean_armse_3d_m, 3),
         fmt(totals.mean_f1, 3),
         fmt(totals.mean_false_still, 4),
         fmt(totals.mean_published_shoe_m, 3),
-        fmt(totals.mean_published_best_m, 3)
+        fmt(totals.mean_published_best_m, 3),
+        fmt(totals.mean_armse_2d_smoothed_m, 3)
     );
     Ok(ExitCode::SUCCESS)
 }
