@@ -28,6 +28,14 @@ fn still_sample(t: f64, bias: Vector3<f64>, noise: &mut Noise, q: &UnitQuaternio
     }
 }
 
+/// `seconds` of a unit still on the table at 86 Hz, tilted by the Euler
+/// angles (0.1, −0.05, 0.7) rad, gyro bias `bias` (deg/s), noise seed `seed`.
+fn still_recording(seconds: usize, bias: Vector3<f64>, seed: u64) -> Vec<Sample> {
+    let q = UnitQuaternion::from_euler_angles(0.1, -0.05, 0.7);
+    let mut noise = Noise(seed);
+    (0..86 * seconds).map(|k| still_sample(k as f64 / 86.0, bias, &mut noise, &q)).collect()
+}
+
 fn cfg(mode: Mode) -> Config {
     Config { mode, ..Config::default() }
 }
@@ -36,9 +44,7 @@ fn cfg(mode: Mode) -> Config {
 fn still_recording_stays_at_origin_and_recovers_bias() {
     let bias = Vector3::new(0.4, -0.3, 0.25);
     let q = UnitQuaternion::from_euler_angles(0.1, -0.05, 0.7);
-    let mut noise = Noise(7);
-    let samples: Vec<Sample> =
-        (0..86 * 120).map(|k| still_sample(k as f64 / 86.0, bias, &mut noise, &q)).collect();
+    let samples = still_recording(120, bias, 7);
 
     let mut e = Engine::new(cfg(Mode::Zupt)).unwrap();
     let out = run_all(&mut e, &samples);
@@ -115,15 +121,23 @@ fn push_and_turn_lands_where_it_should() {
     }
 }
 
-#[test]
-fn lookahead_keeps_the_sample_before_motion_moving() {
+/// The hand-held push-and-turn in mode `zupt`, without look-ahead and with a
+/// look-ahead of 6 by `rule`; also the delay of the latter engine.
+fn push_and_turn_with_lookahead(rule: crate::config::LookaheadRule) -> (Vec<Output>, Vec<Output>, usize) {
     let (samples, _) = push_and_turn(100.0);
     let mut c = cfg(Mode::Zupt);
     c.detector.profile = Profile::Handheld;
     c.detector.lookahead = 0;
     let no_la = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
     c.detector.lookahead = 6;
-    let la = run_all(&mut Engine::new(c).unwrap(), &samples);
+    c.detector.lookahead_rule = rule;
+    let la = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
+    (no_la, la, Engine::new(c).unwrap().delay())
+}
+
+#[test]
+fn lookahead_keeps_the_sample_before_motion_moving() {
+    let (no_la, la, _) = push_and_turn_with_lookahead(crate::config::LookaheadRule::Erode);
     assert_eq!(no_la.len(), la.len());
     let first_moving = |o: &[Output]| o.iter().position(|x| !x.still && !x.calibrating).unwrap();
     assert_eq!(first_moving(&no_la) - first_moving(&la), 6);
@@ -131,15 +145,8 @@ fn lookahead_keeps_the_sample_before_motion_moving() {
 
 #[test]
 fn lookahead_rule_open_keeps_the_end_of_a_stance_still() {
-    let (samples, _) = push_and_turn(100.0);
-    let mut c = cfg(Mode::Zupt);
-    c.detector.profile = Profile::Handheld;
-    c.detector.lookahead = 0;
-    let no_la = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
-    c.detector.lookahead = 6;
-    c.detector.lookahead_rule = crate::config::LookaheadRule::Open;
-    let open = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
-    assert_eq!(Engine::new(c).unwrap().delay(), 6, "the same delay as the thesis' rule");
+    let (no_la, open, delay) = push_and_turn_with_lookahead(crate::config::LookaheadRule::Open);
+    assert_eq!(delay, 6, "the same delay as the thesis' rule");
     assert_eq!(no_la.len(), open.len());
     let first_moving = |o: &[Output]| o.iter().position(|x| !x.still && !x.calibrating).unwrap();
     // the still period before the push is longer than 7 samples: opened, it stays whole
@@ -561,10 +568,7 @@ fn gyro_lowpass_sillystatus_keeps_the_low_pass_where_sillystatus_is_still() {
     // `sillystatus` propagates the low-passed rate as `all` does, bit for bit;
     // `zaru` propagates the raw rate and differs
     let bias = Vector3::new(0.2, -0.1, 0.15);
-    let q = UnitQuaternion::from_euler_angles(0.1, -0.05, 0.7);
-    let mut noise = Noise(11);
-    let samples: Vec<Sample> =
-        (0..86 * 10).map(|k| still_sample(k as f64 / 86.0, bias, &mut noise, &q)).collect();
+    let samples = still_recording(10, bias, 11);
     let run = |lp: EskfGyroLowpass| {
         let mut c = cfg(Mode::Eskf);
         c.eskf.gyro_lowpass = lp;
