@@ -152,6 +152,17 @@ fn copy_trials(data: &std::path::Path, trials: &[&str], dir: &std::path::Path) {
 }
 
 /// ARMSE-2D of one recording in an `eval --json` file.
+/// `ins-cli eval DIR ARGS… --json JSON`, which must succeed; its output.
+fn eval_to_json<S: AsRef<std::ffi::OsStr>>(
+    dir: &std::path::Path,
+    args: &[S],
+    json: &std::path::Path,
+) -> std::process::Output {
+    let out = Command::new(BIN).arg("eval").arg(dir).args(args).arg("--json").arg(json).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    out
+}
+
 fn armse_2d(json: &std::path::Path, name: &str) -> f64 {
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
     v["results"]
@@ -175,16 +186,8 @@ fn adaptive_gait_config_finds_the_stances_of_a_run() {
     let trials = ["2017-11-22-11-22-03", "2017-11-27-11-19-16"];
     copy_trials(&data, &trials, dir.path());
     let json = dir.path().join("eval.json");
-    let out = Command::new(BIN)
-        .arg("eval")
-        .arg(dir.path())
-        .arg("--config")
-        .arg(ins_tests::repo_root().join("configs/adaptive-gait.toml"))
-        .arg("--json")
-        .arg(&json)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let adaptive = ins_tests::repo_root().join("configs/adaptive-gait.toml");
+    eval_to_json(dir.path(), &[std::ffi::OsStr::new("--config"), adaptive.as_os_str()], &json);
     let armse = |name: &str| armse_2d(&json, name);
     // measured 0.053 m and 0.105 m (pyshoe, SHOE tuned per trial: 0.032 m, 0.109 m)
     let walk = armse("2017-11-22-11-22-03");
@@ -198,13 +201,11 @@ fn adaptive_gait_config_finds_the_stances_of_a_run() {
     let silly = dir.path().join("silly.toml");
     std::fs::write(&silly, "[detector]\nkind = \"sillystatus\"\n").unwrap();
     for (config, walk_max, run_range) in [(None, 0.06, 0.0..1.0), (Some(&silly), 0.06, 5.0..1e9)] {
-        let mut cmd = Command::new(BIN);
-        cmd.arg("eval").arg(dir.path()).arg("--json").arg(&json);
-        if let Some(c) = config {
-            cmd.arg("--config").arg(c);
-        }
-        let out = cmd.output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let args: Vec<&std::ffi::OsStr> = match config {
+            Some(c) => vec!["--config".as_ref(), c.as_os_str()],
+            None => vec![],
+        };
+        eval_to_json(dir.path(), &args, &json);
         let (walk, run) = (armse_2d(&json, trials[0]), armse_2d(&json, trials[1]));
         assert!(walk < walk_max, "{config:?}: walk ARMSE-2D {walk}");
         assert!(run_range.contains(&run), "{config:?}: run ARMSE-2D {run}, expected in {run_range:?}");
@@ -226,16 +227,13 @@ fn still_from_a_truth_column_drives_the_filter() {
     let run = |column: &str, tag: &str| -> (f64, std::path::PathBuf) {
         let json = dir.path().join(format!("{tag}.json"));
         let trajs = dir.path().join(tag);
-        let out = Command::new(BIN)
-            .arg("eval")
-            .arg(dir.path())
-            .args(["--still-from", column, "--json"])
-            .arg(&json)
-            .arg("--trajectories")
-            .arg(&trajs)
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let args = [
+            std::ffi::OsStr::new("--still-from"),
+            column.as_ref(),
+            "--trajectories".as_ref(),
+            trajs.as_os_str(),
+        ];
+        eval_to_json(dir.path(), &args, &json);
         (armse_2d(&json, trial), trajs.join(format!("{trial}_traj.csv")))
     };
     // measured 0.051 m (pyshoe's EKF with the same labels: 0.028 m)
@@ -280,15 +278,7 @@ fn eval_reports_the_smoothed_armse_beside_the_causal_one() {
     copy_trials(&data, &[trial], dir.path());
     let run = |extra: &[&str], json: &str| -> serde_json::Value {
         let json = dir.path().join(json);
-        let out = Command::new(BIN)
-            .arg("eval")
-            .arg(dir.path())
-            .args(extra)
-            .arg("--json")
-            .arg(&json)
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let out = eval_to_json(dir.path(), extra, &json);
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert!(stdout.contains("armse_2d_smoothed_m") && stdout.contains("smoothed ARMSE-2D"), "{stdout}");
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
