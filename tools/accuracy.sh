@@ -17,7 +17,8 @@ j=$(mktemp /tmp/accuracy_XXXXXX.json)
 trap 'rm -f "$j"' EXIT
 "$B" eval "$D/pyshoe_vicon" "$@" --json "$j" >/dev/null
 x=$("$B" eval "$D/xio_short_walk.csv" "$D/xio_long_walk.csv" "$@" | awk '$1 ~ /^xio_/ {printf "%s ", $4}')
-e=$("$B" experiments --modes eskf "$@" | awk '/^ *case (II|III),/ {printf "%s ", $(NF-3)}')
+# the figure after the mode column ("eskf"), then "NOT met" where it misses its target
+e=$("$B" experiments --modes eskf "$@" | awk '/^ *case (II|III),/ {for (i = 1; i < NF; i++) if ($i == "eskf") {printf "%s%s ", $(i + 1), ($(NF - 1) == "NOT" ? " (NOT met)" : ""); break}}')
 python3 - "$j" "$x" "$e" <<'PY'
 import collections, json, sys
 res = json.load(open(sys.argv[1]))
