@@ -106,10 +106,41 @@ fn exit_on_stdout_error(e: &std::io::Error) -> ! {
     std::process::exit(1);
 }
 
+/// The message of an error and its causes, joined by `: ` as anyhow's `{:#}`,
+/// but leaving out a cause whose text the message already holds (an error
+/// that names its I/O cause in its own text and also returns it as its
+/// `source` would otherwise print it twice).
+pub fn error_message(err: &anyhow::Error) -> String {
+    let mut msg = err.to_string();
+    for cause in err.chain().skip(1) {
+        let c = cause.to_string();
+        if !msg.contains(&c) {
+            msg.push_str(": ");
+            msg.push_str(&c);
+        }
+    }
+    msg
+}
+
 /// Whether an error chain ends in a closed stdout pipe (`ins-cli replay -o - | head`):
 /// `main` then exits quietly with status 0, like [`stdout_write`].
 pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
     err.chain().any(|c| {
         c.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_already_in_the_message_is_printed_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file");
+        let read = ins_serial::ReadError::Open { name: "a.csv".into(), error: io };
+        let err = anyhow::Error::new(read).context("evaluating a.csv");
+        assert_eq!(error_message(&err), "evaluating a.csv: a.csv: No such file");
+        let plain = anyhow::anyhow!("inner").context("outer");
+        assert_eq!(error_message(&plain), "outer: inner");
+    }
 }

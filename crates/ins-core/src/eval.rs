@@ -46,6 +46,18 @@ pub struct ArmseMetrics {
     pub armse_3d_m: f64,
     /// Horizontal error at the last sample, m.
     pub final_error_2d_m: f64,
+    /// Time of the sample whose bearing sets pyshoe's heading alignment (the
+    /// first where the estimate is 0.8 m from its start), truth clock, s.
+    pub alignment_time_s: f64,
+    /// The rotation that alignment applied to the estimate, degrees
+    /// (counter-clockwise, in (−180, 180]).
+    pub alignment_rotation_deg: f64,
+    /// Diagnostic, not pyshoe's figure: the ARMSE-2D with the heading that
+    /// fits the whole track best in the least-squares sense (2D Procrustes
+    /// about the start) instead of the bearing of one sample. A large gap to
+    /// [`ArmseMetrics::armse_2d_m`] means that the alignment sample fell on a
+    /// transient error (docs/navigation.md, "pyshoe's ARMSE is decided early").
+    pub armse_2d_fitted_heading_m: f64,
 }
 
 /// A still label per time of `at` from a truth label column (`label` at
@@ -114,20 +126,38 @@ pub fn armse(
     let ind = d.iter().position(|&x| x >= 0.8).unwrap_or_else(|| 300.min(est.len() - 1));
     let (v1, v2) = (est[ind], gt[ind]);
     let ang = v2.y.atan2(v2.x) - v1.y.atan2(v1.x);
-    let (s, c) = ang.sin_cos();
-    let mut sum2 = 0.0;
-    let mut sum3 = 0.0;
-    let mut last = 0.0;
-    for (e, g) in est.iter().zip(&gt) {
-        let x = c * e.x - s * e.y - g.x;
-        let y = s * e.x + c * e.y - g.y;
-        let z = e.z - g.z;
-        sum2 += ((x * x + y * y) / 2.0).sqrt();
-        sum3 += ((x * x + y * y + z * z) / 3.0).sqrt();
-        last = x.hypot(y);
-    }
+    let rotated_error = |ang: f64| {
+        let (s, c) = ang.sin_cos();
+        let mut sum2 = 0.0;
+        let mut sum3 = 0.0;
+        let mut last = 0.0;
+        for (e, g) in est.iter().zip(&gt) {
+            let x = c * e.x - s * e.y - g.x;
+            let y = s * e.x + c * e.y - g.y;
+            let z = e.z - g.z;
+            sum2 += ((x * x + y * y) / 2.0).sqrt();
+            sum3 += ((x * x + y * y + z * z) / 3.0).sqrt();
+            last = x.hypot(y);
+        }
+        (sum2, sum3, last)
+    };
+    let (sum2, sum3, last) = rotated_error(ang);
+    // least-squares heading: maximise sum(g . R e), i.e. atan2(sum(e x g), sum(e . g))
+    let (cross, dot) = est
+        .iter()
+        .zip(&gt)
+        .fold((0.0, 0.0), |(cr, dt), (e, g)| (cr + e.x * g.y - e.y * g.x, dt + e.x * g.x + e.y * g.y));
+    let (fitted2, _, _) = rotated_error(cross.atan2(dot));
     let n = est.len() as f64;
-    Some(ArmseMetrics { armse_2d_m: sum2 / n, armse_3d_m: sum3 / n, final_error_2d_m: last })
+    let wrapped = ang.sin().atan2(ang.cos()).to_degrees();
+    Some(ArmseMetrics {
+        armse_2d_m: sum2 / n,
+        armse_3d_m: sum3 / n,
+        final_error_2d_m: last,
+        alignment_time_s: gt_t.get(ind).copied().unwrap_or(f64::NAN),
+        alignment_rotation_deg: if wrapped <= -180.0 { wrapped + 360.0 } else { wrapped },
+        armse_2d_fitted_heading_m: fitted2 / n,
+    })
 }
 
 /// How the horizontal axes of a truth track relate to East-North-Up.
@@ -239,6 +269,8 @@ mod tests {
         let est: Vec<Vector3<f64>> = gt.iter().map(|v| rot * v + Vector3::new(5.0, -2.0, 1.0)).collect();
         let m = armse(&t, &est, &t, &gt).unwrap();
         assert!(m.armse_2d_m < 1e-9 && m.final_error_2d_m < 1e-9, "{m:?}");
+        assert!(m.armse_2d_fitted_heading_m < 1e-9, "{m:?}");
+        assert!((m.alignment_rotation_deg + 1.1f64.to_degrees()).abs() < 1e-9, "{m:?}");
         // a vertical error of 0.3 m on every sample but the first (the start is the origin of both)
         let off: Vec<Vector3<f64>> = gt
             .iter()
@@ -248,6 +280,29 @@ mod tests {
         let m = armse(&t, &off, &t, &gt).unwrap();
         assert!(m.armse_2d_m < 1e-9);
         assert!((m.armse_3d_m - 399.0 / 400.0 * 0.3 / 3f64.sqrt()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_transient_at_the_alignment_sample_turns_the_whole_track() {
+        // a straight 4 m walk along x; the estimate is exact except for a 0.1 m
+        // sideways excursion around the sample where it first reaches 0.8 m
+        let t: Vec<f64> = (0..401).map(|k| k as f64 * 0.01).collect();
+        let gt: Vec<Vector3<f64>> = t.iter().map(|&s| Vector3::new(s, 0.0, 0.0)).collect();
+        let est: Vec<Vector3<f64>> = t
+            .iter()
+            .map(|&s| Vector3::new(s, if (0.7..0.9).contains(&s) { 0.1 } else { 0.0 }, 0.0))
+            .collect();
+        let m = armse(&t, &est, &t, &gt).unwrap();
+        // the sample of the bearing: the first at 0.8 m (d[i] indexes est[i + 1], as pyshoe)
+        let ind = est[1..].iter().position(|v| v.x.hypot(v.y) >= 0.8).unwrap();
+        assert!((m.alignment_time_s - t[ind]).abs() < 1e-12, "{m:?}");
+        let expected = -(0.1f64.atan2(est[ind].x)).to_degrees();
+        assert!((m.alignment_rotation_deg - expected).abs() < 1e-9, "{m:?} vs {expected}");
+        // rotated by ~7 deg, the far end of the walk is ~0.5 m off; the fitted
+        // heading is nearly zero and leaves only the excursion itself
+        assert!(m.final_error_2d_m > 0.4, "{m:?}");
+        assert!(m.armse_2d_fitted_heading_m < 0.01, "{m:?}");
+        assert!(m.armse_2d_m > 10.0 * m.armse_2d_fitted_heading_m, "{m:?}");
     }
 
     #[test]

@@ -12,7 +12,7 @@ use nalgebra::Vector3;
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard};
 
 /// The engine counters as a dict.
 pub fn stats_dict<'py>(py: Python<'py>, s: &EngineStats) -> PyResult<Bound<'py, PyDict>> {
@@ -55,6 +55,40 @@ pub struct Engine {
     inner: Mutex<ins_core::Engine>,
 }
 
+/// The core configuration of `config` (the default when `None`) with its
+/// `calibration.file` applied, as the CLI loads it (`--calibration`), and the
+/// network of the `ann` modes: `model` (a `TdnnModel` or a path), else
+/// `ann.model`.
+pub(crate) fn prepare(
+    py: Python<'_>,
+    config: Option<&Config>,
+    model: Option<&Bound<'_, PyAny>>,
+) -> PyResult<(ins_core::Config, Option<Arc<ins_core::tdnn::TdnnModel>>)> {
+    let mut cfg = config.map(|c| c.inner.clone()).unwrap_or_default();
+    if let Some(path) = cfg.calibration.file.clone() {
+        let file = crate::calibration::Calibration::read(std::path::Path::new(&path))?;
+        file.apply_to(&mut cfg)
+            .map_err(|e| crate::errors::CalibrationError::new_err(format!("{path}: {e}")))?;
+    }
+    let model = match (model, &cfg.ann.model) {
+        (Some(m), _) => Some(TdnnModel::from_arg(m)?),
+        (None, Some(path)) => Some(TdnnModel::read(py, path.into())?.inner),
+        (None, None) => None,
+    };
+    Ok((cfg, model))
+}
+
+/// A core engine for a prepared configuration and model ([`prepare`]).
+pub(crate) fn build(
+    cfg: ins_core::Config,
+    model: Option<Arc<ins_core::tdnn::TdnnModel>>,
+) -> Result<ins_core::Engine, ins_core::engine::EngineError> {
+    match model {
+        Some(m) => ins_core::tdnn::engine_with_model(cfg, m),
+        None => ins_core::Engine::new(cfg),
+    }
+}
+
 impl Engine {
     fn engine(&self) -> PyResult<MutexGuard<'_, ins_core::Engine>> {
         self.inner.lock().map_err(|_| EngineError::new_err("engine unusable: an earlier call panicked"))
@@ -70,23 +104,8 @@ impl Engine {
         config: Option<&Config>,
         model: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let mut cfg = config.map(|c| c.inner.clone()).unwrap_or_default();
-        // `calibration.file` as the CLI loads it (--calibration)
-        if let Some(path) = cfg.calibration.file.clone() {
-            let file = crate::calibration::Calibration::read(std::path::Path::new(&path))?;
-            file.apply_to(&mut cfg)
-                .map_err(|e| crate::errors::CalibrationError::new_err(format!("{path}: {e}")))?;
-        }
-        let model = match (model, &cfg.ann.model) {
-            (Some(m), _) => Some(TdnnModel::from_arg(m)?),
-            (None, Some(path)) => Some(TdnnModel::read(py, path.into())?.inner),
-            (None, None) => None,
-        };
-        let engine = match model {
-            Some(m) => ins_core::tdnn::engine_with_model(cfg, m),
-            None => ins_core::Engine::new(cfg),
-        };
-        Ok(Engine { inner: Mutex::new(engine.map_err(engine_error)?) })
+        let (cfg, model) = prepare(py, config, model)?;
+        Ok(Engine { inner: Mutex::new(build(cfg, model).map_err(engine_error)?) })
     }
 
     /// Feed one sample: ``time`` in s, ``gyroscope`` (deg/s), ``accelerometer`` (g)

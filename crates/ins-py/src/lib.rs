@@ -19,6 +19,7 @@ pub mod calibration;
 pub mod config;
 pub mod engine;
 pub mod errors;
+pub mod evaluation;
 pub mod io;
 pub mod replay;
 pub mod simulate;
@@ -37,6 +38,10 @@ fn _ins(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<engine::Output>()?;
     m.add_class::<engine::Trajectory>()?;
     m.add_function(wrap_pyfunction!(replay::replay, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluation::evaluate, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluation::armse, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluation::loop_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(evaluation::detector_metrics, m)?)?;
     m.add_class::<tdnn::TdnnModel>()?;
     m.add_function(wrap_pyfunction!(tdnn::train, m)?)?;
     m.add_function(wrap_pyfunction!(tdnn::training_data, m)?)?;

@@ -59,6 +59,7 @@ pub mod arduino;
 pub mod cdr;
 pub mod csv;
 pub mod error;
+pub mod evaluation;
 pub mod format;
 pub mod framer;
 pub mod live;

@@ -7,19 +7,15 @@
 //! F1 / false-still rate against `--truth-column`. Always: closed-loop error
 //! and path length. When a `pyshoe_published_errors.json` lies beside the
 //! trials, the published per-trial numbers are printed side by side.
-//! The metrics are those of `ins_core::eval`, which agree with
+//! The runner is `ins_serial::evaluation` (shared with `ins_py.evaluate`), the
+//! metrics those of `ins_core::eval`, which agree with
 //! `../shared/tools/ins_eval.py` (tested).
 
 use super::{EngineArgs, build_engine};
 use anyhow::Context;
-use ins_core::eval::{
-    ArmseMetrics, DetectorMetrics, LoopMetrics, TruthAxes, armse, detector_metrics, loop_metrics,
-    truth_to_enu,
-};
-use ins_serial::Format;
-use nalgebra::Vector3;
-use serde::Serialize;
-use std::path::{Path, PathBuf};
+use ins_core::eval::TruthAxes;
+use ins_serial::evaluation::{EvalOptions, RecordingResult, Report, Trial, evaluate_trial, find_trials};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Arguments of `ins-cli eval`.
@@ -79,210 +75,37 @@ fn parse_axes(s: &str) -> Result<AxesChoice, String> {
     if s == "auto" { Ok(AxesChoice::Auto) } else { s.parse().map(AxesChoice::Given) }
 }
 
-/// Published pyshoe numbers for one trial.
-#[derive(Debug, Clone, Serialize)]
-pub struct Published {
-    /// ARMSE-2D of pyshoe's EKF with the SHOE detector tuned for the trial, m.
-    pub shoe_armse_2d_m: Option<f64>,
-    /// The best of the published detectors for the trial, m.
-    pub best_armse_2d_m: Option<f64>,
-    /// Which detector that was.
-    pub best_detector: Option<String>,
-}
-
-/// Results for one recording.
-#[derive(Debug, Clone, Serialize)]
-pub struct RecordingResult {
-    /// Name (file stem without `_imu`).
-    pub name: String,
-    /// Samples evaluated.
-    pub samples: usize,
-    /// Closed-loop figures.
-    pub loop_: LoopMetrics,
-    /// ARMSE against truth, when there is truth.
-    pub armse: Option<ArmseMetrics>,
-    /// ARMSE of the stride smoother's trajectory (`[eskf.smoother]`), when
-    /// there is truth: the same run, so the causal figures are unchanged.
-    pub armse_smoothed: Option<ArmseMetrics>,
-    /// Detector agreement, when the truth has the label column.
-    pub detector: Option<DetectorMetrics>,
-    /// Axes the truth positions were read in, when there is truth.
-    pub truth_axes: Option<TruthAxes>,
-    /// Published numbers, when known.
-    pub published: Option<Published>,
-}
-
-/// Means over the recordings that have each figure.
-#[derive(Debug, Clone, Serialize)]
-pub struct Totals {
-    /// Recordings evaluated.
-    pub recordings: usize,
-    /// Mean ARMSE-2D, m.
-    pub mean_armse_2d_m: Option<f64>,
-    /// Mean ARMSE-3D, m.
-    pub mean_armse_3d_m: Option<f64>,
-    /// Mean ARMSE-2D of the smoothed trajectories, m.
-    pub mean_armse_2d_smoothed_m: Option<f64>,
-    /// Mean detector F1.
-    pub mean_f1: Option<f64>,
-    /// Mean false-still rate.
-    pub mean_false_still: Option<f64>,
-    /// Mean published SHOE ARMSE-2D over the same recordings, m.
-    pub mean_published_shoe_m: Option<f64>,
-    /// Mean published best-of-detectors ARMSE-2D, m.
-    pub mean_published_best_m: Option<f64>,
-}
-
-struct Job {
-    name: String,
-    imu: PathBuf,
-    truth: Option<PathBuf>,
-    published: Option<PathBuf>,
-}
-
-fn jobs(paths: &[PathBuf]) -> anyhow::Result<Vec<Job>> {
-    let mut out = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            let mut files: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("cannot list {}", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.extension().is_some_and(|x| x == "csv" || x == "log"))
-                .filter(|f| !f.to_string_lossy().ends_with("_truth.csv"))
-                .collect();
-            files.sort();
-            if files.is_empty() {
-                anyhow::bail!("{}: no recording found", p.display());
-            }
-            for f in files {
-                out.push(job(&f));
-            }
-        } else {
-            out.push(job(p));
-        }
-    }
-    Ok(out)
-}
-
-fn job(imu: &Path) -> Job {
-    let stem = imu.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let name = stem.strip_suffix("_imu").unwrap_or(&stem).to_string();
-    let dir = imu.parent().unwrap_or(Path::new("."));
-    let truth = dir.join(format!("{name}_truth.csv"));
-    let published = dir.join("pyshoe_published_errors.json");
-    Job {
-        name,
-        imu: imu.to_path_buf(),
-        truth: truth.is_file().then_some(truth),
-        published: published.is_file().then_some(published),
+fn options(args: &EvalArgs) -> EvalOptions {
+    EvalOptions {
+        truth_column: args.truth_column.clone(),
+        truth_axes: match args.truth_axes {
+            AxesChoice::Auto => None,
+            AxesChoice::Given(ax) => Some(ax),
+        },
+        smoothed: args.smoothed,
+        still_from: args.still_from.clone(),
     }
 }
 
-fn published_for(file: &Path, name: &str) -> anyhow::Result<Option<Published>> {
-    let text = std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}", file.display()))?;
-    Ok(v.get(name).map(|t| Published {
-        shoe_armse_2d_m: t["pyshoe_armse2d_tuned"]["shoe"].as_f64(),
-        best_armse_2d_m: t["pyshoe_best_armse2d"].as_f64(),
-        best_detector: t["pyshoe_best_detector"].as_str().map(str::to_string),
-    }))
-}
-
-fn evaluate(job: &Job, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
-    let mut cfg = args.engine.load()?;
-    // With truth the smoother always runs: its ARMSE goes in an extra column
-    // (the causal output is the same with it on, tested bit for bit).
-    let smoother = args.smoothed || job.truth.is_some();
-    if smoother {
-        cfg.eskf.smoother.enabled = true;
-    }
-    let rec = ins_serial::read_file(&job.imu, Format::Auto, &cfg.units)?;
-    let truth = match &job.truth {
-        Some(tp) => Some(ins_serial::truth::read_truth_file(tp)?),
-        None => None,
-    };
-    let labels: Vec<Option<bool>> = match &args.still_from {
-        Some(col) => {
-            let truth = truth.as_ref().with_context(|| {
-                format!("--still-from {col:?}: {} has no truth file beside it", job.imu.display())
-            })?;
-            let times: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
-            ins_core::eval::labels_at(truth.time()?, truth.column(col)?, &times)
-                .into_iter()
-                .map(Some)
-                .collect()
-        }
-        None => vec![None; rec.samples().len()],
-    };
+/// One trial through `ins_serial::evaluation::evaluate_trial` with the
+/// engine of `--config`/`--model`, writing its trajectory with `--trajectories`.
+fn evaluate(trial: &Trial, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
+    let cfg = args.engine.load()?;
     let frame = cfg.frame;
-    let mut engine = build_engine(&args.engine, cfg)?;
-    let input = rec.samples().zip(labels.iter().copied());
-    let (outputs, smoothed) = if smoother {
-        let (causal, smoothed) = ins_core::engine::run_all_smoothed_with_still(&mut engine, input);
-        if args.smoothed { (smoothed, None) } else { (causal, Some(smoothed)) }
-    } else {
-        (ins_core::engine::run_all_with_still(&mut engine, input), None)
-    };
+    let ev = evaluate_trial(trial, cfg, &options(args), |c| build_engine(&args.engine, c))?;
     if let Some(dir) = &args.trajectories {
-        let path = dir.join(format!("{}_traj.csv", job.name));
+        let path = dir.join(format!("{}_traj.csv", trial.name));
         let write = || -> std::io::Result<()> {
             let f = std::io::BufWriter::new(std::fs::File::create(&path)?);
             let mut w = crate::trajectory::TrajectoryWriter::new(f, frame)?;
-            for o in &outputs {
+            for o in &ev.outputs {
                 w.write(o)?;
             }
             w.finish().map(drop)
         };
         write().with_context(|| format!("cannot write {}", path.display()))?;
     }
-    let t: Vec<f64> = outputs.iter().map(|o| o.time_s).collect();
-    let p: Vec<Vector3<f64>> = outputs.iter().map(|o| o.position_m).collect();
-    let still: Vec<bool> = outputs.iter().map(|o| o.still).collect();
-    let (mut a, mut a_smoothed, mut d, mut axes) = (None, None, None, None);
-    if let Some(truth) = &truth {
-        let gt_t = truth.time()?;
-        let gt_p: Vec<Vector3<f64>> = truth.positions()?.into_iter().map(Vector3::from).collect();
-        let ax = match args.truth_axes {
-            AxesChoice::Given(ax) => ax,
-            AxesChoice::Auto if job.published.is_some() => TruthAxes::Neu,
-            AxesChoice::Auto => TruthAxes::Enu,
-        };
-        axes = Some(ax);
-        let gt_enu = truth_to_enu(&gt_p, ax);
-        a = armse(&t, &p, gt_t, &gt_enu);
-        a_smoothed = match &smoothed {
-            Some(sm) => {
-                let ts: Vec<f64> = sm.iter().map(|o| o.time_s).collect();
-                let ps: Vec<Vector3<f64>> = sm.iter().map(|o| o.position_m).collect();
-                armse(&ts, &ps, gt_t, &gt_enu)
-            }
-            // `--smoothed`: the main figures are the smoothed ones
-            None if args.smoothed => a,
-            None => None,
-        };
-        if let Ok(label) = truth.column(&args.truth_column) {
-            d = Some(detector_metrics(&t, &still, gt_t, label));
-        }
-    }
-    let published = match &job.published {
-        Some(f) => published_for(f, &job.name)?,
-        None => None,
-    };
-    Ok(RecordingResult {
-        name: job.name.clone(),
-        samples: outputs.len(),
-        loop_: loop_metrics(&p),
-        armse: a,
-        armse_smoothed: a_smoothed,
-        detector: d,
-        truth_axes: axes,
-        published,
-    })
-}
-
-fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
-    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-    (n > 0).then(|| s / n as f64)
+    Ok(ev.result)
 }
 
 fn fmt(v: Option<f64>, digits: usize) -> String {
@@ -291,24 +114,16 @@ fn fmt(v: Option<f64>, digits: usize) -> String {
 
 /// Run the command.
 pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
-    let jobs = jobs(&args.paths)?;
+    let trials = find_trials(&args.paths)?;
     if let Some(dir) = &args.trajectories {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
-    let mut results = Vec::with_capacity(jobs.len());
-    for j in &jobs {
-        results.push(evaluate(j, &args).with_context(|| format!("evaluating {}", j.imu.display()))?);
+    let mut results = Vec::with_capacity(trials.len());
+    for t in &trials {
+        results.push(evaluate(t, &args).with_context(|| format!("evaluating {}", t.imu.display()))?);
     }
-    let totals = Totals {
-        recordings: results.len(),
-        mean_armse_2d_m: mean(results.iter().filter_map(|r| r.armse.map(|a| a.armse_2d_m))),
-        mean_armse_3d_m: mean(results.iter().filter_map(|r| r.armse.map(|a| a.armse_3d_m))),
-        mean_armse_2d_smoothed_m: mean(results.iter().filter_map(|r| r.armse_smoothed.map(|a| a.armse_2d_m))),
-        mean_f1: mean(results.iter().filter_map(|r| r.detector.map(|d| d.f1))),
-        mean_false_still: mean(results.iter().filter_map(|r| r.detector.map(|d| d.false_still_of_moving))),
-        mean_published_shoe_m: mean(results.iter().filter_map(|r| r.published.as_ref()?.shoe_armse_2d_m)),
-        mean_published_best_m: mean(results.iter().filter_map(|r| r.published.as_ref()?.best_armse_2d_m)),
-    };
+    let report = Report::new(results);
+    let (results, totals) = (&report.results, &report.totals);
 
     let header = "recording,samples,path_2d_m,loop_2d_m,loop_pct,armse_2d_m,armse_3d_m,final_2d_m,f1,false_still,published_shoe_m,published_best_m,armse_2d_smoothed_m";
     let rows: Vec<String> = results
@@ -339,12 +154,7 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     if let Some(path) = &args.json {
-        #[derive(Serialize)]
-        struct All<'a> {
-            results: &'a [RecordingResult],
-            totals: &'a Totals,
-        }
-        let text = serde_json::to_string_pretty(&All { results: &results, totals: &totals })?;
+        let text = serde_json::to_string_pretty(&report)?;
         std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
     }
     let widths = [22, 8, 9, 9, 8, 10, 10, 10, 6, 11, 16, 16, 19];

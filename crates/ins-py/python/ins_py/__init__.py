@@ -12,6 +12,10 @@ only converts. The main entries:
 - ``Engine(config)`` with ``step(...)`` (streaming) and ``process(...)`` (whole
   arrays, GIL released) -> ``Trajectory`` of numpy arrays (``to_pandas()``);
 - ``replay(path, ...)`` the one-liner equivalent of ``ins-cli replay``;
+- ``evaluate(paths, ...)`` -> the dict of ``ins-cli eval --json`` (pyshoe's
+  ARMSE, closed-loop error, detector F1 against the truth, published figures),
+  and the metrics alone on any track: ``armse(...)``, ``loop_metrics(...)``,
+  ``detector_metrics(...)``;
 - ``TdnnModel.load(path)`` the thesis' motion-state network: batch ``predict(X)``,
   ``save``; ``Engine(config, model=m)`` for the ``ann`` modes;
 - ``train(recordings, ...)`` -> ``(TdnnModel, report)``, the trainer of ``ins-cli train``;
@@ -41,6 +45,10 @@ from ins_py._ins import (
     TdnnModel,
     Trajectory,
     __version__,
+    armse,
+    detector_metrics,
+    evaluate,
+    loop_metrics,
     read,
     replay,
     simulate,
@@ -66,6 +74,10 @@ __all__ = [
     "TdnnModel",
     "Trajectory",
     "__version__",
+    "armse",
+    "detector_metrics",
+    "evaluate",
+    "loop_metrics",
     "read",
     "replay",
     "simulate",

@@ -9,8 +9,8 @@ import numpy.typing as npt
 
 __version__: str
 
-F64 = npt.NDArray[np.float64]
-Bool = npt.NDArray[np.bool_]
+F64 = npt.F64
+Bool = npt.Bool
 U64 = npt.NDArray[np.uint64]
 I64 = npt.NDArray[np.int64]
 Path = str | PathLike[str]
@@ -309,6 +309,39 @@ def replay(
     **overrides: Any,
 ) -> Trajectory:
     """Replay a recording through a new Engine(config, model), as ``ins-cli replay``."""
+
+def evaluate(
+    paths: Path | Sequence[Path],
+    config: Config | None = None,
+    *,
+    model: TdnnModel | Path | None = None,
+    truth_column: str = "Still vicon",
+    truth_axes: Literal["auto", "enu", "neu"] = "auto",
+    still_from: str | None = None,
+    smoothed: bool = False,
+) -> dict[str, Any]:
+    """Accuracy on recordings or folders of *_imu.csv + *_truth.csv, as ``ins-cli eval``:
+    the dict of its ``--json`` ({"results": [...], "totals": {...}})."""
+
+def armse(
+    time: F64,
+    position: F64,
+    truth_time: F64,
+    truth_position: F64,
+    truth_axes: Literal["enu", "neu"] = "enu",
+) -> dict[str, float]:
+    """pyshoe's ARMSE of a track against the truth (heading aligned at 0.8 m), as ``evaluate``."""
+
+def loop_metrics(position: F64) -> dict[str, float]:
+    """Closed-loop error and path length of a (N, 3) track."""
+
+def detector_metrics(
+    time: F64,
+    still: Bool,
+    truth_time: F64,
+    truth_still: F64,
+) -> dict[str, float]:
+    """Precision, recall, F1 and false-still share of still decisions against a truth label."""
 
 Channel = Literal[
     "gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z", "gyr_norm", "acc_norm", "acc_dev", "gyr_absmax",

@@ -1,0 +1,447 @@
+//! Accuracy of the engine on recordings with or without truth: the runner
+//! behind `ins-cli eval` and `ins_py.evaluate`, so that both report the same
+//! numbers from the same code.
+//!
+//! A *trial* is a recording (`*_imu.csv` or any file [`crate::read_file`]
+//! reads) with, when it lies beside it, a `NAME_truth.csv`
+//! ([`crate::truth`]: time, positions, still labels) and a
+//! `pyshoe_published_errors.json` (the published per-trial figures of the
+//! pyshoe VICON trials). [`find_trials`] pairs the files of folders and lists;
+//! [`evaluate_trial`] runs a fresh engine over one trial and computes the
+//! metrics of [`ins_core::eval`] (pyshoe's ARMSE, closed-loop error, detector
+//! agreement), which agree with `../shared/tools/ins_eval.py` (tested in
+//! `ins-cli`); [`Totals::of`] averages them. The JSON of `ins-cli eval --json`
+//! is [`Report`] serialised.
+
+use crate::error::ReadError;
+use crate::format::Format;
+use crate::truth::{TruthError, read_truth_file};
+use ins_core::eval::{
+    ArmseMetrics, DetectorMetrics, LoopMetrics, TruthAxes, armse, detector_metrics, labels_at, loop_metrics,
+    truth_to_enu,
+};
+use ins_core::{Config, Engine, Output};
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// The file of published per-trial figures beside the pyshoe trials; its
+/// presence also makes `truth_axes` "auto" read the truth as North-East-Up.
+pub const PUBLISHED_FILE: &str = "pyshoe_published_errors.json";
+
+/// Error of an evaluation; every variant names the file it concerns.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    /// A folder could not be listed.
+    #[error("cannot list {dir}: {error}")]
+    List {
+        /// The folder.
+        dir: String,
+        /// The I/O error.
+        #[source]
+        error: std::io::Error,
+    },
+    /// A folder holds no recording.
+    #[error("{dir}: no recording found (expected *_imu.csv, *.csv or *.log files)")]
+    NoRecording {
+        /// The folder.
+        dir: String,
+    },
+    /// The recording could not be read.
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// The truth could not be read or lacks a column.
+    #[error(transparent)]
+    Truth(#[from] TruthError),
+    /// `still_from` names a truth column, but the recording has no truth.
+    #[error("still_from {column:?}: {imu} has no truth file beside it")]
+    NoTruthForLabels {
+        /// The recording.
+        imu: String,
+        /// The column asked for.
+        column: String,
+    },
+    /// The published figures could not be read.
+    #[error("{file}: {reason}")]
+    Published {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The engine could not be built for the configuration (e.g. an `ann`
+    /// mode without a model).
+    #[error("{imu}: {reason}")]
+    Engine {
+        /// The recording.
+        imu: String,
+        /// The builder's message.
+        reason: String,
+    },
+}
+
+/// One recording and what lies beside it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Trial {
+    /// File stem without `_imu`.
+    pub name: String,
+    /// The recording.
+    pub imu: PathBuf,
+    /// `NAME_truth.csv` beside it, when present.
+    pub truth: Option<PathBuf>,
+    /// `pyshoe_published_errors.json` beside it, when present.
+    pub published: Option<PathBuf>,
+}
+
+impl Trial {
+    /// The trial of one recording file, with the truth and published figures
+    /// found beside it.
+    pub fn of(imu: &Path) -> Trial {
+        let stem = imu.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = stem.strip_suffix("_imu").unwrap_or(&stem).to_string();
+        let dir = imu.parent().unwrap_or(Path::new("."));
+        let truth = dir.join(format!("{name}_truth.csv"));
+        let published = dir.join(PUBLISHED_FILE);
+        Trial {
+            name,
+            imu: imu.to_path_buf(),
+            truth: truth.is_file().then_some(truth),
+            published: published.is_file().then_some(published),
+        }
+    }
+}
+
+/// The trials of `paths`: a file is one trial; a folder gives every `*.csv`
+/// and `*.log` in it except the `*_truth.csv`, in name order.
+pub fn find_trials<P: AsRef<Path>>(paths: &[P]) -> Result<Vec<Trial>, EvalError> {
+    let mut out = Vec::new();
+    for p in paths {
+        let p = p.as_ref();
+        if p.is_dir() {
+            let dir = p.display().to_string();
+            let entries =
+                std::fs::read_dir(p).map_err(|error| EvalError::List { dir: dir.clone(), error })?;
+            let mut files: Vec<PathBuf> = entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.extension().is_some_and(|x| x == "csv" || x == "log"))
+                .filter(|f| !f.to_string_lossy().ends_with("_truth.csv"))
+                .collect();
+            files.sort();
+            if files.is_empty() {
+                return Err(EvalError::NoRecording { dir });
+            }
+            out.extend(files.iter().map(|f| Trial::of(f)));
+        } else {
+            out.push(Trial::of(p));
+        }
+    }
+    Ok(out)
+}
+
+/// How to evaluate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalOptions {
+    /// Truth column holding the still label the detector is scored against.
+    pub truth_column: String,
+    /// Axes of the truth positions; `None`: North-East-Up for trials beside
+    /// [`PUBLISHED_FILE`] (the pyshoe VICON truth, see [`TruthAxes`]),
+    /// East-North-Up otherwise.
+    pub truth_axes: Option<TruthAxes>,
+    /// Evaluate the stride smoother's trajectory instead of the causal one.
+    pub smoothed: bool,
+    /// Drive the filter with this truth column (still when > 0.5) instead of
+    /// the configured detector.
+    pub still_from: Option<String>,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        EvalOptions {
+            truth_column: "Still vicon".into(),
+            truth_axes: None,
+            smoothed: false,
+            still_from: None,
+        }
+    }
+}
+
+/// Published pyshoe numbers for one trial.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Published {
+    /// ARMSE-2D of pyshoe's EKF with the SHOE detector tuned for the trial, m.
+    pub shoe_armse_2d_m: Option<f64>,
+    /// The best of the published detectors for the trial, m.
+    pub best_armse_2d_m: Option<f64>,
+    /// Which detector that was.
+    pub best_detector: Option<String>,
+}
+
+/// Results for one recording.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RecordingResult {
+    /// Name (file stem without `_imu`).
+    pub name: String,
+    /// Samples evaluated.
+    pub samples: usize,
+    /// Closed-loop figures.
+    pub loop_: LoopMetrics,
+    /// ARMSE against truth, when there is truth.
+    pub armse: Option<ArmseMetrics>,
+    /// ARMSE of the stride smoother's trajectory (`[eskf.smoother]`), when
+    /// there is truth: the same run, so the causal figures are unchanged.
+    pub armse_smoothed: Option<ArmseMetrics>,
+    /// Detector agreement, when the truth has the label column.
+    pub detector: Option<DetectorMetrics>,
+    /// Axes the truth positions were read in, when there is truth.
+    pub truth_axes: Option<TruthAxes>,
+    /// Published numbers, when known.
+    pub published: Option<Published>,
+}
+
+/// Means over the recordings that have each figure.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Totals {
+    /// Recordings evaluated.
+    pub recordings: usize,
+    /// Mean ARMSE-2D, m.
+    pub mean_armse_2d_m: Option<f64>,
+    /// Mean ARMSE-3D, m.
+    pub mean_armse_3d_m: Option<f64>,
+    /// Mean ARMSE-2D of the smoothed trajectories, m.
+    pub mean_armse_2d_smoothed_m: Option<f64>,
+    /// Mean detector F1.
+    pub mean_f1: Option<f64>,
+    /// Mean false-still rate.
+    pub mean_false_still: Option<f64>,
+    /// Mean published SHOE ARMSE-2D over the same recordings, m.
+    pub mean_published_shoe_m: Option<f64>,
+    /// Mean published best-of-detectors ARMSE-2D, m.
+    pub mean_published_best_m: Option<f64>,
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    (n > 0).then(|| s / n as f64)
+}
+
+impl Totals {
+    /// The means of `results`.
+    pub fn of(results: &[RecordingResult]) -> Totals {
+        Totals {
+            recordings: results.len(),
+            mean_armse_2d_m: mean(results.iter().filter_map(|r| r.armse.map(|a| a.armse_2d_m))),
+            mean_armse_3d_m: mean(results.iter().filter_map(|r| r.armse.map(|a| a.armse_3d_m))),
+            mean_armse_2d_smoothed_m: mean(
+                results.iter().filter_map(|r| r.armse_smoothed.map(|a| a.armse_2d_m)),
+            ),
+            mean_f1: mean(results.iter().filter_map(|r| r.detector.map(|d| d.f1))),
+            mean_false_still: mean(
+                results.iter().filter_map(|r| r.detector.map(|d| d.false_still_of_moving)),
+            ),
+            mean_published_shoe_m: mean(results.iter().filter_map(|r| r.published.as_ref()?.shoe_armse_2d_m)),
+            mean_published_best_m: mean(results.iter().filter_map(|r| r.published.as_ref()?.best_armse_2d_m)),
+        }
+    }
+}
+
+/// Every recording's results and their means: the JSON of `ins-cli eval --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Report {
+    /// Per recording, in the order evaluated.
+    pub results: Vec<RecordingResult>,
+    /// The means.
+    pub totals: Totals,
+}
+
+impl Report {
+    /// The report of `results`.
+    pub fn new(results: Vec<RecordingResult>) -> Report {
+        let totals = Totals::of(&results);
+        Report { results, totals }
+    }
+}
+
+/// The published figures of trial `name` in `file`, `None` when it lists no
+/// such trial.
+pub fn published_for(file: &Path, name: &str) -> Result<Option<Published>, EvalError> {
+    let err = |reason: String| EvalError::Published { file: file.display().to_string(), reason };
+    let text = std::fs::read_to_string(file).map_err(|e| err(e.to_string()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
+    Ok(v.get(name).map(|t| Published {
+        shoe_armse_2d_m: t["pyshoe_armse2d_tuned"]["shoe"].as_f64(),
+        best_armse_2d_m: t["pyshoe_best_armse2d"].as_f64(),
+        best_detector: t["pyshoe_best_detector"].as_str().map(str::to_string),
+    }))
+}
+
+/// One evaluated trial: its figures and the trajectory they were computed on
+/// (the smoothed one with [`EvalOptions::smoothed`], the causal one otherwise).
+#[derive(Debug, Clone)]
+pub struct Evaluated {
+    /// The figures.
+    pub result: RecordingResult,
+    /// The evaluated trajectory.
+    pub outputs: Vec<Output>,
+}
+
+/// Run a fresh engine over `trial` and compute its figures. `cfg` is the
+/// configuration; `build` makes the engine from it (the callers add the
+/// network model of the `ann` modes). With truth the stride smoother always
+/// runs, for the smoothed ARMSE beside the causal one (the causal output is
+/// the same with it on, tested bit for bit in `ins-core`).
+pub fn evaluate_trial<E: std::fmt::Display>(
+    trial: &Trial,
+    mut cfg: Config,
+    opts: &EvalOptions,
+    build: impl FnOnce(Config) -> Result<Engine, E>,
+) -> Result<Evaluated, EvalError> {
+    let smoother = opts.smoothed || trial.truth.is_some();
+    if smoother {
+        cfg.eskf.smoother.enabled = true;
+    }
+    let rec = crate::read_file(&trial.imu, Format::Auto, &cfg.units)?;
+    let truth = trial.truth.as_deref().map(read_truth_file).transpose()?;
+    let labels: Vec<Option<bool>> = match &opts.still_from {
+        Some(col) => {
+            let truth = truth.as_ref().ok_or_else(|| EvalError::NoTruthForLabels {
+                imu: trial.imu.display().to_string(),
+                column: col.clone(),
+            })?;
+            let times: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
+            labels_at(truth.time()?, truth.column(col)?, &times).into_iter().map(Some).collect()
+        }
+        None => vec![None; rec.samples().len()],
+    };
+    let mut engine = build(cfg)
+        .map_err(|e| EvalError::Engine { imu: trial.imu.display().to_string(), reason: e.to_string() })?;
+    let input = rec.samples().zip(labels.iter().copied());
+    let (outputs, smoothed) = if smoother {
+        let (causal, smoothed) = ins_core::engine::run_all_smoothed_with_still(&mut engine, input);
+        if opts.smoothed { (smoothed, None) } else { (causal, Some(smoothed)) }
+    } else {
+        (ins_core::engine::run_all_with_still(&mut engine, input), None)
+    };
+    let t: Vec<f64> = outputs.iter().map(|o| o.time_s).collect();
+    let p: Vec<Vector3<f64>> = outputs.iter().map(|o| o.position_m).collect();
+    let still: Vec<bool> = outputs.iter().map(|o| o.still).collect();
+    let (mut a, mut a_smoothed, mut d, mut axes) = (None, None, None, None);
+    if let Some(truth) = &truth {
+        let gt_t = truth.time()?;
+        let gt_p: Vec<Vector3<f64>> = truth.positions()?.into_iter().map(Vector3::from).collect();
+        let ax = opts.truth_axes.unwrap_or(if trial.published.is_some() {
+            TruthAxes::Neu
+        } else {
+            TruthAxes::Enu
+        });
+        axes = Some(ax);
+        let gt_enu = truth_to_enu(&gt_p, ax);
+        a = armse(&t, &p, gt_t, &gt_enu);
+        a_smoothed = match &smoothed {
+            Some(sm) => {
+                let ts: Vec<f64> = sm.iter().map(|o| o.time_s).collect();
+                let ps: Vec<Vector3<f64>> = sm.iter().map(|o| o.position_m).collect();
+                armse(&ts, &ps, gt_t, &gt_enu)
+            }
+            // `smoothed`: the main figures are the smoothed ones
+            None if opts.smoothed => a,
+            None => None,
+        };
+        if let Ok(label) = truth.column(&opts.truth_column) {
+            d = Some(detector_metrics(&t, &still, gt_t, label));
+        }
+    }
+    let published = match &trial.published {
+        Some(f) => published_for(f, &trial.name)?,
+        None => None,
+    };
+    let result = RecordingResult {
+        name: trial.name.clone(),
+        samples: outputs.len(),
+        loop_: loop_metrics(&p),
+        armse: a,
+        armse_smoothed: a_smoothed,
+        detector: d,
+        truth_axes: axes,
+        published,
+    };
+    Ok(Evaluated { result, outputs })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    /// A still recording of `n` samples at 100 Hz and, optionally, its truth.
+    fn write_trial(dir: &Path, name: &str, n: usize, truth: bool) -> PathBuf {
+        let imu = dir.join(format!("{name}_imu.csv"));
+        let mut f = std::fs::File::create(&imu).unwrap();
+        writeln!(f, "Time (s),Gyroscope X (deg/s),Gyroscope Y (deg/s),Gyroscope Z (deg/s),Accelerometer X (g),Accelerometer Y (g),Accelerometer Z (g)").unwrap();
+        for k in 0..n {
+            writeln!(f, "{},0,0,0,0,0,1", k as f64 * 0.01).unwrap();
+        }
+        if truth {
+            let mut g = std::fs::File::create(dir.join(format!("{name}_truth.csv"))).unwrap();
+            writeln!(g, "Time (s),X (m),Y (m),Z (m),Still vicon").unwrap();
+            for k in 0..n {
+                writeln!(g, "{},0,0,0,1", k as f64 * 0.01).unwrap();
+            }
+        }
+        imu
+    }
+
+    #[test]
+    fn folders_pair_recordings_with_their_truth() {
+        let d = tempfile::tempdir().unwrap();
+        write_trial(d.path(), "b", 10, true);
+        write_trial(d.path(), "a", 10, false);
+        let trials = find_trials(&[d.path()]).unwrap();
+        let names: Vec<&str> = trials.iter().map(|t| t.name.as_str()).collect();
+        assert_eq!(names, ["a", "b"]);
+        assert!(trials[0].truth.is_none() && trials[1].truth.is_some());
+        assert!(trials.iter().all(|t| t.published.is_none()));
+        let empty = tempfile::tempdir().unwrap();
+        let e = find_trials(&[empty.path()]).unwrap_err();
+        assert!(e.to_string().contains("no recording found"), "{e}");
+    }
+
+    #[test]
+    fn a_still_trial_scores_zero_and_errors_name_their_file() {
+        let d = tempfile::tempdir().unwrap();
+        let imu = write_trial(d.path(), "still", 600, true);
+        let trial = Trial::of(&imu);
+        let build = |c: Config| Engine::new(c);
+        let ev = evaluate_trial(&trial, Config::default(), &EvalOptions::default(), build).unwrap();
+        let r = &ev.result;
+        assert_eq!(r.samples, 600);
+        assert_eq!(ev.outputs.len(), 600);
+        assert!(r.loop_.loop_error_2d_m < 1e-6, "{r:?}");
+        assert!(r.armse.unwrap().armse_2d_m < 1e-6 && r.armse_smoothed.is_some(), "{r:?}");
+        assert!(r.detector.unwrap().f1 > 0.99, "{r:?}");
+        assert_eq!(r.truth_axes, Some(TruthAxes::Enu));
+        let report = Report::new(vec![r.clone(), r.clone()]);
+        assert_eq!(report.totals.recordings, 2);
+        assert_eq!(report.totals.mean_armse_2d_m, Some(r.armse.unwrap().armse_2d_m));
+
+        // a label column the truth does not have
+        let opts = EvalOptions { still_from: Some("Still shoe".into()), ..EvalOptions::default() };
+        let e = evaluate_trial(&trial, Config::default(), &opts, build).unwrap_err();
+        assert!(e.to_string().contains("Still shoe") && e.to_string().contains("still_truth.csv"), "{e}");
+        // labels asked for a recording without truth
+        let alone = write_trial(d.path(), "alone", 50, false);
+        let e = evaluate_trial(&Trial::of(&alone), Config::default(), &opts, build).unwrap_err();
+        assert!(
+            matches!(e, EvalError::NoTruthForLabels { .. }) && e.to_string().contains("alone_imu.csv"),
+            "{e}"
+        );
+        // an engine that cannot be built
+        let e = evaluate_trial(&trial, Config::default(), &EvalOptions::default(), |_| Err("no model"))
+            .unwrap_err();
+        assert!(e.to_string().contains("still_imu.csv: no model"), "{e}");
+        // a broken published file
+        std::fs::write(d.path().join(PUBLISHED_FILE), "{ not json").unwrap();
+        let e =
+            evaluate_trial(&Trial::of(&imu), Config::default(), &EvalOptions::default(), build).unwrap_err();
+        assert!(e.to_string().contains(PUBLISHED_FILE), "{e}");
+    }
+}
