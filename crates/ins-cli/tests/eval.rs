@@ -212,6 +212,44 @@ fn adaptive_gait_config_finds_the_stances_of_a_run() {
     }
 }
 
+/// The run latch (`detector.run_impact_g`, docs/navigation.md "A run
+/// recogniser"): on a trial that starts running, its first 9.5 g heel strike
+/// hands over to the adaptive detector at once instead of after 1.25 s of
+/// SillyStatus silence, and the early stances that set pyshoe's heading
+/// alignment are kept; on the short x-io walk no heel strike reaches 7 g, so
+/// the latch changes nothing there.
+#[test]
+fn run_latch_keeps_the_first_stances_of_a_run() {
+    let Some(data) = shared_data("run_latch_keeps_the_first_stances_of_a_run") else { return };
+    let dir = TempDir::new("eval-run-latch").unwrap();
+    let trial = "2017-12-15-18-01-51";
+    copy_trials(&data, &[trial], dir.path());
+    let off = dir.path().join("off.toml");
+    std::fs::write(&off, "[detector]\nrun_impact_g = 0.0\n").unwrap();
+    let json = dir.path().join("eval.json");
+    // measured 0.073 m with the latch, 0.390 m without (adaptive alone 0.057 m)
+    eval_to_json(dir.path(), &[] as &[&str], &json);
+    let with = armse_2d(&json, trial);
+    eval_to_json(dir.path(), &[std::ffi::OsStr::new("--config"), off.as_os_str()], &json);
+    let without = armse_2d(&json, trial);
+    assert!(with < 0.12, "ARMSE-2D with the run latch {with}");
+    assert!(without > 0.25, "ARMSE-2D without the run latch {without}: the trial no longer tests it");
+
+    let xio = data.join("xio_short_walk.csv");
+    let traj = |tag: &str, config: Option<&std::path::Path>| {
+        let out = dir.path().join(format!("{tag}.csv"));
+        let mut cmd = Command::new(BIN);
+        cmd.arg("replay").arg(&xio).arg("--out").arg(&out).arg("--quiet");
+        if let Some(c) = config {
+            cmd.arg("--config").arg(c);
+        }
+        let o = cmd.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(&out).unwrap()
+    };
+    assert!(traj("xio-default", None) == traj("xio-off", Some(&off)), "the latch fired on a walk");
+}
+
 /// `--still-from "Still shoe"` runs the filter on pyshoe's own tuned labels:
 /// on a walk whose first second is walking (so the detector's start differs)
 /// it lands close to pyshoe's published figure, and with a label column of

@@ -462,6 +462,22 @@ pub struct DetectorConfig {
     /// 0.109 m but the x-io loops from 0.028 / 0.115 to 0.041 / 0.184 m,
     /// past their targets (docs/navigation.md).
     pub fallback_extend_stance: bool,
+    /// With `fallback_after_s`: the run recogniser. A sample whose specific
+    /// force reaches this many g (a running heel strike) hands over to the
+    /// window detector at once, with the foot profile in use, and keeps it in
+    /// charge for `run_hold_s` after the last such sample (SillyStatus'
+    /// stills meanwhile neither hand back nor restart the clock). Default
+    /// 7 g: no walking stride of the pyshoe and x-io recordings reaches it
+    /// (their largest, 6.5 g, on the long x-io loop at 400 Hz), while the
+    /// pyshoe runs reach it 5–25 times per trial, in ten of eleven within
+    /// 2.7 s of the first step (a few slow-trial knocks do too, at low
+    /// angular rates). 0 = off (docs/navigation.md, "A run recogniser: the
+    /// heel strike's impact").
+    pub run_impact_g: f64,
+    /// With `run_impact_g`: how long the run latch holds after the last
+    /// impact, seconds (a few running strides, so that weaker strides of the
+    /// same run keep it).
+    pub run_hold_s: f64,
 }
 
 impl Default for DetectorConfig {
@@ -481,6 +497,8 @@ impl Default for DetectorConfig {
             fallback_after_s: 1.25,
             fallback_min_still_s: 0.02,
             fallback_extend_stance: false,
+            run_impact_g: 7.0,
+            run_hold_s: 2.0,
         }
     }
 }
@@ -847,6 +865,16 @@ impl Config {
             "detector.fallback_min_still_s",
             "must be zero (any still sample) or a positive number of seconds",
         )?;
+        check(
+            self.detector.run_impact_g.is_finite() && self.detector.run_impact_g >= 0.0,
+            "detector.run_impact_g",
+            "must be zero (off) or a positive specific force in g",
+        )?;
+        check(
+            self.detector.run_hold_s.is_finite() && self.detector.run_hold_s >= 0.0,
+            "detector.run_hold_s",
+            "must be zero or a positive number of seconds",
+        )?;
         check(pos(self.units.acc_g_per_lsb), "units.acc_g_per_lsb", "must be positive")?;
         check(pos(self.units.gyr_dps_per_lsb), "units.gyr_dps_per_lsb", "must be positive")?;
         check(pos(self.units.mag_gauss_per_lsb), "units.mag_gauss_per_lsb", "must be positive")?;
@@ -1056,6 +1084,10 @@ mod tests {
         assert!(err.contains("PXPX"), "{err}");
         let err = Config::from_toml("[detector]\nfallback_min_still_s = -0.01\n").unwrap_err().to_string();
         assert!(err.contains("detector.fallback_min_still_s"), "{err}");
+        for key in ["run_impact_g", "run_hold_s"] {
+            let err = Config::from_toml(&format!("[detector]\n{key} = -1.0\n")).unwrap_err().to_string();
+            assert!(err.contains(&format!("detector.{key}")), "{err}");
+        }
     }
 
     #[test]

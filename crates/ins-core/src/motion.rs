@@ -155,6 +155,12 @@ impl MotionDetector for SillyStatus {
 /// - `extend`: a stance, once begun by either decision, continues while the
 ///   window detector says still.
 ///
+/// And a gait recogniser ([`Handover::with_run_latch`], off by default): a
+/// heel strike of at least `impact_g` of specific force, which walking does
+/// not reach (docs/navigation.md, "A run recogniser: the heel strike's
+/// impact"), hands over at once and keeps the window detector in charge for
+/// `hold_s` after the last such impact, whatever SillyStatus finds meanwhile.
+///
 /// A pure state machine, O(1) per sample.
 #[derive(Debug, Clone)]
 pub struct Handover {
@@ -167,13 +173,47 @@ pub struct Handover {
     silly_run_s: f64,
     /// The previous decision.
     last: bool,
+    /// Run latch: the impact that recognises a run, g (0 = off).
+    run_impact_g: f64,
+    /// Run latch: how long it holds after the last such impact, seconds.
+    run_hold_s: f64,
+    /// Seconds since the last impact of at least `run_impact_g`.
+    since_impact_s: f64,
 }
 
 impl Handover {
     /// Hand over after `after_s` seconds without a SillyStatus still of at
     /// least `min_still_s`; `extend` continues stances with the window detector.
     pub fn new(after_s: f64, min_still_s: f64, extend: bool) -> Self {
-        Handover { after_s, min_still_s, extend, quiet_s: 0.0, silly_run_s: 0.0, last: false }
+        Handover {
+            after_s,
+            min_still_s,
+            extend,
+            quiet_s: 0.0,
+            silly_run_s: 0.0,
+            last: false,
+            run_impact_g: 0.0,
+            run_hold_s: 0.0,
+            since_impact_s: f64::INFINITY,
+        }
+    }
+
+    /// The same with the run latch: a sample whose specific force reaches
+    /// `impact_g` (a running heel strike; a foot mounting only) hands over at
+    /// once, and the window detector stays in charge until `hold_s` after the
+    /// last such sample; SillyStatus' stills meanwhile neither hand back nor
+    /// restart the clock (in a run they are blips at a stance's quietest
+    /// instant). `impact_g` 0 = off.
+    pub fn with_run_latch(mut self, impact_g: f64, hold_s: f64) -> Self {
+        self.run_impact_g = impact_g;
+        self.run_hold_s = hold_s;
+        self
+    }
+
+    /// Whether the run latch holds now (a running heel strike less than
+    /// `hold_s` ago).
+    pub fn running(&self) -> bool {
+        self.since_impact_s < self.run_hold_s
     }
 
     /// Start the clock again (the `auto` profile switched to the foot limits:
@@ -193,16 +233,23 @@ impl Handover {
     }
 
     /// One sample `dt` seconds after the previous one: SillyStatus' and the
-    /// window detector's decisions, and whether the mounting is a foot's (the
+    /// window detector's decisions, whether the mounting is a foot's (the
     /// window detector's "still" counts only then: in a hand SHOE calls fluent
-    /// motion still). Returns the combined decision.
+    /// motion still), and the magnitude of the sample's specific force, g
+    /// (for the run latch). Returns the combined decision.
     #[inline]
-    pub fn push(&mut self, silly: bool, window: bool, foot: bool, dt: f64) -> bool {
+    pub fn push(&mut self, silly: bool, window: bool, foot: bool, acc_norm_g: f64, dt: f64) -> bool {
+        self.since_impact_s = if self.run_impact_g > 0.0 && foot && acc_norm_g >= self.run_impact_g {
+            0.0
+        } else {
+            self.since_impact_s + dt
+        };
+        let running = self.running();
         self.silly_run_s = if silly { self.silly_run_s + dt } else { 0.0 };
-        let counts = silly && self.silly_run_s >= self.min_still_s;
+        let counts = silly && self.silly_run_s >= self.min_still_s && !running;
         self.quiet_s = if counts { 0.0 } else { self.quiet_s + dt };
         let continues = self.extend && self.last;
-        let still = silly || (window && foot && (self.handed_over() || continues));
+        let still = silly || (window && foot && (self.handed_over() || running || continues));
         self.last = still;
         still
     }
@@ -404,7 +451,7 @@ mod tests {
 
     /// Feed `(silly, window)` pairs at 100 Hz to a foot-mounted hand-over.
     fn handover_run(h: &mut Handover, seq: &[(bool, bool)]) -> Vec<bool> {
-        seq.iter().map(|&(s, w)| h.push(s, w, true, 0.01)).collect()
+        seq.iter().map(|&(s, w)| h.push(s, w, true, 1.0, 0.01)).collect()
     }
 
     #[test]
@@ -424,8 +471,8 @@ mod tests {
         assert_eq!(handover_run(&mut h, &[(true, true), (false, true)]), [true, false]);
         // never for a hand
         let mut hand = Handover::new(0.0, 0.0, false);
-        assert!(!hand.push(false, true, false, 0.01));
-        assert!(hand.push(false, true, true, 0.01));
+        assert!(!hand.push(false, true, false, 1.0, 0.01));
+        assert!(hand.push(false, true, true, 1.0, 0.01));
         h.restart_clock();
         assert_eq!(h.quiet_s(), 0.0);
     }
@@ -468,10 +515,51 @@ mod tests {
         assert_eq!(d, [true, false]);
         // not in a hand, and a reset forgets the stance
         let mut hand = Handover::new(10.0, 0.0, true);
-        assert_eq!([hand.push(true, true, false, 0.01), hand.push(false, true, false, 0.01)], [true, false]);
-        assert!(h.push(true, true, true, 0.01));
+        assert_eq!(
+            [hand.push(true, true, false, 1.0, 0.01), hand.push(false, true, false, 1.0, 0.01)],
+            [true, false]
+        );
+        assert!(h.push(true, true, true, 1.0, 0.01));
         h.reset();
-        assert!(!h.push(false, true, true, 0.01));
+        assert!(!h.push(false, true, true, 1.0, 0.01));
+    }
+
+    #[test]
+    fn handover_run_latch_hands_over_at_a_running_impact() {
+        // clock far away (10 s); the latch holds 0.05 s (5 samples at 100 Hz)
+        let mut h = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 0.05);
+        let push = |h: &mut Handover, silly: bool, window: bool, acc_g: f64| {
+            h.push(silly, window, true, acc_g, 0.01)
+        };
+        // walking heel strikes below the limit: the window detector waits
+        assert!(!push(&mut h, false, true, 6.9));
+        assert!(!h.running());
+        // a running impact: the window detector's still counts at once, for 0.05 s
+        assert!(!push(&mut h, false, false, 7.5));
+        assert!(h.running());
+        let d: Vec<bool> = (0..6).map(|_| push(&mut h, false, true, 1.1)).collect();
+        assert_eq!(d, [true, true, true, true, false, false]);
+        assert!(!h.running());
+        // SillyStatus' stills inside the latch keep the clock running
+        push(&mut h, false, false, 8.0);
+        let before = h.quiet_s();
+        assert!(push(&mut h, true, false, 1.0));
+        assert!(h.quiet_s() > before);
+        // outside it they restart the clock as before
+        for _ in 0..6 {
+            push(&mut h, false, false, 1.0);
+        }
+        assert!(push(&mut h, true, false, 1.0));
+        assert_eq!(h.quiet_s(), 0.0);
+        // not in a hand, and off with impact_g 0
+        let mut hand = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 1.0);
+        hand.push(false, false, false, 9.0, 0.01);
+        assert!(!hand.running());
+        assert!(!hand.push(false, true, true, 1.0, 0.01));
+        let mut off = Handover::new(10.0, 0.0, false);
+        off.push(false, false, true, 12.0, 0.01);
+        assert!(!off.running());
+        assert!(!off.push(false, true, true, 1.0, 0.01));
     }
 
     #[test]

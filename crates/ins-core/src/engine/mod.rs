@@ -227,7 +227,8 @@ impl Engine {
                 cfg.detector.fallback_after_s,
                 cfg.detector.fallback_min_still_s,
                 cfg.detector.fallback_extend_stance,
-            ),
+            )
+            .with_run_latch(cfg.detector.run_impact_g, cfg.detector.run_hold_s),
             next_index: 0,
             want_recalibration: false,
             want_position_reset: false,
@@ -498,7 +499,7 @@ impl Engine {
                     // has seen foot dynamics): SHOE is a stance detector, and in a
                     // hand it calls fluent motion still (case V: 2.9 % of moving
                     // samples instead of 0.2 %).
-                    self.handover.push(silly, still, self.silly.is_foot(), dt)
+                    self.handover.push(silly, still, self.silly.is_foot(), acc.norm(), dt)
                 } else {
                     still || (d.or_sillystatus && silly)
                 };
