@@ -212,28 +212,41 @@ fn adaptive_gait_config_finds_the_stances_of_a_run() {
     }
 }
 
-/// The run latch (`detector.run_impact_g`, docs/navigation.md "A run
-/// recogniser"): on a trial that starts running, its first 9.5 g heel strike
+/// The run latch (docs/navigation.md "A run recogniser"): on a trial that
+/// starts running, its first 9.5 g heel strike (`detector.run_impact_g`)
 /// hands over to the adaptive detector at once instead of after 1.25 s of
-/// SillyStatus silence, and the early stances that set pyshoe's heading
-/// alignment are kept; on the short x-io walk no heel strike reaches 7 g, so
-/// the latch changes nothing there.
+/// SillyStatus silence; on a run whose first heel strikes stay below 7 g,
+/// the first stance SillyStatus misses (`detector.run_stance_statistic`)
+/// does. The early stances that set pyshoe's heading alignment are kept. On
+/// the short x-io walk neither trigger fires, so the latch changes nothing
+/// there.
 #[test]
 fn run_latch_keeps_the_first_stances_of_a_run() {
     let Some(data) = shared_data("run_latch_keeps_the_first_stances_of_a_run") else { return };
     let dir = TempDir::new("eval-run-latch").unwrap();
-    let trial = "2017-12-15-18-01-51";
-    copy_trials(&data, &[trial], dir.path());
+    let (impact, missed) = ("2017-12-15-18-01-51", "2017-11-27-11-14-03");
+    copy_trials(&data, &[impact, missed], dir.path());
     let off = dir.path().join("off.toml");
-    std::fs::write(&off, "[detector]\nrun_impact_g = 0.0\n").unwrap();
+    std::fs::write(&off, "[detector]\nrun_impact_g = 0.0\nrun_stance_statistic = 0.0\n").unwrap();
+    let impact_only = dir.path().join("impact-only.toml");
+    std::fs::write(&impact_only, "[detector]\nrun_stance_statistic = 0.0\n").unwrap();
     let json = dir.path().join("eval.json");
-    // measured 0.073 m with the latch, 0.390 m without (adaptive alone 0.057 m)
-    eval_to_json(dir.path(), &[] as &[&str], &json);
-    let with = armse_2d(&json, trial);
-    eval_to_json(dir.path(), &[std::ffi::OsStr::new("--config"), off.as_os_str()], &json);
-    let without = armse_2d(&json, trial);
-    assert!(with < 0.12, "ARMSE-2D with the run latch {with}");
-    assert!(without > 0.25, "ARMSE-2D without the run latch {without}: the trial no longer tests it");
+    let armse = |config: Option<&std::path::Path>| -> (f64, f64) {
+        let args: Vec<&std::ffi::OsStr> = match config {
+            Some(c) => vec!["--config".as_ref(), c.as_os_str()],
+            None => vec![],
+        };
+        eval_to_json(dir.path(), &args, &json);
+        (armse_2d(&json, impact), armse_2d(&json, missed))
+    };
+    // measured: default 0.073 / 0.097 m, impact only 0.073 / 0.193 m, off 0.390 / 0.193 m
+    let (with_impact, with_missed) = armse(None);
+    let (_, impact_only_missed) = armse(Some(&impact_only));
+    let (off_impact, _) = armse(Some(&off));
+    assert!(with_impact < 0.12, "{impact}: ARMSE-2D with the run latch {with_impact}");
+    assert!(off_impact > 0.25, "{impact}: ARMSE-2D without it {off_impact}: the trial no longer tests it");
+    assert!(with_missed < 0.13, "{missed}: ARMSE-2D with the missed-stance trigger {with_missed}");
+    assert!(impact_only_missed > 0.15, "{missed}: ARMSE-2D without it {impact_only_missed}");
 
     let xio = data.join("xio_short_walk.csv");
     let traj = |tag: &str, config: Option<&std::path::Path>| {

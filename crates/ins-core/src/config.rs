@@ -478,6 +478,21 @@ pub struct DetectorConfig {
     /// impact, seconds (a few running strides, so that weaker strides of the
     /// same run keep it).
     pub run_hold_s: f64,
+    /// With `fallback_after_s`: the run latch's second trigger, a stance
+    /// SillyStatus did not see. Once the window detector's statistic has
+    /// passed `run_swing_statistic` (a swing), a dip below
+    /// `run_stance_statistic` is a stance candidate; if the statistic passes
+    /// the swing level again and SillyStatus found no still of
+    /// `fallback_min_still_s` inside the candidate, the latch is set as by an
+    /// impact (foot profile only). Both in the units of the window detector's
+    /// statistic (the default adaptive kind: SHOE with `adaptive.sigma_a`;
+    /// a walking stance's quiet middle 10⁴–10⁵, a run's 3·10⁵–10⁶, a swing
+    /// 10⁷–10⁸). `run_stance_statistic` 0 = off (docs/navigation.md, "A run
+    /// recogniser").
+    pub run_stance_statistic: f64,
+    /// With `run_stance_statistic`: the swing level of the missed-stance
+    /// trigger (see there).
+    pub run_swing_statistic: f64,
 }
 
 impl Default for DetectorConfig {
@@ -499,6 +514,8 @@ impl Default for DetectorConfig {
             fallback_extend_stance: false,
             run_impact_g: 7.0,
             run_hold_s: 2.0,
+            run_stance_statistic: 1e6,
+            run_swing_statistic: 3e7,
         }
     }
 }
@@ -875,6 +892,17 @@ impl Config {
             "detector.run_hold_s",
             "must be zero or a positive number of seconds",
         )?;
+        let d = &self.detector;
+        check(
+            d.run_stance_statistic.is_finite() && d.run_stance_statistic >= 0.0,
+            "detector.run_stance_statistic",
+            "must be zero (off) or a positive statistic",
+        )?;
+        check(
+            d.run_stance_statistic == 0.0 || d.run_swing_statistic > d.run_stance_statistic,
+            "detector.run_swing_statistic",
+            "must lie above run_stance_statistic",
+        )?;
         check(pos(self.units.acc_g_per_lsb), "units.acc_g_per_lsb", "must be positive")?;
         check(pos(self.units.gyr_dps_per_lsb), "units.gyr_dps_per_lsb", "must be positive")?;
         check(pos(self.units.mag_gauss_per_lsb), "units.mag_gauss_per_lsb", "must be positive")?;
@@ -1084,7 +1112,9 @@ mod tests {
         assert!(err.contains("PXPX"), "{err}");
         let err = Config::from_toml("[detector]\nfallback_min_still_s = -0.01\n").unwrap_err().to_string();
         assert!(err.contains("detector.fallback_min_still_s"), "{err}");
-        for key in ["run_impact_g", "run_hold_s"] {
+        let err = Config::from_toml("[detector]\nrun_swing_statistic = 1e5\n").unwrap_err().to_string();
+        assert!(err.contains("detector.run_swing_statistic"), "{err}");
+        for key in ["run_impact_g", "run_hold_s", "run_stance_statistic"] {
             let err = Config::from_toml(&format!("[detector]\n{key} = -1.0\n")).unwrap_err().to_string();
             assert!(err.contains(&format!("detector.{key}")), "{err}");
         }

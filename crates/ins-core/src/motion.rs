@@ -179,6 +179,16 @@ pub struct Handover {
     run_hold_s: f64,
     /// Seconds since the last impact of at least `run_impact_g`.
     since_impact_s: f64,
+    /// Missed-stance trigger: the window statistic above this is a swing.
+    miss_swing: f64,
+    /// Missed-stance trigger: below this, after a swing, a stance candidate (0 = off).
+    miss_stance: f64,
+    /// A swing has been seen since the foot profile (the trigger is armed).
+    armed: bool,
+    /// Inside a stance candidate.
+    in_stance: bool,
+    /// SillyStatus has found a still of `min_still_s` inside the candidate.
+    stance_found: bool,
 }
 
 impl Handover {
@@ -195,6 +205,11 @@ impl Handover {
             run_impact_g: 0.0,
             run_hold_s: 0.0,
             since_impact_s: f64::INFINITY,
+            miss_swing: f64::INFINITY,
+            miss_stance: 0.0,
+            armed: false,
+            in_stance: false,
+            stance_found: false,
         }
     }
 
@@ -207,6 +222,19 @@ impl Handover {
     pub fn with_run_latch(mut self, impact_g: f64, hold_s: f64) -> Self {
         self.run_impact_g = impact_g;
         self.run_hold_s = hold_s;
+        self
+    }
+
+    /// The same with the missed-stance trigger of the run latch: once the
+    /// window statistic has passed `swing` (a swing), a dip below `stance`
+    /// is a stance candidate; when the statistic passes `swing` again (the
+    /// next swing) and SillyStatus found no still of `min_still_s` inside
+    /// the candidate, the stance was one SillyStatus cannot see (a run's) and
+    /// the run latch is set as by an impact. A foot mounting only; `stance`
+    /// 0 = off.
+    pub fn with_missed_stance(mut self, swing: f64, stance: f64) -> Self {
+        self.miss_swing = swing;
+        self.miss_stance = stance;
         self
     }
 
@@ -233,20 +261,44 @@ impl Handover {
     }
 
     /// One sample `dt` seconds after the previous one: SillyStatus' and the
-    /// window detector's decisions, whether the mounting is a foot's (the
-    /// window detector's "still" counts only then: in a hand SHOE calls fluent
-    /// motion still), and the magnitude of the sample's specific force, g
-    /// (for the run latch). Returns the combined decision.
+    /// window detector's decisions, the window detector's statistic, whether
+    /// the mounting is a foot's (the window detector's "still" counts only
+    /// then: in a hand SHOE calls fluent motion still), and the magnitude of
+    /// the sample's specific force, g (the statistic and the force serve the
+    /// run latch). Returns the combined decision.
     #[inline]
-    pub fn push(&mut self, silly: bool, window: bool, foot: bool, acc_norm_g: f64, dt: f64) -> bool {
+    pub fn push(
+        &mut self,
+        silly: bool,
+        window: bool,
+        statistic: f64,
+        foot: bool,
+        acc_norm_g: f64,
+        dt: f64,
+    ) -> bool {
         self.since_impact_s = if self.run_impact_g > 0.0 && foot && acc_norm_g >= self.run_impact_g {
             0.0
         } else {
             self.since_impact_s + dt
         };
-        let running = self.running();
         self.silly_run_s = if silly { self.silly_run_s + dt } else { 0.0 };
-        let counts = silly && self.silly_run_s >= self.min_still_s && !running;
+        let long_still = silly && self.silly_run_s >= self.min_still_s;
+        if self.miss_stance > 0.0 && foot {
+            if statistic > self.miss_swing {
+                if self.in_stance && !self.stance_found {
+                    // the swing after a stance SillyStatus did not see
+                    self.since_impact_s = 0.0;
+                }
+                self.armed = true;
+                self.in_stance = false;
+                self.stance_found = false;
+            } else if self.armed && statistic < self.miss_stance {
+                self.in_stance = true;
+            }
+            self.stance_found |= self.in_stance && long_still;
+        }
+        let running = self.running();
+        let counts = long_still && !running;
         self.quiet_s = if counts { 0.0 } else { self.quiet_s + dt };
         let continues = self.extend && self.last;
         let still = silly || (window && foot && (self.handed_over() || running || continues));
@@ -451,7 +503,7 @@ mod tests {
 
     /// Feed `(silly, window)` pairs at 100 Hz to a foot-mounted hand-over.
     fn handover_run(h: &mut Handover, seq: &[(bool, bool)]) -> Vec<bool> {
-        seq.iter().map(|&(s, w)| h.push(s, w, true, 1.0, 0.01)).collect()
+        seq.iter().map(|&(s, w)| h.push(s, w, 0.0, true, 1.0, 0.01)).collect()
     }
 
     #[test]
@@ -471,8 +523,8 @@ mod tests {
         assert_eq!(handover_run(&mut h, &[(true, true), (false, true)]), [true, false]);
         // never for a hand
         let mut hand = Handover::new(0.0, 0.0, false);
-        assert!(!hand.push(false, true, false, 1.0, 0.01));
-        assert!(hand.push(false, true, true, 1.0, 0.01));
+        assert!(!hand.push(false, true, 0.0, false, 1.0, 0.01));
+        assert!(hand.push(false, true, 0.0, true, 1.0, 0.01));
         h.restart_clock();
         assert_eq!(h.quiet_s(), 0.0);
     }
@@ -516,12 +568,12 @@ mod tests {
         // not in a hand, and a reset forgets the stance
         let mut hand = Handover::new(10.0, 0.0, true);
         assert_eq!(
-            [hand.push(true, true, false, 1.0, 0.01), hand.push(false, true, false, 1.0, 0.01)],
+            [hand.push(true, true, 0.0, false, 1.0, 0.01), hand.push(false, true, 0.0, false, 1.0, 0.01)],
             [true, false]
         );
-        assert!(h.push(true, true, true, 1.0, 0.01));
+        assert!(h.push(true, true, 0.0, true, 1.0, 0.01));
         h.reset();
-        assert!(!h.push(false, true, true, 1.0, 0.01));
+        assert!(!h.push(false, true, 0.0, true, 1.0, 0.01));
     }
 
     #[test]
@@ -529,7 +581,7 @@ mod tests {
         // clock far away (10 s); the latch holds 0.05 s (5 samples at 100 Hz)
         let mut h = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 0.05);
         let push = |h: &mut Handover, silly: bool, window: bool, acc_g: f64| {
-            h.push(silly, window, true, acc_g, 0.01)
+            h.push(silly, window, 0.0, true, acc_g, 0.01)
         };
         // walking heel strikes below the limit: the window detector waits
         assert!(!push(&mut h, false, true, 6.9));
@@ -553,13 +605,55 @@ mod tests {
         assert_eq!(h.quiet_s(), 0.0);
         // not in a hand, and off with impact_g 0
         let mut hand = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 1.0);
-        hand.push(false, false, false, 9.0, 0.01);
+        hand.push(false, false, 0.0, false, 9.0, 0.01);
         assert!(!hand.running());
-        assert!(!hand.push(false, true, true, 1.0, 0.01));
+        assert!(!hand.push(false, true, 0.0, true, 1.0, 0.01));
         let mut off = Handover::new(10.0, 0.0, false);
-        off.push(false, false, true, 12.0, 0.01);
+        off.push(false, false, 0.0, true, 12.0, 0.01);
         assert!(!off.running());
-        assert!(!off.push(false, true, true, 1.0, 0.01));
+        assert!(!off.push(false, true, 0.0, true, 1.0, 0.01));
+    }
+
+    #[test]
+    fn handover_missed_stance_sets_the_run_latch() {
+        // swing above 100, stance candidates below 10; latch 0.05 s
+        let mut h = Handover::new(10.0, 0.0, false).with_run_latch(0.0, 0.05).with_missed_stance(100.0, 10.0);
+        let push =
+            |h: &mut Handover, silly: bool, window: bool, t: f64| h.push(silly, window, t, true, 1.0, 0.01);
+        // a dip before any swing (standing, the pre-walk) is no candidate
+        push(&mut h, false, true, 5.0);
+        push(&mut h, false, false, 500.0);
+        assert!(!h.running());
+        // a walking stance: SillyStatus finds it, the next swing sets nothing
+        push(&mut h, false, true, 5.0);
+        assert!(push(&mut h, true, true, 1.0));
+        push(&mut h, false, false, 50.0);
+        push(&mut h, false, false, 500.0);
+        assert!(!h.running());
+        // a running stance: the window detector sees it, SillyStatus does not;
+        // it does not count yet (the clock is far) but the next swing latches
+        assert!(!push(&mut h, false, true, 5.0));
+        assert!(!push(&mut h, false, true, 8.0));
+        assert!(!h.running());
+        push(&mut h, false, false, 500.0);
+        assert!(h.running());
+        // the next stance is the window detector's
+        assert!(push(&mut h, false, true, 5.0));
+        // a shallow dip (never below the stance level) is no candidate
+        let mut g = Handover::new(10.0, 0.0, false).with_run_latch(0.0, 0.05).with_missed_stance(100.0, 10.0);
+        for t in [500.0, 50.0, 20.0, 500.0] {
+            g.push(false, false, t, true, 1.0, 0.01);
+        }
+        assert!(!g.running());
+        // not in a hand, and off with stance 0
+        for (foot, stance) in [(false, 10.0), (true, 0.0)] {
+            let mut o =
+                Handover::new(10.0, 0.0, false).with_run_latch(0.0, 0.05).with_missed_stance(100.0, stance);
+            for t in [500.0, 5.0, 500.0] {
+                o.push(false, false, t, foot, 1.0, 0.01);
+            }
+            assert!(!o.running(), "foot {foot}, stance {stance}");
+        }
     }
 
     #[test]

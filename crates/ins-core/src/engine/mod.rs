@@ -228,7 +228,8 @@ impl Engine {
                 cfg.detector.fallback_min_still_s,
                 cfg.detector.fallback_extend_stance,
             )
-            .with_run_latch(cfg.detector.run_impact_g, cfg.detector.run_hold_s),
+            .with_run_latch(cfg.detector.run_impact_g, cfg.detector.run_hold_s)
+            .with_missed_stance(cfg.detector.run_swing_statistic, cfg.detector.run_stance_statistic),
             next_index: 0,
             want_recalibration: false,
             want_position_reset: false,
@@ -499,7 +500,7 @@ impl Engine {
                     // has seen foot dynamics): SHOE is a stance detector, and in a
                     // hand it calls fluent motion still (case V: 2.9 % of moving
                     // samples instead of 0.2 %).
-                    self.handover.push(silly, still, self.silly.is_foot(), acc.norm(), dt)
+                    self.handover.push(silly, still, w.last_statistic(), self.silly.is_foot(), acc.norm(), dt)
                 } else {
                     still || (d.or_sillystatus && silly)
                 };
