@@ -155,11 +155,13 @@ impl MotionDetector for SillyStatus {
 /// - `extend`: a stance, once begun by either decision, continues while the
 ///   window detector says still.
 ///
-/// And a gait recogniser ([`Handover::with_run_latch`], off by default): a
-/// heel strike of at least `impact_g` of specific force, which walking does
-/// not reach (docs/navigation.md, "A run recogniser: the heel strike's
-/// impact"), hands over at once and keeps the window detector in charge for
-/// `hold_s` after the last such impact, whatever SillyStatus finds meanwhile.
+/// And a gait recogniser, the run latch (off unless configured; the
+/// engine's defaults turn it on): a heel strike of at least `impact_g` of
+/// specific force, which walking does not reach
+/// ([`Handover::with_run_latch`]), or a stance that SillyStatus did not see
+/// ([`Handover::with_missed_stance`]), hands over at once and keeps the
+/// window detector in charge for `hold_s`, whatever SillyStatus finds
+/// meanwhile (docs/navigation.md, "A run recogniser").
 ///
 /// A pure state machine, O(1) per sample.
 #[derive(Debug, Clone)]
