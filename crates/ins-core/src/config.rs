@@ -622,6 +622,16 @@ pub enum EskfDetector {
     Ann,
     /// Both must say still.
     AnnSillystatus,
+    /// The default's hand-over (`detector.fallback_after_s`, docs/navigation.md
+    /// "Fallback for runs") with the network in the place of the window
+    /// detector: SillyStatus decides, the network's "still" counts once
+    /// SillyStatus has found no still for `fallback_after_s` with the foot
+    /// profile in use, until SillyStatus' next still. With `fallback_after_s`
+    /// 0 the network alone (or either, with `detector.or_sillystatus`). The
+    /// window detector (`detector.kind`) still weights the zero-velocity
+    /// updates (`eskf.zupt_statistic_ref`). For models trained on pyshoe's
+    /// tuned SHOE labels (models/README.md, `shoe.npz`).
+    AnnFallback,
 }
 
 /// Where the `eskf` mode uses the low-passed gyro (`eskf.gyro_lowpass`;
@@ -741,7 +751,10 @@ impl Config {
     pub fn needs_model(&self) -> bool {
         self.mode.needs_model()
             || (self.mode == Mode::Eskf
-                && matches!(self.eskf.detector, EskfDetector::Ann | EskfDetector::AnnSillystatus))
+                && matches!(
+                    self.eskf.detector,
+                    EskfDetector::Ann | EskfDetector::AnnSillystatus | EskfDetector::AnnFallback
+                ))
     }
 
     /// Render as TOML.

@@ -489,23 +489,6 @@ impl Engine {
             // the first step (weight shift, heel lift) does not count
             self.handover.restart_clock();
         }
-        let (classical, window_statistic) = match self.window.as_mut() {
-            Some(w) => {
-                let still = w.push_vectors(&gyr_corrected, &acc, dt);
-                let d = &self.cfg.detector;
-                let classical = if d.fallback_after_s > 0.0 {
-                    // Only for a foot mounting (the `foot` profile, or `auto` once it
-                    // has seen foot dynamics): SHOE is a stance detector, and in a
-                    // hand it calls fluent motion still (case V: 2.9 % of moving
-                    // samples instead of 0.2 %).
-                    self.handover.push(silly, still, self.silly.is_foot(), dt)
-                } else {
-                    still || (d.or_sillystatus && silly)
-                };
-                (classical, Some(w.last_statistic()))
-            }
-            None => (silly, None),
-        };
         let (nn_raw, nn_filtered, nn_still) = match self.network.as_mut() {
             Some(n) => {
                 let d = n.push(&detector_input);
@@ -513,12 +496,41 @@ impl Engine {
             }
             None => (None, None, silly),
         };
+        let (window_still, window_statistic) = match self.window.as_mut() {
+            Some(w) => {
+                let still = w.push_vectors(&gyr_corrected, &acc, dt);
+                (Some(still), Some(w.last_statistic()))
+            }
+            None => (None, None),
+        };
+        // SillyStatus' fallback for runs: the window detector, or the network
+        // with `eskf.detector = "ann-fallback"`
+        let fallback = if self.cfg.mode == Mode::Eskf && self.cfg.eskf.detector == EskfDetector::AnnFallback {
+            Some(nn_still)
+        } else {
+            window_still
+        };
+        let classical = match fallback {
+            Some(still) => {
+                let d = &self.cfg.detector;
+                if d.fallback_after_s > 0.0 {
+                    // Only for a foot mounting (the `foot` profile, or `auto` once it
+                    // has seen foot dynamics): SHOE is a stance detector, and in a
+                    // hand it calls fluent motion still (case V: 2.9 % of moving
+                    // samples instead of 0.2 %).
+                    self.handover.push(silly, still, self.silly.is_foot(), dt)
+                } else {
+                    still || (d.or_sillystatus && silly)
+                }
+            }
+            None => silly,
+        };
         self.last_detector_still = match self.cfg.mode {
             Mode::Ann | Mode::AnnSillystatus => nn_still,
             Mode::Uog | Mode::Sillystatus => silly,
             Mode::Zupt => classical,
             Mode::Eskf => match self.cfg.eskf.detector {
-                EskfDetector::Sillystatus => classical,
+                EskfDetector::Sillystatus | EskfDetector::AnnFallback => classical,
                 EskfDetector::Ann => nn_still,
                 EskfDetector::AnnSillystatus => nn_still && classical,
             },

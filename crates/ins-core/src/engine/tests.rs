@@ -418,6 +418,71 @@ fn adaptive_detector_takes_over_only_after_sillystatus_has_been_silent() {
     assert!(hand_share < 0.05, "hand-held fallback: {hand_share}");
 }
 
+/// A stand-in for a trained network: −1 (still) below 50 °/s, +1 above.
+struct GyroScore;
+
+impl crate::motion::ScoreModel for GyroScore {
+    fn push(&mut self, sample: &Sample) -> f64 {
+        if sample.gyr_dps.norm() < 50.0 { -1.0 } else { 1.0 }
+    }
+
+    fn reset(&mut self) {}
+}
+
+fn gyro_network() -> crate::motion::NetworkDetector {
+    // an LKF that passes the raw score through
+    let kf = crate::config::KalmanConstants { p0: 1.0, q: 1e9, r: 1e-9 };
+    crate::motion::NetworkDetector::new(Box::new(GyroScore), kf, 0.0)
+}
+
+#[test]
+fn ann_fallback_hands_over_to_the_network_as_to_a_window_detector() {
+    use crate::config::{EskfDetector, Profile};
+    // the run of `adaptive_detector_takes_over_only_after_sillystatus_has_been_silent`:
+    // SillyStatus' foot limits are never met after the first swing (3 s)
+    let samples = strides(200.0, 10);
+    let stance_still = |c: &Config, from: f64, to: f64| {
+        let out = run_all(&mut Engine::with_network(c.clone(), gyro_network()).unwrap(), &samples);
+        let stance: Vec<_> = out
+            .iter()
+            .filter(|o| o.time_s >= from && o.time_s < to && (o.time_s - 3.0).rem_euclid(1.0) >= 0.45)
+            .collect();
+        stance.iter().filter(|o| o.still).count() as f64 / stance.len() as f64
+    };
+    let mut c = cfg(Mode::Eskf);
+    c.eskf.detector = EskfDetector::AnnFallback;
+    assert!(c.needs_model());
+    assert!(matches!(Engine::new(c.clone()), Err(EngineError::ModelRequired(_))));
+    c.detector.foot.acc_limit_g = 1e-9;
+    // the network counts only after 1.25 s without a SillyStatus still
+    let before = stance_still(&c, 3.0, 4.3);
+    let after = stance_still(&c, 5.0, 13.0);
+    assert!(before < 0.05, "network before 1.25 s of silence: {before}");
+    assert!(after > 0.8, "network found {after} of the stances");
+    // a shorter clock hands over sooner
+    let mut soon = c.clone();
+    soon.detector.fallback_after_s = 0.3;
+    assert!(stance_still(&soon, 3.5, 4.3) > 0.8);
+    // no clock: the network alone, like `eskf.detector = "ann"`
+    let mut alone = c.clone();
+    alone.detector.fallback_after_s = 0.0;
+    let mut ann = c.clone();
+    ann.eskf.detector = EskfDetector::Ann;
+    let still = |c: &Config| -> Vec<bool> {
+        run_all(&mut Engine::with_network(c.clone(), gyro_network()).unwrap(), &samples)
+            .iter()
+            .map(|o| o.still)
+            .collect()
+    };
+    assert_eq!(still(&alone), still(&ann));
+    // and a hand-held unit never falls back
+    let mut hand = c.clone();
+    hand.detector.profile = Profile::Handheld;
+    hand.detector.handheld = hand.detector.foot;
+    let hand_share = stance_still(&hand, 6.0, 13.0);
+    assert!(hand_share < 0.05, "hand-held fallback: {hand_share}");
+}
+
 #[test]
 fn smoother_leaves_the_causal_output_alone_and_follows_it_row_for_row() {
     let (samples, _) = push_and_turn(100.0);
