@@ -212,6 +212,38 @@ fn adaptive_gait_config_finds_the_stances_of_a_run() {
     }
 }
 
+/// `configs/pyshoe-shoe-tdnn.toml` (models/shoe.npz, trained on pyshoe's tuned
+/// SHOE labels, as SillyStatus' fallback) on two of the network's 8 held-out
+/// test trials: it finds the stances of the walk-and-run trial where the
+/// default's fallback fails, and stays close to the default on a walk
+/// (models/README.md, "shoe.npz").
+#[test]
+fn shoe_model_config_finds_the_run_the_default_loses() {
+    let Some(data) = shared_data("shoe_model_config_finds_the_run_the_default_loses") else { return };
+    let dir = TempDir::new("eval-shoe-model").unwrap();
+    let trials = ["2017-11-22-11-25-20", "2017-12-15-18-01-51"];
+    copy_trials(&data, &trials, dir.path());
+    let root = ins_tests::repo_root();
+    let eval = |config: Option<&str>, json: &std::path::Path| {
+        let mut cmd = Command::new(BIN);
+        // the configuration names its model relative to the repository
+        cmd.current_dir(&root).arg("eval").arg(dir.path()).arg("--json").arg(json);
+        if let Some(c) = config {
+            cmd.arg("--config").arg(c);
+        }
+        let out = cmd.output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        (armse_2d(json, trials[0]), armse_2d(json, trials[1]))
+    };
+    // measured 0.046 m and 0.083 m (the default: 0.041 m and 0.390 m)
+    let (walk, run) = eval(Some("configs/pyshoe-shoe-tdnn.toml"), &dir.path().join("shoe.json"));
+    assert!(walk < 0.07, "walk ARMSE-2D {walk}");
+    assert!(run < 0.15, "walk-and-run ARMSE-2D {run}");
+    let (default_walk, default_run) = eval(None, &dir.path().join("default.json"));
+    assert!(default_walk < 0.07, "default walk ARMSE-2D {default_walk}");
+    assert!(default_run > 0.2, "the default found this run: {default_run} (update the test's premise)");
+}
+
 /// `--still-from "Still shoe"` runs the filter on pyshoe's own tuned labels:
 /// on a walk whose first second is walking (so the detector's start differs)
 /// it lands close to pyshoe's published figure, and with a label column of
