@@ -288,6 +288,16 @@ fn full_calibration_correction_is_applied_to_acc_and_mag() {
     assert!((mag - Vector3::new(20.0, 2.0, 0.0)).norm() < 1e-12, "{mag}");
 }
 
+/// Of the outputs of [`strides`] between `from` and `to` (s), the share of
+/// stance samples (the last 0.55 s of each stride) called still.
+fn stance_still_share(out: &[Output], from: f64, to: f64) -> f64 {
+    let stance: Vec<_> = out
+        .iter()
+        .filter(|o| o.time_s >= from && o.time_s < to && (o.time_s - 3.0).rem_euclid(1.0) >= 0.45)
+        .collect();
+    stance.iter().filter(|o| o.still).count() as f64 / stance.len() as f64
+}
+
 /// Level unit, still 3 s, then strides: 0.4 s of swing (a rotation about y of
 /// up to 300 °/s and a half-g wobble of the specific force) and 0.6 s of stance.
 fn strides(rate: f64, n: usize) -> Vec<Sample> {
@@ -374,12 +384,7 @@ fn adaptive_detector_takes_over_only_after_sillystatus_has_been_silent() {
     // (3 s) it never says still again; the adaptive detector finds every stance.
     let samples = strides(200.0, 10);
     let stance_still = |c: &Config, from: f64, to: f64| {
-        let out = run_all(&mut Engine::new(c.clone()).unwrap(), &samples);
-        let stance: Vec<_> = out
-            .iter()
-            .filter(|o| o.time_s >= from && o.time_s < to && (o.time_s - 3.0).rem_euclid(1.0) >= 0.45)
-            .collect();
-        stance.iter().filter(|o| o.still).count() as f64 / stance.len() as f64
+        stance_still_share(&run_all(&mut Engine::new(c.clone()).unwrap(), &samples), from, to)
     };
     let mut c = cfg(Mode::Eskf);
     c.detector.foot.acc_limit_g = 1e-9;
@@ -442,12 +447,11 @@ fn ann_fallback_hands_over_to_the_network_as_to_a_window_detector() {
     // SillyStatus' foot limits are never met after the first swing (3 s)
     let samples = strides(200.0, 10);
     let stance_still = |c: &Config, from: f64, to: f64| {
-        let out = run_all(&mut Engine::with_network(c.clone(), gyro_network()).unwrap(), &samples);
-        let stance: Vec<_> = out
-            .iter()
-            .filter(|o| o.time_s >= from && o.time_s < to && (o.time_s - 3.0).rem_euclid(1.0) >= 0.45)
-            .collect();
-        stance.iter().filter(|o| o.still).count() as f64 / stance.len() as f64
+        stance_still_share(
+            &run_all(&mut Engine::with_network(c.clone(), gyro_network()).unwrap(), &samples),
+            from,
+            to,
+        )
     };
     let mut c = cfg(Mode::Eskf);
     c.eskf.detector = EskfDetector::AnnFallback;
