@@ -16,11 +16,12 @@
 //! [`DetectorConfig::auto_foot_gyro_dps`] or a specific force above
 //! [`DetectorConfig::auto_foot_acc_g`]. A hand held unit rarely turns that fast
 //! while walking; a foot swings past it at every step. The decision is causal and
-//! works the same live and in replay. 150 °/s (250 before 2026-12-14): the first,
-//! gentle strides of many pyshoe walks stay below 250 °/s for 1–3 s, and every
-//! stance in them was judged on the hand-held limits; the simulated hand of the
-//! thesis' step-and-stop case turns at up to ~120 °/s (docs/navigation.md,
-//! "When `auto` switches to the foot limits").
+//! works the same live and in replay. The first, gentle strides of many pyshoe
+//! walks stay below 250 °/s for 1–3 s; a lower rate does not tell a foot from a
+//! hand (the simulated hands of the thesis' cases turn at up to 168 °/s), so the
+//! stances missed before the switch are recovered by replaying them once it
+//! comes (`auto_replay_s`; docs/navigation.md, "When `auto` switches to the
+//! foot limits").
 
 use crate::units::{AxisMap, Units};
 use serde::{Deserialize, Serialize};
@@ -501,7 +502,7 @@ impl Default for DetectorConfig {
             profile: Profile::Auto,
             handheld: SillyThresholds { acc_limit_g: 0.01, gyro_limit_dps: 2.0, still_limit: 4 },
             foot: SillyThresholds { acc_limit_g: 0.05, gyro_limit_dps: 20.0, still_limit: 4 },
-            auto_foot_gyro_dps: 150.0,
+            auto_foot_gyro_dps: 250.0,
             auto_foot_acc_g: 2.5,
             lookahead: 4,
             lookahead_rule: LookaheadRule::Erode,
