@@ -273,8 +273,9 @@ fn still_from_a_truth_column_drives_the_filter() {
 fn eval_reports_the_smoothed_armse_beside_the_causal_one() {
     let Some(data) = shared_data("eval_reports_the_smoothed_armse_beside_the_causal_one") else { return };
     let dir = TempDir::new("eval-smoothed-column").unwrap();
-    // a walk whose causal track runs away between stances (0.258 m causal, 0.040 m smoothed)
-    let trial = "2017-11-22-11-50-42";
+    // a walk whose causal track runs away between stances (0.063 m causal, 0.040 m smoothed;
+    // 11-50-42, used before, is 0.036 / 0.038 m since `auto_foot_gyro_dps` 150)
+    let trial = "2017-12-15-18-00-13";
     copy_trials(&data, &[trial], dir.path());
     let run = |extra: &[&str], json: &str| -> serde_json::Value {
         let json = dir.path().join(json);
@@ -290,6 +291,6 @@ fn eval_reports_the_smoothed_armse_beside_the_causal_one() {
     assert_eq!(r["armse_smoothed"], s["armse"]);
     let (causal, smooth) =
         (r["armse"]["armse_2d_m"].as_f64().unwrap(), r["armse_smoothed"]["armse_2d_m"].as_f64().unwrap());
-    assert!(smooth < 0.5 * causal, "smoothed {smooth} vs causal {causal}");
+    assert!(smooth < 0.75 * causal, "smoothed {smooth} vs causal {causal}");
     assert_eq!(plain["totals"]["mean_armse_2d_smoothed_m"].as_f64(), Some(smooth));
 }

@@ -462,6 +462,27 @@ pub struct DetectorConfig {
     /// 0.109 m but the x-io loops from 0.028 / 0.115 to 0.041 / 0.184 m,
     /// past their targets (docs/navigation.md).
     pub fallback_extend_stance: bool,
+    /// With the `auto` profile in the `eskf` mode (SillyStatus and its window
+    /// fallback deciding): when `auto` switches to the foot limits, the filter
+    /// goes back to its state at the end of the last still period and runs the
+    /// samples since once more, decided as a foot's (SillyStatus' foot limits,
+    /// the window detector counting, the look-ahead), provided that still
+    /// period ended at most this many seconds before. Motion before the first
+    /// step (a shuffle, a weight shift) was judged on the hand-held limits and
+    /// integrated; once the first step shows the unit is on a foot, its
+    /// stances are taken back. Outputs already given stay as they were (the
+    /// output stays causal); a hand-held unit never switches and is never
+    /// replayed. Default 10 s; 0 = off (docs/navigation.md, "Replaying the
+    /// pre-walk").
+    pub auto_replay_s: f64,
+    /// With `auto_replay_s`: the replay happens only if the hand-held run
+    /// had the unit moving faster than a foot on the floor can, at most of
+    /// the samples that the foot decisions call still: faster than this
+    /// distance (the farthest point of the sole from the IMU, m) times the
+    /// angular rate, plus `eskf.filter.zupt_sigma`. 0 = whenever the foot
+    /// decisions find a still sample. Default 0.3 m (docs/navigation.md,
+    /// "Replaying the pre-walk").
+    pub auto_replay_lever_m: f64,
 }
 
 impl Default for DetectorConfig {
@@ -481,6 +502,8 @@ impl Default for DetectorConfig {
             fallback_after_s: 1.25,
             fallback_min_still_s: 0.02,
             fallback_extend_stance: false,
+            auto_replay_s: 10.0,
+            auto_replay_lever_m: 0.3,
         }
     }
 }
@@ -846,6 +869,19 @@ impl Config {
             self.detector.fallback_min_still_s.is_finite() && self.detector.fallback_min_still_s >= 0.0,
             "detector.fallback_min_still_s",
             "must be zero (any still sample) or a positive number of seconds",
+        )?;
+        check(
+            self.detector.auto_replay_s.is_finite()
+                && self.detector.auto_replay_s >= 0.0
+                && self.detector.auto_replay_s <= 600.0,
+            "detector.auto_replay_s",
+            "must be zero (off) or a number of seconds up to 600",
+        )?;
+        check(
+            self.detector.auto_replay_lever_m.is_finite()
+                && (0.0..=2.0).contains(&self.detector.auto_replay_lever_m),
+            "detector.auto_replay_lever_m",
+            "must be in [0, 2] m (0 = replay whenever there are stances to take back)",
         )?;
         check(pos(self.units.acc_g_per_lsb), "units.acc_g_per_lsb", "must be positive")?;
         check(pos(self.units.gyr_dps_per_lsb), "units.gyr_dps_per_lsb", "must be positive")?;

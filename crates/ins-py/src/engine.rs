@@ -33,6 +33,8 @@ pub fn stats_dict<'py>(py: Python<'py>, s: &EngineStats) -> PyResult<Bound<'py, 
     d.set_item("mag_gate_rejections", s.mag_gate_rejections)?;
     d.set_item("singular_samples", s.singular_samples)?;
     d.set_item("foot_profile_since", s.foot_profile_since)?;
+    d.set_item("prewalk_replays", s.prewalk_replays)?;
+    d.set_item("prewalk_replayed_samples", s.prewalk_replayed_samples)?;
     d.set_item("rate_hz", s.rate_hz)?;
     Ok(d)
 }

@@ -103,6 +103,8 @@ pub struct EngineCounters {
     pub mag_heading_updates: u64,
     /// Input index at which the auto profile switched to the foot thresholds.
     pub foot_profile_since: Option<u64>,
+    /// Moving periods run again as a foot's at that switch (`detector.auto_replay_s`).
+    pub prewalk_replays: u64,
     /// Estimated sample rate, Hz.
     pub rate_hz: f64,
     /// Look-ahead delay, samples.
@@ -122,6 +124,7 @@ impl EngineCounters {
             soft_updates: s.soft_updates,
             mag_heading_updates: s.mag_heading_updates,
             foot_profile_since: s.foot_profile_since,
+            prewalk_replays: s.prewalk_replays,
             rate_hz: s.rate_hz,
             lookahead,
         }

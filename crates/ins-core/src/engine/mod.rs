@@ -27,7 +27,9 @@
 use crate::attitude;
 use crate::calibration::{Affine, Correction, MinMax, SoftCalibration, StartupCalibration};
 use crate::config::DetectorKind;
-use crate::config::{Config, EskfDetector, EskfGyroLowpass, FieldSource, MagHeading, Mode, StartupBias};
+use crate::config::{
+    Config, EskfDetector, EskfGyroLowpass, FieldSource, MagHeading, Mode, Profile, StartupBias,
+};
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
 use crate::motion::{Handover, LookAhead, MotionDetector, NetworkDetector, SillyStatus, WindowDetector};
@@ -36,6 +38,9 @@ use crate::strapdown::{Strapdown, linear_acceleration};
 use crate::timing::{StepKind, Timing};
 use crate::types::{Output, Sample};
 use nalgebra::{UnitQuaternion, Vector3};
+use prewalk::Prewalk;
+
+mod prewalk;
 
 /// Errors building an engine.
 #[derive(Debug, thiserror::Error)]
@@ -83,6 +88,11 @@ pub struct EngineStats {
     pub singular_samples: u64,
     /// Input index where the `auto` profile switched to the foot thresholds.
     pub foot_profile_since: Option<u64>,
+    /// Moving periods run again as a foot's when `auto` switched
+    /// (`detector.auto_replay_s`; 0 or 1).
+    pub prewalk_replays: u64,
+    /// Samples in them.
+    pub prewalk_replayed_samples: u64,
     /// Current estimate of the sample rate, Hz.
     pub rate_hz: f64,
 }
@@ -108,6 +118,8 @@ struct Pending {
     nn_filtered: Option<f64>,
     /// Statistic of the window detector, when one runs.
     window_statistic: Option<f64>,
+    /// The window detector's own decision, when one runs.
+    window_still: Option<bool>,
     reset_position: bool,
     zero_velocity: bool,
     /// A still decision given from outside ([`Engine::step_with_still`]),
@@ -144,6 +156,11 @@ pub struct Engine {
     singular_cos: f64,
     /// SillyStatus and the window detector combined (`detector.fallback_after_s`).
     handover: Handover,
+    /// The current moving period while `auto` is on the hand-held limits
+    /// (`detector.auto_replay_s`); `None` when off or once replayed.
+    prewalk: Option<Prewalk>,
+    /// `auto` has just switched: replay before the next stage B.
+    prewalk_due: bool,
     next_index: u64,
     want_recalibration: bool,
     want_position_reset: bool,
@@ -228,6 +245,12 @@ impl Engine {
                 cfg.detector.fallback_min_still_s,
                 cfg.detector.fallback_extend_stance,
             ),
+            prewalk: (cfg.detector.auto_replay_s > 0.0
+                && cfg.detector.profile == Profile::Auto
+                && cfg.mode == Mode::Eskf
+                && cfg.eskf.detector == EskfDetector::Sillystatus)
+                .then(|| Prewalk::new(cfg.detector.auto_replay_s)),
+            prewalk_due: false,
             next_index: 0,
             want_recalibration: false,
             want_position_reset: false,
@@ -488,8 +511,10 @@ impl Engine {
             // the fallback's clock starts with the foot dynamics: motion before
             // the first step (weight shift, heel lift) does not count
             self.handover.restart_clock();
+            // the motion since the last still was a foot's: replay it as one
+            self.prewalk_due = self.prewalk.is_some();
         }
-        let (classical, window_statistic) = match self.window.as_mut() {
+        let (classical, window_statistic, window_still) = match self.window.as_mut() {
             Some(w) => {
                 let still = w.push_vectors(&gyr_corrected, &acc, dt);
                 let d = &self.cfg.detector;
@@ -502,9 +527,9 @@ impl Engine {
                 } else {
                     still || (d.or_sillystatus && silly)
                 };
-                (classical, Some(w.last_statistic()))
+                (classical, Some(w.last_statistic()), Some(still))
             }
-            None => (silly, None),
+            None => (silly, None, None),
         };
         let (nn_raw, nn_filtered, nn_still) = match self.network.as_mut() {
             Some(n) => {
@@ -539,6 +564,7 @@ impl Engine {
             nn_raw,
             nn_filtered,
             window_statistic,
+            window_still,
             reset_position,
             zero_velocity,
             external_still: None,
@@ -551,6 +577,9 @@ impl Engine {
     fn stage_b(&mut self, p: &Pending, delayed: [bool; 2]) -> Output {
         let [detector_still, silly_still] = delayed;
         let detector_still = p.external_still.unwrap_or(detector_still);
+        if std::mem::take(&mut self.prewalk_due) {
+            self.replay_prewalk();
+        }
         if let Some(s) = self.smoother.as_mut() {
             if p.reset_position || p.zero_velocity || p.init.is_some() {
                 s.break_chain();
@@ -746,6 +775,35 @@ impl Engine {
 }
 
 impl Engine {
+    /// `auto` has switched to the foot limits (`detector.auto_replay_s`): go
+    /// back to the filter at the start of the current moving period and run
+    /// its samples again with a foot's decisions ([`prewalk`]). Their outputs
+    /// were given already and stay; the counters count them once.
+    fn replay_prewalk(&mut self) {
+        let Some((filter, items, speed)) = self.prewalk.take().and_then(|mut pw| pw.take()) else {
+            return;
+        };
+        let d = &self.cfg.detector;
+        let decisions = prewalk::foot_decisions(&items, d, &self.cfg.filters.gyro_lowpass);
+        let floor = self.cfg.eskf.filter.zupt_sigma;
+        if !prewalk::contradicts_foot(&items, &speed, &decisions, d.auto_replay_lever_m, floor) {
+            return;
+        }
+        self.eskf = Some(filter);
+        let stats = self.stats;
+        for (p, r) in items.iter().zip(&decisions) {
+            let p = Pending { gyr: r.gyr, ..*p };
+            self.stage_b_eskf(&p, r.still, r.silly_still);
+        }
+        self.stats = stats;
+        self.stats.prewalk_replays += 1;
+        self.stats.prewalk_replayed_samples += items.len() as u64;
+        if let Some(s) = self.smoother.as_mut() {
+            // the state jumped: the smoother must not smooth across it
+            s.break_chain();
+        }
+    }
+
     /// The sample's filtered field if it passes the strength gate (counted otherwise).
     fn gated_mag(&mut self, p: &Pending) -> Option<Vector3<f64>> {
         let m = p.mag_filtered?;
@@ -775,6 +833,9 @@ impl Engine {
             f.record_steps(record);
             f
         });
+        if let Some(pw) = self.prewalk.as_mut() {
+            pw.record(p, still, f);
+        }
         let w_b = p.gyr.map(f64::to_radians);
         let w_prop = match gyro_lowpass {
             EskfGyroLowpass::All => w_b,

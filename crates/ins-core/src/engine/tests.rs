@@ -579,3 +579,100 @@ fn gyro_lowpass_sillystatus_keeps_the_low_pass_where_sillystatus_is_still() {
     assert_eq!(run(EskfGyroLowpass::Sillystatus), all);
     assert_ne!(run(EskfGyroLowpass::Zaru), all);
 }
+
+/// A level foot at 200 Hz: still 2 s, then turning in place about the vertical
+/// at 10–15 °/s for 2 s (on SillyStatus' foot limits, off its hand-held ones)
+/// with an accelerometer error of 0.02 g along x standing for the tilt error
+/// of a real pre-walk, then a first "step" (a ±200 °/s flick about y for
+/// 0.05 s: the `auto` profile's foot cue) and still again for 2 s. The unit
+/// never leaves its place. Returns the samples and the index of the flick.
+fn prewalk_recording() -> (Vec<Sample>, usize) {
+    let mut noise = Noise(5);
+    let rate = 200.0;
+    let mut out = vec![];
+    let mut flick = 0;
+    for k in 0..(6.0 * rate) as usize {
+        let t = k as f64 / rate;
+        let (w, acc_err) = if t < 2.0 {
+            (Vector3::zeros(), Vector3::zeros())
+        } else if t < 4.0 {
+            let wz = 12.5 + 2.5 * (std::f64::consts::TAU * 1.5 * t).sin();
+            (Vector3::new(0.0, 0.0, wz), Vector3::new(0.02, 0.0, 0.0))
+        } else if t < 4.05 {
+            if flick == 0 {
+                flick = k;
+            }
+            (Vector3::new(0.0, if t < 4.025 { 200.0 } else { -200.0 }, 0.0), Vector3::zeros())
+        } else {
+            (Vector3::zeros(), Vector3::zeros())
+        };
+        out.push(Sample {
+            time_s: t,
+            gyr_dps: w + noise.vec(0.05),
+            acc_g: Vector3::z() + acc_err + noise.vec(0.002),
+            mag_ut: None,
+            button: None,
+        });
+    }
+    (out, flick)
+}
+
+#[test]
+fn the_prewalk_is_replayed_as_a_foot_once_auto_switches() {
+    let (samples, flick) = prewalk_recording();
+    let mut off = Config::default();
+    off.detector.auto_replay_s = 0.0;
+    let mut on = off.clone();
+    on.detector.auto_replay_s = 10.0;
+    let mut e_off = Engine::new(off).unwrap();
+    let out_off = run_all(&mut e_off, &samples);
+    let mut e_on = Engine::new(on).unwrap();
+    let out_on = run_all(&mut e_on, &samples);
+    assert_eq!(e_on.stats().foot_profile_since, Some(flick as u64), "the flick switches `auto`");
+    assert_eq!(e_on.stats().prewalk_replays, 1);
+    // the turn in place (2 s at 200 Hz, less its first look-ahead samples) was run again
+    let n = e_on.stats().prewalk_replayed_samples;
+    assert!((380..=400).contains(&n), "{n} samples replayed");
+    assert_eq!(e_off.stats().prewalk_replays, 0);
+    // outputs given before the switch stay as they were (the output is causal)
+    let delay = e_on.delay();
+    for (a, b) in out_off.iter().zip(&out_on).take(flick - delay) {
+        assert_eq!((a.position_m, a.velocity_mps, a.still), (b.position_m, b.velocity_mps, b.still));
+    }
+    // without the replay the 0.02 g integrate over the 2 s of turning, and the
+    // first step starts from there; with it, from the place the foot stood
+    let from_step =
+        |out: &[Output]| out[flick..].iter().map(|o| o.position_m.xy().norm()).fold(0.0, f64::max);
+    let (p_off, p_on) = (from_step(&out_off), from_step(&out_on));
+    assert!(p_off > 0.2, "the hand-held run drifts: {p_off} m");
+    assert!(p_on < 0.03, "the replayed run stays near its place: {p_on} m (hand-held {p_off} m)");
+    // the counters count every output once
+    assert_eq!(e_on.stats().outputs, samples.len() as u64);
+    assert_eq!(e_on.stats().still_outputs, e_off.stats().still_outputs);
+}
+
+#[test]
+fn the_prewalk_replay_waits_for_a_contradiction_and_leaves_a_hand_alone() {
+    // a lever long enough to explain the hand-held run's speed: no replay
+    let (samples, _) = prewalk_recording();
+    let mut off = Config::default();
+    off.detector.auto_replay_s = 0.0;
+    let mut lenient = off.clone();
+    lenient.detector.auto_replay_s = 10.0;
+    lenient.detector.auto_replay_lever_m = 2.0;
+    let mut e = Engine::new(lenient).unwrap();
+    let a = run_all(&mut e, &samples);
+    let b = run_all(&mut Engine::new(off.clone()).unwrap(), &samples);
+    assert_eq!(e.stats().prewalk_replays, 0);
+    assert!(a.iter().zip(&b).all(|(x, y)| x.position_m == y.position_m && x.still == y.still));
+    // a hand-held push and turn never switches `auto`: the same outputs
+    let (samples, _) = push_and_turn(200.0);
+    let mut on = off.clone();
+    on.detector.auto_replay_s = 10.0;
+    let mut e = Engine::new(on).unwrap();
+    let a = run_all(&mut e, &samples);
+    let b = run_all(&mut Engine::new(off).unwrap(), &samples);
+    assert_eq!(e.stats().foot_profile_since, None);
+    assert_eq!(e.stats().prewalk_replays, 0);
+    assert!(a.iter().zip(&b).all(|(x, y)| x.position_m == y.position_m && x.velocity_mps == y.velocity_mps));
+}
