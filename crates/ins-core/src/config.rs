@@ -483,6 +483,13 @@ pub struct DetectorConfig {
     /// decisions find a still sample. Default 0.3 m (docs/navigation.md,
     /// "Replaying the pre-walk").
     pub auto_replay_lever_m: f64,
+    /// With `auto_replay_s`: where the test above keeps the hand-held run,
+    /// wait for the first SillyStatus still after the switch; if none comes
+    /// within this many seconds (a run: its stances are not found, so
+    /// nothing checks the state the run started from), replay the period
+    /// and the samples since the switch after all. Default 1.25 s, the
+    /// fallback's `fallback_after_s`; 0 = off (docs/navigation.md).
+    pub auto_replay_run_s: f64,
 }
 
 impl Default for DetectorConfig {
@@ -504,6 +511,7 @@ impl Default for DetectorConfig {
             fallback_extend_stance: false,
             auto_replay_s: 10.0,
             auto_replay_lever_m: 0.3,
+            auto_replay_run_s: 1.25,
         }
     }
 }
@@ -882,6 +890,12 @@ impl Config {
                 && (0.0..=2.0).contains(&self.detector.auto_replay_lever_m),
             "detector.auto_replay_lever_m",
             "must be in [0, 2] m (0 = replay whenever there are stances to take back)",
+        )?;
+        check(
+            self.detector.auto_replay_run_s.is_finite()
+                && (0.0..=60.0).contains(&self.detector.auto_replay_run_s),
+            "detector.auto_replay_run_s",
+            "must be zero (off) or a number of seconds up to 60",
         )?;
         check(pos(self.units.acc_g_per_lsb), "units.acc_g_per_lsb", "must be positive")?;
         check(pos(self.units.gyr_dps_per_lsb), "units.gyr_dps_per_lsb", "must be positive")?;

@@ -161,6 +161,9 @@ pub struct Engine {
     prewalk: Option<Prewalk>,
     /// `auto` has just switched: replay before the next stage B.
     prewalk_due: bool,
+    /// No stance followed the switch (`detector.auto_replay_run_s`): replay,
+    /// without the contradiction test, before the next stage B.
+    prewalk_force: bool,
     next_index: u64,
     want_recalibration: bool,
     want_position_reset: bool,
@@ -251,6 +254,7 @@ impl Engine {
                 && cfg.eskf.detector == EskfDetector::Sillystatus)
                 .then(|| Prewalk::new(cfg.detector.auto_replay_s)),
             prewalk_due: false,
+            prewalk_force: false,
             next_index: 0,
             want_recalibration: false,
             want_position_reset: false,
@@ -578,7 +582,10 @@ impl Engine {
         let [detector_still, silly_still] = delayed;
         let detector_still = p.external_still.unwrap_or(detector_still);
         if std::mem::take(&mut self.prewalk_due) {
-            self.replay_prewalk();
+            self.replay_prewalk(false);
+        }
+        if std::mem::take(&mut self.prewalk_force) {
+            self.replay_prewalk(true);
         }
         if let Some(s) = self.smoother.as_mut() {
             if p.reset_position || p.zero_velocity || p.init.is_some() {
@@ -779,14 +786,18 @@ impl Engine {
     /// back to the filter at the start of the current moving period and run
     /// its samples again with a foot's decisions ([`prewalk`]). Their outputs
     /// were given already and stay; the counters count them once.
-    fn replay_prewalk(&mut self) {
-        let Some((filter, items, speed)) = self.prewalk.take().and_then(|mut pw| pw.take()) else {
-            return;
-        };
+    fn replay_prewalk(&mut self, force: bool) {
+        let Some(mut pw) = self.prewalk.take() else { return };
+        let Some((filter, items, speed)) = pw.take() else { return };
         let d = &self.cfg.detector;
         let decisions = prewalk::foot_decisions(&items, d, &self.cfg.filters.gyro_lowpass);
         let floor = self.cfg.eskf.filter.zupt_sigma;
-        if !prewalk::contradicts_foot(&items, &speed, &decisions, d.auto_replay_lever_m, floor) {
+        if !force && !prewalk::contradicts_foot(&items, &speed, &decisions, d.auto_replay_lever_m, floor) {
+            if d.auto_replay_run_s > 0.0 {
+                // a walk's first stance will check the state; a run's will not come
+                pw.wait_for_stance(filter, items, speed);
+                self.prewalk = Some(pw);
+            }
             return;
         }
         self.eskf = Some(filter);
@@ -833,8 +844,9 @@ impl Engine {
             f.record_steps(record);
             f
         });
+        let mut next = prewalk::Next::Go;
         if let Some(pw) = self.prewalk.as_mut() {
-            pw.record(p, still, f);
+            next = pw.record(p, still, silly_still, f, self.cfg.detector.auto_replay_run_s);
         }
         let w_b = p.gyr.map(f64::to_radians);
         let w_prop = match gyro_lowpass {
@@ -874,6 +886,11 @@ impl Engine {
             }
         }
         f.inject();
+        match next {
+            prewalk::Next::Go => {}
+            prewalk::Next::Replay => self.prewalk_force = true,
+            prewalk::Next::Drop => self.prewalk = None,
+        }
         let (pos, vel, q) = (f.p, f.v, f.q);
         self.q = q;
         if singular {

@@ -16,6 +16,14 @@
 //! them ([`foot_decisions`]). Outputs already given are not changed: the
 //! replay corrects the state from which the first step is tracked.
 //!
+//! Two conditions, either of which replays: the hand-held run contradicts a
+//! foot ([`contradicts_foot`]: faster than a foot on the floor can be where
+//! the foot decisions call still), or no SillyStatus still follows the
+//! switch within `detector.auto_replay_run_s` (a run, whose stances the
+//! fixed limits miss: nothing else checks the state it started from; then
+//! the samples since the switch are replayed too). A walk's first stance,
+//! found within a stride, drops the period instead.
+//!
 //! A hand-held unit never switches, so nothing of this changes its outputs;
 //! the cost is a copy of each moving sample's stage-A data into a buffer
 //! and one copy of the filter at the start of each moving period.
@@ -53,6 +61,20 @@ pub(super) struct Prewalk {
     /// Still decisions come from outside (`Engine::step_with_still`): they
     /// replace every detector, so there is nothing to re-decide.
     labelled: bool,
+    /// After the switch, waiting for the first SillyStatus still: seconds
+    /// waited so far (`detector.auto_replay_run_s`).
+    waiting_s: Option<f64>,
+}
+
+/// What the engine does after [`Prewalk::record`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Next {
+    /// Keep going.
+    Go,
+    /// Replay now, whether or not the hand-held run contradicts a foot.
+    Replay,
+    /// The first stance came: nothing to replay, ever.
+    Drop,
 }
 
 impl Prewalk {
@@ -66,13 +88,50 @@ impl Prewalk {
             span_s: 0.0,
             broken: false,
             labelled: false,
+            waiting_s: None,
         }
     }
 
-    /// A sample about to be processed with decision `still`; `filter` is the
-    /// filter before it.
+    /// After the switch, keep the period going until SillyStatus finds a
+    /// still or `wait_s` have passed ([`Prewalk::record`] then says so).
+    pub fn wait_for_stance(&mut self, filter: Eskf, items: Vec<Pending>, speed: Vec<f64>) {
+        self.checkpoint = Some(filter);
+        self.items = items;
+        self.speed = speed;
+        self.waiting_s = Some(0.0);
+    }
+
+    /// A sample about to be processed with decision `still` (SillyStatus':
+    /// `silly_still`); `filter` is the filter before it. `wait_s`: how long
+    /// to wait for the first stance after the switch.
     #[inline]
-    pub fn record(&mut self, p: &Pending, still: bool, filter: &Eskf) {
+    pub fn record(
+        &mut self,
+        p: &Pending,
+        still: bool,
+        silly_still: bool,
+        filter: &Eskf,
+        wait_s: f64,
+    ) -> Next {
+        if let Some(w) = self.waiting_s.as_mut() {
+            if silly_still
+                || p.external_still.is_some()
+                || p.reset_position
+                || p.zero_velocity
+                || p.init.is_some()
+            {
+                return Next::Drop;
+            }
+            *w += p.dt;
+            self.items.push(*p);
+            self.speed.push(filter.v.norm());
+            return if *w >= wait_s { Next::Replay } else { Next::Go };
+        }
+        self.record_hand_held(p, still, filter);
+        Next::Go
+    }
+
+    fn record_hand_held(&mut self, p: &Pending, still: bool, filter: &Eskf) {
         if p.external_still.is_some() {
             self.labelled = true;
             self.clear();
@@ -308,34 +367,61 @@ mod tests {
         let f = Eskf::new(crate::kalman::EskfConfig::default(), UnitQuaternion::identity(), 9.81);
         let mut pw = Prewalk::new(0.1);
         let up = Vector3::z();
-        pw.record(&item(0, 0.0, up, None), true, &f);
+        pw.record(&item(0, 0.0, up, None), true, true, &f, 1.0);
         assert!(pw.take().is_none(), "nothing moving yet");
         for k in 1..=10 {
-            pw.record(&item(k, 10.0, up, None), false, &f);
+            pw.record(&item(k, 10.0, up, None), false, false, &f, 1.0);
         }
         let (_, items, speed) = pw.take().unwrap();
         assert_eq!((items.len(), speed.len()), (10, 10));
         assert_eq!(items[0].index, 1);
         // more than 0.1 s of motion: broken until the next still
-        pw.record(&item(20, 0.0, up, None), true, &f);
+        pw.record(&item(20, 0.0, up, None), true, true, &f, 1.0);
         for k in 21..=45 {
-            pw.record(&item(k, 10.0, up, None), false, &f);
+            pw.record(&item(k, 10.0, up, None), false, false, &f, 1.0);
         }
         assert!(pw.take().is_none(), "a period longer than max_s is not kept");
-        pw.record(&item(46, 0.0, up, None), true, &f);
-        pw.record(&item(47, 10.0, up, None), false, &f);
+        pw.record(&item(46, 0.0, up, None), true, true, &f, 1.0);
+        pw.record(&item(47, 10.0, up, None), false, false, &f, 1.0);
         let mut reset = item(48, 10.0, up, None);
         reset.zero_velocity = true;
-        pw.record(&reset, false, &f);
-        pw.record(&item(49, 10.0, up, None), false, &f);
+        pw.record(&reset, false, false, &f, 1.0);
+        pw.record(&item(49, 10.0, up, None), false, false, &f, 1.0);
         assert!(pw.take().is_none(), "no replay across a reset");
         // outside labels switch it off for good
-        pw.record(&item(50, 0.0, up, None), true, &f);
+        pw.record(&item(50, 0.0, up, None), true, true, &f, 1.0);
         let mut labelled = item(51, 10.0, up, None);
         labelled.external_still = Some(false);
-        pw.record(&labelled, false, &f);
-        pw.record(&item(52, 0.0, up, None), true, &f);
-        pw.record(&item(53, 10.0, up, None), false, &f);
+        pw.record(&labelled, false, false, &f, 1.0);
+        pw.record(&item(52, 0.0, up, None), true, true, &f, 1.0);
+        pw.record(&item(53, 10.0, up, None), false, false, &f, 1.0);
         assert!(pw.take().is_none());
+    }
+
+    #[test]
+    fn after_the_switch_the_period_waits_for_a_stance() {
+        let f = Eskf::new(crate::kalman::EskfConfig::default(), UnitQuaternion::identity(), 9.81);
+        let up = Vector3::z();
+        let period = |pw: &mut Prewalk| {
+            pw.record(&item(0, 0.0, up, None), true, true, &f, 0.0475);
+            for k in 1..=10 {
+                pw.record(&item(k, 10.0, up, None), false, false, &f, 0.0475);
+            }
+            let (c, items, speed) = pw.take().unwrap();
+            pw.wait_for_stance(c, items, speed);
+        };
+        let mut pw = Prewalk::new(10.0);
+        period(&mut pw);
+        // 0.05 s at 200 Hz without a SillyStatus still (more than 0.0475 s): replay, every sample kept
+        let next: Vec<Next> =
+            (11..=20).map(|k| pw.record(&item(k, 40.0, up, Some(true)), true, false, &f, 0.0475)).collect();
+        assert!(next[..9].iter().all(|&n| n == Next::Go), "{next:?}");
+        assert_eq!(next[9], Next::Replay);
+        assert_eq!(pw.take().unwrap().1.len(), 20);
+        // a SillyStatus still first: drop
+        let mut pw = Prewalk::new(10.0);
+        period(&mut pw);
+        assert_eq!(pw.record(&item(11, 40.0, up, None), false, false, &f, 0.0475), Next::Go);
+        assert_eq!(pw.record(&item(12, 1.0, up, None), true, true, &f, 0.0475), Next::Drop);
     }
 }

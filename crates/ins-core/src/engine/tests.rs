@@ -582,11 +582,13 @@ fn gyro_lowpass_sillystatus_keeps_the_low_pass_where_sillystatus_is_still() {
 
 /// A level foot at 200 Hz: still 2 s, then turning in place about the vertical
 /// at 10–15 °/s for 2 s (on SillyStatus' foot limits, off its hand-held ones)
-/// with an accelerometer error of 0.02 g along x standing for the tilt error
-/// of a real pre-walk, then a first "step" (a ±200 °/s flick about y for
-/// 0.05 s: the `auto` profile's foot cue) and still again for 2 s. The unit
-/// never leaves its place. Returns the samples and the index of the flick.
-fn prewalk_recording() -> (Vec<Sample>, usize) {
+/// with an accelerometer error of `acc_err_g` along x standing for the tilt
+/// error of a real pre-walk, then a first "step" (a ±200 °/s flick about y for
+/// 0.05 s: the `auto` profile's foot cue), then 2 s turning about the vertical
+/// at `after_dps` (0: still; 40: outside the foot limits, as a run's stances
+/// are to them). The unit never leaves its place. Returns the samples and
+/// the index of the flick.
+fn prewalk_recording(acc_err_g: f64, after_dps: f64) -> (Vec<Sample>, usize) {
     let mut noise = Noise(5);
     let rate = 200.0;
     let mut out = vec![];
@@ -597,14 +599,14 @@ fn prewalk_recording() -> (Vec<Sample>, usize) {
             (Vector3::zeros(), Vector3::zeros())
         } else if t < 4.0 {
             let wz = 12.5 + 2.5 * (std::f64::consts::TAU * 1.5 * t).sin();
-            (Vector3::new(0.0, 0.0, wz), Vector3::new(0.02, 0.0, 0.0))
+            (Vector3::new(0.0, 0.0, wz), Vector3::new(acc_err_g, 0.0, 0.0))
         } else if t < 4.05 {
             if flick == 0 {
                 flick = k;
             }
             (Vector3::new(0.0, if t < 4.025 { 200.0 } else { -200.0 }, 0.0), Vector3::zeros())
         } else {
-            (Vector3::zeros(), Vector3::zeros())
+            (Vector3::new(0.0, 0.0, after_dps), Vector3::zeros())
         };
         out.push(Sample {
             time_s: t,
@@ -619,11 +621,12 @@ fn prewalk_recording() -> (Vec<Sample>, usize) {
 
 #[test]
 fn the_prewalk_is_replayed_as_a_foot_once_auto_switches() {
-    let (samples, flick) = prewalk_recording();
+    let (samples, flick) = prewalk_recording(0.02, 0.0);
     let mut off = Config::default();
     off.detector.auto_replay_s = 0.0;
     let mut on = off.clone();
     on.detector.auto_replay_s = 10.0;
+    on.detector.auto_replay_run_s = 0.0;
     let mut e_off = Engine::new(off).unwrap();
     let out_off = run_all(&mut e_off, &samples);
     let mut e_on = Engine::new(on).unwrap();
@@ -654,12 +657,14 @@ fn the_prewalk_is_replayed_as_a_foot_once_auto_switches() {
 #[test]
 fn the_prewalk_replay_waits_for_a_contradiction_and_leaves_a_hand_alone() {
     // a lever long enough to explain the hand-held run's speed: no replay
-    let (samples, _) = prewalk_recording();
+    let (samples, _) = prewalk_recording(0.02, 0.0);
     let mut off = Config::default();
     off.detector.auto_replay_s = 0.0;
     let mut lenient = off.clone();
     lenient.detector.auto_replay_s = 10.0;
     lenient.detector.auto_replay_lever_m = 2.0;
+    // the still after the flick is the first stance: the run replay waits for it and drops
+    lenient.detector.auto_replay_run_s = 1.25;
     let mut e = Engine::new(lenient).unwrap();
     let a = run_all(&mut e, &samples);
     let b = run_all(&mut Engine::new(off.clone()).unwrap(), &samples);
@@ -675,4 +680,31 @@ fn the_prewalk_replay_waits_for_a_contradiction_and_leaves_a_hand_alone() {
     assert_eq!(e.stats().foot_profile_since, None);
     assert_eq!(e.stats().prewalk_replays, 0);
     assert!(a.iter().zip(&b).all(|(x, y)| x.position_m == y.position_m && x.velocity_mps == y.velocity_mps));
+}
+
+#[test]
+fn the_prewalk_is_replayed_when_no_stance_follows_the_switch() {
+    // a small error (within what a foot can do) and no stance after the flick for 2 s
+    let (samples, flick) = prewalk_recording(0.005, 40.0);
+    let mut c = Config::default();
+    c.detector.auto_replay_s = 10.0;
+    c.detector.auto_replay_run_s = 0.0;
+    let mut e = Engine::new(c.clone()).unwrap();
+    let kept = run_all(&mut e, &samples);
+    assert_eq!(e.stats().prewalk_replays, 0, "the hand-held run is no contradiction here");
+    c.detector.auto_replay_run_s = 1.25;
+    let mut e = Engine::new(c).unwrap();
+    let run = run_all(&mut e, &samples);
+    assert_eq!(e.stats().prewalk_replays, 1);
+    // the turn in place before the flick, the flick and 1.25 s after it
+    let n = e.stats().prewalk_replayed_samples as usize;
+    assert!((630..=660).contains(&n), "{n} samples replayed");
+    // the same outputs until 1.25 s after the flick, then from the replayed state
+    let switch = flick + 250;
+    let same = |a: &Output, b: &Output| a.position_m == b.position_m && a.velocity_mps == b.velocity_mps;
+    assert!(kept.iter().zip(&run).take(switch - e.delay() - 1).all(|(a, b)| same(a, b)));
+    assert!(!same(&kept[switch + 10], &run[switch + 10]));
+    // the 0.005 g of the turn before the flick integrated for 3.25 s, or not
+    let p = |out: &[Output]| out[switch + 10].position_m.xy().norm();
+    assert!(p(&run) < 0.3 * p(&kept), "replayed {} m against {} m", p(&run), p(&kept));
 }
