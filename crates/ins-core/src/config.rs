@@ -462,6 +462,37 @@ pub struct DetectorConfig {
     /// 0.109 m but the x-io loops from 0.028 / 0.115 to 0.041 / 0.184 m,
     /// past their targets (docs/navigation.md).
     pub fallback_extend_stance: bool,
+    /// With `fallback_after_s`: the run recogniser. A sample whose specific
+    /// force reaches this many g (a running heel strike) hands over to the
+    /// window detector at once, with the foot profile in use, and keeps it in
+    /// charge for `run_hold_s` after the last such sample (SillyStatus'
+    /// stills meanwhile neither hand back nor restart the clock). Default
+    /// 7 g: no walking stride of the pyshoe and x-io recordings reaches it
+    /// (their largest, 6.5 g, on the long x-io loop at 400 Hz), while the
+    /// pyshoe runs reach it 5–25 times per trial, in ten of eleven within
+    /// 2.7 s of the first step (a few slow-trial knocks do too, at low
+    /// angular rates). 0 = off (docs/navigation.md, "A run recogniser: the
+    /// heel strike's impact").
+    pub run_impact_g: f64,
+    /// With `run_impact_g`: how long the run latch holds after the last
+    /// impact, seconds (a few running strides, so that weaker strides of the
+    /// same run keep it).
+    pub run_hold_s: f64,
+    /// With `fallback_after_s`: the run latch's second trigger, a stance
+    /// SillyStatus did not see. Once the window detector's statistic has
+    /// passed `run_swing_statistic` (a swing), a dip below
+    /// `run_stance_statistic` is a stance candidate; if the statistic passes
+    /// the swing level again and SillyStatus found no still of
+    /// `fallback_min_still_s` inside the candidate, the latch is set as by an
+    /// impact (foot profile only). Both in the units of the window detector's
+    /// statistic (the default adaptive kind: SHOE with `adaptive.sigma_a`;
+    /// a walking stance's quiet middle 10⁴–10⁵, a run's 3·10⁵–10⁶, a swing
+    /// 10⁷–10⁸). `run_stance_statistic` 0 = off (docs/navigation.md, "A run
+    /// recogniser").
+    pub run_stance_statistic: f64,
+    /// With `run_stance_statistic`: the swing level of the missed-stance
+    /// trigger (see there).
+    pub run_swing_statistic: f64,
     /// With the `auto` profile in the `eskf` mode (SillyStatus and its window
     /// fallback deciding): when `auto` switches to the foot limits, the filter
     /// goes back to its state at the end of the last still period and runs the
@@ -509,6 +540,10 @@ impl Default for DetectorConfig {
             fallback_after_s: 1.25,
             fallback_min_still_s: 0.02,
             fallback_extend_stance: false,
+            run_impact_g: 7.0,
+            run_hold_s: 2.0,
+            run_stance_statistic: 1e6,
+            run_swing_statistic: 3e7,
             auto_replay_s: 10.0,
             auto_replay_lever_m: 0.3,
             auto_replay_run_s: 1.25,
@@ -653,6 +688,16 @@ pub enum EskfDetector {
     Ann,
     /// Both must say still.
     AnnSillystatus,
+    /// The default's hand-over (`detector.fallback_after_s`, docs/navigation.md
+    /// "Fallback for runs") with the network in the place of the window
+    /// detector: SillyStatus decides, the network's "still" counts once
+    /// SillyStatus has found no still for `fallback_after_s` with the foot
+    /// profile in use, until SillyStatus' next still. With `fallback_after_s`
+    /// 0 the network alone (or either, with `detector.or_sillystatus`). The
+    /// window detector (`detector.kind`) still weights the zero-velocity
+    /// updates (`eskf.zupt_statistic_ref`). For models trained on pyshoe's
+    /// tuned SHOE labels (models/README.md, `shoe.npz`).
+    AnnFallback,
 }
 
 /// Where the `eskf` mode uses the low-passed gyro (`eskf.gyro_lowpass`;
@@ -772,7 +817,10 @@ impl Config {
     pub fn needs_model(&self) -> bool {
         self.mode.needs_model()
             || (self.mode == Mode::Eskf
-                && matches!(self.eskf.detector, EskfDetector::Ann | EskfDetector::AnnSillystatus))
+                && matches!(
+                    self.eskf.detector,
+                    EskfDetector::Ann | EskfDetector::AnnSillystatus | EskfDetector::AnnFallback
+                ))
     }
 
     /// Render as TOML.
@@ -877,6 +925,27 @@ impl Config {
             self.detector.fallback_min_still_s.is_finite() && self.detector.fallback_min_still_s >= 0.0,
             "detector.fallback_min_still_s",
             "must be zero (any still sample) or a positive number of seconds",
+        )?;
+        check(
+            self.detector.run_impact_g.is_finite() && self.detector.run_impact_g >= 0.0,
+            "detector.run_impact_g",
+            "must be zero (off) or a positive specific force in g",
+        )?;
+        check(
+            self.detector.run_hold_s.is_finite() && self.detector.run_hold_s >= 0.0,
+            "detector.run_hold_s",
+            "must be zero or a positive number of seconds",
+        )?;
+        let d = &self.detector;
+        check(
+            d.run_stance_statistic.is_finite() && d.run_stance_statistic >= 0.0,
+            "detector.run_stance_statistic",
+            "must be zero (off) or a positive statistic",
+        )?;
+        check(
+            d.run_stance_statistic == 0.0 || d.run_swing_statistic > d.run_stance_statistic,
+            "detector.run_swing_statistic",
+            "must lie above run_stance_statistic",
         )?;
         check(
             self.detector.auto_replay_s.is_finite()
@@ -1106,6 +1175,12 @@ mod tests {
         assert!(err.contains("PXPX"), "{err}");
         let err = Config::from_toml("[detector]\nfallback_min_still_s = -0.01\n").unwrap_err().to_string();
         assert!(err.contains("detector.fallback_min_still_s"), "{err}");
+        let err = Config::from_toml("[detector]\nrun_swing_statistic = 1e5\n").unwrap_err().to_string();
+        assert!(err.contains("detector.run_swing_statistic"), "{err}");
+        for key in ["run_impact_g", "run_hold_s", "run_stance_statistic"] {
+            let err = Config::from_toml(&format!("[detector]\n{key} = -1.0\n")).unwrap_err().to_string();
+            assert!(err.contains(&format!("detector.{key}")), "{err}");
+        }
     }
 
     #[test]

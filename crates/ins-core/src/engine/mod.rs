@@ -247,7 +247,9 @@ impl Engine {
                 cfg.detector.fallback_after_s,
                 cfg.detector.fallback_min_still_s,
                 cfg.detector.fallback_extend_stance,
-            ),
+            )
+            .with_run_latch(cfg.detector.run_impact_g, cfg.detector.run_hold_s)
+            .with_missed_stance(cfg.detector.run_swing_statistic, cfg.detector.run_stance_statistic),
             prewalk: (cfg.detector.auto_replay_s > 0.0
                 && cfg.detector.profile == Profile::Auto
                 && cfg.mode == Mode::Eskf
@@ -518,23 +520,6 @@ impl Engine {
             // the motion since the last still was a foot's: replay it as one
             self.prewalk_due = self.prewalk.is_some();
         }
-        let (classical, window_statistic, window_still) = match self.window.as_mut() {
-            Some(w) => {
-                let still = w.push_vectors(&gyr_corrected, &acc, dt);
-                let d = &self.cfg.detector;
-                let classical = if d.fallback_after_s > 0.0 {
-                    // Only for a foot mounting (the `foot` profile, or `auto` once it
-                    // has seen foot dynamics): SHOE is a stance detector, and in a
-                    // hand it calls fluent motion still (case V: 2.9 % of moving
-                    // samples instead of 0.2 %).
-                    self.handover.push(silly, still, self.silly.is_foot(), dt)
-                } else {
-                    still || (d.or_sillystatus && silly)
-                };
-                (classical, Some(w.last_statistic()), Some(still))
-            }
-            None => (silly, None, None),
-        };
         let (nn_raw, nn_filtered, nn_still) = match self.network.as_mut() {
             Some(n) => {
                 let d = n.push(&detector_input);
@@ -542,12 +527,48 @@ impl Engine {
             }
             None => (None, None, silly),
         };
+        let (window_still, window_statistic) = match self.window.as_mut() {
+            Some(w) => {
+                let still = w.push_vectors(&gyr_corrected, &acc, dt);
+                (Some(still), Some(w.last_statistic()))
+            }
+            None => (None, None),
+        };
+        // SillyStatus' fallback for runs: the window detector, or the network
+        // with `eskf.detector = "ann-fallback"`
+        let fallback = if self.cfg.mode == Mode::Eskf && self.cfg.eskf.detector == EskfDetector::AnnFallback {
+            Some(nn_still)
+        } else {
+            window_still
+        };
+        let classical = match fallback {
+            Some(still) => {
+                let d = &self.cfg.detector;
+                if d.fallback_after_s > 0.0 {
+                    // Only for a foot mounting (the `foot` profile, or `auto` once it
+                    // has seen foot dynamics): SHOE is a stance detector, and in a
+                    // hand it calls fluent motion still (case V: 2.9 % of moving
+                    // samples instead of 0.2 %).
+                    self.handover.push(
+                        silly,
+                        still,
+                        window_statistic.unwrap_or(f64::NAN),
+                        self.silly.is_foot(),
+                        acc.norm(),
+                        dt,
+                    )
+                } else {
+                    still || (d.or_sillystatus && silly)
+                }
+            }
+            None => silly,
+        };
         self.last_detector_still = match self.cfg.mode {
             Mode::Ann | Mode::AnnSillystatus => nn_still,
             Mode::Uog | Mode::Sillystatus => silly,
             Mode::Zupt => classical,
             Mode::Eskf => match self.cfg.eskf.detector {
-                EskfDetector::Sillystatus => classical,
+                EskfDetector::Sillystatus | EskfDetector::AnnFallback => classical,
                 EskfDetector::Ann => nn_still,
                 EskfDetector::AnnSillystatus => nn_still && classical,
             },

@@ -192,8 +192,9 @@ fn within(t: &SillyThresholds, gyr_dps: &Vector3<f64>, acc_g: &Vector3<f64>) -> 
 
 /// The decisions the default detector gives `items` (consecutive samples
 /// that follow a still sample) on a foot: SillyStatus with the foot limits,
-/// the window detector's stored decisions through a fresh hand-over (its
-/// clock starting at the still sample before), the look-ahead with its rule
+/// the window detector's stored decisions and statistics through a fresh
+/// hand-over with the engine's settings (run latch included; its clock
+/// starting at the still sample before), the look-ahead with its rule
 /// (over the items alone: the last `lookahead` are decided on what follows
 /// them within `items`, as at the end of a stream), and the gyro low-pass
 /// driven by these decisions, seeded with the first item's filtered rate.
@@ -204,7 +205,9 @@ pub(super) fn foot_decisions(
 ) -> Vec<Replayed> {
     let limits = d.foot;
     let mut count = limits.still_limit; // the sample before was still
-    let mut handover = Handover::new(d.fallback_after_s, d.fallback_min_still_s, d.fallback_extend_stance);
+    let mut handover = Handover::new(d.fallback_after_s, d.fallback_min_still_s, d.fallback_extend_stance)
+        .with_run_latch(d.run_impact_g, d.run_hold_s)
+        .with_missed_stance(d.run_swing_statistic, d.run_stance_statistic);
     let mut ahead = LookAhead::with_rule(d.lookahead as usize, d.lookahead_rule);
     let mut lpf = LowPass::new();
     let mut prev_still = true;
@@ -221,7 +224,10 @@ pub(super) fn foot_decisions(
         count = if within(&limits, &p.gyr_unfiltered, &p.acc) { count.saturating_add(1) } else { 0 };
         let silly = count >= limits.still_limit;
         let still = match p.window_still {
-            Some(w) if d.fallback_after_s > 0.0 => handover.push(silly, w, true, p.dt),
+            Some(w) if d.fallback_after_s > 0.0 => {
+                let t = p.window_statistic.unwrap_or(f64::NAN);
+                handover.push(silly, w, t, true, p.acc.norm(), p.dt)
+            }
             Some(w) => w || (d.or_sillystatus && silly),
             None => silly,
         };
