@@ -227,9 +227,12 @@ fn run_latch_keeps_the_first_stances_of_a_run() {
     let (impact, missed) = ("2017-12-15-18-01-51", "2017-11-27-11-14-03");
     copy_trials(&data, &[impact, missed], dir.path());
     let off = dir.path().join("off.toml");
-    std::fs::write(&off, "[detector]\nrun_impact_g = 0.0\nrun_stance_statistic = 0.0\n").unwrap();
+    // the pre-walk replay off in both: its run case (`auto_replay_run_s`) also
+    // mends these two trials, and the test is about the latch
+    std::fs::write(&off, "[detector]\nrun_impact_g = 0.0\nrun_stance_statistic = 0.0\nauto_replay_s = 0.0\n")
+        .unwrap();
     let impact_only = dir.path().join("impact-only.toml");
-    std::fs::write(&impact_only, "[detector]\nrun_stance_statistic = 0.0\n").unwrap();
+    std::fs::write(&impact_only, "[detector]\nrun_stance_statistic = 0.0\nauto_replay_s = 0.0\n").unwrap();
     let json = dir.path().join("eval.json");
     let armse = |config: Option<&std::path::Path>| -> (f64, f64) {
         let args: Vec<&std::ffi::OsStr> = match config {
@@ -359,10 +362,11 @@ fn still_from_a_truth_column_drives_the_filter() {
 fn eval_reports_the_smoothed_armse_beside_the_causal_one() {
     let Some(data) = shared_data("eval_reports_the_smoothed_armse_beside_the_causal_one") else { return };
     let dir = TempDir::new("eval-smoothed-column").unwrap();
-    // a slow walk whose causal track runs away before its first stance (0.523 m
-    // causal, 0.063 m smoothed on the defaults of 2026-12-14; 11-50-42, used
-    // before, no longer runs away since `auto_foot_gyro_dps` is 150)
-    let trial = "2018-02-22-10-10-56";
+    // a walk whose causal track runs away between stances (0.063 m causal, 0.040 m
+    // smoothed; 11-50-42, used before, no longer runs away since
+    // `auto_foot_gyro_dps` is 150, nor 2018-02-22-10-10-56 since the pre-walk
+    // replay: 0.104 / 0.100 m)
+    let trial = "2017-12-15-18-00-13";
     copy_trials(&data, &[trial], dir.path());
     let run = |extra: &[&str], json: &str| -> serde_json::Value {
         let json = dir.path().join(json);
@@ -378,6 +382,6 @@ fn eval_reports_the_smoothed_armse_beside_the_causal_one() {
     assert_eq!(r["armse_smoothed"], s["armse"]);
     let (causal, smooth) =
         (r["armse"]["armse_2d_m"].as_f64().unwrap(), r["armse_smoothed"]["armse_2d_m"].as_f64().unwrap());
-    assert!(smooth < causal, "smoothed {smooth} vs causal {causal}");
+    assert!(smooth < 0.75 * causal, "smoothed {smooth} vs causal {causal}");
     assert_eq!(plain["totals"]["mean_armse_2d_smoothed_m"].as_f64(), Some(smooth));
 }

@@ -494,6 +494,34 @@ pub struct DetectorConfig {
     /// With `run_stance_statistic`: the swing level of the missed-stance
     /// trigger (see there).
     pub run_swing_statistic: f64,
+    /// With the `auto` profile in the `eskf` mode (SillyStatus and its window
+    /// fallback deciding): when `auto` switches to the foot limits, the filter
+    /// goes back to its state at the end of the last still period and runs the
+    /// samples since once more, decided as a foot's (SillyStatus' foot limits,
+    /// the window detector counting, the look-ahead), provided that still
+    /// period ended at most this many seconds before. Motion before the first
+    /// step (a shuffle, a weight shift) was judged on the hand-held limits and
+    /// integrated; once the first step shows the unit is on a foot, its
+    /// stances are taken back. Outputs already given stay as they were (the
+    /// output stays causal); a hand-held unit never switches and is never
+    /// replayed. Default 10 s; 0 = off (docs/navigation.md, "Replaying the
+    /// pre-walk").
+    pub auto_replay_s: f64,
+    /// With `auto_replay_s`: the replay happens only if the hand-held run
+    /// had the unit moving faster than a foot on the floor can, at most of
+    /// the samples that the foot decisions call still: faster than this
+    /// distance (the farthest point of the sole from the IMU, m) times the
+    /// angular rate, plus `eskf.filter.zupt_sigma`. 0 = whenever the foot
+    /// decisions find a still sample. Default 0.3 m (docs/navigation.md,
+    /// "Replaying the pre-walk").
+    pub auto_replay_lever_m: f64,
+    /// With `auto_replay_s`: where the test above keeps the hand-held run,
+    /// wait for the first SillyStatus still after the switch; if none comes
+    /// within this many seconds (a run: its stances are not found, so
+    /// nothing checks the state the run started from), replay the period
+    /// and the samples since the switch after all. Default 1.25 s, the
+    /// fallback's `fallback_after_s`; 0 = off (docs/navigation.md).
+    pub auto_replay_run_s: f64,
 }
 
 impl Default for DetectorConfig {
@@ -517,6 +545,9 @@ impl Default for DetectorConfig {
             run_hold_s: 2.0,
             run_stance_statistic: 1e6,
             run_swing_statistic: 3e7,
+            auto_replay_s: 10.0,
+            auto_replay_lever_m: 0.3,
+            auto_replay_run_s: 1.25,
         }
     }
 }
@@ -916,6 +947,25 @@ impl Config {
             d.run_stance_statistic == 0.0 || d.run_swing_statistic > d.run_stance_statistic,
             "detector.run_swing_statistic",
             "must lie above run_stance_statistic",
+        )?;
+        check(
+            self.detector.auto_replay_s.is_finite()
+                && self.detector.auto_replay_s >= 0.0
+                && self.detector.auto_replay_s <= 600.0,
+            "detector.auto_replay_s",
+            "must be zero (off) or a number of seconds up to 600",
+        )?;
+        check(
+            self.detector.auto_replay_lever_m.is_finite()
+                && (0.0..=2.0).contains(&self.detector.auto_replay_lever_m),
+            "detector.auto_replay_lever_m",
+            "must be in [0, 2] m (0 = replay whenever there are stances to take back)",
+        )?;
+        check(
+            self.detector.auto_replay_run_s.is_finite()
+                && (0.0..=60.0).contains(&self.detector.auto_replay_run_s),
+            "detector.auto_replay_run_s",
+            "must be zero (off) or a number of seconds up to 60",
         )?;
         check(pos(self.units.acc_g_per_lsb), "units.acc_g_per_lsb", "must be positive")?;
         check(pos(self.units.gyr_dps_per_lsb), "units.gyr_dps_per_lsb", "must be positive")?;

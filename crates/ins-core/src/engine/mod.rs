@@ -27,7 +27,9 @@
 use crate::attitude;
 use crate::calibration::{Affine, Correction, MinMax, SoftCalibration, StartupCalibration};
 use crate::config::DetectorKind;
-use crate::config::{Config, EskfDetector, EskfGyroLowpass, FieldSource, MagHeading, Mode, StartupBias};
+use crate::config::{
+    Config, EskfDetector, EskfGyroLowpass, FieldSource, MagHeading, Mode, Profile, StartupBias,
+};
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
 use crate::motion::{Handover, LookAhead, MotionDetector, NetworkDetector, SillyStatus, WindowDetector};
@@ -36,6 +38,9 @@ use crate::strapdown::{Strapdown, linear_acceleration};
 use crate::timing::{StepKind, Timing};
 use crate::types::{Output, Sample};
 use nalgebra::{UnitQuaternion, Vector3};
+use prewalk::Prewalk;
+
+mod prewalk;
 
 /// Errors building an engine.
 #[derive(Debug, thiserror::Error)]
@@ -83,6 +88,11 @@ pub struct EngineStats {
     pub singular_samples: u64,
     /// Input index where the `auto` profile switched to the foot thresholds.
     pub foot_profile_since: Option<u64>,
+    /// Moving periods run again as a foot's when `auto` switched
+    /// (`detector.auto_replay_s`; 0 or 1).
+    pub prewalk_replays: u64,
+    /// Samples in them.
+    pub prewalk_replayed_samples: u64,
     /// Current estimate of the sample rate, Hz.
     pub rate_hz: f64,
 }
@@ -108,6 +118,8 @@ struct Pending {
     nn_filtered: Option<f64>,
     /// Statistic of the window detector, when one runs.
     window_statistic: Option<f64>,
+    /// The window detector's own decision, when one runs.
+    window_still: Option<bool>,
     reset_position: bool,
     zero_velocity: bool,
     /// A still decision given from outside ([`Engine::step_with_still`]),
@@ -144,6 +156,14 @@ pub struct Engine {
     singular_cos: f64,
     /// SillyStatus and the window detector combined (`detector.fallback_after_s`).
     handover: Handover,
+    /// The current moving period while `auto` is on the hand-held limits
+    /// (`detector.auto_replay_s`); `None` when off or once replayed.
+    prewalk: Option<Prewalk>,
+    /// `auto` has just switched: replay before the next stage B.
+    prewalk_due: bool,
+    /// No stance followed the switch (`detector.auto_replay_run_s`): replay,
+    /// without the contradiction test, before the next stage B.
+    prewalk_force: bool,
     next_index: u64,
     want_recalibration: bool,
     want_position_reset: bool,
@@ -230,6 +250,13 @@ impl Engine {
             )
             .with_run_latch(cfg.detector.run_impact_g, cfg.detector.run_hold_s)
             .with_missed_stance(cfg.detector.run_swing_statistic, cfg.detector.run_stance_statistic),
+            prewalk: (cfg.detector.auto_replay_s > 0.0
+                && cfg.detector.profile == Profile::Auto
+                && cfg.mode == Mode::Eskf
+                && cfg.eskf.detector == EskfDetector::Sillystatus)
+                .then(|| Prewalk::new(cfg.detector.auto_replay_s)),
+            prewalk_due: false,
+            prewalk_force: false,
             next_index: 0,
             want_recalibration: false,
             want_position_reset: false,
@@ -490,6 +517,8 @@ impl Engine {
             // the fallback's clock starts with the foot dynamics: motion before
             // the first step (weight shift, heel lift) does not count
             self.handover.restart_clock();
+            // the motion since the last still was a foot's: replay it as one
+            self.prewalk_due = self.prewalk.is_some();
         }
         let (nn_raw, nn_filtered, nn_still) = match self.network.as_mut() {
             Some(n) => {
@@ -560,6 +589,7 @@ impl Engine {
             nn_raw,
             nn_filtered,
             window_statistic,
+            window_still,
             reset_position,
             zero_velocity,
             external_still: None,
@@ -572,6 +602,12 @@ impl Engine {
     fn stage_b(&mut self, p: &Pending, delayed: [bool; 2]) -> Output {
         let [detector_still, silly_still] = delayed;
         let detector_still = p.external_still.unwrap_or(detector_still);
+        if std::mem::take(&mut self.prewalk_due) {
+            self.replay_prewalk(false);
+        }
+        if std::mem::take(&mut self.prewalk_force) {
+            self.replay_prewalk(true);
+        }
         if let Some(s) = self.smoother.as_mut() {
             if p.reset_position || p.zero_velocity || p.init.is_some() {
                 s.break_chain();
@@ -767,6 +803,39 @@ impl Engine {
 }
 
 impl Engine {
+    /// `auto` has switched to the foot limits (`detector.auto_replay_s`): go
+    /// back to the filter at the start of the current moving period and run
+    /// its samples again with a foot's decisions ([`prewalk`]). Their outputs
+    /// were given already and stay; the counters count them once.
+    fn replay_prewalk(&mut self, force: bool) {
+        let Some(mut pw) = self.prewalk.take() else { return };
+        let Some((filter, items, speed)) = pw.take() else { return };
+        let d = &self.cfg.detector;
+        let decisions = prewalk::foot_decisions(&items, d, &self.cfg.filters.gyro_lowpass);
+        let floor = self.cfg.eskf.filter.zupt_sigma;
+        if !force && !prewalk::contradicts_foot(&items, &speed, &decisions, d.auto_replay_lever_m, floor) {
+            if d.auto_replay_run_s > 0.0 {
+                // a walk's first stance will check the state; a run's will not come
+                pw.wait_for_stance(filter, items, speed);
+                self.prewalk = Some(pw);
+            }
+            return;
+        }
+        self.eskf = Some(filter);
+        let stats = self.stats;
+        for (p, r) in items.iter().zip(&decisions) {
+            let p = Pending { gyr: r.gyr, ..*p };
+            self.stage_b_eskf(&p, r.still, r.silly_still);
+        }
+        self.stats = stats;
+        self.stats.prewalk_replays += 1;
+        self.stats.prewalk_replayed_samples += items.len() as u64;
+        if let Some(s) = self.smoother.as_mut() {
+            // the state jumped: the smoother must not smooth across it
+            s.break_chain();
+        }
+    }
+
     /// The sample's filtered field if it passes the strength gate (counted otherwise).
     fn gated_mag(&mut self, p: &Pending) -> Option<Vector3<f64>> {
         let m = p.mag_filtered?;
@@ -796,6 +865,10 @@ impl Engine {
             f.record_steps(record);
             f
         });
+        let mut next = prewalk::Next::Go;
+        if let Some(pw) = self.prewalk.as_mut() {
+            next = pw.record(p, still, silly_still, f, self.cfg.detector.auto_replay_run_s);
+        }
         let w_b = p.gyr.map(f64::to_radians);
         let w_prop = match gyro_lowpass {
             EskfGyroLowpass::All => w_b,
@@ -834,6 +907,11 @@ impl Engine {
             }
         }
         f.inject();
+        match next {
+            prewalk::Next::Go => {}
+            prewalk::Next::Replay => self.prewalk_force = true,
+            prewalk::Next::Drop => self.prewalk = None,
+        }
         let (pos, vel, q) = (f.p, f.v, f.q);
         self.q = q;
         if singular {
