@@ -688,10 +688,18 @@ fn prewalk_recording(acc_err_g: f64, after_dps: f64) -> (Vec<Sample>, usize) {
     (out, flick)
 }
 
+/// The defaults with the `auto` profile's rate cue below the flick of
+/// [`prewalk_recording`] (200 °/s against the default 250).
+fn prewalk_config() -> Config {
+    let mut c = Config::default();
+    c.detector.auto_foot_gyro_dps = 150.0;
+    c
+}
+
 #[test]
 fn the_prewalk_is_replayed_as_a_foot_once_auto_switches() {
     let (samples, flick) = prewalk_recording(0.02, 0.0);
-    let mut off = Config::default();
+    let mut off = prewalk_config();
     off.detector.auto_replay_s = 0.0;
     let mut on = off.clone();
     on.detector.auto_replay_s = 10.0;
@@ -727,7 +735,7 @@ fn the_prewalk_is_replayed_as_a_foot_once_auto_switches() {
 fn the_prewalk_replay_waits_for_a_contradiction_and_leaves_a_hand_alone() {
     // a lever long enough to explain the hand-held run's speed: no replay
     let (samples, _) = prewalk_recording(0.02, 0.0);
-    let mut off = Config::default();
+    let mut off = prewalk_config();
     off.detector.auto_replay_s = 0.0;
     let mut lenient = off.clone();
     lenient.detector.auto_replay_s = 10.0;
@@ -755,7 +763,7 @@ fn the_prewalk_replay_waits_for_a_contradiction_and_leaves_a_hand_alone() {
 fn the_prewalk_is_replayed_when_no_stance_follows_the_switch() {
     // a small error (within what a foot can do) and no stance after the flick for 2 s
     let (samples, flick) = prewalk_recording(0.005, 40.0);
-    let mut c = Config::default();
+    let mut c = prewalk_config();
     c.detector.auto_replay_s = 10.0;
     c.detector.auto_replay_run_s = 0.0;
     let mut e = Engine::new(c.clone()).unwrap();
