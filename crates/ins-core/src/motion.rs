@@ -91,6 +91,15 @@ impl SillyStatus {
         SillyStatus { cfg: cfg.clone(), active, switched_at: None, count: 0, seen: 0 }
     }
 
+    /// A detector on the foot limits whose previous sample was still: the
+    /// replay of a moving period that began at the end of a still one
+    /// (`engine::prewalk`).
+    pub fn foot_after_still(cfg: &DetectorConfig) -> Self {
+        let mut s = SillyStatus::new(&DetectorConfig { profile: Profile::Foot, ..cfg.clone() });
+        s.count = s.active.still_limit;
+        s
+    }
+
     /// Thresholds in use now.
     pub fn thresholds(&self) -> SillyThresholds {
         self.active
@@ -191,9 +200,24 @@ pub struct Handover {
     in_stance: bool,
     /// SillyStatus has found a still of `min_still_s` inside the candidate.
     stance_found: bool,
+    /// Without a hand-over (`after_s` 0): either decision is still
+    /// (`detector.or_sillystatus`; see [`Handover::decide`]).
+    or_silly: bool,
 }
 
 impl Handover {
+    /// The hand-over of a detector configuration: `fallback_after_s`,
+    /// `fallback_min_still_s`, `fallback_extend_stance`, the run latch
+    /// (`run_impact_g`, `run_hold_s`), its missed-stance trigger
+    /// (`run_swing_statistic`, `run_stance_statistic`) and `or_sillystatus`.
+    pub fn from_config(d: &DetectorConfig) -> Self {
+        let mut h = Handover::new(d.fallback_after_s, d.fallback_min_still_s, d.fallback_extend_stance)
+            .with_run_latch(d.run_impact_g, d.run_hold_s)
+            .with_missed_stance(d.run_swing_statistic, d.run_stance_statistic);
+        h.or_silly = d.or_sillystatus;
+        h
+    }
+
     /// Hand over after `after_s` seconds without a SillyStatus still of at
     /// least `min_still_s`; `extend` continues stances with the window detector.
     pub fn new(after_s: f64, min_still_s: f64, extend: bool) -> Self {
@@ -212,6 +236,7 @@ impl Handover {
             armed: false,
             in_stance: false,
             stance_found: false,
+            or_silly: false,
         }
     }
 
@@ -306,6 +331,29 @@ impl Handover {
         let still = silly || (window && foot && (self.handed_over() || running || continues));
         self.last = still;
         still
+    }
+
+    /// The decision of SillyStatus (`silly`) with its fallback (`fallback`:
+    /// the window detector's or the network's decision, `None` without one):
+    /// with a hand-over time ([`Handover::push`], which the window
+    /// `statistic` and the specific force `acc_norm_g` serve), else either
+    /// decision with `or_sillystatus` or the fallback's alone; SillyStatus
+    /// alone without a fallback.
+    #[inline]
+    pub fn decide(
+        &mut self,
+        silly: bool,
+        fallback: Option<bool>,
+        statistic: f64,
+        foot: bool,
+        acc_norm_g: f64,
+        dt: f64,
+    ) -> bool {
+        match fallback {
+            Some(still) if self.after_s > 0.0 => self.push(silly, still, statistic, foot, acc_norm_g, dt),
+            Some(still) => still || (self.or_silly && silly),
+            None => silly,
+        }
     }
 
     /// Forget the current stance (after a recalibration); the clock keeps running.

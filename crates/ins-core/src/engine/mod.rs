@@ -243,13 +243,7 @@ impl Engine {
             lookahead: LookAhead::with_rule(cfg.detector.lookahead as usize, cfg.detector.lookahead_rule),
             last_detector_still: false,
             singular_cos: cfg.attitude.singular_limit_deg.to_radians().cos(),
-            handover: Handover::new(
-                cfg.detector.fallback_after_s,
-                cfg.detector.fallback_min_still_s,
-                cfg.detector.fallback_extend_stance,
-            )
-            .with_run_latch(cfg.detector.run_impact_g, cfg.detector.run_hold_s)
-            .with_missed_stance(cfg.detector.run_swing_statistic, cfg.detector.run_stance_statistic),
+            handover: Handover::from_config(&cfg.detector),
             prewalk: (cfg.detector.auto_replay_s > 0.0
                 && cfg.detector.profile == Profile::Auto
                 && cfg.mode == Mode::Eskf
@@ -541,28 +535,18 @@ impl Engine {
         } else {
             window_still
         };
-        let classical = match fallback {
-            Some(still) => {
-                let d = &self.cfg.detector;
-                if d.fallback_after_s > 0.0 {
-                    // Only for a foot mounting (the `foot` profile, or `auto` once it
-                    // has seen foot dynamics): SHOE is a stance detector, and in a
-                    // hand it calls fluent motion still (case V: 2.9 % of moving
-                    // samples instead of 0.2 %).
-                    self.handover.push(
-                        silly,
-                        still,
-                        window_statistic.unwrap_or(f64::NAN),
-                        self.silly.is_foot(),
-                        acc.norm(),
-                        dt,
-                    )
-                } else {
-                    still || (d.or_sillystatus && silly)
-                }
-            }
-            None => silly,
-        };
+        // The window detector's "still" counts only for a foot mounting (the
+        // `foot` profile, or `auto` once it has seen foot dynamics): SHOE is a
+        // stance detector, and in a hand it calls fluent motion still (case V:
+        // 2.9 % of moving samples instead of 0.2 %).
+        let classical = self.handover.decide(
+            silly,
+            fallback,
+            window_statistic.unwrap_or(f64::NAN),
+            self.silly.is_foot(),
+            acc.norm(),
+            dt,
+        );
         self.last_detector_still = match self.cfg.mode {
             Mode::Ann | Mode::AnnSillystatus => nn_still,
             Mode::Uog | Mode::Sillystatus => silly,

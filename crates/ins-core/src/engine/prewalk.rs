@@ -29,10 +29,10 @@
 //! and one copy of the filter at the start of each moving period.
 
 use super::Pending;
-use crate::config::{DetectorConfig, GyroLowPassConfig, SillyThresholds};
+use crate::config::{DetectorConfig, GyroLowPassConfig};
 use crate::filters::LowPass;
 use crate::kalman::Eskf;
-use crate::motion::{Handover, LookAhead};
+use crate::motion::{Handover, LookAhead, SillyStatus};
 use nalgebra::Vector3;
 
 /// A replayed sample's decisions.
@@ -185,11 +185,6 @@ impl Prewalk {
 }
 
 /// SillyStatus' per-sample test (6.3) with the given limits.
-#[inline]
-fn within(t: &SillyThresholds, gyr_dps: &Vector3<f64>, acc_g: &Vector3<f64>) -> bool {
-    (acc_g.norm() - 1.0).abs() <= t.acc_limit_g && gyr_dps.amax() <= t.gyro_limit_dps
-}
-
 /// The decisions the default detector gives `items` (consecutive samples
 /// that follow a still sample) on a foot: SillyStatus with the foot limits,
 /// the window detector's stored decisions and statistics through a fresh
@@ -203,11 +198,8 @@ pub(super) fn foot_decisions(
     d: &DetectorConfig,
     lowpass: &GyroLowPassConfig,
 ) -> Vec<Replayed> {
-    let limits = d.foot;
-    let mut count = limits.still_limit; // the sample before was still
-    let mut handover = Handover::new(d.fallback_after_s, d.fallback_min_still_s, d.fallback_extend_stance)
-        .with_run_latch(d.run_impact_g, d.run_hold_s)
-        .with_missed_stance(d.run_swing_statistic, d.run_stance_statistic);
+    let mut silly_status = SillyStatus::foot_after_still(d);
+    let mut handover = Handover::from_config(d);
     let mut ahead = LookAhead::with_rule(d.lookahead as usize, d.lookahead_rule);
     let mut lpf = LowPass::new();
     let mut prev_still = true;
@@ -221,16 +213,9 @@ pub(super) fn foot_decisions(
             lpf.update(&p.gyr_unfiltered, alpha)
         };
         gyr.push(g);
-        count = if within(&limits, &p.gyr_unfiltered, &p.acc) { count.saturating_add(1) } else { 0 };
-        let silly = count >= limits.still_limit;
-        let still = match p.window_still {
-            Some(w) if d.fallback_after_s > 0.0 => {
-                let t = p.window_statistic.unwrap_or(f64::NAN);
-                handover.push(silly, w, t, true, p.acc.norm(), p.dt)
-            }
-            Some(w) => w || (d.or_sillystatus && silly),
-            None => silly,
-        };
+        let silly = silly_status.push_vectors(&p.gyr_unfiltered, &p.acc);
+        let t = p.window_statistic.unwrap_or(f64::NAN);
+        let still = handover.decide(silly, p.window_still, t, true, p.acc.norm(), p.dt);
         prev_still = still;
         delayed.extend(ahead.push(i, [still, silly]));
     }
