@@ -59,8 +59,8 @@ pub struct Engine {
 
 /// The core configuration of `config` (the default when `None`) with its
 /// `calibration.file` applied, as the CLI loads it (`--calibration`), and the
-/// network of the `ann` modes: `model` (a `TdnnModel` or a path), else
-/// `ann.model`.
+/// network of the `ann` modes (for `ins_core::tdnn::engine_for`): `model` (a
+/// `TdnnModel` or a path), else `ann.model`.
 pub(crate) fn prepare(
     py: Python<'_>,
     config: Option<&Config>,
@@ -80,17 +80,6 @@ pub(crate) fn prepare(
     Ok((cfg, model))
 }
 
-/// A core engine for a prepared configuration and model ([`prepare`]).
-pub(crate) fn build(
-    cfg: ins_core::Config,
-    model: Option<Arc<ins_core::tdnn::TdnnModel>>,
-) -> Result<ins_core::Engine, ins_core::engine::EngineError> {
-    match model {
-        Some(m) => ins_core::tdnn::engine_with_model(cfg, m),
-        None => ins_core::Engine::new(cfg),
-    }
-}
-
 impl Engine {
     fn engine(&self) -> PyResult<MutexGuard<'_, ins_core::Engine>> {
         self.inner.lock().map_err(|_| EngineError::new_err("engine unusable: an earlier call panicked"))
@@ -107,7 +96,7 @@ impl Engine {
         model: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let (cfg, model) = prepare(py, config, model)?;
-        Ok(Engine { inner: Mutex::new(build(cfg, model).map_err(engine_error)?) })
+        Ok(Engine { inner: Mutex::new(ins_core::tdnn::engine_for(cfg, model).map_err(engine_error)?) })
     }
 
     /// Feed one sample: ``time`` in s, ``gyroscope`` (deg/s), ``accelerometer`` (g)

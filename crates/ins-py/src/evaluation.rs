@@ -2,7 +2,7 @@
 //! same runner (`ins_serial::evaluation`) and metrics (`ins_core::eval`), so
 //! the numbers are those of the command line.
 
-use crate::arrays::{array, c_order, flat, rows};
+use crate::arrays::{array, c_order, flat};
 use crate::config::Config;
 use crate::errors::{InputError, ReadError, read_error};
 use ins_core::eval::TruthAxes;
@@ -77,12 +77,12 @@ pub fn evaluate<'py>(
     let (cfg, model) = crate::engine::prepare(py, config, model)?;
     // a configuration no engine can run (an `ann` mode without a model) fails
     // here with its own exception class, before any file is read
-    crate::engine::build(cfg.clone(), model.clone()).map_err(crate::errors::engine_error)?;
+    ins_core::tdnn::engine_for(cfg.clone(), model.clone()).map_err(crate::errors::engine_error)?;
     let report = py.detach(|| -> Result<Report, EvalError> {
         let trials = find_trials(&paths)?;
         let mut results = Vec::with_capacity(trials.len());
         for t in &trials {
-            let ev = evaluate_trial(t, cfg.clone(), &opts, |c| crate::engine::build(c, model.clone()))?;
+            let ev = evaluate_trial(t, cfg.clone(), &opts, |c| ins_core::tdnn::engine_for(c, model.clone()))?;
             results.push(ev.result);
         }
         Ok(Report::new(results))
@@ -158,8 +158,6 @@ pub fn detector_metrics<'py>(
     let s = flat(&c_order(s.as_array())).to_vec();
     let gt_t = times("truth_time", truth_time)?;
     let l = array::<f64>("truth_still", truth_still, Some(gt_t.len()), None)?;
-    let n = rows(&l);
     let l = flat(&c_order(l.as_array())).to_vec();
-    debug_assert_eq!(n, l.len());
     to_python(py, &ins_core::eval::detector_metrics(&t, &s, &gt_t, &l))
 }

@@ -11,12 +11,14 @@
 //! metrics those of `ins_core::eval`, which agree with
 //! `../shared/tools/ins_eval.py` (tested).
 
-use super::{EngineArgs, build_engine};
+use super::{EngineArgs, load_model};
 use anyhow::Context;
 use ins_core::eval::TruthAxes;
+use ins_core::tdnn::TdnnModel;
 use ins_serial::evaluation::{EvalOptions, RecordingResult, Report, Trial, evaluate_trial, find_trials};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
 
 /// Arguments of `ins-cli eval`.
 #[derive(Debug, clap::Args)]
@@ -87,12 +89,19 @@ fn options(args: &EvalArgs) -> EvalOptions {
     }
 }
 
+/// The configuration of `--config` and the network of `--model`/`ann.model`,
+/// read once for all trials.
+struct Setup {
+    cfg: ins_core::Config,
+    model: Option<Arc<TdnnModel>>,
+}
+
 /// One trial through `ins_serial::evaluation::evaluate_trial` with the
-/// engine of `--config`/`--model`, writing its trajectory with `--trajectories`.
-fn evaluate(trial: &Trial, args: &EvalArgs) -> anyhow::Result<RecordingResult> {
-    let cfg = args.engine.load()?;
-    let frame = cfg.frame;
-    let ev = evaluate_trial(trial, cfg, &options(args), |c| build_engine(&args.engine, c))?;
+/// engine of the setup, writing its trajectory with `--trajectories`.
+fn evaluate(trial: &Trial, args: &EvalArgs, setup: &Setup) -> anyhow::Result<RecordingResult> {
+    let frame = setup.cfg.frame;
+    let build = |c| ins_core::tdnn::engine_for(c, setup.model.clone());
+    let ev = evaluate_trial(trial, setup.cfg.clone(), &options(args), build)?;
     if let Some(dir) = &args.trajectories {
         let path = dir.join(format!("{}_traj.csv", trial.name));
         let write = || -> std::io::Result<()> {
@@ -118,9 +127,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     if let Some(dir) = &args.trajectories {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
+    let cfg = args.engine.load()?;
+    let setup = Setup { model: load_model(&args.engine, &cfg)?, cfg };
     let mut results = Vec::with_capacity(trials.len());
     for t in &trials {
-        results.push(evaluate(t, &args).with_context(|| format!("evaluating {}", t.imu.display()))?);
+        results.push(evaluate(t, &args, &setup).with_context(|| format!("evaluating {}", t.imu.display()))?);
     }
     let report = Report::new(results);
     let (results, totals) = (&report.results, &report.totals);

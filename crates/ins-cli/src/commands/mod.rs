@@ -114,8 +114,6 @@ pub fn load_model(
 /// given (`--model`, `ann.model`); the ANN modes fail with a clear message
 /// without one.
 pub fn build_engine(args: &EngineArgs, cfg: Config) -> anyhow::Result<ins_core::Engine> {
-    Ok(match load_model(args, &cfg)? {
-        Some(model) => ins_core::tdnn::engine_with_model(cfg, model)?,
-        None => ins_core::Engine::new(cfg)?,
-    })
+    let model = load_model(args, &cfg)?;
+    Ok(ins_core::tdnn::engine_for(cfg, model)?)
 }

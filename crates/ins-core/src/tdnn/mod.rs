@@ -184,3 +184,15 @@ pub fn engine_with_model(
     let detector = network_detector(model, &cfg.ann);
     crate::engine::Engine::with_network(cfg, detector)
 }
+
+/// An engine for `cfg`, with `model` as its network detector when there is
+/// one: what the CLI and the bindings build once they have read the model.
+pub fn engine_for(
+    cfg: crate::config::Config,
+    model: Option<std::sync::Arc<TdnnModel>>,
+) -> Result<crate::engine::Engine, crate::engine::EngineError> {
+    match model {
+        Some(m) => engine_with_model(cfg, m),
+        None => crate::engine::Engine::new(cfg),
+    }
+}
