@@ -494,6 +494,26 @@ pub struct DetectorConfig {
     /// With `run_stance_statistic`: the swing level of the missed-stance
     /// trigger (see there).
     pub run_swing_statistic: f64,
+    /// While the run latch holds: a sample is still also after
+    /// `foot.still_limit` consecutive samples whose largest absolute rate is
+    /// within this (deg/s) and whose specific force is within
+    /// `foot.acc_limit_g` of 1 g: a running stance, whose foot rolls faster
+    /// than a walking one's. Default 50 °/s; 0 = off (docs/navigation.md,
+    /// "The running stance").
+    pub run_still_gyro_dps: f64,
+    /// For this long after an impact that sets the run latch the foot is in
+    /// contact with the floor: the running stance needs no specific-force
+    /// limit until its first run of still samples ends (the sole is loaded
+    /// by two to three body weights). Default 0.3 s; 0 = off.
+    pub run_contact_s: f64,
+    /// An impact of `run_impact_g` counts only within `run_impact_swing_s`
+    /// after an angular rate (magnitude) of at least this, deg/s: a heel
+    /// strike ends a swing, a knock of a slowly moving foot does not.
+    /// Default 250 °/s (`auto_foot_gyro_dps`); 0 = any impact.
+    pub run_impact_swing_dps: f64,
+    /// See `run_impact_swing_dps`, seconds. Default 0.4 s (a running swing
+    /// lasts 0.4–0.5 s, its fastest part comes just before the heel strike).
+    pub run_impact_swing_s: f64,
     /// With the `auto` profile in the `eskf` mode (SillyStatus and its window
     /// fallback deciding): when `auto` switches to the foot limits, the filter
     /// goes back to its state at the end of the last still period and runs the
@@ -522,6 +542,24 @@ pub struct DetectorConfig {
     /// and the samples since the switch after all. Default 1.25 s, the
     /// fallback's `fallback_after_s`; 0 = off (docs/navigation.md).
     pub auto_replay_run_s: f64,
+    /// With `auto_replay_run_s`: stop waiting for the first stance as soon as
+    /// the hand-over's run latch recognises a run (`run_impact_g`,
+    /// `run_stance_statistic`) and replay at once, instead of at the end of
+    /// `auto_replay_run_s`: a run gives no SillyStatus stance that would check
+    /// the state it started from, and the latch knows it is a run sooner.
+    /// Default true (docs/navigation.md, "Replaying the pre-walk").
+    pub auto_replay_on_run: bool,
+    /// In a replay of a run (`auto_replay_run_s` ran out, or
+    /// `auto_replay_on_run`), the window detector's "still" counts from the
+    /// start of the replayed period, as after the hand-over: the period is
+    /// known to be a running foot's. Default true (docs/navigation.md).
+    pub auto_replay_run_window: bool,
+    /// With `auto_replay_run_s`: only a SillyStatus still of this many
+    /// seconds or longer is the walking stance that drops the wait (a blip
+    /// at a run stance's quietest instant is none; the hand-over's
+    /// `fallback_min_still_s` rule). Default 0.02 s; 0 = any still sample
+    /// (docs/navigation.md).
+    pub auto_replay_min_still_s: f64,
 }
 
 impl Default for DetectorConfig {
@@ -545,9 +583,16 @@ impl Default for DetectorConfig {
             run_hold_s: 2.0,
             run_stance_statistic: 1e6,
             run_swing_statistic: 3e7,
+            run_still_gyro_dps: 50.0,
+            run_contact_s: 0.3,
+            run_impact_swing_dps: 250.0,
+            run_impact_swing_s: 0.4,
             auto_replay_s: 10.0,
             auto_replay_lever_m: 0.3,
             auto_replay_run_s: 1.25,
+            auto_replay_on_run: true,
+            auto_replay_run_window: true,
+            auto_replay_min_still_s: 0.02,
         }
     }
 }
@@ -763,6 +808,27 @@ pub struct EskfModeConfig {
     pub startup_s: f64,
     /// The optional stride smoother (a second, smoothed trajectory).
     pub smoother: crate::smoother::SmootherConfig,
+    /// Stance confirmation in a slow gait ([`crate::motion::SlowGaitGate`]):
+    /// the gait is slow while the filter's speed has not exceeded this for
+    /// `slow_gait_window_s`, m/s (default 1 m/s: every swing of a normal
+    /// walk or run passes it, a very slow step of ~4 s does not); 0 = off.
+    /// A foot mounting only (docs/navigation.md, "Very slow gaits").
+    pub slow_gait_speed_mps: f64,
+    /// With `slow_gait_speed_mps`: how long the speed must stay below it, s
+    /// (default 5 s, more than one step of the slowest gait).
+    pub slow_gait_window_s: f64,
+    /// With `slow_gait_speed_mps`: in a slow gait a run of still decisions
+    /// gets its zero-velocity (and zero-rate) updates only once it has
+    /// lasted this long, s; shorter runs (a foot gliding through a slow
+    /// swing) count as motion. Default 0.03 s; 0 = off.
+    pub slow_gait_min_still_s: f64,
+    /// With `slow_gait_speed_mps`: in a slow gait only SillyStatus' stills
+    /// count, not those of its fallback for runs (the window detector, or
+    /// the network with `eskf.detector = "ann-fallback"`). Applies only
+    /// where there is such a hand-over (`detector.fallback_after_s` > 0),
+    /// not where the window detector or the network decides alone.
+    /// Default true.
+    pub slow_gait_sillystatus_only: bool,
 }
 
 impl Default for EskfModeConfig {
@@ -774,6 +840,10 @@ impl Default for EskfModeConfig {
             gyro_lowpass: EskfGyroLowpass::Sillystatus,
             startup_s: 1.0,
             smoother: crate::smoother::SmootherConfig::default(),
+            slow_gait_speed_mps: 1.0,
+            slow_gait_window_s: 5.0,
+            slow_gait_min_still_s: 0.03,
+            slow_gait_sillystatus_only: true,
         }
     }
 }
@@ -948,6 +1018,32 @@ impl Config {
             "detector.run_swing_statistic",
             "must lie above run_stance_statistic",
         )?;
+        let non_negative = |v: f64| v.is_finite() && v >= 0.0;
+        check(
+            non_negative(d.run_still_gyro_dps),
+            "detector.run_still_gyro_dps",
+            "must be zero (off) or a positive rate in deg/s",
+        )?;
+        check(
+            non_negative(d.run_contact_s),
+            "detector.run_contact_s",
+            "must be zero (off) or a positive number of seconds",
+        )?;
+        check(
+            non_negative(d.run_impact_swing_dps),
+            "detector.run_impact_swing_dps",
+            "must be zero (any impact) or a positive rate in deg/s",
+        )?;
+        check(
+            non_negative(d.run_impact_swing_s),
+            "detector.run_impact_swing_s",
+            "must be zero or a positive number of seconds",
+        )?;
+        check(
+            non_negative(d.auto_replay_min_still_s),
+            "detector.auto_replay_min_still_s",
+            "must be zero (any still sample) or a positive number of seconds",
+        )?;
         check(
             self.detector.auto_replay_s.is_finite()
                 && self.detector.auto_replay_s >= 0.0
@@ -1113,10 +1209,23 @@ impl Config {
         }
         check(pos(ef.heading_bias_tau_s), "eskf.filter.heading_bias_tau_s", "must be positive")?;
         check(
+            ef.zaru_yaw_quiet_s.is_finite() && ef.zaru_yaw_quiet_s >= 0.0,
+            "eskf.filter.zaru_yaw_quiet_s",
+            "must be >= 0",
+        )?;
+        check(pos(ef.zaru_yaw_quiet_dps), "eskf.filter.zaru_yaw_quiet_dps", "must be positive")?;
+        check(
             self.eskf.zupt_statistic_ref.is_finite() && self.eskf.zupt_statistic_ref >= 0.0,
             "eskf.zupt_statistic_ref",
             "must be >= 0",
         )?;
+        for (v, name) in [
+            (self.eskf.slow_gait_speed_mps, "eskf.slow_gait_speed_mps"),
+            (self.eskf.slow_gait_window_s, "eskf.slow_gait_window_s"),
+            (self.eskf.slow_gait_min_still_s, "eskf.slow_gait_min_still_s"),
+        ] {
+            check(v.is_finite() && v >= 0.0, name, "must be >= 0")?;
+        }
         check(
             self.strapdown.gap_periods.is_finite() && self.strapdown.gap_periods > 1.0,
             "strapdown.gap_periods",
@@ -1178,7 +1287,16 @@ mod tests {
         assert!(err.contains("detector.fallback_min_still_s"), "{err}");
         let err = Config::from_toml("[detector]\nrun_swing_statistic = 1e5\n").unwrap_err().to_string();
         assert!(err.contains("detector.run_swing_statistic"), "{err}");
-        for key in ["run_impact_g", "run_hold_s", "run_stance_statistic"] {
+        for key in [
+            "run_impact_g",
+            "run_hold_s",
+            "run_stance_statistic",
+            "run_still_gyro_dps",
+            "run_contact_s",
+            "run_impact_swing_dps",
+            "run_impact_swing_s",
+            "auto_replay_min_still_s",
+        ] {
             let err = Config::from_toml(&format!("[detector]\n{key} = -1.0\n")).unwrap_err().to_string();
             assert!(err.contains(&format!("detector.{key}")), "{err}");
         }

@@ -121,6 +121,23 @@ pub struct EskfConfig {
     pub zaru_max_dps: f64,
     /// Standard deviation of a zero-angular-rate pseudo-measurement, rad/s.
     pub zaru_sigma: f64,
+    /// The vertical part of the ZARU (the navigation frame's z component of
+    /// the gyro bias, the one that turns the heading) only from quiet periods
+    /// at least this long, s: the rate (bias-corrected, every axis) must stay
+    /// below `zaru_yaw_quiet_dps` throughout. The vertical parts of a quiet
+    /// period's ZARUs are held until it reaches this length and then applied
+    /// as one update with their mean (and each one as it comes after that);
+    /// a period that ends sooner drops them. The horizontal part (roll and
+    /// pitch) is updated at every ZARU. A walking stance lasts well under a
+    /// second between swings of hundreds of degrees per second, so only
+    /// standing teaches the filter its heading bias: the foot of a walker
+    /// that pivots about the vertical, or sways before the first step, below
+    /// `zaru_max_dps`, no longer passes for a gyro bias (docs/navigation.md
+    /// "The ZARU's heading part only from standing"). 0: the whole ZARU at
+    /// every update (before).
+    pub zaru_yaw_quiet_s: f64,
+    /// The rate limit of `zaru_yaw_quiet_s`, deg/s.
+    pub zaru_yaw_quiet_dps: f64,
     /// Standard deviation of the white part of a magnetometer heading's error
     /// (sensor noise, the sample-and-hold of the magnetometer's output), rad.
     pub heading_sigma: f64,
@@ -177,6 +194,8 @@ impl Default for EskfConfig {
             zaru: true,
             zaru_max_dps: 1.0,
             zaru_sigma: 0.005,
+            zaru_yaw_quiet_s: 1.5,
+            zaru_yaw_quiet_dps: 30.0,
             heading_sigma: 0.05,
             heading_bias_sigma: 0.05,
             heading_bias_tau_s: 60.0,
@@ -212,6 +231,10 @@ pub struct Eskf {
     /// Time since the last heading update (or since the start, whose heading is
     /// taken as one), s: the correlation of the next heading's error with it.
     heading_age_s: f64,
+    /// Time since the propagated rate last exceeded `zaru_yaw_quiet_dps`, s.
+    quiet_s: f64,
+    /// The vertical ZARU parts held in the current quiet period.
+    yaw_held: HeldRows,
     /// What the smoother needs of the current step, when recording.
     log: Option<Box<StepLog>>,
 }
@@ -252,8 +275,11 @@ impl Transition {
 /// state, the innovation over its variance `y/s`, and the gain `k`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScalarUpdate {
-    /// Index of the error state measured.
+    /// Index of the error state measured (the first of the block, with `row`).
     pub state: usize,
+    /// The measurement's row on the 3-element block starting at `state`
+    /// ([`Eskf::update_row`]); `None`: the state `state` alone.
+    pub row: Option<[f64; 3]>,
     /// Innovation divided by its variance, `y/s`.
     pub innovation_over_var: f64,
     /// Gain `k = P e / s`.
@@ -266,13 +292,42 @@ pub struct ScalarUpdate {
 pub struct StepLog {
     /// The propagation into this step.
     pub transition: Transition,
-    /// The scalar updates of this step, in the order applied (at most seven:
-    /// heading, three ZUPT, three ZARU; the vector keeps its capacity).
+    /// The scalar updates of this step, in the order applied (at most eight:
+    /// heading, three ZUPT, three ZARU and the held mean of a quiet period's
+    /// vertical ZARUs; the vector keeps its capacity).
     pub updates: Vec<ScalarUpdate>,
 }
 
+/// Rows `h` and measured values `z` of scalar measurements of the gyro bias
+/// held for later (the vertical ZARU parts of a quiet period not yet long
+/// enough, [`EskfConfig::zaru_yaw_quiet_s`]): their sums.
+#[derive(Debug, Clone, Copy, Default)]
+struct HeldRows {
+    n: u32,
+    h: Vector3<f64>,
+    z: f64,
+}
+
+impl HeldRows {
+    fn push(&mut self, h: &Vector3<f64>, z: f64) {
+        self.n += 1;
+        self.h += h;
+        self.z += z;
+    }
+
+    /// The mean row, the mean value and the count, emptying the sums; `None` if empty.
+    fn take_mean(&mut self) -> Option<(Vector3<f64>, f64, f64)> {
+        let held = std::mem::take(self);
+        (held.n > 0).then(|| {
+            let n = f64::from(held.n);
+            (held.h / n, held.z / n, n)
+        })
+    }
+}
+
 /// Most scalar updates held before they are applied to the covariance (a
-/// still sample makes at most seven: heading, three ZUPT, three ZARU).
+/// still sample makes at most eight: heading, three ZUPT, three ZARU, a held
+/// mean of vertical ZARUs).
 const MAX_BATCH: usize = 8;
 
 /// Sequential scalar updates whose covariance changes are deferred and then
@@ -425,6 +480,8 @@ impl Eskf {
             dx: SVector::zeros(),
             pending: false,
             heading_age_s: 0.0,
+            quiet_s: 0.0,
+            yaw_held: HeldRows::default(),
             log: None,
         }
     }
@@ -500,7 +557,14 @@ impl Eskf {
         let f = f_b - self.b_a;
         let q_prev = self.q;
         if dt > 0.0 {
-            self.q = crate::attitude::integrate_gyro(&self.q, &(w_b - self.b_g), dt);
+            let w = w_b - self.b_g;
+            self.q = crate::attitude::integrate_gyro(&self.q, &w, dt);
+            if w.amax() > self.cfg.zaru_yaw_quiet_dps.to_radians() {
+                self.quiet_s = 0.0;
+                self.yaw_held = HeldRows::default();
+            } else {
+                self.quiet_s += dt;
+            }
         }
         let q_force = match self.cfg.force_attitude {
             ForceAttitude::Previous => q_prev,
@@ -563,7 +627,12 @@ impl Eskf {
             *d += ki * innovation;
         }
         if let Some(log) = self.log.as_mut() {
-            log.updates.push(ScalarUpdate { state: j, innovation_over_var: innovation * inv_s, gain: k });
+            log.updates.push(ScalarUpdate {
+                state: j,
+                row: None,
+                innovation_over_var: innovation * inv_s,
+                gain: k,
+            });
         }
         // The Joseph form (I − k eⱼᵀ) P (I − k eⱼᵀ)ᵀ + var k kᵀ expands to
         // P − k cᵀ − c kᵀ + s k kᵀ = P − k cᵀ + d kᵀ with d = s k − c. With the
@@ -587,11 +656,102 @@ impl Eskf {
         }
     }
 
-    /// Zero-angular-rate update with the measured rate `w_b` (rad/s).
+    /// Zero-angular-rate update with the measured rate `w_b` (rad/s). With
+    /// `zaru_yaw_quiet_s` > 0 it is made in the navigation frame, `z = R ω_m`,
+    /// `h = R b̂_g` row by row: with the isotropic noise `zaru_sigma` the three
+    /// rows are the same update as the three body axes (to rounding), and the
+    /// third, vertical row waits for a quiet period of that length (see
+    /// [`EskfConfig::zaru_yaw_quiet_s`]). Where all three rows apply with the
+    /// same noise (a long quiet period, nothing held) the body axes' update
+    /// is used: the same to rounding, and cheaper (no rotation, one column
+    /// per row).
     pub fn zaru(&mut self, w_b: &Vector3<f64>) {
         let var = self.cfg.zaru_sigma * self.cfg.zaru_sigma;
-        for k in 0..3 {
-            self.update_scalar(idx::BG + k, w_b[k] - self.b_g[k], var);
+        if self.cfg.zaru_yaw_quiet_s <= 0.0 {
+            for k in 0..3 {
+                self.update_scalar(idx::BG + k, w_b[k] - self.b_g[k], var);
+            }
+            return;
+        }
+        if self.quiet_s >= self.cfg.zaru_yaw_quiet_s && self.yaw_held.n == 0 {
+            // all three rows with the same noise: the body axes' update (to rounding)
+            for k in 0..3 {
+                self.update_scalar(idx::BG + k, w_b[k] - self.b_g[k], var);
+            }
+            return;
+        }
+        let r = self.q.to_rotation_matrix().into_inner();
+        let row = |a: usize| Vector3::new(r[(a, 0)], r[(a, 1)], r[(a, 2)]);
+        let w = w_b - self.b_g;
+        // at most four rows: east, north, the held mean of a quiet period's
+        // vertical rows and this sample's vertical row
+        let mut rows = [(Vector3::zeros(), 0.0, var); 4];
+        let mut n = 0;
+        for a in 0..2 {
+            let h = row(a);
+            rows[n] = (h, h.dot(&w), var);
+            n += 1;
+        }
+        let h = row(2);
+        if self.quiet_s < self.cfg.zaru_yaw_quiet_s {
+            self.yaw_held.push(&h, h.dot(w_b));
+        } else {
+            if let Some((hm, zm, count)) = self.yaw_held.take_mean() {
+                // the held samples as one measurement of their mean
+                rows[n] = (hm, zm - hm.dot(&self.b_g), var / count);
+                n += 1;
+            }
+            rows[n] = (h, h.dot(&w), var);
+            n += 1;
+        }
+        self.update_rows(idx::BG, &rows[..n]);
+    }
+
+    /// One scalar measurement `hᵀ δx[j..j+3]` of a 3-element block starting at
+    /// `j`: innovation `y` (measured minus predicted), noise variance `var`.
+    pub fn update_row(&mut self, j: usize, h: &Vector3<f64>, y: f64, var: f64) {
+        self.update_rows(j, &[(*h, y, var)]);
+    }
+
+    /// Scalar measurements `(h, y, var)` of the 3-element block starting at
+    /// `j`, applied in order, each as [`Eskf::update_row`]. The block's three
+    /// covariance columns are read once and kept current (an update
+    /// `P − k cᵀ` changes column `j + a` by `−k c[j + a]`), so a row costs
+    /// little more than a scalar update on one state.
+    fn update_rows(&mut self, j: usize, rows: &[(Vector3<f64>, f64, f64)]) {
+        let mut cols = [0, 1, 2].map(|i| self.batch.column(&self.cov, j + i));
+        for (h, y, var) in rows {
+            if self.batch.n == MAX_BATCH {
+                // moves the held terms into the covariance: `cols` stay valid
+                self.flush();
+            }
+            let c: [f64; 15] =
+                std::array::from_fn(|i| h[0] * cols[0][i] + h[1] * cols[1][i] + h[2] * cols[2][i]);
+            let s = h[0] * c[j] + h[1] * c[j + 1] + h[2] * c[j + 2] + var;
+            if s.is_nan() || s <= 0.0 {
+                continue;
+            }
+            let inv_s = 1.0 / s;
+            let k: [f64; 15] = std::array::from_fn(|i| c[i] * inv_s);
+            let innovation = y - (h[0] * self.dx[j] + h[1] * self.dx[j + 1] + h[2] * self.dx[j + 2]);
+            for (d, ki) in self.dx.iter_mut().zip(&k) {
+                *d += ki * innovation;
+            }
+            if let Some(log) = self.log.as_mut() {
+                log.updates.push(ScalarUpdate {
+                    state: j,
+                    row: Some([h[0], h[1], h[2]]),
+                    innovation_over_var: innovation * inv_s,
+                    gain: k,
+                });
+            }
+            for (col, ca) in cols.iter_mut().zip(&c[j..j + 3]) {
+                for (p, ki) in col.iter_mut().zip(&k) {
+                    *p -= ki * ca;
+                }
+            }
+            self.batch.push(&k, &c);
+            self.pending = true;
         }
     }
 
@@ -853,6 +1013,89 @@ mod tests {
         }
         assert!((f.b_g - bias).norm() < 1e-4, "{:?}", f.b_g);
         assert!(f.v.norm() < 1e-3);
+    }
+
+    /// A unit tilted by 30° (so that its body axes mix the vertical), still
+    /// under a constant gyro bias for `still_s` seconds, each still sample with
+    /// ZUPT and ZARU, then one sample turning at 60 °/s (a swing); repeated
+    /// `periods` times. Returns the filter.
+    fn quiet_periods(zaru_yaw_quiet_s: f64, bias: Vector3<f64>, still_s: f64, periods: usize) -> Eskf {
+        let cfg = EskfConfig { zaru_yaw_quiet_s, ..EskfConfig::default() };
+        let q = UnitQuaternion::from_euler_angles(0.4, -0.35, 1.0);
+        let (g, dt) = (9.80665, 0.01);
+        let fb = q.inverse() * Vector3::new(0.0, 0.0, g);
+        let mut f = Eskf::new(cfg, q, g);
+        for _ in 0..periods {
+            for _ in 0..(still_s / dt).round() as usize {
+                f.predict(&fb, &bias, dt);
+                f.zupt();
+                f.zaru(&bias);
+                f.inject();
+            }
+            // a sample above zaru_yaw_quiet_dps ends the quiet period (no update:
+            // the filter is told nothing, so it turns by the rate it measures)
+            let w = Vector3::new(0.0, 60f64.to_radians(), 0.0);
+            f.predict(&fb, &(w + bias), 0.0);
+            f.predict(&fb, &(w + bias), dt);
+            f.predict(&fb, &(-w + bias), dt);
+            f.inject();
+        }
+        f
+    }
+
+    /// The vertical part of a bias in the navigation frame (rad/s).
+    fn vertical(f: &Eskf, b: &Vector3<f64>) -> f64 {
+        (f.q * b).z
+    }
+
+    #[test]
+    fn the_navigation_frame_zaru_equals_the_body_axis_zaru_when_never_held() {
+        // a quiet length below one step: no row is ever held, and the three
+        // navigation-frame rows are the body-axis update (to rounding)
+        let bias = Vector3::new(0.002, -0.001, 0.0015);
+        let a = quiet_periods(0.0, bias, 3.0, 2);
+        let b = quiet_periods(1e-6, bias, 3.0, 2);
+        assert!((a.b_g - b.b_g).norm() < 1e-12, "{:?} {:?}", a.b_g, b.b_g);
+        assert!((a.q.inverse() * b.q).angle() < 1e-12);
+        let (pa, pb) = (a.covariance(), b.covariance());
+        assert!((pa - pb).abs().max() < 1e-12 * pa.abs().max());
+    }
+
+    #[test]
+    fn short_quiet_periods_teach_roll_and_pitch_but_not_the_heading_bias() {
+        // 0.8 s stances with a slow pivot about the vertical (the measured rate
+        // of a foot in a turn, not a bias): the full ZARU takes it for a bias,
+        // the quiet rule (1.5 s) learns only its horizontal part
+        let q = UnitQuaternion::from_euler_angles(0.4, -0.35, 1.0);
+        let pivot = q.inverse() * Vector3::new(0.0, 0.0, 0.5f64.to_radians());
+        let full = quiet_periods(0.0, pivot, 0.8, 5);
+        let quiet = quiet_periods(1.5, pivot, 0.8, 5);
+        let v_full = vertical(&full, &full.b_g).to_degrees();
+        let v_quiet = vertical(&quiet, &quiet.b_g).to_degrees();
+        assert!(v_full > 0.45, "full ZARU: vertical bias {v_full} °/s");
+        assert!(v_quiet.abs() < 0.05, "quiet rule: vertical bias {v_quiet} °/s");
+        // a horizontal bias is learnt by both
+        let tilt = q.inverse() * Vector3::new(0.3f64.to_radians(), -0.2f64.to_radians(), 0.0);
+        for f in [quiet_periods(0.0, tilt, 0.8, 5), quiet_periods(1.5, tilt, 0.8, 5)] {
+            assert!((f.b_g - tilt).norm() < 0.05 * tilt.norm(), "{:?} vs {:?}", f.b_g, tilt);
+        }
+    }
+
+    #[test]
+    fn a_long_quiet_period_learns_the_heading_bias_and_corrects_the_heading() {
+        // standing 4 s with a real bias: the held rows, applied as their mean at
+        // 1.5 s, leave bias and heading where the full ZARU leaves them
+        let q = UnitQuaternion::from_euler_angles(0.4, -0.35, 1.0);
+        let bias = q.inverse() * Vector3::new(0.1f64.to_radians(), 0.0, 0.4f64.to_radians());
+        let full = quiet_periods(0.0, bias, 4.0, 1);
+        let quiet = quiet_periods(1.5, bias, 4.0, 1);
+        for f in [&full, &quiet] {
+            assert!((f.b_g - bias).norm() < 0.02 * bias.norm(), "{:?} vs {:?}", f.b_g, bias);
+        }
+        let yaw = |f: &Eskf| crate::attitude::yaw_of(&f.q).to_degrees();
+        // the quiet rule's heading drifted 1.5 s at 0.4 °/s (0.6°) before the
+        // held rows were applied; the update's cross-covariance takes it back
+        assert!((yaw(&full) - yaw(&quiet)).abs() < 0.03, "{} vs {}", yaw(&full), yaw(&quiet));
     }
 
     /// A still, level unit whose gyroscope has no bias: only the heading moves.

@@ -153,6 +153,22 @@ impl MotionDetector for SillyStatus {
     }
 }
 
+/// What [`Handover`] reads of one sample besides the two decisions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HandoverCues {
+    /// The window detector's statistic, in its units (NaN without one).
+    pub statistic: f64,
+    /// The mounting is a foot's (SillyStatus' `foot` profile, or `auto`
+    /// after foot dynamics).
+    pub foot: bool,
+    /// Magnitude of the sample's specific force, g.
+    pub acc_norm_g: f64,
+    /// Magnitude of its angular rate, deg/s.
+    pub gyr_norm_dps: f64,
+    /// Seconds since the previous sample.
+    pub dt: f64,
+}
+
 /// The hand-over between SillyStatus and a window detector
 /// (`detector.fallback_after_s`, docs/navigation.md "Fallback for runs"):
 /// SillyStatus decides; the window detector's "still" counts once SillyStatus
@@ -170,7 +186,10 @@ impl MotionDetector for SillyStatus {
 /// ([`Handover::with_run_latch`]), or a stance that SillyStatus did not see
 /// ([`Handover::with_missed_stance`]), hands over at once and keeps the
 /// window detector in charge for `hold_s`, whatever SillyStatus finds
-/// meanwhile (docs/navigation.md, "A run recogniser").
+/// meanwhile (docs/navigation.md, "A run recogniser"); an impact counts only
+/// shortly after a swing's rate ([`Handover::with_impact_swing`]). While the
+/// latch holds, the engine also counts the running stance
+/// ([`Handover::run_stance`]).
 ///
 /// A pure state machine, O(1) per sample.
 #[derive(Debug, Clone)]
@@ -203,6 +222,23 @@ pub struct Handover {
     /// Without a hand-over (`after_s` 0): either decision is still
     /// (`detector.or_sillystatus`; see [`Handover::decide`]).
     or_silly: bool,
+    /// Running stance limits (`detector.run_still_gyro_dps`, 0 = off, and the
+    /// foot's `acc_limit_g`) and the consecutive samples they need.
+    run_still: SillyThresholds,
+    /// Consecutive samples within the running stance limits.
+    run_still_count: u32,
+    /// Seconds since the last impact during which the foot is taken to be in
+    /// contact (`detector.run_contact_s`; the specific-force limit is waived).
+    contact_left_s: f64,
+    run_contact_s: f64,
+    /// An impact counts only within `impact_swing_s` after a rate of at
+    /// least `impact_swing_dps` (0 = any impact): a heel strike ends a swing.
+    impact_swing_dps: f64,
+    impact_swing_s: f64,
+    /// Seconds since the last rate of `impact_swing_dps` or more.
+    since_swing_s: f64,
+    /// The last sample was an impact that counted.
+    impact_now: bool,
 }
 
 impl Handover {
@@ -215,7 +251,22 @@ impl Handover {
             .with_run_latch(d.run_impact_g, d.run_hold_s)
             .with_missed_stance(d.run_swing_statistic, d.run_stance_statistic);
         h.or_silly = d.or_sillystatus;
-        h
+        h.run_still = SillyThresholds {
+            acc_limit_g: d.foot.acc_limit_g,
+            gyro_limit_dps: d.run_still_gyro_dps,
+            still_limit: d.foot.still_limit,
+        };
+        h.run_contact_s = d.run_contact_s;
+        h.with_impact_swing(d.run_impact_swing_dps, d.run_impact_swing_s)
+    }
+
+    /// The same where an impact counts only within `swing_s` after an
+    /// angular rate (magnitude) of at least `swing_dps`: a heel strike ends a
+    /// swing, a knock of a slowly moving foot does not. `swing_dps` 0 = off.
+    pub fn with_impact_swing(mut self, swing_dps: f64, swing_s: f64) -> Self {
+        self.impact_swing_dps = swing_dps;
+        self.impact_swing_s = swing_s;
+        self
     }
 
     /// Hand over after `after_s` seconds without a SillyStatus still of at
@@ -237,6 +288,14 @@ impl Handover {
             in_stance: false,
             stance_found: false,
             or_silly: false,
+            run_still: SillyThresholds { acc_limit_g: 0.0, gyro_limit_dps: 0.0, still_limit: 1 },
+            run_still_count: 0,
+            contact_left_s: 0.0,
+            run_contact_s: 0.0,
+            impact_swing_dps: 0.0,
+            impact_swing_s: 0.0,
+            since_swing_s: f64::INFINITY,
+            impact_now: false,
         }
     }
 
@@ -287,27 +346,18 @@ impl Handover {
         self.quiet_s >= self.after_s
     }
 
-    /// One sample `dt` seconds after the previous one: SillyStatus' and the
-    /// window detector's decisions, the window detector's statistic, whether
-    /// the mounting is a foot's (the window detector's "still" counts only
-    /// then: in a hand SHOE calls fluent motion still), and the magnitude of
-    /// the sample's specific force, g (the statistic and the force serve the
-    /// run latch). Returns the combined decision.
+    /// One sample: SillyStatus' and the window detector's decisions and the
+    /// sample's cues (the window detector's "still" counts only for a foot:
+    /// in a hand SHOE calls fluent motion still; the statistic, the force and
+    /// the rate serve the run latch). Returns the combined decision.
     #[inline]
-    pub fn push(
-        &mut self,
-        silly: bool,
-        window: bool,
-        statistic: f64,
-        foot: bool,
-        acc_norm_g: f64,
-        dt: f64,
-    ) -> bool {
-        self.since_impact_s = if self.run_impact_g > 0.0 && foot && acc_norm_g >= self.run_impact_g {
-            0.0
-        } else {
-            self.since_impact_s + dt
-        };
+    pub fn push(&mut self, silly: bool, window: bool, cues: &HandoverCues) -> bool {
+        let HandoverCues { statistic, foot, acc_norm_g, gyr_norm_dps, dt } = *cues;
+        self.since_swing_s =
+            if gyr_norm_dps >= self.impact_swing_dps { 0.0 } else { self.since_swing_s + dt };
+        let after_swing = self.impact_swing_dps <= 0.0 || self.since_swing_s <= self.impact_swing_s;
+        self.impact_now = self.run_impact_g > 0.0 && foot && acc_norm_g >= self.run_impact_g && after_swing;
+        self.since_impact_s = if self.impact_now { 0.0 } else { self.since_impact_s + dt };
         self.silly_run_s = if silly { self.silly_run_s + dt } else { 0.0 };
         let long_still = silly && self.silly_run_s >= self.min_still_s;
         if self.miss_stance > 0.0 && foot {
@@ -335,31 +385,160 @@ impl Handover {
 
     /// The decision of SillyStatus (`silly`) with its fallback (`fallback`:
     /// the window detector's or the network's decision, `None` without one):
-    /// with a hand-over time ([`Handover::push`], which the window
-    /// `statistic` and the specific force `acc_norm_g` serve), else either
-    /// decision with `or_sillystatus` or the fallback's alone; SillyStatus
-    /// alone without a fallback.
+    /// with a hand-over time ([`Handover::push`], which the `cues` serve),
+    /// else either decision with `or_sillystatus` or the fallback's alone;
+    /// SillyStatus alone without a fallback.
     #[inline]
-    pub fn decide(
-        &mut self,
-        silly: bool,
-        fallback: Option<bool>,
-        statistic: f64,
-        foot: bool,
-        acc_norm_g: f64,
-        dt: f64,
-    ) -> bool {
+    pub fn decide(&mut self, silly: bool, fallback: Option<bool>, cues: &HandoverCues) -> bool {
         match fallback {
-            Some(still) if self.after_s > 0.0 => self.push(silly, still, statistic, foot, acc_norm_g, dt),
+            Some(still) if self.after_s > 0.0 => self.push(silly, still, cues),
             Some(still) => still || (self.or_silly && silly),
             None => silly,
         }
+    }
+
+    /// The running stance (`detector.run_still_gyro_dps`, `run_contact_s`;
+    /// docs/navigation.md "The running stance"): whether the sample (largest
+    /// absolute rate `gyr_amax_dps`; its specific force and time step from
+    /// the `cues` given to [`Handover::push`]) completes
+    /// `still_limit` consecutive samples within SillyStatus' foot limits
+    /// with the rate limit widened to `run_still_gyro_dps` (a running foot
+    /// rolls through its short stance faster than a walking one). For
+    /// `run_contact_s` after an impact that counted (a heel strike: the foot
+    /// is on the floor) the specific-force limit is waived until the first
+    /// such run of samples ends: the loaded sole shakes the unit by 0.1 g
+    /// and more while the foot stays in place. Call once per sample, after
+    /// [`Handover::push`] (whose impact it uses); the caller counts it only
+    /// while [`Handover::running`]. False when off.
+    #[inline]
+    pub fn run_stance(&mut self, gyr_amax_dps: f64, cues: &HandoverCues) -> bool {
+        let HandoverCues { acc_norm_g, dt, .. } = *cues;
+        let l = self.run_still;
+        if l.gyro_limit_dps <= 0.0 {
+            return false;
+        }
+        if self.impact_now {
+            self.contact_left_s = self.run_contact_s;
+        } else {
+            self.contact_left_s -= dt;
+        }
+        let contact = self.contact_left_s > 0.0;
+        let within =
+            gyr_amax_dps <= l.gyro_limit_dps && (contact || (acc_norm_g - 1.0).abs() <= l.acc_limit_g);
+        if !within && self.run_still_count >= l.still_limit {
+            // the stance after the impact ended
+            self.contact_left_s = 0.0;
+        }
+        self.run_still_count = if within { self.run_still_count.saturating_add(1) } else { 0 };
+        self.run_still_count >= l.still_limit
     }
 
     /// Forget the current stance (after a recalibration); the clock keeps running.
     pub fn reset(&mut self) {
         self.silly_run_s = 0.0;
         self.last = false;
+    }
+}
+
+/// Confirmation of stances in a slow gait (`eskf.slow_gait_speed_mps`,
+/// `slow_gait_window_s`, `slow_gait_min_still_s`; docs/navigation.md,
+/// "Very slow gaits: confirming a stance").
+///
+/// An IMU cannot tell a foot at rest from one that glides at constant
+/// velocity: in a very slow swing (a step of ~4 s, the foot at 0.1–0.3 m/s)
+/// SillyStatus' foot limits are met for a few samples at a time, and each of
+/// those zero-velocity updates takes a real velocity away. Such a glide
+/// cannot last (a swing accelerates and turns), a stance does. So in a slow
+/// gait — the filter's speed has not exceeded `speed_mps` for `window_s`
+/// seconds, more than a step of the slowest gait — a run of still decisions
+/// counts only once it has lasted `min_still_s`; its first `min_still_s`
+/// are treated as motion (the update at the confirmation still removes the
+/// velocity error, which does not change during a real stance). In a normal
+/// walk or a run every stride's swing passes `speed_mps`, so nothing
+/// changes. The test is decided at the start of a still run, for the whole
+/// run, and applies to a foot mounting only. O(1) per sample, causal.
+///
+/// With `sillystatus_only` the window detector's fallback (made for runs,
+/// whose stances SillyStatus cannot see) does not count in a slow gait
+/// either: a still decision there needs SillyStatus' own. In a very slow
+/// swing SillyStatus is silent for longer than `detector.fallback_after_s`,
+/// and the adaptive detector, whose bar stands at its walking level, then
+/// calls parts of the swing still (turning at 20–50 °/s, the foot at
+/// 0.2–0.4 m/s).
+#[derive(Debug, Clone)]
+pub struct SlowGaitGate {
+    speed_mps: f64,
+    window_s: f64,
+    min_still_s: f64,
+    sillystatus_only: bool,
+    /// Seconds since the speed last exceeded `speed_mps`.
+    since_fast_s: f64,
+    /// Length of the current run of still decisions, seconds (0 while moving).
+    run_s: f64,
+    /// The current still run began in a slow gait and must be confirmed.
+    confirm: bool,
+}
+
+impl SlowGaitGate {
+    /// A gate with the slow-gait speed, its window, the confirmation time
+    /// and whether only SillyStatus' stills count in a slow gait;
+    /// `speed_mps` 0 = off.
+    pub fn new(speed_mps: f64, window_s: f64, min_still_s: f64, sillystatus_only: bool) -> Self {
+        SlowGaitGate {
+            speed_mps,
+            window_s,
+            min_still_s,
+            sillystatus_only,
+            since_fast_s: f64::INFINITY,
+            run_s: 0.0,
+            confirm: false,
+        }
+    }
+
+    /// Whether the gate can change a decision at all.
+    pub fn enabled(&self) -> bool {
+        self.speed_mps > 0.0 && (self.min_still_s > 0.0 || self.sillystatus_only)
+    }
+
+    /// Whether the gait is slow now: the speed has stayed at or below
+    /// `speed_mps` for `window_s` seconds (from the start, until a first
+    /// faster sample).
+    pub fn slow(&self) -> bool {
+        self.since_fast_s >= self.window_s
+    }
+
+    /// One sample `dt` seconds after the previous one: the detector's still
+    /// decision, SillyStatus' (both after the look-ahead), whether the
+    /// mounting is a foot's, and the filter's speed before this sample's
+    /// updates, m/s. Returns the decision to apply.
+    #[inline]
+    pub fn admit(&mut self, still: bool, silly: bool, foot: bool, speed_mps: f64, dt: f64) -> bool {
+        if !self.enabled() {
+            return still;
+        }
+        if speed_mps > self.speed_mps {
+            self.since_fast_s = 0.0;
+        } else {
+            self.since_fast_s += dt;
+        }
+        let still = still && (silly || !self.sillystatus_only || !(foot && self.slow()));
+        if !still {
+            self.run_s = 0.0;
+            return false;
+        }
+        if self.run_s == 0.0 {
+            self.confirm = foot && self.slow();
+        }
+        self.run_s += dt;
+        // half a sample of slack: time stamps jitter by a few per cent
+        !self.confirm || self.run_s + 0.5 * dt >= self.min_still_s
+    }
+
+    /// Forget the current still run and the gait (a restarted calibration).
+    pub fn reset(&mut self) {
+        self.since_fast_s = f64::INFINITY;
+        self.run_s = 0.0;
+        self.confirm = false;
     }
 }
 
@@ -520,6 +699,61 @@ mod tests {
     }
 
     #[test]
+    fn slow_gait_gate_confirms_stances_only_in_a_slow_gait() {
+        let dt = 0.005;
+        // off: every decision passes
+        let mut off = SlowGaitGate::new(0.0, 2.0, 0.05, true);
+        assert!(off.admit(true, true, true, 0.0, dt));
+        let mut g = SlowGaitGate::new(0.8, 2.0, 0.05, false);
+        // from the start the gait counts as slow: a still run is confirmed
+        // after 0.05 s (10 samples), its first 9 samples count as motion
+        let run: Vec<bool> = (0..20).map(|_| g.admit(true, true, true, 0.0, dt)).collect();
+        assert_eq!(run.iter().filter(|s| !**s).count(), 9, "{run:?}");
+        assert!(run[9..].iter().all(|s| *s));
+        // a 5-sample blip in a slow swing is dropped whole
+        assert!(!g.admit(false, false, true, 0.2, dt));
+        assert!((0..5).all(|_| !g.admit(true, true, true, 0.2, dt)));
+        assert!(!g.admit(false, false, true, 0.2, dt));
+        // a normal swing (1.5 m/s) makes the gait fast: the next stance
+        // counts from its first sample
+        for _ in 0..100 {
+            g.admit(false, false, true, 1.5, dt);
+        }
+        assert!(!g.slow());
+        assert!(g.admit(true, true, true, 0.0, dt));
+        // the decision holds for the whole run, even once the window passes
+        for _ in 0..600 {
+            assert!(g.admit(true, true, true, 0.0, dt));
+        }
+        assert!(g.slow());
+        // 3 s below the speed: slow again; a hand (not a foot) is never gated
+        assert!(!g.admit(false, false, true, 0.3, dt));
+        assert!(g.admit(true, true, false, 0.0, dt));
+        assert!(!g.admit(false, false, false, 0.3, dt));
+        assert!(!g.admit(true, true, true, 0.0, dt));
+        g.reset();
+        assert!(g.slow());
+    }
+
+    #[test]
+    fn slow_gait_gate_takes_only_sillystatus_stills_in_a_slow_gait() {
+        let dt = 0.005;
+        let mut g = SlowGaitGate::new(1.0, 2.0, 0.0, true);
+        // slow gait (from the start): the window detector's still alone is motion
+        assert!(!g.admit(true, false, true, 0.2, dt));
+        assert!(g.admit(true, true, true, 0.2, dt));
+        // a hand is not gated
+        assert!(g.admit(true, false, false, 0.2, dt));
+        // after a fast swing the fallback's stills count again (a run)
+        assert!(!g.admit(false, false, true, 3.0, dt));
+        assert!(g.admit(true, false, true, 0.0, dt));
+        // without the option (and no confirmation time) the gate is off
+        let mut h = SlowGaitGate::new(1.0, 2.0, 0.0, false);
+        assert!(!h.enabled());
+        assert!(h.admit(true, false, true, 0.2, dt));
+    }
+
+    #[test]
     fn sillystatus_needs_still_limit_consecutive_samples() {
         let cfg = DetectorConfig { profile: Profile::Handheld, ..Default::default() };
         let mut s = SillyStatus::new(&cfg);
@@ -551,9 +785,14 @@ mod tests {
         assert_eq!(d, [false, false, false, true]);
     }
 
+    /// The hand-over's cues of one sample.
+    fn cues(statistic: f64, foot: bool, acc_norm_g: f64, gyr_norm_dps: f64, dt: f64) -> HandoverCues {
+        HandoverCues { statistic, foot, acc_norm_g, gyr_norm_dps, dt }
+    }
+
     /// Feed `(silly, window)` pairs at 100 Hz to a foot-mounted hand-over.
     fn handover_run(h: &mut Handover, seq: &[(bool, bool)]) -> Vec<bool> {
-        seq.iter().map(|&(s, w)| h.push(s, w, 0.0, true, 1.0, 0.01)).collect()
+        seq.iter().map(|&(s, w)| h.push(s, w, &cues(0.0, true, 1.0, 0.0, 0.01))).collect()
     }
 
     #[test]
@@ -573,8 +812,8 @@ mod tests {
         assert_eq!(handover_run(&mut h, &[(true, true), (false, true)]), [true, false]);
         // never for a hand
         let mut hand = Handover::new(0.0, 0.0, false);
-        assert!(!hand.push(false, true, 0.0, false, 1.0, 0.01));
-        assert!(hand.push(false, true, 0.0, true, 1.0, 0.01));
+        assert!(!hand.push(false, true, &cues(0.0, false, 1.0, 0.0, 0.01)));
+        assert!(hand.push(false, true, &cues(0.0, true, 1.0, 0.0, 0.01)));
         h.restart_clock();
         assert_eq!(h.quiet_s(), 0.0);
     }
@@ -618,12 +857,15 @@ mod tests {
         // not in a hand, and a reset forgets the stance
         let mut hand = Handover::new(10.0, 0.0, true);
         assert_eq!(
-            [hand.push(true, true, 0.0, false, 1.0, 0.01), hand.push(false, true, 0.0, false, 1.0, 0.01)],
+            [
+                hand.push(true, true, &cues(0.0, false, 1.0, 0.0, 0.01)),
+                hand.push(false, true, &cues(0.0, false, 1.0, 0.0, 0.01))
+            ],
             [true, false]
         );
-        assert!(h.push(true, true, 0.0, true, 1.0, 0.01));
+        assert!(h.push(true, true, &cues(0.0, true, 1.0, 0.0, 0.01)));
         h.reset();
-        assert!(!h.push(false, true, 0.0, true, 1.0, 0.01));
+        assert!(!h.push(false, true, &cues(0.0, true, 1.0, 0.0, 0.01)));
     }
 
     #[test]
@@ -631,7 +873,7 @@ mod tests {
         // clock far away (10 s); the latch holds 0.05 s (5 samples at 100 Hz)
         let mut h = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 0.05);
         let push = |h: &mut Handover, silly: bool, window: bool, acc_g: f64| {
-            h.push(silly, window, 0.0, true, acc_g, 0.01)
+            h.push(silly, window, &cues(0.0, true, acc_g, 0.0, 0.01))
         };
         // walking heel strikes below the limit: the window detector waits
         assert!(!push(&mut h, false, true, 6.9));
@@ -655,21 +897,92 @@ mod tests {
         assert_eq!(h.quiet_s(), 0.0);
         // not in a hand, and off with impact_g 0
         let mut hand = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 1.0);
-        hand.push(false, false, 0.0, false, 9.0, 0.01);
+        hand.push(false, false, &cues(0.0, false, 9.0, 0.0, 0.01));
         assert!(!hand.running());
-        assert!(!hand.push(false, true, 0.0, true, 1.0, 0.01));
+        assert!(!hand.push(false, true, &cues(0.0, true, 1.0, 0.0, 0.01)));
         let mut off = Handover::new(10.0, 0.0, false);
-        off.push(false, false, 0.0, true, 12.0, 0.01);
+        off.push(false, false, &cues(0.0, true, 12.0, 0.0, 0.01));
         assert!(!off.running());
-        assert!(!off.push(false, true, 0.0, true, 1.0, 0.01));
+        assert!(!off.push(false, true, &cues(0.0, true, 1.0, 0.0, 0.01)));
+    }
+
+    #[test]
+    fn handover_counts_only_impacts_that_end_a_swing() {
+        // an impact counts within 0.05 s after a rate of 250 deg/s
+        let mut h = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 1.0).with_impact_swing(250.0, 0.05);
+        // a knock of a slowly turning foot (100 deg/s): no run
+        h.push(false, false, &cues(0.0, true, 1.0, 100.0, 0.01));
+        h.push(false, false, &cues(0.0, true, 8.0, 120.0, 0.01));
+        assert!(!h.running());
+        // a swing at 400 deg/s, then the heel strike 0.03 s later: a run
+        h.push(false, false, &cues(0.0, true, 1.0, 400.0, 0.01));
+        for _ in 0..2 {
+            h.push(false, false, &cues(0.0, true, 1.5, 150.0, 0.01));
+        }
+        h.push(false, false, &cues(0.0, true, 8.0, 200.0, 0.01));
+        assert!(h.running());
+        // too long after the swing (0.1 s): none
+        let mut late =
+            Handover::new(10.0, 0.0, false).with_run_latch(7.0, 1.0).with_impact_swing(250.0, 0.05);
+        late.push(false, false, &cues(0.0, true, 1.0, 400.0, 0.01));
+        for _ in 0..10 {
+            late.push(false, false, &cues(0.0, true, 1.5, 100.0, 0.01));
+        }
+        late.push(false, false, &cues(0.0, true, 8.0, 100.0, 0.01));
+        assert!(!late.running());
+        // swing_dps 0: any impact, as before
+        let mut any = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 1.0);
+        any.push(false, false, &cues(0.0, true, 8.0, 0.0, 0.01));
+        assert!(any.running());
+    }
+
+    #[test]
+    fn the_running_stance_widens_the_rate_limit_and_waives_the_force_after_a_heel_strike() {
+        let d = DetectorConfig {
+            run_still_gyro_dps: 50.0,
+            run_contact_s: 0.1,
+            run_impact_swing_dps: 0.0,
+            ..DetectorConfig::default()
+        };
+        let n = d.foot.still_limit as usize;
+        let mut h = Handover::from_config(&d);
+        // step: (rate deg/s, |a| g); push first (it sees the impact), then the stance
+        let step = |h: &mut Handover, w: f64, a: f64| {
+            let c = cues(f64::NAN, true, a, w, 0.01);
+            h.push(false, false, &c);
+            h.run_stance(w, &c)
+        };
+        // 40 deg/s within 0.05 g: a running stance after `still_limit` samples
+        let s: Vec<bool> = (0..n + 1).map(|_| step(&mut h, 40.0, 1.02)).collect();
+        assert!(s[..n - 1].iter().all(|&x| !x) && s[n - 1] && s[n], "{s:?}");
+        // 60 deg/s or 0.1 g off: not
+        assert!(!(0..n + 1).any(|_| step(&mut h, 60.0, 1.0)));
+        assert!(!(0..n + 1).any(|_| step(&mut h, 10.0, 1.1)));
+        // right after a heel strike (7 g) the foot is on the floor: 0.1 g is allowed ...
+        step(&mut h, 300.0, 8.0);
+        let s: Vec<bool> = (0..n + 1).map(|_| step(&mut h, 10.0, 1.1)).collect();
+        assert!(s[n - 1] && s[n], "{s:?}");
+        // ... until that stance ends: the next one needs the force limit again
+        step(&mut h, 300.0, 1.5);
+        assert!(!(0..n + 1).any(|_| step(&mut h, 10.0, 1.1)));
+        // and only for `run_contact_s` (0.1 s) after the strike
+        step(&mut h, 300.0, 8.0);
+        for _ in 0..12 {
+            step(&mut h, 300.0, 1.5);
+        }
+        assert!(!(0..n + 1).any(|_| step(&mut h, 10.0, 1.1)));
+        // off with run_still_gyro_dps 0
+        let mut off = Handover::from_config(&DetectorConfig { run_still_gyro_dps: 0.0, ..d });
+        assert!(!(0..n + 1).any(|_| off.run_stance(0.0, &cues(f64::NAN, true, 1.0, 0.0, 0.01))));
     }
 
     #[test]
     fn handover_missed_stance_sets_the_run_latch() {
         // swing above 100, stance candidates below 10; latch 0.05 s
         let mut h = Handover::new(10.0, 0.0, false).with_run_latch(0.0, 0.05).with_missed_stance(100.0, 10.0);
-        let push =
-            |h: &mut Handover, silly: bool, window: bool, t: f64| h.push(silly, window, t, true, 1.0, 0.01);
+        let push = |h: &mut Handover, silly: bool, window: bool, t: f64| {
+            h.push(silly, window, &cues(t, true, 1.0, 0.0, 0.01))
+        };
         // a dip before any swing (standing, the pre-walk) is no candidate
         push(&mut h, false, true, 5.0);
         push(&mut h, false, false, 500.0);
@@ -692,7 +1005,7 @@ mod tests {
         // a shallow dip (never below the stance level) is no candidate
         let mut g = Handover::new(10.0, 0.0, false).with_run_latch(0.0, 0.05).with_missed_stance(100.0, 10.0);
         for t in [500.0, 50.0, 20.0, 500.0] {
-            g.push(false, false, t, true, 1.0, 0.01);
+            g.push(false, false, &cues(t, true, 1.0, 0.0, 0.01));
         }
         assert!(!g.running());
         // not in a hand, and off with stance 0
@@ -700,7 +1013,7 @@ mod tests {
             let mut o =
                 Handover::new(10.0, 0.0, false).with_run_latch(0.0, 0.05).with_missed_stance(100.0, stance);
             for t in [500.0, 5.0, 500.0] {
-                o.push(false, false, t, foot, 1.0, 0.01);
+                o.push(false, false, &cues(t, foot, 1.0, 0.0, 0.01));
             }
             assert!(!o.running(), "foot {foot}, stance {stance}");
         }

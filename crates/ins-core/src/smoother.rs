@@ -236,7 +236,15 @@ impl Smoother {
             apply(&mut e.out, &d);
             for u in self.updates[e.updates.clone()].iter().rev() {
                 let kl: f64 = u.gain.iter().zip(lam.iter()).map(|(k, l)| k * l).sum();
-                lam[u.state] += u.innovation_over_var - kl;
+                let d = u.innovation_over_var - kl;
+                match u.row {
+                    None => lam[u.state] += d,
+                    Some(h) => {
+                        for (i, hi) in h.iter().enumerate() {
+                            lam[u.state + i] += hi * d;
+                        }
+                    }
+                }
             }
             lam = e.transition.transpose_mul(&lam);
         }

@@ -32,7 +32,10 @@ use crate::config::{
 };
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
-use crate::motion::{Handover, LookAhead, MotionDetector, NetworkDetector, SillyStatus, WindowDetector};
+use crate::motion::{
+    Handover, HandoverCues, LookAhead, MotionDetector, NetworkDetector, SillyStatus, SlowGaitGate,
+    WindowDetector,
+};
 use crate::smoother::{Smoother, SmootherStats};
 use crate::strapdown::{Strapdown, linear_acceleration};
 use crate::timing::{StepKind, Timing};
@@ -122,9 +125,15 @@ struct Pending {
     window_still: Option<bool>,
     reset_position: bool,
     zero_velocity: bool,
+    /// The mounting is a foot's (SillyStatus' `foot` profile, or `auto` after
+    /// foot dynamics) at this sample.
+    foot: bool,
     /// A still decision given from outside ([`Engine::step_with_still`]),
     /// which replaces the mode's detector (and its look-ahead) for this sample.
     external_still: Option<bool>,
+    /// The run latch of the hand-over held at this sample (a running heel
+    /// strike or a missed stance recognised a run; `detector.auto_replay_on_run`).
+    run_latched: bool,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -156,6 +165,8 @@ pub struct Engine {
     singular_cos: f64,
     /// SillyStatus and the window detector combined (`detector.fallback_after_s`).
     handover: Handover,
+    /// Stance confirmation in a slow gait (`eskf.slow_gait_*`).
+    slow_gait: SlowGaitGate,
     /// The current moving period while `auto` is on the hand-held limits
     /// (`detector.auto_replay_s`); `None` when off or once replayed.
     prewalk: Option<Prewalk>,
@@ -244,6 +255,16 @@ impl Engine {
             last_detector_still: false,
             singular_cos: cfg.attitude.singular_limit_deg.to_radians().cos(),
             handover: Handover::from_config(&cfg.detector),
+            slow_gait: SlowGaitGate::new(
+                cfg.eskf.slow_gait_speed_mps,
+                cfg.eskf.slow_gait_window_s,
+                cfg.eskf.slow_gait_min_still_s,
+                // only where a fallback hands over (not where the window
+                // detector or the network decides alone)
+                cfg.eskf.slow_gait_sillystatus_only
+                    && cfg.detector.fallback_after_s > 0.0
+                    && matches!(cfg.eskf.detector, EskfDetector::Sillystatus | EskfDetector::AnnFallback),
+            ),
             prewalk: (cfg.detector.auto_replay_s > 0.0
                 && cfg.detector.profile == Profile::Auto
                 && cfg.mode == Mode::Eskf
@@ -339,6 +360,7 @@ impl Engine {
         self.startup_done = false;
         self.silly.reset();
         self.handover.reset();
+        self.slow_gait.reset();
         if let Some(w) = self.window.as_mut() {
             w.reset();
         }
@@ -539,14 +561,17 @@ impl Engine {
         // `foot` profile, or `auto` once it has seen foot dynamics): SHOE is a
         // stance detector, and in a hand it calls fluent motion still (case V:
         // 2.9 % of moving samples instead of 0.2 %).
-        let classical = self.handover.decide(
-            silly,
-            fallback,
-            window_statistic.unwrap_or(f64::NAN),
-            self.silly.is_foot(),
-            acc.norm(),
+        let cues = HandoverCues {
+            statistic: window_statistic.unwrap_or(f64::NAN),
+            foot: self.silly.is_foot(),
+            acc_norm_g: acc.norm(),
+            gyr_norm_dps: gyr_corrected.norm(),
             dt,
-        );
+        };
+        let classical = self.handover.decide(silly, fallback, &cues);
+        // a running foot's stance (the run latch holds): wider limits
+        let run_stance = self.handover.run_stance(gyr_corrected.amax(), &cues);
+        let classical = classical || (run_stance && self.handover.running() && self.silly.is_foot());
         self.last_detector_still = match self.cfg.mode {
             Mode::Ann | Mode::AnnSillystatus => nn_still,
             Mode::Uog | Mode::Sillystatus => silly,
@@ -576,7 +601,9 @@ impl Engine {
             window_still,
             reset_position,
             zero_velocity,
+            foot: self.silly.is_foot(),
             external_still: None,
+            run_latched: self.handover.running(),
         };
         (pending, silly)
     }
@@ -667,7 +694,7 @@ impl Engine {
         }
 
         if self.cfg.mode == Mode::Eskf {
-            return self.stage_b_eskf(p, detector_still, silly_still);
+            return self.stage_b_eskf(p, detector_still, silly_still, p.external_still.is_none());
         }
         let mode = self.cfg.mode;
         let (attitude_reset, zero_velocity) = match mode {
@@ -795,7 +822,8 @@ impl Engine {
         let Some(mut pw) = self.prewalk.take() else { return };
         let Some((filter, items, speed)) = pw.take() else { return };
         let d = &self.cfg.detector;
-        let decisions = prewalk::foot_decisions(&items, d, &self.cfg.filters.gyro_lowpass);
+        let run = force && d.auto_replay_run_window;
+        let decisions = prewalk::foot_decisions(&items, d, &self.cfg.filters.gyro_lowpass, run);
         let floor = self.cfg.eskf.filter.zupt_sigma;
         if !force && !prewalk::contradicts_foot(&items, &speed, &decisions, d.auto_replay_lever_m, floor) {
             if d.auto_replay_run_s > 0.0 {
@@ -809,7 +837,7 @@ impl Engine {
         let stats = self.stats;
         for (p, r) in items.iter().zip(&decisions) {
             let p = Pending { gyr: r.gyr, ..*p };
-            self.stage_b_eskf(&p, r.still, r.silly_still);
+            self.stage_b_eskf(&p, r.still, r.silly_still, false);
         }
         self.stats = stats;
         self.stats.prewalk_replays += 1;
@@ -832,8 +860,10 @@ impl Engine {
     }
 
     /// Stage B of the `eskf` mode: propagate, and when still apply the zero-velocity,
-    /// zero-angular-rate and heading updates.
-    fn stage_b_eskf(&mut self, p: &Pending, still: bool, silly_still: bool) -> Output {
+    /// zero-angular-rate and heading updates. `gate`: the decision passes the
+    /// slow-gait confirmation (not for a replayed pre-walk, whose decisions
+    /// are a foot's by construction, nor for a decision given from outside).
+    fn stage_b_eskf(&mut self, p: &Pending, still: bool, silly_still: bool, gate: bool) -> Output {
         let g = self.cfg.strapdown.gravity_mps2;
         let gated = self.gated_mag(p);
         let decl = self.cfg.calibration.declination_deg.to_radians();
@@ -851,7 +881,7 @@ impl Engine {
         });
         let mut next = prewalk::Next::Go;
         if let Some(pw) = self.prewalk.as_mut() {
-            next = pw.record(p, still, silly_still, f, self.cfg.detector.auto_replay_run_s);
+            next = pw.record(p, still, silly_still, f, &self.cfg.detector);
         }
         let w_b = p.gyr.map(f64::to_radians);
         let w_prop = match gyro_lowpass {
@@ -860,6 +890,8 @@ impl Engine {
             EskfGyroLowpass::Zaru | EskfGyroLowpass::Sillystatus => p.gyr_unfiltered.map(f64::to_radians),
         };
         let a = f.predict(&(p.acc * g), &w_prop, p.dt);
+        let still =
+            if gate { self.slow_gait.admit(still, silly_still, p.foot, f.v.norm(), p.dt) } else { still };
         let singular = attitude::x_axis_within(&f.q, singular_cos);
         let use_mag = match mag_heading {
             MagHeading::Never => false,

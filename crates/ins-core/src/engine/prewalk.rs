@@ -19,9 +19,12 @@
 //! Two conditions, either of which replays: the hand-held run contradicts a
 //! foot ([`contradicts_foot`]: faster than a foot on the floor can be where
 //! the foot decisions call still), or no SillyStatus still follows the
-//! switch within `detector.auto_replay_run_s` (a run, whose stances the
-//! fixed limits miss: nothing else checks the state it started from; then
-//! the samples since the switch are replayed too). A walk's first stance,
+//! switch within `detector.auto_replay_run_s`, or the hand-over's run latch
+//! recognises a run before that (`auto_replay_on_run`): a run, whose stances
+//! the fixed limits miss, so nothing else checks the state it started from;
+//! then the samples since the switch are replayed too, and with
+//! `auto_replay_run_window` the window detector's stills count throughout.
+//! A walk's first stance (a SillyStatus still of `auto_replay_min_still_s`),
 //! found within a stride, drops the period instead.
 //!
 //! A hand-held unit never switches, so nothing of this changes its outputs;
@@ -32,7 +35,7 @@ use super::Pending;
 use crate::config::{DetectorConfig, GyroLowPassConfig};
 use crate::filters::LowPass;
 use crate::kalman::Eskf;
-use crate::motion::{Handover, LookAhead, SillyStatus};
+use crate::motion::{Handover, HandoverCues, LookAhead, SillyStatus};
 use nalgebra::Vector3;
 
 /// A replayed sample's decisions.
@@ -64,6 +67,8 @@ pub(super) struct Prewalk {
     /// After the switch, waiting for the first SillyStatus still: seconds
     /// waited so far (`detector.auto_replay_run_s`).
     waiting_s: Option<f64>,
+    /// While waiting: the length of SillyStatus' current still, seconds.
+    silly_run_s: f64,
 }
 
 /// What the engine does after [`Prewalk::record`].
@@ -89,6 +94,7 @@ impl Prewalk {
             broken: false,
             labelled: false,
             waiting_s: None,
+            silly_run_s: 0.0,
         }
     }
 
@@ -99,11 +105,17 @@ impl Prewalk {
         self.items = items;
         self.speed = speed;
         self.waiting_s = Some(0.0);
+        self.silly_run_s = 0.0;
     }
 
     /// A sample about to be processed with decision `still` (SillyStatus':
-    /// `silly_still`); `filter` is the filter before it. `wait_s`: how long
-    /// to wait for the first stance after the switch.
+    /// `silly_still`); `filter` is the filter before it. After the switch
+    /// the engine waits `d.auto_replay_run_s` for the first stance: a
+    /// SillyStatus still of `d.auto_replay_min_still_s` or longer (a blip at a
+    /// run stance's quietest instant is no walking stance; the hand-over's
+    /// rule) drops the period; with `d.auto_replay_on_run` the hand-over's
+    /// run latch (`p.run_latched`: a run is recognised, so no walking stance
+    /// will check the state) replays it at once.
     #[inline]
     pub fn record(
         &mut self,
@@ -111,21 +123,23 @@ impl Prewalk {
         still: bool,
         silly_still: bool,
         filter: &Eskf,
-        wait_s: f64,
+        d: &DetectorConfig,
     ) -> Next {
         if let Some(w) = self.waiting_s.as_mut() {
-            if silly_still
-                || p.external_still.is_some()
-                || p.reset_position
-                || p.zero_velocity
-                || p.init.is_some()
+            self.silly_run_s = if silly_still { self.silly_run_s + p.dt } else { 0.0 };
+            let stance = silly_still && self.silly_run_s >= d.auto_replay_min_still_s;
+            if stance || p.external_still.is_some() || p.reset_position || p.zero_velocity || p.init.is_some()
             {
                 return Next::Drop;
             }
             *w += p.dt;
             self.items.push(*p);
             self.speed.push(filter.v.norm());
-            return if *w >= wait_s { Next::Replay } else { Next::Go };
+            return if *w >= d.auto_replay_run_s || (d.auto_replay_on_run && p.run_latched) {
+                Next::Replay
+            } else {
+                Next::Go
+            };
         }
         self.record_hand_held(p, still, filter);
         Next::Go
@@ -193,10 +207,13 @@ impl Prewalk {
 /// (over the items alone: the last `lookahead` are decided on what follows
 /// them within `items`, as at the end of a stream), and the gyro low-pass
 /// driven by these decisions, seeded with the first item's filtered rate.
+/// `run`: the period is a run's (`auto_replay_run_window`): the window
+/// detector's stills and the running stance count from its first sample.
 pub(super) fn foot_decisions(
     items: &[Pending],
     d: &DetectorConfig,
     lowpass: &GyroLowPassConfig,
+    run: bool,
 ) -> Vec<Replayed> {
     let mut silly_status = SillyStatus::foot_after_still(d);
     let mut handover = Handover::from_config(d);
@@ -215,7 +232,17 @@ pub(super) fn foot_decisions(
         gyr.push(g);
         let silly = silly_status.push_vectors(&p.gyr_unfiltered, &p.acc);
         let t = p.window_statistic.unwrap_or(f64::NAN);
-        let still = handover.decide(silly, p.window_still, t, true, p.acc.norm(), p.dt);
+        let cues = HandoverCues {
+            statistic: t,
+            foot: true,
+            acc_norm_g: p.acc.norm(),
+            gyr_norm_dps: p.gyr_unfiltered.norm(),
+            dt: p.dt,
+        };
+        let handed = handover.decide(silly, p.window_still, &cues);
+        let run_stance = handover.run_stance(p.gyr_unfiltered.amax(), &cues);
+        let still =
+            handed || ((run || handover.running()) && run_stance) || (run && p.window_still == Some(true));
         prev_still = still;
         delayed.extend(ahead.push(i, [still, silly]));
     }
@@ -281,7 +308,9 @@ mod tests {
             window_still,
             reset_position: false,
             zero_velocity: false,
+            foot: false,
             external_still: None,
+            run_latched: false,
         }
     }
 
@@ -294,7 +323,7 @@ mod tests {
         // 30 deg/s from sample 100 on
         let items: Vec<Pending> =
             (0..150).map(|k| item(k, if k < 100 { 10.0 } else { 30.0 }, up, Some(false))).collect();
-        let r = foot_decisions(&items, d, &cfg.filters.gyro_lowpass);
+        let r = foot_decisions(&items, d, &cfg.filters.gyro_lowpass, false);
         assert_eq!(r.len(), items.len(), "one decision per item, in order");
         let n = d.lookahead as usize;
         assert!(r[..100 - n].iter().all(|x| x.still && x.silly_still), "within the foot limits: still");
@@ -302,7 +331,7 @@ mod tests {
         assert!(r[100 - n..].iter().all(|x| !x.still && !x.silly_still));
         // a specific force 0.06 g off 1 g is outside the foot limits
         let items: Vec<Pending> = (0..50).map(|k| item(k, 5.0, up * 1.06, Some(false))).collect();
-        let r = foot_decisions(&items, d, &cfg.filters.gyro_lowpass);
+        let r = foot_decisions(&items, d, &cfg.filters.gyro_lowpass, false);
         assert!(r.iter().all(|x| !x.still), "0.06 g is motion on the foot limits too");
     }
 
@@ -313,14 +342,14 @@ mod tests {
         // 40 deg/s (outside the foot limits) for 3 s while the window detector says still:
         // SillyStatus finds nothing, so the window detector counts after `fallback_after_s`
         let items: Vec<Pending> = (0..600).map(|k| item(k, 40.0, Vector3::z(), Some(true))).collect();
-        let r = foot_decisions(&items, d, &cfg.filters.gyro_lowpass);
+        let r = foot_decisions(&items, d, &cfg.filters.gyro_lowpass, false);
         let first = r.iter().position(|x| x.still).unwrap();
         let t = items[first].time_s;
         assert!((t - d.fallback_after_s).abs() < 0.02, "handed over at {t} s");
         assert!(r[first..].iter().all(|x| x.still && !x.silly_still));
         // without a window detector only SillyStatus decides
         let items: Vec<Pending> = (0..600).map(|k| item(k, 40.0, Vector3::z(), None)).collect();
-        assert!(foot_decisions(&items, d, &cfg.filters.gyro_lowpass).iter().all(|x| !x.still));
+        assert!(foot_decisions(&items, d, &cfg.filters.gyro_lowpass, false).iter().all(|x| !x.still));
     }
 
     #[test]
@@ -330,7 +359,7 @@ mod tests {
         // a step from 10 to 15 deg/s while still: the low-pass (alpha_still) lags it
         let items: Vec<Pending> =
             (0..20).map(|k| item(k, if k < 10 { 10.0 } else { 15.0 }, Vector3::z(), Some(false))).collect();
-        let r = foot_decisions(&items, &cfg.detector, &lp);
+        let r = foot_decisions(&items, &cfg.detector, &lp, false);
         assert_eq!(r[9].gyr.z, 10.0);
         let want = 10.0 * lp.alpha_still + 15.0 * (1.0 - lp.alpha_still);
         assert!((r[10].gyr.z - want).abs() < 1e-12, "{} against {want}", r[10].gyr.z);
@@ -353,39 +382,57 @@ mod tests {
         assert!(!contradicts_foot(&items, &fast, &none, 0.0, 0.01), "no stance to take back");
     }
 
+    /// The detector configuration with `auto_replay_run_s` = `wait_s`.
+    fn waiting(wait_s: f64) -> DetectorConfig {
+        DetectorConfig { auto_replay_run_s: wait_s, ..DetectorConfig::default() }
+    }
+
+    /// A still sample, ten moving ones, and the switch: the period kept
+    /// waiting for a stance.
+    fn wait_after_switch(pw: &mut Prewalk, f: &Eskf, d: &DetectorConfig) {
+        let up = Vector3::z();
+        pw.record(&item(0, 0.0, up, None), true, true, f, d);
+        for k in 1..=10 {
+            pw.record(&item(k, 10.0, up, None), false, false, f, d);
+        }
+        let (c, items, speed) = pw.take().unwrap();
+        pw.wait_for_stance(c, items, speed);
+    }
+
     #[test]
     fn the_buffer_holds_one_moving_period_and_breaks_on_overflow_and_resets() {
         let f = Eskf::new(crate::kalman::EskfConfig::default(), UnitQuaternion::identity(), 9.81);
+        let d = &waiting(1.0);
         let mut pw = Prewalk::new(0.1);
         let up = Vector3::z();
-        pw.record(&item(0, 0.0, up, None), true, true, &f, 1.0);
+        pw.record(&item(0, 0.0, up, None), true, true, &f, d);
         assert!(pw.take().is_none(), "nothing moving yet");
         for k in 1..=10 {
-            pw.record(&item(k, 10.0, up, None), false, false, &f, 1.0);
+            pw.record(&item(k, 10.0, up, None), false, false, &f, d);
         }
         let (_, items, speed) = pw.take().unwrap();
         assert_eq!((items.len(), speed.len()), (10, 10));
         assert_eq!(items[0].index, 1);
         // more than 0.1 s of motion: broken until the next still
-        pw.record(&item(20, 0.0, up, None), true, true, &f, 1.0);
+        pw.record(&item(20, 0.0, up, None), true, true, &f, d);
         for k in 21..=45 {
-            pw.record(&item(k, 10.0, up, None), false, false, &f, 1.0);
+            pw.record(&item(k, 10.0, up, None), false, false, &f, d);
         }
         assert!(pw.take().is_none(), "a period longer than max_s is not kept");
-        pw.record(&item(46, 0.0, up, None), true, true, &f, 1.0);
-        pw.record(&item(47, 10.0, up, None), false, false, &f, 1.0);
+        pw.record(&item(46, 0.0, up, None), true, true, &f, d);
+        pw.record(&item(47, 10.0, up, None), false, false, &f, d);
         let mut reset = item(48, 10.0, up, None);
         reset.zero_velocity = true;
-        pw.record(&reset, false, false, &f, 1.0);
-        pw.record(&item(49, 10.0, up, None), false, false, &f, 1.0);
+        pw.record(&reset, false, false, &f, d);
+        pw.record(&item(49, 10.0, up, None), false, false, &f, d);
         assert!(pw.take().is_none(), "no replay across a reset");
         // outside labels switch it off for good
-        pw.record(&item(50, 0.0, up, None), true, true, &f, 1.0);
+        pw.record(&item(50, 0.0, up, None), true, true, &f, d);
         let mut labelled = item(51, 10.0, up, None);
         labelled.external_still = Some(false);
-        pw.record(&labelled, false, false, &f, 1.0);
-        pw.record(&item(52, 0.0, up, None), true, true, &f, 1.0);
-        pw.record(&item(53, 10.0, up, None), false, false, &f, 1.0);
+        pw.record(&labelled, false, false, &f, d);
+        pw.record(&item(52, 0.0, up, None), true, true, &f, d);
+        pw.record(&item(53, 10.0, up, None), false, false, &f, d);
         assert!(pw.take().is_none());
     }
 
@@ -393,26 +440,72 @@ mod tests {
     fn after_the_switch_the_period_waits_for_a_stance() {
         let f = Eskf::new(crate::kalman::EskfConfig::default(), UnitQuaternion::identity(), 9.81);
         let up = Vector3::z();
-        let period = |pw: &mut Prewalk| {
-            pw.record(&item(0, 0.0, up, None), true, true, &f, 0.0475);
-            for k in 1..=10 {
-                pw.record(&item(k, 10.0, up, None), false, false, &f, 0.0475);
-            }
-            let (c, items, speed) = pw.take().unwrap();
-            pw.wait_for_stance(c, items, speed);
-        };
+        let d = &waiting(0.0475);
+        let period = |pw: &mut Prewalk| wait_after_switch(pw, &f, d);
         let mut pw = Prewalk::new(10.0);
         period(&mut pw);
         // 0.05 s at 200 Hz without a SillyStatus still (more than 0.0475 s): replay, every sample kept
         let next: Vec<Next> =
-            (11..=20).map(|k| pw.record(&item(k, 40.0, up, Some(true)), true, false, &f, 0.0475)).collect();
+            (11..=20).map(|k| pw.record(&item(k, 40.0, up, Some(true)), true, false, &f, d)).collect();
         assert!(next[..9].iter().all(|&n| n == Next::Go), "{next:?}");
         assert_eq!(next[9], Next::Replay);
         assert_eq!(pw.take().unwrap().1.len(), 20);
         // a SillyStatus still first: drop
         let mut pw = Prewalk::new(10.0);
         period(&mut pw);
-        assert_eq!(pw.record(&item(11, 40.0, up, None), false, false, &f, 0.0475), Next::Go);
-        assert_eq!(pw.record(&item(12, 1.0, up, None), true, true, &f, 0.0475), Next::Drop);
+        assert_eq!(pw.record(&item(11, 40.0, up, None), false, false, &f, d), Next::Go);
+        let stance: Vec<Next> =
+            (12..16).map(|k| pw.record(&item(k, 1.0, up, None), true, true, &f, d)).collect();
+        // 0.02 s (`fallback_min_still_s`) of SillyStatus still: four samples at 200 Hz
+        assert_eq!(stance, [Next::Go, Next::Go, Next::Go, Next::Drop]);
+        // a blip shorter than that (a run stance's quietest instant) is no stance
+        let mut pw = Prewalk::new(10.0);
+        period(&mut pw);
+        let blip: Vec<Next> = [true, true, false, false]
+            .iter()
+            .enumerate()
+            .map(|(k, &s)| pw.record(&item(11 + k, 1.0, up, None), s, s, &f, d))
+            .collect();
+        assert_eq!(blip, [Next::Go; 4]);
+        // ... unless blips count (`auto_replay_min_still_s` 0)
+        let any = &DetectorConfig { auto_replay_min_still_s: 0.0, ..waiting(0.0475) };
+        let mut pw = Prewalk::new(10.0);
+        period(&mut pw);
+        assert_eq!(pw.record(&item(11, 1.0, up, None), true, true, &f, any), Next::Drop);
+    }
+
+    #[test]
+    fn a_recognised_run_replays_the_waiting_period_at_once() {
+        let f = Eskf::new(crate::kalman::EskfConfig::default(), UnitQuaternion::identity(), 9.81);
+        let up = Vector3::z();
+        let d = &waiting(1.0);
+        let mut pw = Prewalk::new(10.0);
+        wait_after_switch(&mut pw, &f, d);
+        assert_eq!(pw.record(&item(11, 300.0, up, None), false, false, &f, d), Next::Go);
+        // the run latch holds (a heel strike of 7 g): no walking stance will come
+        let latched = Pending { run_latched: true, ..item(12, 300.0, up, None) };
+        assert_eq!(pw.record(&latched, false, false, &f, d), Next::Replay);
+        assert_eq!(pw.take().unwrap().1.len(), 12, "the period and the samples since the switch");
+        // with `auto_replay_on_run` false it waits the whole `auto_replay_run_s`
+        let late = &DetectorConfig { auto_replay_on_run: false, ..waiting(1.0) };
+        let mut pw = Prewalk::new(10.0);
+        wait_after_switch(&mut pw, &f, late);
+        assert_eq!(pw.record(&latched, false, false, &f, late), Next::Go);
+    }
+
+    #[test]
+    fn a_run_replay_counts_the_window_detector_from_the_start() {
+        let cfg = Config::default();
+        let d = &cfg.detector;
+        // 30 deg/s: moving on SillyStatus' foot limits; the window detector says still
+        let items: Vec<Pending> = (0..40).map(|k| item(k, 30.0, Vector3::z(), Some(true))).collect();
+        let walk = foot_decisions(&items, d, &cfg.filters.gyro_lowpass, false);
+        assert!(walk.iter().all(|x| !x.still), "before the hand-over's clock runs out: SillyStatus decides");
+        let run = foot_decisions(&items, d, &cfg.filters.gyro_lowpass, true);
+        let n = d.lookahead as usize;
+        assert!(
+            run[..40 - n].iter().all(|x| x.still && !x.silly_still),
+            "a run's period: the window detector's"
+        );
     }
 }

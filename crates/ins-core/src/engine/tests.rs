@@ -785,3 +785,82 @@ fn the_prewalk_is_replayed_when_no_stance_follows_the_switch() {
     let p = |out: &[Output]| out[switch + 10].position_m.xy().norm();
     assert!(p(&run) < 0.3 * p(&kept), "replayed {} m against {} m", p(&run), p(&kept));
 }
+
+/// Level foot at 200 Hz: still 3 s, then a very slow step along x: +0.6 m/s²
+/// for 0.5 s while turning about the vertical at 30 °/s (past SillyStatus'
+/// 20 °/s foot limit; the push itself changes |a| by far less than its
+/// 0.05 g), a glide at 0.3 m/s without rotation or specific force beyond
+/// gravity for `glide_s`, −0.6 m/s² for 0.5 s turning back, still 2 s.
+/// Returns the samples and the step's length (along x).
+fn slow_step(glide_s: f64) -> (Vec<Sample>, f64) {
+    let mut noise = Noise(11);
+    let rate = 200.0;
+    let g = crate::STANDARD_GRAVITY;
+    let mut out = vec![];
+    let mut t = 0.0;
+    let mut yaw: f64 = 0.0;
+    let mut phase = |out: &mut Vec<Sample>, t: &mut f64, dur: f64, ax: f64, wz: f64| {
+        for _ in 0..(dur * rate).round() as usize {
+            yaw += wz.to_radians() / rate;
+            // the navigation-frame push along x seen in the yawed body frame
+            let (s, c) = yaw.sin_cos();
+            out.push(Sample {
+                time_s: *t,
+                gyr_dps: Vector3::new(0.0, 0.0, wz) + noise.vec(0.05),
+                acc_g: Vector3::new(c * ax / g, -s * ax / g, 1.0) + noise.vec(0.001),
+                mag_ut: None,
+                button: None,
+            });
+            *t += 1.0 / rate;
+        }
+    };
+    phase(&mut out, &mut t, 3.0, 0.0, 0.0);
+    phase(&mut out, &mut t, 0.5, 0.6, 30.0);
+    phase(&mut out, &mut t, glide_s, 0.0, 0.0);
+    phase(&mut out, &mut t, 0.5, -0.6, -30.0);
+    phase(&mut out, &mut t, 2.0, 0.0, 0.0);
+    (out, 2.0 * 0.5 * 0.6 * 0.25 + 0.3 * glide_s)
+}
+
+#[test]
+fn a_glide_in_a_slow_step_is_no_stance() {
+    let (samples, length) = slow_step(0.04);
+    let glide = |o: &&Output| o.time_s > 3.5 && o.time_s < 3.54;
+    let run = |c: Config| {
+        let mut e = Engine::new(c).unwrap();
+        run_all(&mut e, &samples)
+    };
+    let mut c = Config::default();
+    c.detector.profile = Profile::Foot;
+    let mut off = c.clone();
+    off.eskf.slow_gait_speed_mps = 0.0;
+    let (on, off) = (run(c), run(off));
+    // without the gate SillyStatus' blip in the glide stops the foot: the
+    // step loses the glide's 0.3 m/s and ends about at the start
+    assert!(off.iter().filter(glide).any(|o| o.still), "no blip: the test cannot fail");
+    let end = |out: &[Output]| out.last().unwrap().position_m.x;
+    assert!((end(&off) - length).abs() > 0.1, "ungated {} against {length}", end(&off));
+    // with it the blip is motion and the step keeps its length
+    assert!(on.iter().filter(glide).all(|o| !o.still));
+    assert!((end(&on) - length).abs() < 0.02, "gated {} against {length}", end(&on));
+    // the stances before and after are still kept (confirmed after 0.03 s)
+    assert!(on.iter().filter(|o| o.time_s > 5.2).all(|o| o.still));
+}
+
+#[test]
+fn the_slow_gait_gate_leaves_a_normal_walk_alone() {
+    // 300 °/s swings: every stride passes the slow-gait speed
+    let samples = strides(200.0, 8);
+    let mut c = Config::default();
+    c.detector.profile = Profile::Foot;
+    let mut off = c.clone();
+    off.eskf.slow_gait_speed_mps = 0.0;
+    let on = run_all(&mut Engine::new(c).unwrap(), &samples);
+    let off = run_all(&mut Engine::new(off).unwrap(), &samples);
+    // the standing start (a slow gait by definition) loses the first 0.03 s
+    // of its first still run only; from the first swing on, nothing changes
+    let after = |o: &&Output| o.time_s > 3.0;
+    assert!(on.iter().filter(after).zip(off.iter().filter(after)).all(|(a, b)| a.still == b.still));
+    let d = (on.last().unwrap().position_m - off.last().unwrap().position_m).norm();
+    assert!(d < 0.01, "{d}");
+}

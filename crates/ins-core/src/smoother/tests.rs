@@ -65,7 +65,15 @@ fn motion(k: usize, moving: bool) -> (Vector3<f64>, Vector3<f64>) {
 
 #[test]
 fn backward_pass_equals_the_rts_recursion() {
-    let cfg = EskfConfig { zaru_sigma: 0.01, ..EskfConfig::default() };
+    // the body-axis ZARU, and the navigation-frame one whose vertical rows wait
+    // 0.195 s and are then applied as their mean (rows on the bias block)
+    for quiet in [0.0, 0.195] {
+        backward_pass_equals_the_rts_recursion_with(quiet);
+    }
+}
+
+fn backward_pass_equals_the_rts_recursion_with(zaru_yaw_quiet_s: f64) {
+    let cfg = EskfConfig { zaru_sigma: 0.01, zaru_yaw_quiet_s, ..EskfConfig::default() };
     let q0 = UnitQuaternion::from_euler_angles(0.05, -0.03, 0.4);
     let mut f = Eskf::new(cfg, q0, G);
     f.record_steps(true);
@@ -95,7 +103,15 @@ fn backward_pass_equals_the_rts_recursion() {
         p_post.push(f.covariance());
         let log = f.step_log().unwrap();
         trans.push(log.transition);
-        assert_eq!(log.updates.len(), if moving { 0 } else { 7 });
+        // heading, 3 ZUPT, 3 ZARU; with the quiet rule the vertical ZARU row is
+        // held over the first 19 samples of a still period and its mean added once
+        let quiet = match k {
+            _ if zaru_yaw_quiet_s == 0.0 => 7,
+            0..19 | 100.. => 6,
+            19 => 8,
+            _ => 7,
+        };
+        assert_eq!(log.updates.len(), if moving { 0 } else { quiet }, "sample {k}");
         let o = output(k as u64, &f, !moving);
         outs.push(o);
         sm.push(&o, &f.packed_covariance(), log);
