@@ -161,6 +161,24 @@ pub enum StartupBias {
     Zero,
 }
 
+/// Which tilt the start-up calibration gives the filter (`calibration.startup_tilt`).
+///
+/// The start-up window's mean specific force is the tilt of the window's
+/// middle; a unit that turns during the window (a foot that shuffles before
+/// its first step, a window cut short because the unit started to move) is
+/// elsewhere at its end, where the filter starts (docs/navigation.md, "The
+/// start-up tilt").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum StartupTilt {
+    /// The window's mean specific force (the thesis, the default).
+    #[default]
+    Mean,
+    /// Each sample's specific force rotated by the gyro into the frame of the
+    /// window's last sample, then averaged.
+    End,
+}
+
 /// Calibration (sections 4.4 and 7.2.2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -178,6 +196,8 @@ pub struct CalibrationConfig {
     /// Which start-up windows set the gyro bias to their mean rate
     /// ([`StartupBias`]).
     pub startup_gyro_bias: StartupBias,
+    /// Which tilt the start-up window gives ([`StartupTilt`]).
+    pub startup_tilt: StartupTilt,
     /// Accelerometer per-axis minimum seen while turning the unit (4.4.14–15), g.
     pub acc_min: Option<[f64; 3]>,
     /// Accelerometer per-axis maximum, g.
@@ -229,6 +249,7 @@ impl Default for CalibrationConfig {
             startup_gyro_limit_dps: 10.0,
             startup_timeout_s: 10.0,
             startup_gyro_bias: StartupBias::FullWindow,
+            startup_tilt: StartupTilt::Mean,
             acc_min: None,
             acc_max: None,
             mag_min: None,

@@ -28,7 +28,7 @@ use crate::attitude;
 use crate::calibration::{Affine, Correction, MinMax, SoftCalibration, StartupCalibration};
 use crate::config::DetectorKind;
 use crate::config::{
-    Config, EskfDetector, EskfGyroLowpass, FieldSource, MagHeading, Mode, Profile, StartupBias,
+    Config, EskfDetector, EskfGyroLowpass, FieldSource, MagHeading, Mode, Profile, StartupBias, StartupTilt,
 };
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
@@ -491,7 +491,11 @@ impl Engine {
                     FieldSource::Startup => r.field_strength_ut,
                     FieldSource::Configured => Some(self.cfg.calibration.local_field_ut),
                 };
-                let flat = attitude::remove_yaw(&attitude::tilt_from_accel(&r.acc_mean_g));
+                let acc_tilt = match self.cfg.calibration.startup_tilt {
+                    StartupTilt::End => r.acc_at_end_g(&bias),
+                    StartupTilt::Mean => r.acc_mean_g,
+                };
+                let flat = attitude::remove_yaw(&attitude::tilt_from_accel(&acc_tilt));
                 let decl = self.cfg.calibration.declination_deg.to_radians();
                 let yaw = r
                     .mag_mean_ut
