@@ -17,7 +17,7 @@ use crate::error::ReadError;
 use crate::format::Format;
 use crate::truth::{TruthError, read_truth_file};
 use ins_core::eval::{
-    ArmseMetrics, DetectorMetrics, LoopMetrics, TruthAxes, armse, detector_metrics, labels_at, loop_metrics,
+    ArmseMetrics, DetectorMetrics, LoopMetrics, TruthAxes, armse, detector_metrics, loop_metrics,
     truth_to_enu,
 };
 use ins_core::{Config, Engine, Output};
@@ -150,7 +150,8 @@ pub struct EvalOptions {
     /// Evaluate the stride smoother's trajectory instead of the causal one.
     pub smoothed: bool,
     /// Drive the filter with this truth column (still when > 0.5) instead of
-    /// the configured detector.
+    /// the configured detector; a sample whose value is below −0.5 is left to
+    /// the configured detector (an oracle over a span only).
     pub still_from: Option<String>,
 }
 
@@ -308,7 +309,12 @@ pub fn evaluate_trial<E: std::fmt::Display>(
                 column: col.clone(),
             })?;
             let times: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
-            labels_at(truth.time()?, truth.column(col)?, &times).into_iter().map(Some).collect()
+            // a negative value leaves the sample to the engine's own detector
+            // (oracles: labels over a span only, docs/navigation.md)
+            ins_core::eval::interp(truth.time()?, truth.column(col)?, &times)
+                .into_iter()
+                .map(|v| (v >= -0.5).then_some(v > 0.5))
+                .collect()
         }
         None => vec![None; rec.samples().len()],
     };
@@ -403,6 +409,38 @@ mod tests {
         let empty = tempfile::tempdir().unwrap();
         let e = find_trials(&[empty.path()]).unwrap_err();
         assert!(e.to_string().contains("no recording found"), "{e}");
+    }
+
+    #[test]
+    fn a_negative_label_leaves_the_sample_to_the_detector() {
+        let d = tempfile::tempdir().unwrap();
+        let imu = write_trial(d.path(), "still", 600, false);
+        // an oracle column: the engine's own detector (−1) but for a span
+        // labelled moving (0) at samples 400–449
+        let mut g = std::fs::File::create(d.path().join("still_truth.csv")).unwrap();
+        writeln!(g, "Time (s),X (m),Y (m),Z (m),Still vicon,Oracle,Own").unwrap();
+        for k in 0..600 {
+            let oracle = if (400..450).contains(&k) { 0 } else { -1 };
+            writeln!(g, "{},0,0,0,1,{oracle},-1", k as f64 * 0.01).unwrap();
+        }
+        drop(g);
+        let trial = Trial::of(&imu);
+        let build = |c: Config| Engine::new(c);
+        let run = |col: Option<&str>| {
+            let opts = EvalOptions { still_from: col.map(Into::into), ..EvalOptions::default() };
+            evaluate_trial(&trial, Config::default(), &opts, build).unwrap().outputs
+        };
+        let (own, all_own, oracle) = (run(None), run(Some("Own")), run(Some("Oracle")));
+        let still = |o: &[Output]| o.iter().map(|o| o.still).collect::<Vec<_>>();
+        assert_eq!(still(&own), still(&all_own));
+        assert!(own.iter().zip(&all_own).all(|(a, b)| a.position_m == b.position_m));
+        assert!(own.iter().all(|o| o.still));
+        let s = still(&oracle);
+        // the own decisions just before the span see it in their look-ahead
+        // (4 samples, `erode`)
+        assert!(s[..396].iter().all(|&x| x) && s[450..].iter().all(|&x| x), "{s:?}");
+        assert!(s[396..400].iter().all(|&x| !x), "{s:?}");
+        assert!(s[400..450].iter().all(|&x| !x), "{s:?}");
     }
 
     #[test]

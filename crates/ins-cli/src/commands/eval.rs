@@ -50,7 +50,9 @@ pub struct EvalArgs {
     /// Use the truth column COLUMN (still when > 0.5, e.g. `Still vicon`, the
     /// motion capture's zero-velocity labels) as the detector instead of the
     /// configured one: the filter then runs on a reference labelling, which
-    /// separates its errors from the detector's (docs/navigation.md).
+    /// separates its errors from the detector's (docs/navigation.md). A
+    /// sample whose value is below −0.5 is left to the configured detector
+    /// (an oracle: labels over a span or for one class of stance only).
     /// Recordings without that column are an error.
     #[arg(long, value_name = "COLUMN")]
     pub still_from: Option<String>,
