@@ -829,6 +829,20 @@ pub struct EskfModeConfig {
     /// not where the window detector or the network decides alone.
     /// Default true.
     pub slow_gait_sillystatus_only: bool,
+    /// A still decision that SillyStatus did not make (the window detector's,
+    /// or the running stance's) is dropped where the specific force, rotated
+    /// by the filter's attitude, lies more than this far from the vertical,
+    /// degrees: a foot at rest feels gravity alone, and a slow swing whose
+    /// rate and specific-force magnitude pass for a stance still accelerates
+    /// sideways (docs/navigation.md, "A stance feels gravity"). A foot
+    /// mounting only, eskf mode only. 0 = off.
+    pub still_tilt_max_deg: f64,
+    /// With `still_tilt_max_deg`: the test applies only in the first this
+    /// many seconds of a run of still decisions, s (default 0.05 s, ten
+    /// samples at 200 Hz): a swing passes through a quiet instant in a few
+    /// samples, a stance lasts; a longer run gets its updates whatever the
+    /// filter's tilt says, so a wrong tilt cannot lock out its correction.
+    pub still_tilt_first_s: f64,
 }
 
 impl Default for EskfModeConfig {
@@ -844,6 +858,8 @@ impl Default for EskfModeConfig {
             slow_gait_window_s: 5.0,
             slow_gait_min_still_s: 0.03,
             slow_gait_sillystatus_only: true,
+            still_tilt_max_deg: 35.0,
+            still_tilt_first_s: 0.05,
         }
     }
 }
@@ -1223,9 +1239,17 @@ impl Config {
             (self.eskf.slow_gait_speed_mps, "eskf.slow_gait_speed_mps"),
             (self.eskf.slow_gait_window_s, "eskf.slow_gait_window_s"),
             (self.eskf.slow_gait_min_still_s, "eskf.slow_gait_min_still_s"),
+            (self.eskf.still_tilt_first_s, "eskf.still_tilt_first_s"),
         ] {
             check(v.is_finite() && v >= 0.0, name, "must be >= 0")?;
         }
+        check(
+            self.eskf.still_tilt_max_deg.is_finite()
+                && self.eskf.still_tilt_max_deg >= 0.0
+                && self.eskf.still_tilt_max_deg < 90.0,
+            "eskf.still_tilt_max_deg",
+            "must be >= 0 and below 90 (0 = off)",
+        )?;
         check(
             self.strapdown.gap_periods.is_finite() && self.strapdown.gap_periods > 1.0,
             "strapdown.gap_periods",

@@ -17,7 +17,7 @@ use crate::error::ReadError;
 use crate::format::Format;
 use crate::truth::{TruthError, read_truth_file};
 use ins_core::eval::{
-    ArmseMetrics, DetectorMetrics, LoopMetrics, TruthAxes, armse, detector_metrics, labels_at, loop_metrics,
+    ArmseMetrics, DetectorMetrics, LoopMetrics, TruthAxes, armse, detector_metrics, loop_metrics,
     truth_to_enu,
 };
 use ins_core::{Config, Engine, Output};
@@ -150,7 +150,8 @@ pub struct EvalOptions {
     /// Evaluate the stride smoother's trajectory instead of the causal one.
     pub smoothed: bool,
     /// Drive the filter with this truth column (still when > 0.5) instead of
-    /// the configured detector.
+    /// the configured detector; where it is below −0.5 the detector decides
+    /// (an oracle over a span).
     pub still_from: Option<String>,
 }
 
@@ -308,7 +309,10 @@ pub fn evaluate_trial<E: std::fmt::Display>(
                 column: col.clone(),
             })?;
             let times: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
-            labels_at(truth.time()?, truth.column(col)?, &times).into_iter().map(Some).collect()
+            ins_core::eval::interp(truth.time()?, truth.column(col)?, &times)
+                .into_iter()
+                .map(|v| if v < -0.5 { None } else { Some(v > 0.5) })
+                .collect()
         }
         None => vec![None; rec.samples().len()],
     };

@@ -51,6 +51,9 @@ pub struct EvalArgs {
     /// motion capture's zero-velocity labels) as the detector instead of the
     /// configured one: the filter then runs on a reference labelling, which
     /// separates its errors from the detector's (docs/navigation.md).
+    /// Where the column is below −0.5 (e.g. −1) the configured detector
+    /// decides that sample (an oracle over a span: labels there, the
+    /// engine's own decisions and replays elsewhere).
     /// Recordings without that column are an error.
     #[arg(long, value_name = "COLUMN")]
     pub still_from: Option<String>,

@@ -167,6 +167,9 @@ pub struct Engine {
     handover: Handover,
     /// Stance confirmation in a slow gait (`eskf.slow_gait_*`).
     slow_gait: SlowGaitGate,
+    /// How long the current run of still decisions has lasted, s (for
+    /// `eskf.still_tilt_first_s`).
+    still_run_s: f64,
     /// The current moving period while `auto` is on the hand-held limits
     /// (`detector.auto_replay_s`); `None` when off or once replayed.
     prewalk: Option<Prewalk>,
@@ -265,6 +268,7 @@ impl Engine {
                     && cfg.detector.fallback_after_s > 0.0
                     && matches!(cfg.eskf.detector, EskfDetector::Sillystatus | EskfDetector::AnnFallback),
             ),
+            still_run_s: 0.0,
             prewalk: (cfg.detector.auto_replay_s > 0.0
                 && cfg.detector.profile == Profile::Auto
                 && cfg.mode == Mode::Eskf
@@ -361,6 +365,7 @@ impl Engine {
         self.silly.reset();
         self.handover.reset();
         self.slow_gait.reset();
+        self.still_run_s = 0.0;
         if let Some(w) = self.window.as_mut() {
             w.reset();
         }
@@ -872,6 +877,8 @@ impl Engine {
         let zaru = self.cfg.eskf.filter.zaru && p.gyr.amax() < self.cfg.eskf.filter.zaru_max_dps;
         let (t_ref, zupt_sigma) = (self.cfg.eskf.zupt_statistic_ref, self.cfg.eskf.filter.zupt_sigma);
         let gyro_lowpass = self.cfg.eskf.gyro_lowpass;
+        let (tilt_max_deg, tilt_first_s) =
+            (self.cfg.eskf.still_tilt_max_deg, self.cfg.eskf.still_tilt_first_s);
         let q0 = self.q;
         let record = self.smoother.is_some();
         let f = self.eskf.get_or_insert_with(|| {
@@ -892,6 +899,22 @@ impl Engine {
         let a = f.predict(&(p.acc * g), &w_prop, p.dt);
         let still =
             if gate { self.slow_gait.admit(still, silly_still, p.foot, f.v.norm(), p.dt) } else { still };
+        // a stance feels gravity alone: in the first `still_tilt_first_s` of a
+        // still run, a still that SillyStatus did not make is dropped where
+        // the specific force leans from the vertical (a longer run is a
+        // stance whatever the filter's tilt says, so a wrong tilt cannot lock
+        // out the updates that would correct it)
+        let still = if gate {
+            self.still_run_s = if still { self.still_run_s + p.dt } else { 0.0 };
+            still
+                && !(p.foot
+                    && !silly_still
+                    && tilt_max_deg > 0.0
+                    && self.still_run_s <= tilt_first_s
+                    && a.x.hypot(a.y) > tilt_max_deg.to_radians().tan() * (a.z + g))
+        } else {
+            still
+        };
         let singular = attitude::x_axis_within(&f.q, singular_cos);
         let use_mag = match mag_heading {
             MagHeading::Never => false,

@@ -864,3 +864,84 @@ fn the_slow_gait_gate_leaves_a_normal_walk_alone() {
     let d = (on.last().unwrap().position_m - off.last().unwrap().position_m).norm();
     assert!(d < 0.01, "{d}");
 }
+
+/// 3 s standing at 200 Hz, then a swing (0.2 s of yaw at 300 °/s), then
+/// `push_s` of a push whose specific force, 1 g in size, leans 50° from the
+/// vertical while the foot yaws at 25 °/s (quiet enough for the window
+/// detector, too fast for SillyStatus' foot limits), then another 0.2 s swing
+/// and 1 s of standing. Returns the samples and the push's start and end.
+fn tilted_push(push_s: f64) -> (Vec<Sample>, f64, f64) {
+    let mut noise = Noise(5);
+    let rate = 200.0;
+    let lean = 50f64.to_radians();
+    let (mut out, mut t, mut yaw) = (vec![], 0.0, 0.0f64);
+    let mut phase = |out: &mut Vec<Sample>, t: &mut f64, dur: f64, f_nav: Vector3<f64>, wz: f64| {
+        for _ in 0..(dur * rate).round() as usize {
+            yaw += wz.to_radians() / rate;
+            let body = UnitQuaternion::from_euler_angles(0.0, 0.0, yaw).inverse() * f_nav;
+            out.push(Sample {
+                time_s: *t,
+                gyr_dps: Vector3::new(0.0, 0.0, wz) + noise.vec(0.05),
+                acc_g: body + noise.vec(0.001),
+                mag_ut: None,
+                button: None,
+            });
+            *t += 1.0 / rate;
+        }
+    };
+    phase(&mut out, &mut t, 3.0, Vector3::z(), 0.0);
+    phase(&mut out, &mut t, 0.2, Vector3::z(), 300.0);
+    let start = t;
+    phase(&mut out, &mut t, push_s, Vector3::new(lean.sin(), 0.0, lean.cos()), 25.0);
+    let end = t;
+    phase(&mut out, &mut t, 0.2, Vector3::z(), 300.0);
+    phase(&mut out, &mut t, 1.0, Vector3::z(), 0.0);
+    (out, start, end)
+}
+
+fn tilted_push_runs(push_s: f64) -> (Vec<Output>, Vec<Output>, f64, f64) {
+    let (samples, start, end) = tilted_push(push_s);
+    let mut c = Config::default();
+    c.detector.profile = Profile::Foot;
+    c.detector.fallback_after_s = 0.0; // the window detector decides alone
+    c.eskf.slow_gait_speed_mps = 0.0;
+    c.eskf.still_tilt_max_deg = 35.0;
+    c.eskf.still_tilt_first_s = 0.05;
+    let mut off = c.clone();
+    off.eskf.still_tilt_max_deg = 0.0;
+    let on = run_all(&mut Engine::new(c).unwrap(), &samples);
+    let off = run_all(&mut Engine::new(off).unwrap(), &samples);
+    (on, off, start, end)
+}
+
+#[test]
+fn a_still_whose_specific_force_leans_is_no_stance() {
+    let (on, off, start, end) = tilted_push_runs(0.06);
+    let push = |o: &&Output| o.time_s >= start && o.time_s < end;
+    // the window detector calls the quiet push still (SillyStatus does not):
+    // the test cannot fail without the rule
+    assert!(off.iter().filter(push).any(|o| o.still && !o.silly_still), "no still in the push");
+    // with the rule the push is motion, and the speed it gave is kept
+    assert!(on.iter().filter(push).all(|o| !o.still));
+    let speed = |out: &[Output]| {
+        let o = out.iter().rfind(push).unwrap();
+        o.velocity_mps.x.hypot(o.velocity_mps.y)
+    };
+    let want = 0.06 * 50f64.to_radians().sin() * crate::STANDARD_GRAVITY;
+    assert!((speed(&on) - want).abs() < 0.1, "with the rule {} against {want}", speed(&on));
+    assert!(speed(&off) < want - 0.2, "without it {}", speed(&off));
+    // standing before and after is still either way
+    assert!(on.iter().filter(|o| o.time_s > 1.5 && o.time_s < 2.9).all(|o| o.still));
+    assert!(on.iter().filter(|o| o.time_s > end + 0.5).all(|o| o.still));
+}
+
+#[test]
+fn a_long_still_run_gets_its_updates_whatever_the_tilt() {
+    // 0.3 s of still decisions: only their first 0.05 s are tested, so a
+    // wrong tilt cannot lock out the updates that would correct it
+    let (on, off, start, end) = tilted_push_runs(0.3);
+    let push = |o: &&Output| o.time_s >= start && o.time_s < end;
+    let n = |out: &[Output]| out.iter().filter(push).filter(|o| o.still).count();
+    assert!(n(&off) > 20, "{}", n(&off));
+    assert!(n(&on) > 0 && n(&on) + 10 >= n(&off), "{} of {}", n(&on), n(&off));
+}
