@@ -309,10 +309,7 @@ pub fn evaluate_trial<E: std::fmt::Display>(
                 column: col.clone(),
             })?;
             let times: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
-            ins_core::eval::interp(truth.time()?, truth.column(col)?, &times)
-                .into_iter()
-                .map(|v| if v < -0.5 { None } else { Some(v > 0.5) })
-                .collect()
+            still_labels(truth.time()?, truth.column(col)?, &times)
         }
         None => vec![None; rec.samples().len()],
     };
@@ -369,6 +366,17 @@ pub fn evaluate_trial<E: std::fmt::Display>(
         published,
     };
     Ok(Evaluated { result, outputs })
+}
+
+/// The `still_from` column at the IMU's sample times: still where it is above
+/// 0.5, moving at or below 0.5, and `None` (the engine's own detector
+/// decides) where it is below −0.5, so that a column can hold labels over a
+/// span only (an oracle; docs/navigation.md, "Where the gap to pyshoe lies").
+fn still_labels(truth_t: &[f64], column: &[f64], at: &[f64]) -> Vec<Option<bool>> {
+    ins_core::eval::interp(truth_t, column, at)
+        .into_iter()
+        .map(|v| if v < -0.5 { None } else { Some(v > 0.5) })
+        .collect()
 }
 
 #[cfg(test)]
@@ -447,5 +455,12 @@ mod tests {
         let e =
             evaluate_trial(&Trial::of(&imu), Config::default(), &EvalOptions::default(), build).unwrap_err();
         assert!(e.to_string().contains(PUBLISHED_FILE), "{e}");
+    }
+
+    #[test]
+    fn still_from_column_below_minus_half_leaves_the_sample_to_the_detector() {
+        let t = [0.0, 1.0, 2.0, 3.0];
+        let col = [1.0, 0.0, -1.0, 1.0];
+        assert_eq!(super::still_labels(&t, &col, &t), vec![Some(true), Some(false), None, Some(true)]);
     }
 }
