@@ -506,6 +506,15 @@ pub struct DetectorConfig {
     /// limit until its first run of still samples ends (the sole is loaded
     /// by two to three body weights). Default 0.3 s; 0 = off.
     pub run_contact_s: f64,
+    /// In the replay of a pre-walk that the run latch ended
+    /// (`auto_replay_on_run`), the running stance (`run_still_gyro_dps`)
+    /// needs the specific force only within this of 1 g instead of
+    /// `foot.acc_limit_g`, g: the replayed samples are known to be a running
+    /// foot's, whose loaded sole shakes the unit by 0.1–0.2 g at a stance,
+    /// after heel strikes too weak for the latch's contact rule. Default
+    /// 0.3 g; 0 = the foot's limit (docs/navigation.md, "The running stance
+    /// in the replay").
+    pub run_replay_acc_g: f64,
     /// An impact of `run_impact_g` counts only within `run_impact_swing_s`
     /// after an angular rate (magnitude) of at least this, deg/s: a heel
     /// strike ends a swing, a knock of a slowly moving foot does not.
@@ -585,6 +594,7 @@ impl Default for DetectorConfig {
             run_swing_statistic: 3e7,
             run_still_gyro_dps: 50.0,
             run_contact_s: 0.3,
+            run_replay_acc_g: 0.3,
             run_impact_swing_dps: 250.0,
             run_impact_swing_s: 0.4,
             auto_replay_s: 10.0,
@@ -1046,6 +1056,11 @@ impl Config {
             "must be zero (off) or a positive number of seconds",
         )?;
         check(
+            non_negative(d.run_replay_acc_g),
+            "detector.run_replay_acc_g",
+            "must be zero (the foot's limit) or a positive specific force in g",
+        )?;
+        check(
             non_negative(d.run_impact_swing_dps),
             "detector.run_impact_swing_dps",
             "must be zero (any impact) or a positive rate in deg/s",
@@ -1317,6 +1332,7 @@ mod tests {
             "run_stance_statistic",
             "run_still_gyro_dps",
             "run_contact_s",
+            "run_replay_acc_g",
             "run_impact_swing_dps",
             "run_impact_swing_s",
             "auto_replay_min_still_s",

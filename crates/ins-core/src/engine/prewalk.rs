@@ -208,7 +208,10 @@ impl Prewalk {
 /// them within `items`, as at the end of a stream), and the gyro low-pass
 /// driven by these decisions, seeded with the first item's filtered rate.
 /// `run`: the period is a run's (`auto_replay_run_window`): the window
-/// detector's stills and the running stance count from its first sample.
+/// detector's stills and the running stance count from its first sample;
+/// if the run latch holds at the last item (the latch ended the wait), the
+/// running stance needs the specific force only within
+/// `detector.run_replay_acc_g` of 1 g.
 pub(super) fn foot_decisions(
     items: &[Pending],
     d: &DetectorConfig,
@@ -220,6 +223,9 @@ pub(super) fn foot_decisions(
     let mut ahead = LookAhead::with_rule(d.lookahead as usize, d.lookahead_rule);
     let mut lpf = LowPass::new();
     let mut prev_still = true;
+    // a run the latch recognised: its running stances may be loaded
+    let loaded = run && d.run_replay_acc_g > 0.0 && items.last().is_some_and(|p| p.run_latched);
+    let mut loaded_count = 0u32;
     let mut gyr = Vec::with_capacity(items.len());
     let mut delayed = Vec::with_capacity(items.len());
     for (i, p) in items.iter().enumerate() {
@@ -241,8 +247,15 @@ pub(super) fn foot_decisions(
         };
         let handed = handover.decide(silly, p.window_still, &cues);
         let run_stance = handover.run_stance(p.gyr_unfiltered.amax(), &cues);
-        let still =
-            handed || ((run || handover.running()) && run_stance) || (run && p.window_still == Some(true));
+        let within = loaded
+            && p.gyr_unfiltered.amax() <= d.run_still_gyro_dps
+            && (p.acc.norm() - 1.0).abs() <= d.run_replay_acc_g;
+        loaded_count = if within { loaded_count.saturating_add(1) } else { 0 };
+        let loaded_stance = loaded_count >= d.foot.still_limit;
+        let still = handed
+            || ((run || handover.running()) && run_stance)
+            || (run && p.window_still == Some(true))
+            || loaded_stance;
         prev_still = still;
         delayed.extend(ahead.push(i, [still, silly]));
     }
@@ -350,6 +363,37 @@ mod tests {
         // without a window detector only SillyStatus decides
         let items: Vec<Pending> = (0..600).map(|k| item(k, 40.0, Vector3::z(), None)).collect();
         assert!(foot_decisions(&items, d, &cfg.filters.gyro_lowpass, false).iter().all(|x| !x.still));
+    }
+
+    #[test]
+    fn a_replayed_run_the_latch_recognised_takes_loaded_running_stances() {
+        let cfg = Config::default();
+        let d = &cfg.detector;
+        let lp = cfg.filters.gyro_lowpass;
+        // 30 deg/s with the sole loaded (1.15 g): outside the foot limits and
+        // the running stance's 0.05 g, the window detector silent
+        let loaded = |latched: bool| -> Vec<Pending> {
+            let mut items: Vec<Pending> =
+                (0..40).map(|k| item(k, 30.0, Vector3::z() * 1.15, Some(false))).collect();
+            items.push(Pending { run_latched: latched, ..item(40, 400.0, Vector3::z(), Some(false)) });
+            items
+        };
+        let n = |r: &[Replayed]| r.iter().filter(|x| x.still).count();
+        // the latch ended the wait: a running foot's loaded stance
+        let r = foot_decisions(&loaded(true), d, &lp, true);
+        assert!(n(&r) >= 30, "{} still", n(&r));
+        assert!(r.iter().all(|x| !x.silly_still));
+        // without the rule, without the latch, or outside a run replay: motion
+        let mut off = d.clone();
+        off.run_replay_acc_g = 0.0;
+        assert_eq!(n(&foot_decisions(&loaded(true), &off, &lp, true)), 0);
+        assert_eq!(n(&foot_decisions(&loaded(false), d, &lp, true)), 0);
+        assert_eq!(n(&foot_decisions(&loaded(true), d, &lp, false)), 0);
+        // and the rate limit still holds (60 deg/s is above `run_still_gyro_dps`)
+        let fast: Vec<Pending> = (0..40)
+            .map(|k| Pending { run_latched: true, ..item(k, 60.0, Vector3::z() * 1.15, Some(false)) })
+            .collect();
+        assert_eq!(n(&foot_decisions(&fast, d, &lp, true)), 0);
     }
 
     #[test]
