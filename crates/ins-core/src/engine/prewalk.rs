@@ -224,7 +224,10 @@ pub(super) fn foot_decisions(
     let mut lpf = LowPass::new();
     let mut prev_still = true;
     // a run the latch recognised: its running stances may be loaded
-    let loaded = run && d.run_replay_acc_g > 0.0 && items.last().is_some_and(|p| p.run_latched);
+    let loaded = run
+        && d.run_replay_acc_g > 0.0
+        && d.run_still_gyro_dps > 0.0
+        && items.last().is_some_and(|p| p.run_latched);
     let mut loaded_count = 0u32;
     let mut gyr = Vec::with_capacity(items.len());
     let mut delayed = Vec::with_capacity(items.len());
