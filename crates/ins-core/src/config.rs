@@ -527,6 +527,15 @@ pub struct DetectorConfig {
     /// limit until its first run of still samples ends (the sole is loaded
     /// by two to three body weights). Default 0.3 s; 0 = off.
     pub run_contact_s: f64,
+    /// In the replay of a pre-walk that the run latch ended
+    /// (`auto_replay_on_run`), the running stance (`run_still_gyro_dps`)
+    /// needs the specific force only within this of 1 g instead of
+    /// `foot.acc_limit_g`, g: the replayed samples are known to be a running
+    /// foot's, whose loaded sole shakes the unit by 0.1–0.2 g at a stance,
+    /// after heel strikes too weak for the latch's contact rule. Default
+    /// 0.3 g; 0 = the foot's limit (docs/navigation.md, "The running stance
+    /// in the replay").
+    pub run_replay_acc_g: f64,
     /// An impact of `run_impact_g` counts only within `run_impact_swing_s`
     /// after an angular rate (magnitude) of at least this, deg/s: a heel
     /// strike ends a swing, a knock of a slowly moving foot does not.
@@ -606,6 +615,7 @@ impl Default for DetectorConfig {
             run_swing_statistic: 3e7,
             run_still_gyro_dps: 50.0,
             run_contact_s: 0.3,
+            run_replay_acc_g: 0.3,
             run_impact_swing_dps: 250.0,
             run_impact_swing_s: 0.4,
             auto_replay_s: 10.0,
@@ -850,6 +860,20 @@ pub struct EskfModeConfig {
     /// not where the window detector or the network decides alone.
     /// Default true.
     pub slow_gait_sillystatus_only: bool,
+    /// A still decision that SillyStatus did not make (the window detector's,
+    /// or the running stance's) is dropped where the specific force, rotated
+    /// by the filter's attitude, lies more than this far from the vertical,
+    /// degrees: a foot at rest feels gravity alone, and a slow swing whose
+    /// rate and specific-force magnitude pass for a stance still accelerates
+    /// sideways (docs/navigation.md, "A stance feels gravity"). A foot
+    /// mounting only, eskf mode only. 0 = off.
+    pub still_tilt_max_deg: f64,
+    /// With `still_tilt_max_deg`: the test applies only in the first this
+    /// many seconds of a run of still decisions, s (default 0.05 s, ten
+    /// samples at 200 Hz): a swing passes through a quiet instant in a few
+    /// samples, a stance lasts; a longer run gets its updates whatever the
+    /// filter's tilt says, so a wrong tilt cannot lock out its correction.
+    pub still_tilt_first_s: f64,
 }
 
 impl Default for EskfModeConfig {
@@ -865,6 +889,8 @@ impl Default for EskfModeConfig {
             slow_gait_window_s: 5.0,
             slow_gait_min_still_s: 0.03,
             slow_gait_sillystatus_only: true,
+            still_tilt_max_deg: 35.0,
+            still_tilt_first_s: 0.05,
         }
     }
 }
@@ -1049,6 +1075,11 @@ impl Config {
             non_negative(d.run_contact_s),
             "detector.run_contact_s",
             "must be zero (off) or a positive number of seconds",
+        )?;
+        check(
+            non_negative(d.run_replay_acc_g),
+            "detector.run_replay_acc_g",
+            "must be zero (the foot's limit) or a positive specific force in g",
         )?;
         check(
             non_negative(d.run_impact_swing_dps),
@@ -1244,9 +1275,17 @@ impl Config {
             (self.eskf.slow_gait_speed_mps, "eskf.slow_gait_speed_mps"),
             (self.eskf.slow_gait_window_s, "eskf.slow_gait_window_s"),
             (self.eskf.slow_gait_min_still_s, "eskf.slow_gait_min_still_s"),
+            (self.eskf.still_tilt_first_s, "eskf.still_tilt_first_s"),
         ] {
             check(v.is_finite() && v >= 0.0, name, "must be >= 0")?;
         }
+        check(
+            self.eskf.still_tilt_max_deg.is_finite()
+                && self.eskf.still_tilt_max_deg >= 0.0
+                && self.eskf.still_tilt_max_deg < 90.0,
+            "eskf.still_tilt_max_deg",
+            "must be >= 0 and below 90 (0 = off)",
+        )?;
         check(
             self.strapdown.gap_periods.is_finite() && self.strapdown.gap_periods > 1.0,
             "strapdown.gap_periods",
@@ -1314,6 +1353,7 @@ mod tests {
             "run_stance_statistic",
             "run_still_gyro_dps",
             "run_contact_s",
+            "run_replay_acc_g",
             "run_impact_swing_dps",
             "run_impact_swing_s",
             "auto_replay_min_still_s",

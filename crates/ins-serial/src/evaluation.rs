@@ -150,8 +150,8 @@ pub struct EvalOptions {
     /// Evaluate the stride smoother's trajectory instead of the causal one.
     pub smoothed: bool,
     /// Drive the filter with this truth column (still when > 0.5) instead of
-    /// the configured detector; a sample whose value is below −0.5 is left to
-    /// the configured detector (an oracle over a span only).
+    /// the configured detector; where it is below −0.5 the detector decides
+    /// (an oracle over a span).
     pub still_from: Option<String>,
 }
 
@@ -309,12 +309,7 @@ pub fn evaluate_trial<E: std::fmt::Display>(
                 column: col.clone(),
             })?;
             let times: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
-            // a negative value leaves the sample to the engine's own detector
-            // (oracles: labels over a span only, docs/navigation.md)
-            ins_core::eval::interp(truth.time()?, truth.column(col)?, &times)
-                .into_iter()
-                .map(|v| (v >= -0.5).then_some(v > 0.5))
-                .collect()
+            still_labels(truth.time()?, truth.column(col)?, &times)
         }
         None => vec![None; rec.samples().len()],
     };
@@ -371,6 +366,17 @@ pub fn evaluate_trial<E: std::fmt::Display>(
         published,
     };
     Ok(Evaluated { result, outputs })
+}
+
+/// The `still_from` column at the IMU's sample times: still where it is above
+/// 0.5, moving at or below 0.5, and `None` (the engine's own detector
+/// decides) where it is below −0.5, so that a column can hold labels over a
+/// span only (an oracle; docs/navigation.md, "Where the gap to pyshoe lies").
+fn still_labels(truth_t: &[f64], column: &[f64], at: &[f64]) -> Vec<Option<bool>> {
+    ins_core::eval::interp(truth_t, column, at)
+        .into_iter()
+        .map(|v| if v < -0.5 { None } else { Some(v > 0.5) })
+        .collect()
 }
 
 #[cfg(test)]
@@ -481,5 +487,12 @@ mod tests {
         let e =
             evaluate_trial(&Trial::of(&imu), Config::default(), &EvalOptions::default(), build).unwrap_err();
         assert!(e.to_string().contains(PUBLISHED_FILE), "{e}");
+    }
+
+    #[test]
+    fn still_from_column_below_minus_half_leaves_the_sample_to_the_detector() {
+        let t = [0.0, 1.0, 2.0, 3.0];
+        let col = [1.0, 0.0, -1.0, 1.0];
+        assert_eq!(super::still_labels(&t, &col, &t), vec![Some(true), Some(false), None, Some(true)]);
     }
 }
