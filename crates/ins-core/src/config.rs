@@ -535,6 +535,29 @@ pub struct DetectorConfig {
     /// See `run_impact_swing_dps`, seconds. Default 0.4 s (a running swing
     /// lasts 0.4–0.5 s, its fastest part comes just before the heel strike).
     pub run_impact_swing_s: f64,
+    /// On the foot limits: in a contact phase (from a swing's end, a rate
+    /// magnitude below `stance_min_swing_dps`, to the next swing) in which
+    /// the detector has not said still, a sample is still also when it lies
+    /// in a run of at least `stance_min_samples` samples within
+    /// `stance_min_acc_g` of 1 g whose rate magnitude is at most this ratio
+    /// times the phase's lowest rate so far (and at most
+    /// `stance_min_cap_dps`), the look-ahead's samples included: a foot that
+    /// rolls or pivots on the floor gets its quietest samples as a stance.
+    /// 0 = off, the default (docs/navigation.md, "A still rule relative to
+    /// the stance's own minimum": 1.25 gives walking 0.048 m, but the long
+    /// x-io loop fails with a cap 12 % higher).
+    pub stance_min_ratio: f64,
+    /// With `stance_min_ratio`: the highest rate magnitude it may call
+    /// still, deg/s.
+    pub stance_min_cap_dps: f64,
+    /// With `stance_min_ratio`: the rate magnitude (deg/s) that marks a
+    /// swing and ends a contact phase.
+    pub stance_min_swing_dps: f64,
+    /// With `stance_min_ratio`: the shortest run of quiet samples, samples.
+    pub stance_min_samples: u32,
+    /// With `stance_min_ratio`: the quiet samples' specific force lies
+    /// within this of 1 g, g.
+    pub stance_min_acc_g: f64,
     /// With the `auto` profile in the `eskf` mode (SillyStatus and its window
     /// fallback deciding): when `auto` switches to the foot limits, the filter
     /// goes back to its state at the end of the last still period and runs the
@@ -608,6 +631,11 @@ impl Default for DetectorConfig {
             run_contact_s: 0.3,
             run_impact_swing_dps: 250.0,
             run_impact_swing_s: 0.4,
+            stance_min_ratio: 0.0,
+            stance_min_cap_dps: 25.0,
+            stance_min_swing_dps: 250.0,
+            stance_min_samples: 4,
+            stance_min_acc_g: 0.05,
             auto_replay_s: 10.0,
             auto_replay_lever_m: 0.3,
             auto_replay_run_s: 1.25,
@@ -1046,6 +1074,27 @@ impl Config {
             "must be zero (off) or a positive rate in deg/s",
         )?;
         check(
+            non_negative(d.stance_min_ratio) && (d.stance_min_ratio == 0.0 || d.stance_min_ratio >= 1.0),
+            "detector.stance_min_ratio",
+            "must be zero (off) or a ratio of at least 1",
+        )?;
+        check(
+            non_negative(d.stance_min_cap_dps),
+            "detector.stance_min_cap_dps",
+            "must be a non-negative rate in deg/s",
+        )?;
+        check(
+            d.stance_min_swing_dps.is_finite() && d.stance_min_swing_dps > 0.0,
+            "detector.stance_min_swing_dps",
+            "must be a positive rate in deg/s",
+        )?;
+        check(
+            d.stance_min_acc_g.is_finite() && d.stance_min_acc_g > 0.0,
+            "detector.stance_min_acc_g",
+            "must be a positive specific force in g",
+        )?;
+        check(d.stance_min_samples >= 1, "detector.stance_min_samples", "must be at least 1")?;
+        check(
             non_negative(d.run_contact_s),
             "detector.run_contact_s",
             "must be zero (off) or a positive number of seconds",
@@ -1317,6 +1366,10 @@ mod tests {
             "run_impact_swing_dps",
             "run_impact_swing_s",
             "auto_replay_min_still_s",
+            "stance_min_ratio",
+            "stance_min_cap_dps",
+            "stance_min_swing_dps",
+            "stance_min_acc_g",
         ] {
             let err = Config::from_toml(&format!("[detector]\n{key} = -1.0\n")).unwrap_err().to_string();
             assert!(err.contains(&format!("detector.{key}")), "{err}");

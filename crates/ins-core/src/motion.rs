@@ -153,6 +153,124 @@ impl MotionDetector for SillyStatus {
     }
 }
 
+/// The quietest part of a foot's contact phase that SillyStatus misses
+/// (`detector.stance_min_ratio`, docs/navigation.md, "A still rule relative
+/// to the stance's own minimum").
+///
+/// A contact phase runs from the first sample after a swing (angular-rate
+/// magnitude of at least `swing_dps`) to the next swing, on the foot limits
+/// only. Its running minimum `m` is the lowest rate magnitude among its
+/// samples whose specific force lies within `acc_g` of 1 g, up to the newest
+/// sample. In a phase in which the mode's detector has not said still (up to
+/// the newest sample), the sample `delay` places before the newest (the one
+/// leaving the look-ahead) is still when it and at least `min_samples − 1`
+/// neighbours in one run, from `min_samples − 1` samples before it up to the
+/// newest, lie within `acc_g` and at a rate of at most `min(cap_dps, ratio ·
+/// m)`: a foot that rolls or pivots on the floor gets its quietest few
+/// samples as a stance where SillyStatus' fixed limit sees none. Causal
+/// within the look-ahead; the ring is allocated once and a sample costs a few
+/// compares.
+#[derive(Debug, Clone)]
+pub struct StanceMinimum {
+    ratio: f64,
+    cap_dps: f64,
+    acc_g: f64,
+    swing_dps: f64,
+    min_samples: usize,
+    delay: usize,
+    /// Rate magnitude (deg/s) and whether the specific force is within `acc_g`.
+    ring: Vec<(f64, bool)>,
+    pushed: u64,
+    phase_start: Option<u64>,
+    min_dps: f64,
+    /// The detector has said still in the current phase.
+    seen_still: bool,
+}
+
+impl StanceMinimum {
+    /// `ratio` 0 turns the rule off ([`StanceMinimum::push`] always false).
+    pub fn new(
+        ratio: f64,
+        cap_dps: f64,
+        acc_g: f64,
+        swing_dps: f64,
+        min_samples: usize,
+        delay: usize,
+    ) -> Self {
+        let min_samples = min_samples.max(1);
+        StanceMinimum {
+            ratio,
+            cap_dps,
+            acc_g,
+            swing_dps,
+            min_samples,
+            delay,
+            ring: vec![(f64::INFINITY, false); delay + min_samples],
+            pushed: 0,
+            phase_start: None,
+            min_dps: f64::INFINITY,
+            seen_still: false,
+        }
+    }
+
+    /// Whether the rule is on.
+    pub fn enabled(&self) -> bool {
+        self.ratio > 0.0
+    }
+
+    /// Feed the newest sample (rate magnitude, specific-force magnitude,
+    /// whether the foot limits are in use, the mode detector's instantaneous
+    /// decision); returns the rule's decision for the sample `delay` places
+    /// earlier.
+    #[inline]
+    pub fn push(&mut self, gyr_norm_dps: f64, acc_norm_g: f64, foot: bool, detector_still: bool) -> bool {
+        if !self.enabled() {
+            return false;
+        }
+        let newest = self.pushed;
+        let ok = (acc_norm_g - 1.0).abs() <= self.acc_g;
+        if !foot || gyr_norm_dps >= self.swing_dps {
+            self.phase_start = None;
+            self.min_dps = f64::INFINITY;
+            self.seen_still = false;
+        } else {
+            if self.phase_start.is_none() {
+                self.phase_start = Some(newest);
+                self.min_dps = f64::INFINITY;
+                self.seen_still = false;
+            }
+            if ok && gyr_norm_dps < self.min_dps {
+                self.min_dps = gyr_norm_dps;
+            }
+            self.seen_still |= detector_still;
+        }
+        let cap = self.ring.len() as u64;
+        self.ring[(newest % cap) as usize] = (gyr_norm_dps, ok);
+        self.pushed += 1;
+        let Some(i) = newest.checked_sub(self.delay as u64) else { return false };
+        let Some(start) = self.phase_start.filter(|&s| s <= i && !self.seen_still) else { return false };
+        let limit = self.cap_dps.min(self.ratio * self.min_dps);
+        let quiet = |j: u64| {
+            let (w, ok) = self.ring[(j % cap) as usize];
+            ok && w <= limit
+        };
+        if !quiet(i) {
+            return false;
+        }
+        let first = start.max(i.saturating_sub(self.min_samples as u64 - 1));
+        let back = (first..i).rev().take_while(|&j| quiet(j)).count();
+        let ahead = (i + 1..=newest).take_while(|&j| quiet(j)).count();
+        back + 1 + ahead >= self.min_samples
+    }
+
+    /// Forget the phase (a recalibration).
+    pub fn reset(&mut self) {
+        self.phase_start = None;
+        self.min_dps = f64::INFINITY;
+        self.seen_still = false;
+    }
+}
+
 /// What [`Handover`] reads of one sample besides the two decisions.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HandoverCues {
@@ -696,6 +814,46 @@ mod tests {
 
     fn v(x: f64, y: f64, z: f64) -> Vector3<f64> {
         Vector3::new(x, y, z)
+    }
+
+    /// A swing, a roll on the floor at 40 °/s with a 5-sample dip to 18 °/s,
+    /// the roll again and the next swing: the rule's decisions (aligned to
+    /// the sample they are for) and whether the detector's stills veto them.
+    fn stance_minimum_run(ratio: f64, detector_still_at: Option<usize>) -> Vec<usize> {
+        let delay = 4;
+        let mut m = StanceMinimum::new(ratio, 25.0, 0.05, 250.0, 4, delay);
+        let mut rates = vec![300.0; 5];
+        rates.extend([40.0; 10]);
+        rates.extend([18.0; 5]);
+        rates.extend([40.0; 10]);
+        rates.extend([300.0; 5]);
+        let mut still = Vec::new();
+        for (k, &w) in rates.iter().enumerate() {
+            if m.push(w, 1.01, true, detector_still_at == Some(k)) {
+                still.push(k - delay);
+            }
+        }
+        still
+    }
+
+    #[test]
+    fn stance_minimum_calls_the_quietest_samples_of_a_rolling_stance_still() {
+        // the dip (samples 15..20) lies within 1.25 × the phase's minimum and
+        // the cap; the roll at 40 °/s does not (SillyStatus' 20 °/s sees nothing)
+        assert_eq!(stance_minimum_run(1.25, None), (15..20).collect::<Vec<_>>());
+        // off
+        assert!(stance_minimum_run(0.0, None).is_empty());
+        // a phase the detector has called still is left to the detector
+        assert!(stance_minimum_run(1.25, Some(8)).is_empty());
+        // a detector still in the previous swing does not count
+        assert_eq!(stance_minimum_run(1.25, Some(2)), (15..20).collect::<Vec<_>>());
+        // too short a dip: fewer than `min_samples` quiet samples
+        let mut m = StanceMinimum::new(1.25, 25.0, 0.05, 250.0, 4, 4);
+        let rates = [300.0, 40.0, 40.0, 18.0, 18.0, 18.0, 40.0, 40.0, 40.0, 40.0, 40.0];
+        assert!(rates.iter().all(|&w| !m.push(w, 1.0, true, false)));
+        // not on the hand-held limits
+        let mut m = StanceMinimum::new(1.25, 25.0, 0.05, 250.0, 4, 4);
+        assert!((0..20).all(|_| !m.push(18.0, 1.0, false, false)));
     }
 
     #[test]

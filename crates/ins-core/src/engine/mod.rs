@@ -34,7 +34,7 @@ use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
 use crate::motion::{
     Handover, HandoverCues, LookAhead, MotionDetector, NetworkDetector, SillyStatus, SlowGaitGate,
-    WindowDetector,
+    StanceMinimum, WindowDetector,
 };
 use crate::smoother::{Smoother, SmootherStats};
 use crate::strapdown::{Strapdown, linear_acceleration};
@@ -160,6 +160,9 @@ pub struct Engine {
     window: Option<WindowDetector>,
     network: Option<NetworkDetector>,
     lookahead: LookAhead<Pending>,
+    /// The quietest part of a contact phase (`detector.stance_min_ratio`),
+    /// decided for the sample leaving the look-ahead.
+    stance_min: StanceMinimum,
     last_detector_still: bool,
     /// `cos(attitude.singular_limit_deg)`, once per run rather than per sample.
     singular_cos: f64,
@@ -252,6 +255,24 @@ impl Engine {
             }),
             network,
             lookahead: LookAhead::with_rule(cfg.detector.lookahead as usize, cfg.detector.lookahead_rule),
+            stance_min: {
+                let d = &cfg.detector;
+                // only where SillyStatus and its fallback decide
+                let classical = matches!(cfg.mode, Mode::Zupt)
+                    || (cfg.mode == Mode::Eskf
+                        && matches!(
+                            cfg.eskf.detector,
+                            EskfDetector::Sillystatus | EskfDetector::AnnFallback
+                        ));
+                StanceMinimum::new(
+                    if classical { d.stance_min_ratio } else { 0.0 },
+                    d.stance_min_cap_dps,
+                    d.stance_min_acc_g,
+                    d.stance_min_swing_dps,
+                    d.stance_min_samples as usize,
+                    d.lookahead as usize,
+                )
+            },
             last_detector_still: false,
             singular_cos: cfg.attitude.singular_limit_deg.to_radians().cos(),
             handover: Handover::from_config(&cfg.detector),
@@ -360,6 +381,7 @@ impl Engine {
         self.startup_done = false;
         self.silly.reset();
         self.handover.reset();
+        self.stance_min.reset();
         self.slow_gait.reset();
         if let Some(w) = self.window.as_mut() {
             w.reset();
@@ -401,7 +423,15 @@ impl Engine {
             self.last_detector_still = s;
         }
         let still = [self.last_detector_still, pending.1];
-        let (item, delayed) = self.lookahead.push(pending.0, still)?;
+        let quiet = self.stance_min.enabled()
+            && self.stance_min.push(
+                pending.0.gyr_unfiltered.norm(),
+                pending.0.acc.norm(),
+                pending.0.foot,
+                self.last_detector_still,
+            );
+        let (item, mut delayed) = self.lookahead.push(pending.0, still)?;
+        delayed[0] |= quiet;
         Some(self.stage_b(&item, delayed))
     }
 
