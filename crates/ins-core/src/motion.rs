@@ -230,15 +230,11 @@ impl StanceMinimum {
         let newest = self.pushed;
         let ok = (acc_norm_g - 1.0).abs() <= self.acc_g;
         if !foot || gyr_norm_dps >= self.swing_dps {
-            self.phase_start = None;
-            self.min_dps = f64::INFINITY;
-            self.seen_still = false;
+            self.reset();
         } else {
-            if self.phase_start.is_none() {
-                self.phase_start = Some(newest);
-                self.min_dps = f64::INFINITY;
-                self.seen_still = false;
-            }
+            // out of a phase the minimum and the detector's still are already
+            // cleared (every path that ends a phase clears them)
+            self.phase_start.get_or_insert(newest);
             if ok && gyr_norm_dps < self.min_dps {
                 self.min_dps = gyr_norm_dps;
             }

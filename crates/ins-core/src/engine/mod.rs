@@ -260,15 +260,8 @@ impl Engine {
             lookahead: LookAhead::with_rule(cfg.detector.lookahead as usize, cfg.detector.lookahead_rule),
             stance_min: {
                 let d = &cfg.detector;
-                // only where SillyStatus and its fallback decide
-                let classical = matches!(cfg.mode, Mode::Zupt)
-                    || (cfg.mode == Mode::Eskf
-                        && matches!(
-                            cfg.eskf.detector,
-                            EskfDetector::Sillystatus | EskfDetector::AnnFallback
-                        ));
                 StanceMinimum::new(
-                    if classical { d.stance_min_ratio } else { 0.0 },
+                    if classical_decides(&cfg) { d.stance_min_ratio } else { 0.0 },
                     d.stance_min_cap_dps,
                     d.stance_min_acc_g,
                     d.stance_min_swing_dps,
@@ -287,7 +280,7 @@ impl Engine {
                 // detector or the network decides alone)
                 cfg.eskf.slow_gait_sillystatus_only
                     && cfg.detector.fallback_after_s > 0.0
-                    && matches!(cfg.eskf.detector, EskfDetector::Sillystatus | EskfDetector::AnnFallback),
+                    && classical_decides(&cfg),
             ),
             still_run_s: 0.0,
             prewalk: (cfg.detector.auto_replay_s > 0.0
@@ -1022,6 +1015,16 @@ impl Engine {
 /// mode, `calibration.startup_s` (the thesis' 2 s) otherwise.
 fn startup_length(cfg: &Config) -> f64 {
     if cfg.mode == Mode::Eskf { cfg.eskf.startup_s } else { cfg.calibration.startup_s }
+}
+
+/// Whether the mode's still decision is SillyStatus with its fallback (the
+/// `classical` decision of `stage_a`): the `zupt` mode, and `eskf` with the
+/// `sillystatus` or `ann-fallback` detector. The rules that refine that
+/// decision (`detector.stance_min_ratio`, `eskf.slow_gait_*`) act only there.
+fn classical_decides(cfg: &Config) -> bool {
+    cfg.mode == Mode::Zupt
+        || (cfg.mode == Mode::Eskf
+            && matches!(cfg.eskf.detector, EskfDetector::Sillystatus | EskfDetector::AnnFallback))
 }
 
 /// Run a whole recording through an engine with the smoother on
