@@ -1310,6 +1310,11 @@ impl Config {
         }
         check(pos(ef.heading_bias_tau_s), "eskf.filter.heading_bias_tau_s", "must be positive")?;
         check(
+            ef.zupt_roll_lever_m.is_finite() && ef.zupt_roll_lever_m >= 0.0,
+            "eskf.filter.zupt_roll_lever_m",
+            "must be zero (off) or a positive lever in metres",
+        )?;
+        check(
             ef.zaru_yaw_quiet_s.is_finite() && ef.zaru_yaw_quiet_s >= 0.0,
             "eskf.filter.zaru_yaw_quiet_s",
             "must be >= 0",
@@ -1492,6 +1497,8 @@ mod tests {
             ("[eskf.filter]\nheading_bias_tau_s = 0.0\n", "eskf.filter.heading_bias_tau_s"),
             ("[eskf.filter]\nheading_bias_sigma = -0.1\n", "eskf.filter.heading_bias_sigma"),
             ("[eskf.filter]\nheading_sigma = nan\n", "eskf.filter.heading_sigma"),
+            ("[eskf.filter]\nzupt_roll_lever_m = -0.1\n", "eskf.filter.zupt_roll_lever_m"),
+            ("[eskf.filter]\nzupt_roll_lever_m = inf\n", "eskf.filter.zupt_roll_lever_m"),
         ] {
             let err = Config::from_toml(toml).unwrap_err().to_string();
             assert!(err.contains(field), "{err}");

@@ -111,6 +111,15 @@ pub struct EskfConfig {
     pub gyr_bias_walk: f64,
     /// Standard deviation of a zero-velocity pseudo-measurement, m/s.
     pub zupt_sigma: f64,
+    /// A stance that rolls: the lever from the shoe's contact point (heel,
+    /// toe) to the IMU, m. A foot that rolls about its contact point moves the
+    /// IMU at `ω × r`, perpendicular to `ω`; along `ω` the velocity stays
+    /// zero. With a lever `r` > 0 a zero-velocity update keeps `zupt_sigma`
+    /// along the unit rate axis (navigation frame, bias-corrected) and uses
+    /// `√(σ² + (‖ω‖ r)²)` in the two directions perpendicular to it
+    /// ([`Eskf::zupt_rolling`]). 0: the isotropic update on the navigation
+    /// axes (before; docs/navigation.md, "A stance that rolls").
+    pub zupt_roll_lever_m: f64,
     /// Zero-angular-rate updates while still and the measured rate is below
     /// `zaru_max_dps` on every axis. A foot in stance still rolls by several
     /// degrees per second: an update that takes that for zero would teach the
@@ -191,6 +200,7 @@ impl Default for EskfConfig {
             acc_bias_walk: 1e-4,
             gyr_bias_walk: 1e-5,
             zupt_sigma: 0.01,
+            zupt_roll_lever_m: 0.0,
             zaru: true,
             zaru_max_dps: 1.0,
             zaru_sigma: 0.005,
@@ -656,6 +666,50 @@ impl Eskf {
         }
     }
 
+    /// Zero-velocity update with standard deviation `sigma` for a foot that
+    /// may roll about its contact point, with the measured rate `w_b` (rad/s,
+    /// body): the IMU then moves at `ω × r`, perpendicular to `ω`. With the
+    /// lever `r` = `zupt_roll_lever_m` and `ω = R (w_b − b̂_g)`, the update is
+    /// three rows in the orthonormal basis `u = ω/‖ω‖`, `e₂`, `e₃`: noise
+    /// `σ²` along `u`, `σ² + (‖ω‖ r)²` along `e₂` and `e₃`. Where that
+    /// inflation is below `10⁻⁶ σ²` (or `r` = 0) it is the isotropic update on
+    /// the navigation axes, bit for bit [`Eskf::zupt`] at `sigma = zupt_sigma`.
+    pub fn zupt_rolling(&mut self, sigma: f64, w_b: &Vector3<f64>) {
+        let var = sigma * sigma;
+        let lever = self.cfg.zupt_roll_lever_m;
+        let (w, extra) = if lever > 0.0 {
+            let w = self.q * (w_b - self.b_g);
+            let extra = w.norm_squared() * lever * lever;
+            (w, extra)
+        } else {
+            (Vector3::zeros(), 0.0)
+        };
+        if extra.is_nan() || extra <= 1e-6 * var {
+            for k in 0..3 {
+                self.update_scalar(idx::V + k, -self.v[k], var);
+            }
+            return;
+        }
+        let u = w.normalize();
+        // e₂: u × (the navigation axis least aligned with u), normalised; e₃ = u × e₂
+        let a = u.abs();
+        let axis = if a.x <= a.y && a.x <= a.z {
+            Vector3::x()
+        } else if a.y <= a.z {
+            Vector3::y()
+        } else {
+            Vector3::z()
+        };
+        let e2 = u.cross(&axis).normalize();
+        let e3 = u.cross(&e2);
+        let rows = [
+            (u, -u.dot(&self.v), var),
+            (e2, -e2.dot(&self.v), var + extra),
+            (e3, -e3.dot(&self.v), var + extra),
+        ];
+        self.update_rows(idx::V, &rows);
+    }
+
     /// Zero-angular-rate update with the measured rate `w_b` (rad/s). With
     /// `zaru_yaw_quiet_s` > 0 it is made in the navigation frame, `z = R ω_m`,
     /// `h = R b̂_g` row by row: with the isotropic noise `zaru_sigma` the three
@@ -998,6 +1052,67 @@ mod tests {
         f.zupt();
         f.inject();
         assert!(f.cov.get(idx::V, idx::V) < 1e-3, "{}", f.cov.get(idx::V, idx::V));
+    }
+
+    /// The velocity variance along `h` (navigation frame).
+    fn velocity_variance_along(f: &Eskf, h: &Vector3<f64>) -> f64 {
+        let p = f.covariance();
+        let pv = p.fixed_view::<3, 3>(idx::V, idx::V);
+        (h.transpose() * pv * h)[0]
+    }
+
+    #[test]
+    fn a_rolling_zupt_constrains_the_velocity_along_the_rate_axis_tightly_and_across_it_loosely() {
+        // a foot rolling at 100 °/s about the navigation x axis (attitude identity)
+        let w = Vector3::new(100f64.to_radians(), 0.0, 0.0);
+        let run = |lever: f64| {
+            let cfg = EskfConfig { zupt_roll_lever_m: lever, zaru: false, ..EskfConfig::default() };
+            let mut f = Eskf::new(cfg, UnitQuaternion::identity(), 9.81);
+            // a swing's worth of velocity uncertainty, then one update
+            f.cov.0[at(idx::V, idx::V)] = 1.0;
+            f.cov.0[at(idx::V + 1, idx::V + 1)] = 1.0;
+            f.cov.0[at(idx::V + 2, idx::V + 2)] = 1.0;
+            f.v = Vector3::new(0.3, 0.3, 0.3);
+            f.zupt_rolling(0.01, &w);
+            f.inject();
+            f
+        };
+        let iso = run(0.0);
+        let roll = run(0.15);
+        let s_perp2 = 0.01f64.powi(2) + (100f64.to_radians() * 0.15).powi(2);
+        // along ω: σ₀ as the isotropic update
+        let along = velocity_variance_along(&roll, &Vector3::x());
+        assert!((along - velocity_variance_along(&iso, &Vector3::x())).abs() < 1e-12);
+        assert!(along < 1.1e-4, "{along}");
+        assert!(roll.v.x.abs() < 1e-3, "{}", roll.v.x);
+        // across ω: the variance of a σ_perp measurement of a unit prior
+        for h in [Vector3::y(), Vector3::z()] {
+            let across = velocity_variance_along(&roll, &h);
+            let want = s_perp2 / (1.0 + s_perp2);
+            assert!((across - want).abs() < 1e-9 * want.max(1.0), "{across} {want}");
+            assert!(across > 100.0 * velocity_variance_along(&iso, &h));
+        }
+        // the velocity across ω keeps the prior's weight in it
+        let keep = s_perp2 / (1.0 + s_perp2);
+        for k in 1..3 {
+            assert!((roll.v[k] - 0.3 * keep).abs() < 1e-9, "{:?}", roll.v);
+            assert!(roll.v[k] > 100.0 * iso.v[k].abs(), "{:?} {:?}", roll.v, iso.v);
+        }
+        // no rate: bit for bit the isotropic update
+        let still = |lever: f64| {
+            let cfg = EskfConfig { zupt_roll_lever_m: lever, ..EskfConfig::default() };
+            let mut f = Eskf::new(cfg, UnitQuaternion::identity(), 9.81);
+            f.v = Vector3::new(0.02, -0.01, 0.005);
+            f.zupt_rolling(0.01, &Vector3::zeros());
+            f.inject();
+            (f.v, f.covariance())
+        };
+        assert_eq!(still(0.15), still(0.0));
+        let mut f = Eskf::new(EskfConfig::default(), UnitQuaternion::identity(), 9.81);
+        f.v = Vector3::new(0.02, -0.01, 0.005);
+        f.zupt();
+        f.inject();
+        assert_eq!((f.v, f.covariance()), still(0.0));
     }
 
     #[test]

@@ -958,16 +958,12 @@ impl Engine {
             }
         }
         if still {
-            match p.window_statistic.filter(|t| t_ref > 0.0 && t.is_finite()) {
-                Some(t) => {
-                    let sigma = zupt_sigma * (t / t_ref).sqrt().max(1.0);
-                    for k in 0..3 {
-                        let y = -f.v[k];
-                        f.update_scalar(crate::kalman::idx::V + k, y, sigma * sigma);
-                    }
-                }
-                None => f.zupt(),
-            }
+            let sigma = match p.window_statistic.filter(|t| t_ref > 0.0 && t.is_finite()) {
+                Some(t) => zupt_sigma * (t / t_ref).sqrt().max(1.0),
+                None => zupt_sigma,
+            };
+            // with zupt_roll_lever_m = 0 the isotropic update on the navigation axes
+            f.zupt_rolling(sigma, &w_prop);
             if zaru {
                 f.zaru(&w_b);
             }
