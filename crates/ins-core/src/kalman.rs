@@ -660,7 +660,11 @@ impl Eskf {
 
     /// Zero-velocity update.
     pub fn zupt(&mut self) {
-        let var = self.cfg.zupt_sigma * self.cfg.zupt_sigma;
+        self.zupt_isotropic(self.cfg.zupt_sigma * self.cfg.zupt_sigma);
+    }
+
+    /// Zero-velocity update with variance `var` on each navigation axis.
+    fn zupt_isotropic(&mut self, var: f64) {
         for k in 0..3 {
             self.update_scalar(idx::V + k, -self.v[k], var);
         }
@@ -685,9 +689,7 @@ impl Eskf {
             (Vector3::zeros(), 0.0)
         };
         if extra.is_nan() || extra <= 1e-6 * var {
-            for k in 0..3 {
-                self.update_scalar(idx::V + k, -self.v[k], var);
-            }
+            self.zupt_isotropic(var);
             return;
         }
         let u = w.normalize();
