@@ -32,6 +32,7 @@ import argparse
 import collections
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -166,6 +167,22 @@ class Runner:
             s[tag] = {k: sum(v) / len(v) for k, v in by.items()}
         return s
 
+    def targets(self, setting):
+        """tools/accuracy.sh's line with our own detector, and whether every target is met
+        (x-io short <= 0.040, long <= 0.150, hand <= 0.05, step and stop <= 0.10 m)."""
+        key = json.dumps(setting, sort_keys=True)
+        if ("acc", key) not in self.cache:
+            cfg = os.path.join(self.tmp, "s.toml")
+            with open(cfg, "w") as f:
+                f.write(toml(setting))
+            acc = os.path.join(os.path.dirname(os.path.abspath(__file__)), "accuracy.sh")
+            out = subprocess.run([acc, self.bin, "--config", cfg], check=True,
+                                 capture_output=True, text=True).stdout.strip()
+            m = re.search(r"x-io short/long (\S+) (\S+) \| hand/step-and-stop (\S+) (?:\(NOT met\) )?(\S+)", out)
+            xs, xl, hand, ss = (float(m.group(i)) for i in range(1, 5))
+            self.cache[("acc", key)] = (out, xs <= 0.040 and xl <= 0.150 and hand <= 0.05 and ss <= 0.10)
+        return self.cache[("acc", key)]
+
     def oracle(self, setting):
         """Per trial the best of the four tuned label columns: causal, smoothed."""
         per = [self.results(setting, c) for c in LABELS]
@@ -203,7 +220,9 @@ def main():
     sc = sub.add_parser("screen")
     sc.add_argument("kv", nargs="*", metavar="K=V", help="only these settings (default: the OAT list)")
     d = sub.add_parser("descent")
-    d.add_argument("--objective", choices=["causal", "smoothed"], default="causal")
+    d.add_argument("--objective", choices=["causal", "smoothed", "own"], default="causal",
+                   help="own: our detector's causal pyshoe mean, only over settings that keep every "
+                        "target (tools/accuracy.sh) and do not worsen the labelled causal mean")
     d.add_argument("--rounds", type=int, default=4)
     rn = sub.add_parser("random")
     rn.add_argument("--objective", choices=["causal", "smoothed"], default="causal")
@@ -235,16 +254,11 @@ def main():
         todo = ([[kv] for kv in args.kv] if args.kv else
                 [[f"{k}={str(v).lower() if isinstance(v, bool) else v}"] for k, vs in OAT for v in vs])
         todo = [[]] + todo
-        acc = os.path.join(here, "accuracy.sh")
         for kvs in todo:
             s = dict(base, **dict((kv.split("=", 1)[0], value(kv.split("=", 1)[1]))
                                   for arg in kvs for kv in arg.split()))
             summ = run.summary(s)
-            cfg = os.path.join(run.tmp, "s.toml")
-            with open(cfg, "w") as f:
-                f.write(toml(s))
-            out = subprocess.run([acc, args.bin, "--config", cfg], check=True,
-                                 capture_output=True, text=True).stdout.strip()
+            out = run.targets(s)[0]
             own = run.summary(s, "")
             print(f"{label_of(s, base):<40} labels {summ['causal']:.4f} / {summ['smoothed']:.4f} | "
                   f"own {own['causal']:.4f} / {own['smoothed']:.4f} | {out}")
@@ -273,8 +287,17 @@ def main():
         print(f"best of {args.draws} draws: {best:.4f}", label_of(found, base))
 
     elif args.cmd == "descent":
+        lab0 = run.summary(base)["causal"]
+
+        def score(s):
+            if args.objective != "own":
+                return run.summary(s)[args.objective]
+            if run.summary(s)["causal"] > lab0 + 1e-9 or not run.targets(s)[1]:
+                return float("inf")
+            return run.summary(s, "")["causal"]
+
         cur = dict(base)
-        best = run.summary(cur)[args.objective]
+        best = score(cur)
         for rnd in range(args.rounds):
             changed = False
             for key, values in DESCENT_KEYS:
@@ -282,11 +305,11 @@ def main():
                     if cur.get(key) == v:
                         continue
                     s = dict(cur, **{key: v})
-                    f = run.summary(s)[args.objective]
+                    f = score(s)
                     if f < best - 1e-5:
                         best, cur, changed = f, s, True
                 print(line(f"r{rnd + 1} {key.split('.')[-1]} -> {cur.get(key, '(default)')}",
-                           run.summary(cur)))
+                           run.summary(cur)) + (f" | own {best:.4f}" if args.objective == "own" else ""))
                 sys.stdout.flush()
             if not changed:
                 break
