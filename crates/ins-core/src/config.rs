@@ -1310,6 +1310,11 @@ impl Config {
         }
         check(pos(ef.heading_bias_tau_s), "eskf.filter.heading_bias_tau_s", "must be positive")?;
         check(
+            ef.heading_bias_turn_deg.is_finite() && ef.heading_bias_turn_deg >= 0.0,
+            "eskf.filter.heading_bias_turn_deg",
+            "must be zero (off) or a positive heading change in degrees",
+        )?;
+        check(
             ef.zupt_roll_lever_m.is_finite() && ef.zupt_roll_lever_m >= 0.0,
             "eskf.filter.zupt_roll_lever_m",
             "must be zero (off) or a positive lever in metres",
@@ -1493,8 +1498,12 @@ mod tests {
     fn heading_error_settings_are_checked() {
         let ok = Config::from_toml("[eskf.filter]\nheading_bias_sigma = 0.0\n").unwrap();
         assert_eq!(ok.eskf.filter.heading_bias_sigma, 0.0);
+        let ok = Config::from_toml("[eskf.filter]\nheading_bias_turn_deg = 0.0\n").unwrap();
+        assert_eq!(ok.eskf.filter.heading_bias_turn_deg, 0.0);
         for (toml, field) in [
             ("[eskf.filter]\nheading_bias_tau_s = 0.0\n", "eskf.filter.heading_bias_tau_s"),
+            ("[eskf.filter]\nheading_bias_turn_deg = -1.0\n", "eskf.filter.heading_bias_turn_deg"),
+            ("[eskf.filter]\nheading_bias_turn_deg = inf\n", "eskf.filter.heading_bias_turn_deg"),
             ("[eskf.filter]\nheading_bias_sigma = -0.1\n", "eskf.filter.heading_bias_sigma"),
             ("[eskf.filter]\nheading_sigma = nan\n", "eskf.filter.heading_sigma"),
             ("[eskf.filter]\nzupt_roll_lever_m = -0.1\n", "eskf.filter.zupt_roll_lever_m"),

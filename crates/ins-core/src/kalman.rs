@@ -158,6 +158,17 @@ pub struct EskfConfig {
     pub heading_bias_sigma: f64,
     /// Correlation time of the correlated heading error, s.
     pub heading_bias_tau_s: f64,
+    /// Heading change over which the correlated heading error decorrelates
+    /// as much as over `heading_bias_tau_s`, degrees. Residual hard and soft
+    /// iron give a heading error that is a function of the heading (one and
+    /// two cycles per turn), so after a turn the magnetometer's error is a
+    /// different one even if little time has passed:
+    /// `ρ = exp(−Δt/τ − |Δψ|/ψ_c)` with `Δψ` the change of the filter's
+    /// heading since the previous heading update, wrapped to ±180° (a full
+    /// turn brings the same error back). 0: the correlation in time alone
+    /// (before; docs/navigation.md, "The heading error decorrelates with a
+    /// turn").
+    pub heading_bias_turn_deg: f64,
     /// Initial attitude uncertainty (roll, pitch), rad.
     pub init_tilt_sigma: f64,
     /// Initial heading uncertainty, rad.
@@ -209,6 +220,7 @@ impl Default for EskfConfig {
             heading_sigma: 0.05,
             heading_bias_sigma: 0.05,
             heading_bias_tau_s: 60.0,
+            heading_bias_turn_deg: 180.0,
             init_tilt_sigma: 0.02,
             init_heading_sigma: 0.001,
             init_acc_bias_sigma: 0.05,
@@ -241,6 +253,8 @@ pub struct Eskf {
     /// Time since the last heading update (or since the start, whose heading is
     /// taken as one), s: the correlation of the next heading's error with it.
     heading_age_s: f64,
+    /// The filter's heading at the previous heading update (or the start), rad.
+    heading_last_yaw: f64,
     /// Time since the propagated rate last exceeded `zaru_yaw_quiet_dps`, s.
     quiet_s: f64,
     /// The vertical ZARU parts held in the current quiet period.
@@ -490,6 +504,7 @@ impl Eskf {
             dx: SVector::zeros(),
             pending: false,
             heading_age_s: 0.0,
+            heading_last_yaw: crate::attitude::yaw_of(&q),
             quiet_s: 0.0,
             yaw_held: HeldRows::default(),
             log: None,
@@ -849,6 +864,9 @@ impl Eskf {
         let y = crate::attitude::wrap_pi(yaw - crate::attitude::yaw_of(&self.q));
         self.update_scalar(idx::TH + 2, y, var);
         self.heading_age_s = 0.0;
+        // the heading the next turn is counted from (this update's correction,
+        // injected later, adds its fraction of a degree to the next turn)
+        self.heading_last_yaw = crate::attitude::yaw_of(&self.q);
     }
 
     /// The noise variance the next heading update would use (rad², see
@@ -861,8 +879,16 @@ impl Eskf {
         if sb2 == 0.0 {
             return white;
         }
-        // (1 + ρ)/(1 − ρ) = 1/tanh(Δt/(2τ)), computed without cancellation
-        let x = self.heading_age_s / (2.0 * c.heading_bias_tau_s);
+        // ρ = exp(−a/τ) with the age a = Δt + τ |Δψ|/ψ_c (the turn since the
+        // last heading counts as time); (1 + ρ)/(1 − ρ) = 1/tanh(a/(2τ)),
+        // computed without cancellation
+        let mut age = self.heading_age_s;
+        if c.heading_bias_turn_deg > 0.0 {
+            let turn =
+                crate::attitude::wrap_pi(crate::attitude::yaw_of(&self.q) - self.heading_last_yaw).abs();
+            age += c.heading_bias_tau_s * turn / c.heading_bias_turn_deg.to_radians();
+        }
+        let x = age / (2.0 * c.heading_bias_tau_s);
         let t = x.tanh();
         if t > 0.0 { white + sb2 / t } else { f64::INFINITY }
     }
@@ -1261,6 +1287,46 @@ mod tests {
         // without a correlated part every heading is white
         let white = EskfConfig { heading_bias_sigma: 0.0, ..cfg };
         assert_eq!(Eskf::new(white, UnitQuaternion::identity(), 9.80665).heading_variance(), 0.02f64.powi(2));
+    }
+
+    #[test]
+    fn a_turn_decorrelates_the_heading_error() {
+        // 1 s after a heading: standing, or turning about the vertical by a
+        // quarter or a whole turn; with ψ_c = 180° a quarter turn counts as
+        // τ/2 of time, a whole turn as none (the iron's error is back)
+        let cfg = EskfConfig {
+            heading_sigma: 0.02,
+            heading_bias_sigma: 0.05,
+            heading_bias_tau_s: 60.0,
+            heading_bias_turn_deg: 180.0,
+            ..Default::default()
+        };
+        let after = |cfg: EskfConfig, turn_rad: f64| {
+            let mut f = Eskf::new(cfg, UnitQuaternion::identity(), 9.80665);
+            let w = Vector3::new(0.0, 0.0, turn_rad);
+            for _ in 0..100 {
+                f.predict(&Vector3::new(0.0, 0.0, 9.80665), &w, 0.01);
+            }
+            f.heading_variance()
+        };
+        let model = |age_s: f64| 0.02f64.powi(2) + 0.05f64.powi(2) / (age_s / 120.0).tanh();
+        let still = after(cfg, 0.0);
+        assert!((still / model(1.0) - 1.0).abs() < 1e-9, "{still}");
+        let quarter = after(cfg, std::f64::consts::FRAC_PI_2);
+        assert!((quarter / model(31.0) - 1.0).abs() < 1e-6, "{quarter} vs {}", model(31.0));
+        assert!(quarter < 0.1 * still, "{quarter} vs {still}");
+        let full = after(cfg, std::f64::consts::TAU);
+        assert!((full / still - 1.0).abs() < 1e-6, "{full} vs {still}");
+        // off: the correlation in time alone
+        let off = EskfConfig { heading_bias_turn_deg: 0.0, ..cfg };
+        assert_eq!(after(off, std::f64::consts::FRAC_PI_2), after(off, 0.0));
+        // an update restarts the count from the heading it leaves
+        let mut f = Eskf::new(cfg, UnitQuaternion::identity(), 9.80665);
+        for _ in 0..100 {
+            f.predict(&Vector3::new(0.0, 0.0, 9.80665), &Vector3::new(0.0, 0.0, 1.0), 0.01);
+        }
+        f.heading(1.0);
+        assert_eq!(f.heading_variance(), f64::INFINITY);
     }
 
     /// 30 s still at 100 Hz, a heading at every sample that is 0.05 rad off (a
