@@ -165,9 +165,10 @@ pub struct EskfConfig {
     /// different one even if little time has passed:
     /// `ρ = exp(−Δt/τ − |Δψ|/ψ_c)` with `Δψ` the change of the filter's
     /// heading since the previous heading update, wrapped to ±180° (a full
-    /// turn brings the same error back). 0: the correlation in time alone
-    /// (before; docs/navigation.md, "The heading error decorrelates with a
-    /// turn").
+    /// turn brings the same error back). 0 (the default): the correlation
+    /// in time alone. Opt-in: 180 helps the simulated step and stop but lets
+    /// a disturbance tied to a place in more on the real Fusion recording
+    /// (docs/navigation.md, "The heading error decorrelates with a turn").
     pub heading_bias_turn_deg: f64,
     /// Initial attitude uncertainty (roll, pitch), rad.
     pub init_tilt_sigma: f64,
@@ -220,7 +221,7 @@ impl Default for EskfConfig {
             heading_sigma: 0.05,
             heading_bias_sigma: 0.05,
             heading_bias_tau_s: 60.0,
-            heading_bias_turn_deg: 180.0,
+            heading_bias_turn_deg: 0.0,
             init_tilt_sigma: 0.02,
             init_heading_sigma: 0.001,
             init_acc_bias_sigma: 0.05,
