@@ -866,8 +866,11 @@ impl Eskf {
         self.update_scalar(idx::TH + 2, y, var);
         self.heading_age_s = 0.0;
         // the heading the next turn is counted from (this update's correction,
-        // injected later, adds its fraction of a degree to the next turn)
-        self.heading_last_yaw = crate::attitude::yaw_of(&self.q);
+        // injected later, adds its fraction of a degree to the next turn);
+        // read only by the turn rule
+        if self.cfg.heading_bias_turn_deg > 0.0 {
+            self.heading_last_yaw = crate::attitude::yaw_of(&self.q);
+        }
     }
 
     /// The noise variance the next heading update would use (rad², see
