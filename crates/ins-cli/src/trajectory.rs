@@ -1,8 +1,11 @@
 //! The trajectory CSV of `ins-cli replay --out` and the run summary.
 //!
 //! Header (ENU, the default frame), one row per input sample:
-//! `time_s,pos_e_m,pos_n_m,pos_u_m,vel_e_mps,vel_n_mps,vel_u_mps,q_w,q_x,q_y,q_z,still`.
-//! `q` rotates body-frame vectors into the navigation frame; `still` is 0/1.
+//! `time_s,pos_e_m,pos_n_m,pos_u_m,vel_e_mps,vel_n_mps,vel_u_mps,q_w,q_x,q_y,q_z,still,step_len_m,step_heading_deg`.
+//! `q` rotates body-frame vectors into the navigation frame; `still` is 0/1;
+//! `step_len_m` is the length of the step taken into the position at that row
+//! (hand mount; 0 on every other row) and `step_heading_deg` its walking
+//! direction as an azimuth, degrees clockwise from north (0 without a step).
 //! With `frame = "ned"` the columns are `pos_n_m,pos_e_m,pos_d_m`, … and `q`
 //! rotates into NED.
 
@@ -13,11 +16,9 @@ use serde::Serialize;
 use std::io::Write;
 
 /// The exact ENU header.
-pub const ENU_HEADER: &str =
-    "time_s,pos_e_m,pos_n_m,pos_u_m,vel_e_mps,vel_n_mps,vel_u_mps,q_w,q_x,q_y,q_z,still";
+pub const ENU_HEADER: &str = "time_s,pos_e_m,pos_n_m,pos_u_m,vel_e_mps,vel_n_mps,vel_u_mps,q_w,q_x,q_y,q_z,still,step_len_m,step_heading_deg";
 /// The NED header.
-pub const NED_HEADER: &str =
-    "time_s,pos_n_m,pos_e_m,pos_d_m,vel_n_mps,vel_e_mps,vel_d_mps,q_w,q_x,q_y,q_z,still";
+pub const NED_HEADER: &str = "time_s,pos_n_m,pos_e_m,pos_d_m,vel_n_mps,vel_e_mps,vel_d_mps,q_w,q_x,q_y,q_z,still,step_len_m,step_heading_deg";
 
 /// ENU → NED (thesis 2.3.1), a proper rotation's worth of axis swap plus flip.
 fn enu_to_ned() -> UnitQuaternion<f64> {
@@ -52,9 +53,13 @@ impl<W: Write> TrajectoryWriter<W> {
                 (swap(o.position_m), swap(o.velocity_mps), self.ned * o.attitude)
             }
         };
+        let (len, az) = match o.step {
+            Some(s) => (s.length_m, ins_core::attitude::azimuth_from_yaw(s.heading_rad).to_degrees()),
+            None => (0.0, 0.0),
+        };
         writeln!(
             self.out,
-            "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.8},{:.8},{:.8},{:.8},{}",
+            "{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.8},{:.8},{:.8},{:.8},{},{:.4},{:.3}",
             o.time_s,
             p.x,
             p.y,
@@ -66,7 +71,9 @@ impl<W: Write> TrajectoryWriter<W> {
             q.i,
             q.j,
             q.k,
-            u8::from(o.still)
+            u8::from(o.still),
+            len,
+            az
         )
     }
 
@@ -189,9 +196,11 @@ mod tests {
         let mut lines = text.lines();
         assert_eq!(lines.next().unwrap(), ENU_HEADER);
         let row: Vec<f64> = lines.next().unwrap().split(',').map(|x| x.parse().unwrap()).collect();
-        assert_eq!(row.len(), 12);
+        assert_eq!(row.len(), 14);
         assert_eq!(&row[..4], &[0.5, 1.0, 2.0, 3.0]);
         assert_eq!(row[11], 1.0);
+        // no step at this row
+        assert_eq!(&row[12..], &[0.0, 0.0]);
     }
 
     #[test]

@@ -71,7 +71,7 @@ fn replay(input: &Path, out: &Path, extra: &[&OsStr]) -> (serde_json::Value, Vec
     run(&args);
     let s = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
     let (header, rows) = read_trajectory(out).unwrap();
-    assert!(header.ends_with(",still"), "{header}");
+    assert!(header.ends_with(",still,step_len_m,step_heading_deg"), "{header}");
     (s, rows)
 }
 

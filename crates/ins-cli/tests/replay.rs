@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::Command;
 
 const BIN: &str = env!("CARGO_BIN_EXE_ins-cli");
-const HEADER: &str = "time_s,pos_e_m,pos_n_m,pos_u_m,vel_e_mps,vel_n_mps,vel_u_mps,q_w,q_x,q_y,q_z,still";
+const HEADER: &str = "time_s,pos_e_m,pos_n_m,pos_u_m,vel_e_mps,vel_n_mps,vel_u_mps,q_w,q_x,q_y,q_z,still,step_len_m,step_heading_deg";
 
 fn replay(input: &Path, extra: &[&str], dir: &TempDir) -> (serde_json::Value, Vec<Vec<f64>>) {
     let out = dir.path().join("traj.csv");

@@ -259,6 +259,14 @@ pub struct Trajectory {
     pub nn_raw: Vec<f64>,
     /// Network output after the scalar LKF; NaN without a network (`N`).
     pub nn_filtered: Vec<f64>,
+    /// Length of the step taken into the position at this output (hand
+    /// mount), m; 0 without a step (`N`).
+    pub step_len_m: Vec<f64>,
+    /// Its walking direction, azimuth in degrees clockwise from north; NaN
+    /// without a step (`N`).
+    pub step_heading_deg: Vec<f64>,
+    /// The position came from the steps (hand mount) (`N`).
+    pub hand: Vec<bool>,
 }
 
 impl Trajectory {
@@ -283,6 +291,9 @@ impl Trajectory {
             mag_heading_used: Vec::with_capacity(n),
             nn_raw: v(1),
             nn_filtered: v(1),
+            step_len_m: v(1),
+            step_heading_deg: v(1),
+            hand: Vec::with_capacity(n),
         }
     }
 
@@ -306,6 +317,10 @@ impl Trajectory {
         self.mag_heading_used.push(o.mag_heading_used);
         self.nn_raw.push(o.nn_raw.unwrap_or(f64::NAN));
         self.nn_filtered.push(o.nn_filtered.unwrap_or(f64::NAN));
+        self.step_len_m.push(o.step.map_or(0.0, |s| s.length_m));
+        self.step_heading_deg
+            .push(o.step.map_or(f64::NAN, |s| crate::attitude::azimuth_from_yaw(s.heading_rad).to_degrees()));
+        self.hand.push(o.carried == crate::mount::Carried::Hand);
     }
 
     /// Number of outputs.

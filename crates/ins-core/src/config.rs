@@ -440,6 +440,15 @@ pub struct DetectorConfig {
     pub auto_foot_gyro_dps: f64,
     /// `auto` switches to `foot` once |a| exceeds this, g.
     pub auto_foot_acc_g: f64,
+    /// `mount = "auto"` goes back to the hand, for good, after this many steps
+    /// in a row without a sample above `auto_foot_gyro_dps` / `auto_foot_acc_g`
+    /// between them (a foot swings past them at nearly every stride); 0 =
+    /// never. See [`crate::mount`].
+    pub auto_hand_steps: u32,
+    /// `mount = "auto"` hands a foot that has stood this long (no foot
+    /// dynamics, no step candidate), s, back to the hand until its next
+    /// swing; 0 = never. See [`crate::mount`].
+    pub auto_hand_after_s: f64,
     /// Look-ahead delay of 6.3 step 2, samples: a sample counts as still only if
     /// the detector also says still for this many following samples, so the
     /// filter and network lag never lets the accelerometer set the attitude of a
@@ -623,6 +632,8 @@ impl Default for DetectorConfig {
             foot: SillyThresholds { acc_limit_g: 0.05, gyro_limit_dps: 20.0, still_limit: 4 },
             auto_foot_gyro_dps: 250.0,
             auto_foot_acc_g: 2.5,
+            auto_hand_steps: 20,
+            auto_hand_after_s: 5.0,
             lookahead: 4,
             lookahead_rule: LookaheadRule::Erode,
             kind: DetectorKind::Adaptive,
@@ -770,6 +781,10 @@ pub struct StrapdownConfig {
     pub gap_periods: f64,
     /// A gap longer than this, seconds, starts a fresh start-up calibration.
     pub recalibrate_after_gap_s: f64,
+    /// Speed bound of the foot mount, m/s: a foot in swing does not move
+    /// faster; the filter's velocity is limited to it and every sample where
+    /// the bound acts is counted. (The hand's bound is `pdr.max_speed_mps`.)
+    pub max_speed_foot_mps: f64,
 }
 
 impl Default for StrapdownConfig {
@@ -778,6 +793,7 @@ impl Default for StrapdownConfig {
             gravity_mps2: crate::STANDARD_GRAVITY,
             gap_periods: 5.0,
             recalibrate_after_gap_s: 1.0,
+            max_speed_foot_mps: 10.0,
         }
     }
 }
@@ -929,6 +945,10 @@ impl Default for EskfModeConfig {
 pub struct Config {
     /// Processing mode (Table 7.1).
     pub mode: Mode,
+    /// Where the unit is carried: `auto` (decide from the dynamics), `foot`
+    /// (strapdown with zero-velocity updates), `hand` (pedestrian dead
+    /// reckoning); see [`crate::mount`] and docs/handheld.md.
+    pub mount: crate::mount::Mount,
     /// Output navigation frame.
     pub frame: NavFrame,
     /// Raw-input unit constants.
@@ -949,6 +969,8 @@ pub struct Config {
     pub strapdown: StrapdownConfig,
     /// Error-state Kalman filter of the `eskf` mode.
     pub eskf: EskfModeConfig,
+    /// Pedestrian dead reckoning of the hand mount.
+    pub pdr: crate::pdr::PdrConfig,
 }
 
 impl Config {
@@ -1236,6 +1258,15 @@ impl Config {
         check(self.detector.lookahead <= 1024, "detector.lookahead", "must be at most 1024 samples")?;
         check(pos(self.detector.auto_foot_gyro_dps), "detector.auto_foot_gyro_dps", "must be positive")?;
         check(pos(self.detector.auto_foot_acc_g), "detector.auto_foot_acc_g", "must be positive")?;
+        check(
+            self.detector.auto_hand_after_s.is_finite() && self.detector.auto_hand_after_s >= 0.0,
+            "detector.auto_hand_after_s",
+            "must be zero (off) or a positive number of seconds",
+        )?;
+        check(pos(self.strapdown.max_speed_foot_mps), "strapdown.max_speed_foot_mps", "must be positive")?;
+        if let Err((field, reason)) = self.pdr.check() {
+            return Err(ConfigError::Invalid { field, reason: reason.to_string() });
+        }
         let cl = &self.detector.classical;
         check(cl.window >= 1, "detector.classical.window", "must be at least 1")?;
         check(

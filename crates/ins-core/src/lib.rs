@@ -20,6 +20,8 @@
 //! - [`attitude`]: quaternion attitude from the accelerometer, magnetometer heading, gyro integration.
 //! - [`filters`]: scalar and vector linear Kalman filters, low-pass, moving average, thresholding.
 //! - [`motion`]: motion-state detectors (SillyStatus) and the look-ahead delay.
+//! - [`mount`]: foot or hand, and `auto`'s causal decision.
+//! - [`pdr`]: pedestrian dead reckoning of the hand mount (steps, lengths, headings).
 //! - [`strapdown`]: gravity removal, velocity and position integration, zero-velocity updates.
 //! - [`timing`]: sample time from timestamps with gap and duplicate handling.
 //! - [`kalman`]: the error-state Kalman filter of the `eskf` mode.
@@ -42,6 +44,8 @@ pub mod experiments;
 pub mod filters;
 pub mod kalman;
 pub mod motion;
+pub mod mount;
+pub mod pdr;
 pub mod pipeline;
 pub mod sim;
 pub mod smoother;

@@ -74,6 +74,13 @@ pub struct Output {
     pub mag_heading_used: bool,
     /// True while the start-up calibration is still collecting samples.
     pub calibrating: bool,
+    /// The mount that formed this position ([`crate::mount`]).
+    pub carried: crate::mount::Carried,
+    /// The step taken into the position at this sample (hand mount), if any.
+    pub step: Option<crate::pdr::StepEvent>,
+    /// A speed bound acted at this sample (the foot's filter velocity, or the
+    /// length of the hand's step).
+    pub speed_bounded: bool,
 }
 
 impl Output {

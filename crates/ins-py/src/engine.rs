@@ -36,6 +36,14 @@ pub fn stats_dict<'py>(py: Python<'py>, s: &EngineStats) -> PyResult<Bound<'py, 
     d.set_item("prewalk_replays", s.prewalk_replays)?;
     d.set_item("prewalk_replayed_samples", s.prewalk_replayed_samples)?;
     d.set_item("rate_hz", s.rate_hz)?;
+    d.set_item("mount", s.carried.name())?;
+    d.set_item("mount_switches", s.mount_switches)?;
+    d.set_item("mount_since", s.mount_since)?;
+    d.set_item("speed_bounded", s.speed_bounded)?;
+    d.set_item("filter_speed_bounded", s.filter_speed_bounded)?;
+    d.set_item("steps", s.pdr.steps)?;
+    d.set_item("step_distance_m", s.pdr.distance_m)?;
+    d.set_item("step_candidates_dropped", s.pdr.candidates_dropped)?;
     Ok(d)
 }
 
@@ -345,6 +353,26 @@ impl Output {
     fn calibrating(&self) -> bool {
         self.0.calibrating
     }
+    /// The mount that formed the position: ``"hand"`` (the sum of the steps)
+    /// or ``"foot"`` (the strapdown filter).
+    #[getter]
+    fn mount(&self) -> &'static str {
+        self.0.carried.name()
+    }
+    /// The step taken into the position at this sample as ``(time_s,
+    /// length_m, heading_deg)`` (heading: azimuth, clockwise from north);
+    /// ``None`` without one.
+    #[getter]
+    fn step(&self) -> Option<(f64, f64, f64)> {
+        self.0
+            .step
+            .map(|s| (s.time_s, s.length_m, ins_core::attitude::azimuth_from_yaw(s.heading_rad).to_degrees()))
+    }
+    /// A speed bound acted at this sample.
+    #[getter]
+    fn speed_bounded(&self) -> bool {
+        self.0.speed_bounded
+    }
     fn __repr__(&self) -> String {
         let p = self.0.position_m;
         format!(
@@ -417,6 +445,15 @@ pub struct Trajectory {
     /// Filtered network output; NaN without a network (N,).
     #[pyo3(get)]
     nn_filtered: Py<PyArray1<f64>>,
+    /// Length of the step taken into the position at each output, m; 0 without one (N,).
+    #[pyo3(get)]
+    step_length: Py<PyArray1<f64>>,
+    /// Its walking direction, azimuth in degrees clockwise from north; NaN without one (N,).
+    #[pyo3(get)]
+    step_heading: Py<PyArray1<f64>>,
+    /// The position came from the steps (hand mount) (N,).
+    #[pyo3(get)]
+    hand: Py<PyArray1<bool>>,
     /// Engine counters after the run.
     #[pyo3(get)]
     stats: Py<PyDict>,
@@ -449,6 +486,9 @@ impl Trajectory {
             mag_heading_used: arrays::vector(py, t.mag_heading_used).unbind(),
             nn_raw: arrays::vector(py, t.nn_raw).unbind(),
             nn_filtered: arrays::vector(py, t.nn_filtered).unbind(),
+            step_length: arrays::vector(py, t.step_len_m).unbind(),
+            step_heading: arrays::vector(py, t.step_heading_deg).unbind(),
+            hand: arrays::vector(py, t.hand).unbind(),
             stats: stats_dict(py, stats)?.unbind(),
             delay,
             len,
@@ -504,6 +544,9 @@ impl Trajectory {
         d.set_item("mag_heading_used", this.mag_heading_used.bind(py))?;
         d.set_item("nn_raw", this.nn_raw.bind(py))?;
         d.set_item("nn_filtered", this.nn_filtered.bind(py))?;
+        d.set_item("step_len_m", this.step_length.bind(py))?;
+        d.set_item("step_heading_deg", this.step_heading.bind(py))?;
+        d.set_item("hand", this.hand.bind(py))?;
         d.set_item("index", this.index.bind(py))?;
         Ok(d)
     }

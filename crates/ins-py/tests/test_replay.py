@@ -21,7 +21,9 @@ def cli_replay(ins_cli, path, tmp_path, *args):
         check=True,
     )
     header = out.read_text().splitlines()[0]
-    assert header == "time_s,pos_e_m,pos_n_m,pos_u_m,vel_e_mps,vel_n_mps,vel_u_mps,q_w,q_x,q_y,q_z,still"
+    assert header == (
+        "time_s,pos_e_m,pos_n_m,pos_u_m,vel_e_mps,vel_n_mps,vel_u_mps,q_w,q_x,q_y,q_z,still,step_len_m,step_heading_deg"
+    )
     return np.loadtxt(out, delimiter=",", skiprows=1, ndmin=2), json.loads(summary.read_text())
 
 

@@ -30,6 +30,11 @@ pub struct EngineArgs {
     /// SillyStatus threshold profile.
     #[arg(long, value_name = "auto|handheld|foot", value_parser = parse_profile)]
     pub profile: Option<Profile>,
+    /// Where the unit is carried: `auto` decides from the dynamics (a foot's
+    /// swing), `foot` integrates with zero-velocity updates, `hand` sums the
+    /// steps (docs/handheld.md). Overrides `mount`.
+    #[arg(long, value_name = "auto|foot|hand", value_parser = parse_mount)]
+    pub mount: Option<ins_core::mount::Mount>,
     /// Body-axis alignment, Fusion style (e.g. PXNYNZ for a z-down sensor).
     #[arg(long, value_name = "MAP")]
     pub align: Option<ins_core::units::AxisMap>,
@@ -55,6 +60,16 @@ fn parse_profile(s: &str) -> Result<Profile, String> {
     }
 }
 
+fn parse_mount(s: &str) -> Result<ins_core::mount::Mount, String> {
+    use ins_core::mount::Mount;
+    match s {
+        "auto" => Ok(Mount::Auto),
+        "foot" => Ok(Mount::Foot),
+        "hand" => Ok(Mount::Hand),
+        _ => Err(format!("unknown mount {s:?}; expected auto, foot or hand")),
+    }
+}
+
 impl EngineArgs {
     /// The configuration: defaults, then the file, then the command-line overrides.
     pub fn load(&self) -> anyhow::Result<Config> {
@@ -71,6 +86,9 @@ impl EngineArgs {
         }
         if let Some(p) = self.profile {
             cfg.detector.profile = p;
+        }
+        if let Some(m) = self.mount {
+            cfg.mount = m;
         }
         if let Some(a) = self.align {
             cfg.alignment.body = a;

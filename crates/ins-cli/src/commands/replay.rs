@@ -109,6 +109,26 @@ pub struct EngineCounters {
     pub rate_hz: f64,
     /// Look-ahead delay, samples.
     pub lookahead: usize,
+    /// The mount at the end of the run (`hand` or `foot`; `mount = "auto"`
+    /// decides it from the dynamics).
+    pub mount: &'static str,
+    /// Times `auto` changed the mount, and the input index of the last change.
+    pub mount_switches: u32,
+    /// Input index of the last change of mount.
+    pub mount_since: Option<u64>,
+    /// Outputs whose position a speed bound limited (foot: the filter's
+    /// velocity at `strapdown.max_speed_foot_mps`; hand: a step at
+    /// `pdr.max_speed_mps` times its interval).
+    pub speed_bounded: u64,
+    /// Samples where the filter's velocity was held to the hand's bound while
+    /// the steps gave the position (its state only).
+    pub filter_speed_bounded: u64,
+    /// Steps taken into the position (the hand's dead reckoning).
+    pub steps: u64,
+    /// Their total length, m.
+    pub step_distance_m: f64,
+    /// Step candidates that started no walk (fidgets, taps, tremor).
+    pub step_candidates_dropped: u64,
 }
 
 impl EngineCounters {
@@ -127,6 +147,14 @@ impl EngineCounters {
             prewalk_replays: s.prewalk_replays,
             rate_hz: s.rate_hz,
             lookahead,
+            mount: s.carried.name(),
+            mount_switches: s.mount_switches,
+            mount_since: s.mount_since,
+            speed_bounded: s.speed_bounded,
+            filter_speed_bounded: s.filter_speed_bounded,
+            steps: s.pdr.steps,
+            step_distance_m: s.pdr.distance_m,
+            step_candidates_dropped: s.pdr.candidates_dropped,
         }
     }
 }

@@ -54,8 +54,10 @@ pub fn series_from_trajectory(path: &Path) -> anyhow::Result<Series> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut lines = text.lines();
     let header = lines.next().unwrap_or_default();
-    let ned = header == NED_HEADER;
-    anyhow::ensure!(ned || header == ENU_HEADER, "{}: not a trajectory CSV", path.display());
+    // the step columns came later: a file without them reads too
+    let base = |h: &str| h.split(',').take(12).collect::<Vec<_>>().join(",");
+    let ned = base(header) == base(NED_HEADER);
+    anyhow::ensure!(ned || base(header) == base(ENU_HEADER), "{}: not a trajectory CSV", path.display());
     let mut s = Series::default();
     for (k, line) in lines.enumerate() {
         let v: Vec<f64> = line
@@ -64,8 +66,8 @@ pub fn series_from_trajectory(path: &Path) -> anyhow::Result<Series> {
             .collect::<Result<_, _>>()
             .with_context(|| format!("{}: line {}: not a number", path.display(), k + 2))?;
         anyhow::ensure!(
-            v.len() == 12,
-            "{}: line {}: expected 12 columns, got {}",
+            v.len() == 12 || v.len() == 14,
+            "{}: line {}: expected 12 or 14 columns, got {}",
             path.display(),
             k + 2,
             v.len()

@@ -129,6 +129,14 @@ impl DisplaySink {
             format!("position  E {:8.3}  N {:8.3}  U {:8.3} m", pos.x, pos.y, pos.z),
             format!("velocity  E {:8.3}  N {:8.3}  U {:8.3} m/s", vel.x, vel.y, vel.z),
             format!(
+                "mount {}   steps {} ({:.1} m)   speed bound acted {} (filter {})",
+                s.engine.carried.name(),
+                s.engine.pdr.steps,
+                s.engine.pdr.distance_m,
+                s.engine.speed_bounded,
+                s.engine.filter_speed_bounded
+            ),
+            format!(
                 "lines {}  samples {}  {}  | device lost {}×, reconnects {}, gaps {}, duplicates {}, rate changes {}",
                 src.lines,
                 src.samples,
@@ -154,7 +162,8 @@ impl DisplaySink {
         let lost: u64 = s.queues.iter().map(|q| q.lost).sum();
         format!(
             "live t={:.1}s connected={} sps={:.1} state={} pos_m={:.3},{:.3},{:.3} vel_mps={:.3},{:.3},{:.3} \
-             heading_deg={hdg:.1} lines={} samples={} rejected={} losses={} connects={} dropped={dropped} lost={lost}",
+             heading_deg={hdg:.1} mount={} steps={} speed_bounded={} lines={} samples={} rejected={} losses={} \
+             connects={} dropped={dropped} lost={lost}",
             s.elapsed_s,
             u8::from(src.connected),
             src.sps,
@@ -165,6 +174,9 @@ impl DisplaySink {
             vel.x,
             vel.y,
             vel.z,
+            s.engine.carried.name(),
+            s.engine.pdr.steps,
+            s.engine.speed_bounded,
             src.lines,
             src.samples,
             src.rejected.total(),

@@ -764,6 +764,7 @@ mod tests {
             nn_filtered: None,
             mag_heading_used: false,
             calibrating: k == 0,
+            ..Output::default()
         }
     }
 

@@ -36,11 +36,13 @@ use crate::motion::{
     Handover, HandoverCues, LookAhead, MotionDetector, NetworkDetector, SillyStatus, SlowGaitGate,
     StanceMinimum, WindowDetector,
 };
+use crate::mount::{Carried, Change, Mount, MountDecider};
+use crate::pdr::{Pdr, PdrStats};
 use crate::smoother::{Smoother, SmootherStats};
 use crate::strapdown::{Strapdown, linear_acceleration};
 use crate::timing::{StepKind, Timing};
 use crate::types::{Output, Sample};
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use prewalk::Prewalk;
 
 mod prewalk;
@@ -98,6 +100,21 @@ pub struct EngineStats {
     pub prewalk_replayed_samples: u64,
     /// Current estimate of the sample rate, Hz.
     pub rate_hz: f64,
+    /// The mount in use now.
+    pub carried: Carried,
+    /// Times `mount = "auto"` changed the mount.
+    pub mount_switches: u32,
+    /// Input index where the mount last changed, if it did.
+    pub mount_since: Option<u64>,
+    /// Outputs whose position a speed bound limited (the foot's filter
+    /// velocity, `strapdown.max_speed_foot_mps`; the hand's step length,
+    /// `pdr.max_speed_mps`).
+    pub speed_bounded: u64,
+    /// Samples where the filter's velocity was held to the hand's bound while
+    /// the steps gave the position (its state only; not in the output).
+    pub filter_speed_bounded: u64,
+    /// The dead reckoning's counters (steps, dropped candidates, distance).
+    pub pdr: PdrStats,
 }
 
 /// What waits in the look-ahead delay line.
@@ -131,6 +148,8 @@ struct Pending {
     /// A still decision given from outside ([`Engine::step_with_still`]),
     /// which replaces the mode's detector (and its look-ahead) for this sample.
     external_still: Option<bool>,
+    /// This sample shows a foot's dynamics (above `detector.auto_foot_*`).
+    swing: bool,
     /// The run latch of the hand-over held at this sample (a running heel
     /// strike or a missed stance recognised a run; `detector.auto_replay_on_run`).
     run_latched: bool,
@@ -197,6 +216,21 @@ pub struct Engine {
     smoother: Option<Smoother>,
     detector_input: Sample,
     stats: EngineStats,
+    /// Pedestrian dead reckoning (runs on every mount; gives the hand's position).
+    pdr: Pdr,
+    mount: MountDecider,
+    /// Output position = PDR position (z 0) + this, while in the hand.
+    hand_offset: Vector3<f64>,
+    /// Output position = navigation position + this, on the foot.
+    foot_offset: Vector3<f64>,
+    /// Output and PDR positions at the last sample of a foot's dynamics
+    /// (`auto`'s return to the hand).
+    at_last_swing: (Vector3<f64>, Vector2<f64>),
+    last_position: Vector3<f64>,
+    /// The filter's velocity was bounded in this stage B.
+    bounded_now: bool,
+    /// How long the rate and specific force have been a stance's, s.
+    quiet_s: f64,
 }
 
 impl Engine {
@@ -213,8 +247,14 @@ impl Engine {
         Self::build(cfg, Some(network))
     }
 
-    fn build(cfg: Config, network: Option<NetworkDetector>) -> Result<Engine, EngineError> {
+    fn build(mut cfg: Config, network: Option<NetworkDetector>) -> Result<Engine, EngineError> {
         cfg.validate()?;
+        // a fixed mount fixes the detector's thresholds too
+        match cfg.mount {
+            Mount::Foot => cfg.detector.profile = Profile::Foot,
+            Mount::Hand => cfg.detector.profile = Profile::Handheld,
+            Mount::Auto => {}
+        }
         let c = &cfg.calibration;
         // a full correction (calibration file) or the thesis' min/max
         let correction = |off: Option<[f64; 3]>, m: Option<[[f64; 3]; 3]>, lo, hi, target| match (off, m) {
@@ -304,6 +344,14 @@ impl Engine {
             smoother: cfg.eskf.smoother.enabled.then(|| Smoother::new(cfg.eskf.smoother)),
             detector_input: Sample::default(),
             stats: EngineStats::default(),
+            pdr: Pdr::new(cfg.pdr),
+            mount: MountDecider::new(cfg.mount, cfg.detector.auto_hand_steps, cfg.detector.auto_hand_after_s),
+            hand_offset: Vector3::zeros(),
+            foot_offset: Vector3::zeros(),
+            at_last_swing: (Vector3::zeros(), Vector2::zeros()),
+            last_position: Vector3::zeros(),
+            bounded_now: false,
+            quiet_s: 0.0,
             cfg,
         })
     }
@@ -325,7 +373,15 @@ impl Engine {
         s.soft_rejected = self.soft.rejected();
         s.foot_profile_since = self.silly.switched_to_foot_at();
         s.rate_hz = self.timing.rate_hz().unwrap_or(0.0);
+        s.carried = self.mount.carried();
+        s.mount_switches = self.mount.switches();
+        s.pdr = self.pdr.stats();
         s
+    }
+
+    /// The mount in use now.
+    pub fn carried(&self) -> Carried {
+        self.mount.carried()
     }
 
     /// What the detectors saw for the most recent sample passed to [`Engine::step`]:
@@ -388,6 +444,7 @@ impl Engine {
             n.reset();
         }
         self.gyro_lpf.reset();
+        self.pdr.reset_detector();
     }
 
     /// Process one sample. Returns the output of the sample `delay()` places
@@ -634,6 +691,8 @@ impl Engine {
             reset_position,
             zero_velocity,
             foot: self.silly.is_foot(),
+            swing: gyr_corrected.norm() > self.cfg.detector.auto_foot_gyro_dps
+                || acc.norm() > self.cfg.detector.auto_foot_acc_g,
             external_still: None,
             run_latched: self.handover.running(),
         };
@@ -656,7 +715,9 @@ impl Engine {
                 s.break_chain();
             }
         }
-        let out = self.stage_b_causal(p, detector_still, silly_still);
+        self.bounded_now = false;
+        let mut out = self.stage_b_causal(p, detector_still, silly_still);
+        self.compose_mount(p, &mut out);
         if let Some(s) = self.smoother.as_mut() {
             match self.eskf.as_ref().and_then(|f| Some((f, f.step_log()?))) {
                 Some((f, log)) if self.cfg.mode == Mode::Eskf && !out.calibrating => {
@@ -670,6 +731,10 @@ impl Engine {
 
     fn stage_b_causal(&mut self, p: &Pending, detector_still: bool, silly_still: bool) -> Output {
         if p.reset_position {
+            self.pdr.reset_position();
+            self.hand_offset = Vector3::zeros();
+            self.foot_offset = Vector3::zeros();
+            self.at_last_swing = (Vector3::zeros(), Vector2::zeros());
             self.nav.reset();
             if let Some(f) = self.eskf.as_mut() {
                 f.reset_position();
@@ -722,6 +787,9 @@ impl Engine {
                 nn_filtered: p.nn_filtered,
                 mag_heading_used: false,
                 calibrating: true,
+                carried: self.mount.carried(),
+                step: None,
+                speed_bounded: false,
             };
         }
 
@@ -841,11 +909,110 @@ impl Engine {
             nn_filtered: p.nn_filtered,
             mag_heading_used,
             calibrating: false,
+            carried: self.mount.carried(),
+            step: None,
+            speed_bounded: false,
         }
     }
 }
 
 impl Engine {
+    /// The mount's position: on the foot the navigation's, in the hand the sum
+    /// of the steps (docs/handheld.md). The steps are counted on every mount,
+    /// so `auto` can hand over either way with a continuous position.
+    fn compose_mount(&mut self, p: &Pending, out: &mut Output) {
+        // the thesis' modes of Table 7.1 stay the thesis' strapdown (the
+        // chapter-8 reproductions show their drift); the mount acts in `eskf`
+        if self.cfg.mode != Mode::Eskf {
+            return;
+        }
+        let step = if out.calibrating {
+            None
+        } else {
+            let mag_yaw = if self.cfg.pdr.mag_tau_s > 0.0 {
+                let decl = self.cfg.calibration.declination_deg.to_radians();
+                match (p.mag_filtered, self.local_field) {
+                    (Some(m), Some(f))
+                        if attitude::field_passes_gate(&m, f, self.cfg.calibration.field_gate) =>
+                    {
+                        attitude::yaw_from_mag(&attitude::remove_yaw(&out.attitude), &m, decl)
+                    }
+                    _ => None,
+                }
+            } else {
+                None
+            };
+            self.pdr.push(&crate::pdr::PdrInput {
+                time_s: p.time_s,
+                dt: p.dt,
+                acc_g: &p.acc,
+                gyr_dps: &p.gyr_unfiltered,
+                mag_yaw,
+                attitude: &out.attitude,
+            })
+        };
+        let pdr_3 = |pdr: &Pdr| {
+            let q = pdr.position();
+            Vector3::new(q.x, q.y, 0.0)
+        };
+        // a foot's stance: 50 ms with the rate below 20 deg/s and the specific
+        // force within 0.05 g of 1 g (the mount's stride test)
+        let quiet = p.gyr_unfiltered.norm() < 20.0 && (p.acc.norm() - 1.0).abs() < 0.05;
+        self.quiet_s = if quiet { self.quiet_s + p.dt } else { 0.0 };
+        let stance = self.quiet_s >= 0.05;
+        match self.mount.push(p.foot, p.swing, stance, step.is_some(), self.pdr.standing(), p.dt) {
+            Change::Keep => {}
+            Change::ToFoot => {
+                // the first time, the filter's own position (it integrated all
+                // along, and the pre-walk replay recovers the stances before
+                // the switch); after a stand in the hand, continuous
+                self.foot_offset = if self.mount.switches() == 1 {
+                    Vector3::zeros()
+                } else {
+                    self.last_position - out.position_m
+                };
+                self.stats.mount_since = Some(p.index);
+            }
+            Change::ToHand => {
+                // from the output at the last swing, plus the steps since
+                let (out_at, pdr_at) = self.at_last_swing;
+                let pdr_at = Vector3::new(pdr_at.x, pdr_at.y, 0.0);
+                self.hand_offset = out_at - pdr_at;
+                self.stats.mount_since = Some(p.index);
+            }
+            Change::Stood => {
+                // from where the output is
+                self.hand_offset = self.last_position - pdr_3(&self.pdr);
+                self.stats.mount_since = Some(p.index);
+            }
+        }
+        let bounded_step = step.is_some_and(|s| s.bounded);
+        match self.mount.carried() {
+            Carried::Foot => {
+                out.position_m += self.foot_offset;
+                out.speed_bounded = self.bounded_now;
+            }
+            Carried::Hand => {
+                out.position_m = pdr_3(&self.pdr) + self.hand_offset;
+                let v = self.pdr.velocity();
+                out.velocity_mps = Vector3::new(v.x, v.y, 0.0);
+                out.speed_bounded = bounded_step;
+                if self.bounded_now {
+                    self.stats.filter_speed_bounded += 1;
+                }
+            }
+        }
+        if out.speed_bounded {
+            self.stats.speed_bounded += 1;
+        }
+        if p.swing {
+            self.at_last_swing = (out.position_m, self.pdr.position());
+        }
+        out.carried = self.mount.carried();
+        out.step = step;
+        self.last_position = out.position_m;
+    }
+
     /// `auto` has switched to the foot limits (`detector.auto_replay_s`): go
     /// back to the filter at the start of the current moving period and run
     /// its samples again with a foot's decisions ([`prewalk`]). Their outputs
@@ -969,6 +1136,15 @@ impl Engine {
             }
         }
         f.inject();
+        let vmax = match self.mount.carried() {
+            Carried::Foot => self.cfg.strapdown.max_speed_foot_mps,
+            Carried::Hand => self.cfg.pdr.max_speed_mps,
+        };
+        let speed = f.v.norm();
+        if speed > vmax {
+            f.v *= vmax / speed;
+            self.bounded_now = true;
+        }
         match next {
             prewalk::Next::Go => {}
             prewalk::Next::Replay => self.prewalk_force = true,
@@ -1003,6 +1179,9 @@ impl Engine {
             nn_filtered: p.nn_filtered,
             mag_heading_used,
             calibrating: false,
+            carried: self.mount.carried(),
+            step: None,
+            speed_bounded: false,
         }
     }
 }

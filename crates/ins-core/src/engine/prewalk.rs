@@ -325,6 +325,7 @@ mod tests {
             reset_position: false,
             zero_velocity: false,
             foot: false,
+            swing: false,
             external_still: None,
             run_latched: false,
         }
