@@ -273,7 +273,8 @@ mod tests {
                 stood = Some(k);
             }
         }
-        assert_eq!(stood, Some(499));
+        // 5 s of 10 ms samples (the sum of the periods reaches 5 s at the 500th or 501st)
+        assert!(matches!(stood, Some(498..=500)), "{stood:?}");
         assert_eq!(d.carried(), Carried::Hand);
         assert_eq!(d.push(true, true, false, false, true, 0.01), Change::ToFoot);
     }

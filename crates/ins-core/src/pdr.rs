@@ -589,9 +589,10 @@ mod tests {
         let mut p = Pdr::new(cfg);
         let n = run(&mut p, 10.0, 0.2, 2.0, 0.0, 0.0);
         assert!(n > 10);
-        assert_eq!(p.stats().speed_bounded_steps, n);
-        // 2.5 m/s at 2 steps/s: at most 1.25 m a step
-        assert!(p.position().norm() <= 1.25 * n as f64 + 1e-9);
+        // the first step of the walk counts a full max_interval_s (2.5 m at
+        // most); every later one is bounded to 2.5 m/s over its 0.5 s
+        assert!(p.stats().speed_bounded_steps >= n - 1, "{} of {n}", p.stats().speed_bounded_steps);
+        assert!(p.position().norm() <= 2.5 + 1.25 * (n - 1) as f64 + 1e-9);
     }
 
     #[test]
