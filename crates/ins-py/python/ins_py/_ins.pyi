@@ -9,8 +9,8 @@ import numpy.typing as npt
 
 __version__: str
 
-F64 = npt.F64
-Bool = npt.Bool
+F64 = npt.NDArray[np.float64]
+Bool = npt.NDArray[np.bool_]
 U64 = npt.NDArray[np.uint64]
 I64 = npt.NDArray[np.int64]
 Path = str | PathLike[str]
