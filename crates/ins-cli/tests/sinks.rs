@@ -486,7 +486,7 @@ fn report_from_a_raw_recording_a_trajectory_and_an_mcap() {
     let log = simulated(&dir, "40");
     // raw recording: replayed first, every figure
     let out = dir.path().join("raw");
-    run(&[os("report"), log.as_os_str(), os("-o"), out.as_os_str()]);
+    run(&[os("report"), log.as_os_str(), os("--out-dir"), out.as_os_str()]);
     let mut all = COMMON_FIGURES.to_vec();
     all.extend(["acc_enu.png", "acc_enu_kf.png"]);
     check_report(&out, &all);
@@ -495,25 +495,30 @@ fn report_from_a_raw_recording_a_trajectory_and_an_mcap() {
     let mcap_path = dir.path().join("run.mcap");
     replay(&log, &traj, &[os("--mcap"), mcap_path.as_os_str()]);
     let out = dir.path().join("traj");
-    run(&[os("report"), traj.as_os_str(), os("-o"), out.as_os_str()]);
+    run(&[os("report"), traj.as_os_str(), os("--out-dir"), out.as_os_str()]);
     check_report(&out, &COMMON_FIGURES);
     let text_traj = std::fs::read_to_string(out.join("summary.txt")).unwrap();
     let out = dir.path().join("mcap");
-    run(&[os("report"), mcap_path.as_os_str(), os("-o"), out.as_os_str()]);
+    run(&[os("report"), mcap_path.as_os_str(), os("--out-dir"), out.as_os_str()]);
     check_report(&out, &all);
     let text_mcap = std::fs::read_to_string(out.join("summary.txt")).unwrap();
-    // the same run gives the same numbers whichever file the report reads
-    // (the MCAP file's outputs are at --viz-rate: the path length is that of
-    // fewer points, within a few mm here)
+    // the same run gives the same numbers whichever file the report reads:
+    // the MCAP file's outputs are at --viz-rate, so its summary comes from its
+    // inputs replayed at every sample, and the path length is replay's
     let tail = |t: &str| t.lines().skip(1).map(str::to_string).collect::<Vec<_>>();
-    assert_eq!(tail(&text_traj)[..3], tail(&text_mcap)[..3], "samples, duration, final position");
-    let path = |t: &str| -> f64 {
+    assert_eq!(tail(&text_traj)[..7], tail(&text_mcap)[..7], "samples … highest speed");
+    let path = |t: &str| -> String {
         let line = t.lines().find(|l| l.starts_with("2D path length: ")).unwrap();
-        line["2D path length: ".len()..].trim_end_matches(" m").parse().unwrap()
+        line["2D path length: ".len()..].to_string()
     };
-    let (a, b) = (path(&text_traj), path(&text_mcap));
-    assert!((a - b).abs() <= 0.01 + 0.002 * a, "path length {a} vs {b}");
+    let replayed = replay(&log, &dir.path().join("again.csv"), &[]);
+    let replay_path = format!("{:.2} m", replayed["navigation"]["path_length_2d_m"].as_f64().unwrap());
+    assert_eq!(path(&text_mcap), replay_path, "report on the MCAP file vs replay");
+    assert_eq!(path(&text_traj), replay_path, "report on the trajectory vs replay");
     assert!(text_mcap.contains("plotted outputs: "), "{text_mcap}");
+    // the default mode (eskf) ran no network: the state figure does not name one
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(html.contains("Motion state") && !html.contains("network"), "{html}");
 }
 
 #[test]
@@ -542,7 +547,9 @@ fn rrd_reads_back_with_every_entity() {
     let dropped = r["dropped_frames"].as_u64().unwrap();
     let outputs = r["outputs_logged"].as_u64().unwrap();
     let inputs = r["inputs_logged"].as_u64().unwrap();
-    assert_eq!(inputs + outputs + dropped, 2 * n, "every frame is logged or counted as dropped");
+    // a file sink blocks instead of dropping: at full speed every frame is in it
+    assert_eq!(dropped, 0, "--rrd dropped frames");
+    assert_eq!((inputs, outputs), (n, n), "every input and output frame is logged");
     assert!(r["rrd_bytes"].as_u64().unwrap() > 10_000);
     let rows: std::collections::BTreeMap<String, u64> = ins_cli::sinks::rerun::rrd_rows(&rrd)
         .unwrap()
@@ -562,5 +569,9 @@ fn rrd_reads_back_with_every_entity() {
     assert_eq!(rows["world/imu"], viz + 1, "transforms + the static axis length");
     assert_eq!(rows["world/heading"], viz);
     assert_eq!(rows["world/imu/cube"], 1);
-    assert!(rows.keys().any(|k| k.starts_with("world/trajectory/")));
+    // the trajectory is one entity that grows, not one entity per batch
+    assert!(rows.contains_key("world/trajectory"), "{rows:?}");
+    assert!(!rows.keys().any(|k| k.starts_with("world/trajectory/")), "{rows:?}");
+    let thin = ins_cli::sinks::rerun::thin(&[[0.0, 0.0, 0.0]; 10_000], 100);
+    assert!(thin.len() <= 101, "{}", thin.len());
 }

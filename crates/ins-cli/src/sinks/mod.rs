@@ -10,7 +10,8 @@
 //!   slows the engine) and for the logger of a paced replay (`--speed`, which
 //!   keeps time like a live run); the logger of a replay as fast as possible
 //!   [`Overflow::Block`]s instead (there is no clock to keep, and the file
-//!   stays complete);
+//!   stays complete); so does the rerun sink whenever it writes an `.rrd`
+//!   file (`--rrd`), and only a viewer alone drops;
 //! - `live`: each sink is a pipeline sink on its own thread
 //!   (`crate::live::sinks::FrameSinkAdapter`) behind a dropping ring.
 //!
@@ -535,9 +536,16 @@ impl Sinks {
             }
             sinks.mcap = Some(Background::spawn("mcap", sink, q)?);
         }
+        // a saved .rrd must hold every frame: with --rrd the queue blocks (the
+        // engine waits for the file, even when paced); a viewer alone drops
+        // and counts what it drops
         #[cfg(feature = "rerun")]
         if let Some(sink) = open.rerun {
-            sinks.rerun = Some(Background::spawn("rerun", sink, latency(QueueOptions::viewer()))?);
+            let mut q = latency(QueueOptions::viewer());
+            if args.rrd.is_some() {
+                q.overflow = Overflow::Block;
+            }
+            sinks.rerun = Some(Background::spawn("rerun", sink, q)?);
         }
         Ok(sinks)
     }

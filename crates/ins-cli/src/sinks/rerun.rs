@@ -11,7 +11,9 @@
 //! - `world` (ENU, right-handed, Z up): `world/imu` (transform: position and
 //!   attitude), `world/imu/cube` (the box, body axes), `world/heading` (arrow
 //!   along the body x axis projected on the horizontal plane),
-//!   `world/trajectory/<n>` (line strips, one per batch);
+//!   `world/trajectory` (one line strip, the path so far: it grows with every
+//!   batch; at most [`TRAJECTORY_POINTS`] points while the run goes on, every
+//!   point at the end);
 //! - `plots/raw/{acc,gyr,mag}` (input before calibration),
 //!   `plots/calibrated/{acc,gyr,mag}`, `plots/enu_acc/{before_kf,after_kf}`,
 //!   `plots/euler`, `plots/velocity`, `plots/position`, `plots/heading`,
@@ -132,8 +134,10 @@ pub struct RerunSink {
     translations: Vec<[f32; 3]>,
     rotations: Vec<[f32; 4]>,
     heading_vec: Vec<[f32; 3]>,
-    last_point: Option<[f32; 3]>,
-    segment: u64,
+    /// Every trajectory point so far (at the visualization rate).
+    trajectory: Vec<[f32; 3]>,
+    /// Whether the last strip logged was thinned (then `finish` logs it whole).
+    thinned: bool,
     start: Option<[f64; 3]>,
 }
 
@@ -408,8 +412,8 @@ impl RerunSink {
             translations: Vec::new(),
             rotations: Vec::new(),
             heading_vec: Vec::new(),
-            last_point: None,
-            segment: 0,
+            trajectory: Vec::new(),
+            thinned: false,
             start: None,
         })
     }
@@ -479,23 +483,28 @@ impl RerunSink {
                 .with_origins(self.translations.iter().copied())
                 .columns_of_unit_batches()?,
         )?;
-        // the trajectory: one line strip per batch, joined to the previous one
-        let mut strip: Vec<[f32; 3]> = self.last_point.into_iter().collect();
-        strip.extend_from_slice(&self.translations);
-        self.last_point = self.translations.last().copied();
+        // the trajectory: one entity, the whole path so far (thinned to a
+        // bounded size while the run goes on, so the file grows linearly)
+        self.trajectory.extend_from_slice(&self.translations);
         if let Some(&t_last) = self.viz_t.last() {
             self.rec.set_duration_secs(TIMELINE, t_last);
-            self.rec.log(
-                format!("world/trajectory/{:05}", self.segment),
-                &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_u32(BLUE)]),
-            )?;
-            self.segment += 1;
+            let strip = thin(&self.trajectory, TRAJECTORY_POINTS);
+            self.thinned = strip.len() < self.trajectory.len();
+            self.log_trajectory(strip)?;
         }
         self.stats.viz_logged += self.viz_t.len() as u64;
         self.viz_t.clear();
         self.translations.clear();
         self.rotations.clear();
         self.heading_vec.clear();
+        Ok(())
+    }
+
+    fn log_trajectory(&self, strip: Vec<[f32; 3]>) -> anyhow::Result<()> {
+        self.rec.log(
+            "world/trajectory",
+            &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_u32(BLUE)]),
+        )?;
         Ok(())
     }
 
@@ -606,6 +615,10 @@ impl FrameSink for RerunSink {
             self.push_viz(VizRow::of(&o)); // the IMU ends where the run ends
         }
         self.flush_batch()?;
+        if self.thinned {
+            let all = self.trajectory.clone();
+            self.log_trajectory(all)?;
+        }
         self.rec.flush_blocking();
         drop(self.rec);
         if let Some(e) = self.rrd_error.as_ref().and_then(|e| e.lock().ok().and_then(|g| g.clone())) {
@@ -616,6 +629,24 @@ impl FrameSink for RerunSink {
         }
         Ok(self.stats)
     }
+}
+
+/// Most points of the trajectory strip logged while a run goes on.
+pub const TRAJECTORY_POINTS: usize = 4096;
+
+/// At most `max` points of `all`, evenly spaced, the first and the last kept.
+pub fn thin(all: &[[f32; 3]], max: usize) -> Vec<[f32; 3]> {
+    if all.len() <= max || max < 2 {
+        return all.to_vec();
+    }
+    let step = all.len().div_ceil(max - 1);
+    let mut out: Vec<[f32; 3]> = all.iter().step_by(step).copied().collect();
+    if let Some(&last) = all.last()
+        && out.last() != Some(&last)
+    {
+        out.push(last);
+    }
+    out
 }
 
 /// Rows per entity path in the recording store of an `.rrd` file (blueprint
