@@ -218,11 +218,42 @@ fn trajectory_2d(path: &Path, s: &Series) -> Result<(), PlotError> {
     })
 }
 
+/// Axis ranges of equal length around each axis' data, so that a metre is as
+/// long on every axis: the vertical is not stretched to fill the box.
+pub fn equal_ranges(ranges: [(f64, f64); 3]) -> [(f64, f64); 3] {
+    let half = ranges.iter().map(|(lo, hi)| (hi - lo) / 2.0).fold(0.0, f64::max);
+    ranges.map(|(lo, hi)| {
+        let mid = (lo + hi) / 2.0;
+        (mid - half, mid + half)
+    })
+}
+
+/// Yaw without its ±180° jumps: each step is taken the short way round, so a
+/// turn through south reads as a continuous line.
+pub fn unwrap_deg(v: impl IntoIterator<Item = f64>) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::new();
+    let mut offset = 0.0;
+    let mut prev: Option<f64> = None;
+    for x in v {
+        if let (Some(p), true) = (prev, x.is_finite()) {
+            let d = x - p;
+            offset -= 360.0 * (d / 360.0).round();
+        }
+        if x.is_finite() {
+            prev = Some(x);
+        }
+        out.push(x + offset);
+    }
+    out
+}
+
 fn trajectory_3d(path: &Path, s: &Series) -> Result<(), PlotError> {
     with_png(path, |root| {
-        let (e0, e1) = range(s.position_m.iter().map(|p| p[0]));
-        let (n0, n1) = range(s.position_m.iter().map(|p| p[1]));
-        let (u0, u1) = range(s.position_m.iter().map(|p| p[2]));
+        let [(e0, e1), (n0, n1), (u0, u1)] = equal_ranges([
+            range(s.position_m.iter().map(|p| p[0])),
+            range(s.position_m.iter().map(|p| p[1])),
+            range(s.position_m.iter().map(|p| p[2])),
+        ]);
         let mut chart = ChartBuilder::on(root)
             .caption("Trajectory in ENU coordinates, 3D [m]", (FAMILY, 28))
             .margin(20)
@@ -240,6 +271,15 @@ fn trajectory_3d(path: &Path, s: &Series) -> Result<(), PlotError> {
             .light_grid_style(BLACK.mix(0.1))
             .max_light_lines(3)
             .draw()
+            .map_err(|e| e.to_string())?;
+        // axis titles at the far end of each axis (plotters' 3D axes have none)
+        let title = (FAMILY, 18).into_font().color(&BLACK);
+        chart
+            .draw_series([
+                Text::new("East [m]", (e1, u0, n0), title.clone()),
+                Text::new("Up [m]", (e0, u1, n0), title.clone()),
+                Text::new("North [m]", (e0, u0, n1), title),
+            ])
             .map_err(|e| e.to_string())?;
         let st = stride(s.position_m.len());
         chart
@@ -308,7 +348,11 @@ pub fn write_figures(dir: &Path, s: &Series) -> Result<Vec<(String, String)>, Pl
         "Euler angles [deg] in time [s]",
         "angle [deg]",
         t,
-        &enu_lines(&s.euler_deg, ["roll", "pitch", "yaw"]),
+        &{
+            let mut lines = enu_lines(&s.euler_deg, ["roll", "pitch", "yaw (unwrapped)"]);
+            lines[2].2 = unwrap_deg(lines[2].2.iter().copied());
+            lines
+        },
     )?;
     if let Some(a) = &s.acc_enu {
         time_plot(
@@ -334,18 +378,50 @@ pub fn write_figures(dir: &Path, s: &Series) -> Result<Vec<(String, String)>, Pl
         // drawn at 0.9 so that the final state stays visible where they agree
         lines.push(("SillyStatus (still = 0.9)", U_COLOR, b(v).into_iter().map(|x| 0.9 * x).collect()));
     }
-    if let Some(v) = &s.nn_raw {
-        lines.push(("network output", N_COLOR, v.clone()));
+    // the network's lines (and the title's words) only where a network ran
+    let finite = |v: &Option<Vec<f64>>| v.as_ref().filter(|v| v.iter().any(|x| x.is_finite())).cloned();
+    let (nn_raw, nn_filtered) = (finite(&s.nn_raw), finite(&s.nn_filtered));
+    let network = nn_raw.is_some() || nn_filtered.is_some();
+    if let Some(v) = nn_raw {
+        lines.push(("network output", N_COLOR, v));
     }
-    if let Some(v) = &s.nn_filtered {
-        lines.push(("network output after KF", E_COLOR, v.clone()));
+    if let Some(v) = nn_filtered {
+        lines.push(("network output after KF", E_COLOR, v));
     }
-    time_plot(
-        &add("state.png", "State and network output (Figures 8.4, 8.19, E.17)"),
-        "State and neural network output in time [s]",
-        "state / output [-]",
-        t,
-        &lines,
-    )?;
+    let (file_title, title) = if network {
+        ("State and network output (Figures 8.4, 8.19, E.17)", "State and neural network output in time [s]")
+    } else {
+        ("Motion state (Figure 8.4)", "Motion state in time [s]")
+    };
+    time_plot(&add("state.png", file_title), title, "state / output [-]", t, &lines)?;
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn yaw_is_unwrapped_through_south() {
+        let y = unwrap_deg([170.0, 179.0, -179.0, -170.0, 180.0, 10.0, f64::NAN, -10.0]);
+        let want = [170.0, 179.0, 181.0, 190.0, 180.0, 10.0, f64::NAN, -10.0];
+        for (a, b) in y.iter().zip(want) {
+            assert!(a.is_nan() && b.is_nan() || (a - b).abs() < 1e-9, "{y:?}");
+        }
+        // a slow spin keeps growing
+        let spin: Vec<f64> =
+            (0..1000).map(|k| ((k as f64 * 1.3 + 180.0).rem_euclid(360.0)) - 180.0).collect();
+        let u = unwrap_deg(spin);
+        assert!((u[999] - u[0] - 999.0 * 1.3).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_3d_axes_have_one_scale() {
+        let r = equal_ranges([(0.0, 20.0), (-5.0, 5.0), (-0.1, 0.1)]);
+        for (lo, hi) in r {
+            assert!((hi - lo - 20.0).abs() < 1e-12, "{r:?}");
+        }
+        assert_eq!(r[1], (-10.0, 10.0));
+        assert_eq!(r[2], (-10.0, 10.0));
+    }
 }

@@ -26,8 +26,11 @@ pub struct ReportArgs {
     /// Trajectory CSV, MCAP file, or raw recording.
     pub input: PathBuf,
     /// Folder for the figures and the summary (created).
-    #[arg(long, short = 'o', value_name = "DIR")]
+    #[arg(long, value_name = "DIR")]
     pub out_dir: PathBuf,
+    /// (`-o` is refused: it names a file everywhere.)
+    #[command(flatten)]
+    pub no_short_out: super::NoShortOut,
     /// Engine options (raw recordings only).
     #[command(flatten)]
     pub engine: EngineArgs,
@@ -297,8 +300,11 @@ pub fn detect(path: &Path) -> anyhow::Result<ReportInput> {
     })
 }
 
-/// The text summary.
-pub fn summary_text(input: &Path, kind: ReportInput, s: &Series) -> String {
+/// The text summary of the plotted series `s`; the navigation figures (path
+/// length, final position, still share, speed) come from `full`, every output
+/// of the run (`s` itself unless the file holds fewer).
+pub fn summary_text(input: &Path, kind: ReportInput, plotted: &Series, full: &Series) -> String {
+    let s = full;
     let mut b = SummaryBuilder::default();
     let mut still = 0usize;
     for (k, p) in s.position_m.iter().enumerate() {
@@ -317,7 +323,7 @@ pub fn summary_text(input: &Path, kind: ReportInput, s: &Series) -> String {
         s.velocity_mps.iter().map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()).fold(0.0, f64::max);
     let mut t = String::new();
     let _ = writeln!(t, "input: {} ({:?})", input.display(), kind);
-    let _ = writeln!(t, "samples: {}", s.samples.unwrap_or(s.time_s.len() as u64));
+    let _ = writeln!(t, "samples: {}", plotted.samples.unwrap_or(s.time_s.len() as u64));
     let _ = writeln!(t, "duration: {:.2} s", n.duration_s);
     let _ = writeln!(
         t,
@@ -332,11 +338,11 @@ pub fn summary_text(input: &Path, kind: ReportInput, s: &Series) -> String {
     );
     let _ = writeln!(t, "still: {:.1} % of samples", 100.0 * still as f64 / s.still.len().max(1) as f64);
     let _ = writeln!(t, "highest speed: {max_speed:.2} m/s");
-    if s.samples.is_some() {
+    if plotted.samples.is_some() {
         let _ = writeln!(
             t,
-            "plotted outputs: {} (the MCAP file's output channels, at its --viz-rate)",
-            s.time_s.len()
+            "plotted outputs: {} (the MCAP file's output channels, at its --viz-rate; the figures above: its inputs replayed, every sample)",
+            plotted.time_s.len()
         );
     }
     t
@@ -344,16 +350,24 @@ pub fn summary_text(input: &Path, kind: ReportInput, s: &Series) -> String {
 
 /// Run the command.
 pub fn run(args: ReportArgs) -> anyhow::Result<ExitCode> {
+    args.no_short_out.check()?;
     let kind = detect(&args.input)?;
     let series = match kind {
         ReportInput::Trajectory => series_from_trajectory(&args.input)?,
         ReportInput::Mcap => series_from_mcap(&args.input)?,
         ReportInput::Recording => series_from_recording(&args.input, &args.engine)?,
     };
+    // an MCAP file logs its outputs at --viz-rate: the path length and the
+    // other figures of the summary come from its inputs, replayed at every
+    // sample, so that they equal `ins-cli replay FILE.mcap`'s
+    let full = match (kind, series.samples) {
+        (ReportInput::Mcap, Some(_)) => Some(series_from_recording(&args.input, &args.engine)?),
+        _ => None,
+    };
     std::fs::create_dir_all(&args.out_dir)
         .with_context(|| format!("cannot create {}", args.out_dir.display()))?;
     let figures = plots::write_figures(&args.out_dir, &series)?;
-    let text = summary_text(&args.input, kind, &series);
+    let text = summary_text(&args.input, kind, &series, full.as_ref().unwrap_or(&series));
     std::fs::write(args.out_dir.join("summary.txt"), &text)?;
     let mut html = String::from(
         "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>ins report</title></head><body>\n<h1>ins report</h1>\n<pre>",
