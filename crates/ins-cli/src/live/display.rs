@@ -61,6 +61,37 @@ pub fn arrow(heading_deg: f64) -> &'static str {
     ARROWS[((heading_deg.rem_euclid(360.0) / 45.0).round() as usize) % 8]
 }
 
+/// A rate for the readout: "—" until it is measured (the first second of a
+/// run, where the counters still read 0), else one decimal.
+pub fn rate_text(hz: f64) -> String {
+    if hz.is_finite() && hz > 0.0 { format!("{hz:6.1}") } else { format!("{:>6}", "—") }
+}
+
+/// The heading for the readout: "—" before the first output and while the
+/// start-up calibration runs (the attitude is not known yet), else the arrow
+/// and degrees.
+pub fn heading_text(last: Option<&Output>) -> String {
+    match last {
+        Some(o) if !o.calibrating => {
+            let h = heading_deg(o);
+            format!("{}  {h:5.1}°", arrow(h))
+        }
+        _ => "—".into(),
+    }
+}
+
+/// Whether a port is a pseudo-terminal (the simulated device, another
+/// program's pty), which has no baud rate.
+pub fn is_pty(path: &str) -> bool {
+    path.starts_with("/dev/pts/") || path == "/dev/ptmx" || path.starts_with("/dev/pty")
+}
+
+/// The port as the summary names it: `/dev/ttyACM0 @ 115200 baud`, or
+/// `/dev/pts/3 (pseudo-terminal)`.
+pub fn port_text(path: &str, baud: u32) -> String {
+    if is_pty(path) { format!("{path} (pseudo-terminal)") } else { format!("{path} @ {baud} baud") }
+}
+
 /// The display sink.
 pub struct DisplaySink {
     mode: DisplayMode,
@@ -94,14 +125,11 @@ impl DisplaySink {
             State::Moving => "  MOVING   ".black().on_yellow().to_string(),
             State::Waiting => "  WAITING  ".black().on_white().to_string(),
         };
-        let (pos, vel, hdg) = match &self.last {
-            Some(o) => (o.position_m, o.velocity_mps, Some(heading_deg(o))),
-            None => (Vector3::zeros(), Vector3::zeros(), None),
+        let (pos, vel) = match &self.last {
+            Some(o) => (o.position_m, o.velocity_mps),
+            None => (Vector3::zeros(), Vector3::zeros()),
         };
-        let heading = match hdg {
-            Some(h) => format!("{}  {h:5.1}°", arrow(h)),
-            None => "-".into(),
-        };
+        let heading = heading_text(self.last.as_ref());
         let mut queues = String::new();
         for q in &s.queues {
             let extra = match q.overflow {
@@ -122,8 +150,11 @@ impl DisplaySink {
                 s.elapsed_s
             ),
             format!(
-                "SPS {:6.1}   device {:6.1} Hz   engine {:6.1} Hz   latency p99 {:.0} µs",
-                src.sps, src.device_rate_hz, s.engine.rate_hz, s.latency.p99_us
+                "SPS {}   device {} Hz   engine {} Hz   latency p99 {:.0} µs",
+                rate_text(src.sps),
+                rate_text(src.device_rate_hz),
+                rate_text(s.engine.rate_hz),
+                s.latency.p99_us
             ),
             format!("{label}  {} samples in this state   heading {heading}", self.in_state),
             format!("position  E {:8.3}  N {:8.3}  U {:8.3} m", pos.x, pos.y, pos.z),
@@ -146,18 +177,23 @@ impl DisplaySink {
 
     fn plain(&self, s: &Snapshot<LiveStats>) -> String {
         let src = &s.source;
-        let (pos, vel, hdg) = match &self.last {
-            Some(o) => (o.position_m, o.velocity_mps, heading_deg(o)),
-            None => (Vector3::zeros(), Vector3::zeros(), 0.0),
+        let (pos, vel) = match &self.last {
+            Some(o) => (o.position_m, o.velocity_mps),
+            None => (Vector3::zeros(), Vector3::zeros()),
         };
+        // machine-read key=value: "-" where the readout shows "—"
+        let hdg = match &self.last {
+            Some(o) if !o.calibrating => format!("{:.1}", heading_deg(o)),
+            _ => "-".into(),
+        };
+        let sps = if src.sps > 0.0 { format!("{:.1}", src.sps) } else { "-".into() };
         let dropped: u64 = s.queues.iter().map(|q| q.dropped).sum();
         let lost: u64 = s.queues.iter().map(|q| q.lost).sum();
         format!(
-            "live t={:.1}s connected={} sps={:.1} state={} pos_m={:.3},{:.3},{:.3} vel_mps={:.3},{:.3},{:.3} \
+            "live t={:.1}s connected={} sps={sps} state={} pos_m={:.3},{:.3},{:.3} vel_mps={:.3},{:.3},{:.3} \
              heading_deg={hdg:.1} lines={} samples={} rejected={} losses={} connects={} dropped={dropped} lost={lost}",
             s.elapsed_s,
             u8::from(src.connected),
-            src.sps,
             self.state_now(s).name(),
             pos.x,
             pos.y,
@@ -226,6 +262,34 @@ impl Sink<LiveEvent, LiveStats> for DisplaySink {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn output(calibrating: bool) -> Output {
+        Output { calibrating, ..Output::default() }
+    }
+
+    #[test]
+    fn rates_read_a_dash_until_measured() {
+        assert_eq!(rate_text(0.0).trim(), "—");
+        assert_eq!(rate_text(f64::NAN).trim(), "—");
+        assert_eq!(rate_text(85.64), "  85.6");
+        // the columns stay where they are
+        assert_eq!(rate_text(0.0).chars().count(), rate_text(85.6).chars().count());
+    }
+
+    #[test]
+    fn heading_reads_a_dash_while_calibrating() {
+        assert_eq!(heading_text(None), "—");
+        assert_eq!(heading_text(Some(&output(true))), "—");
+        let shown = heading_text(Some(&output(false)));
+        assert!(shown.ends_with('°') && shown != "—", "{shown}");
+    }
+
+    #[test]
+    fn a_pseudo_terminal_has_no_baud_rate() {
+        assert_eq!(port_text("/dev/pts/3", 115_200), "/dev/pts/3 (pseudo-terminal)");
+        assert_eq!(port_text("/dev/ttyACM0", 115_200), "/dev/ttyACM0 @ 115200 baud");
+        assert!(!is_pty("/dev/rfcomm0"));
+    }
 
     #[test]
     fn arrows_point_like_a_compass() {

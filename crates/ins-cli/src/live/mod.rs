@@ -92,6 +92,10 @@ pub struct LiveSummary {
     pub baud: u32,
     /// Mode that ran.
     pub mode: String,
+    /// The network that ran (a path, or `embedded:models/default.npz`); absent
+    /// when the mode uses none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
     /// Wall time of the run, s.
     pub wall_s: f64,
     /// The source's counters.
@@ -254,6 +258,10 @@ pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCod
     let frame = cfg.frame;
     let mode = cfg.mode;
     let units = cfg.units;
+    let model = crate::commands::model_name(&opts.engine, &cfg);
+    if let Some(m) = &model {
+        eprintln!("mode {}: network {m}", mode.name());
+    }
     let engine = crate::commands::build_engine(&opts.engine, cfg)?;
     let clock = Clock::start();
     let connect = SerialConnect { settings: opts.port.clone() };
@@ -347,6 +355,7 @@ pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCod
     let outcome = sim.take().map(|s| (s.device.finish(), s.scenario, s.seed, s.rate_hz));
     let navigation = nav_slot.lock().ok().and_then(|g| g.clone());
     let mut summary = summarise(&opts, mode.name(), wall_s, &report, navigation, outcome.as_ref());
+    summary.model = model;
     summary.mcap = mcap_slot.lock().ok().and_then(|mut g| g.take());
     summary.rerun = rerun_slot.lock().ok().and_then(|mut g| g.take());
     if let Some(p) = &opts.summary {
@@ -396,6 +405,7 @@ fn summarise(
         port: opts.port.path.clone(),
         baud: opts.port.baud,
         mode: mode.to_string(),
+        model: None,
         wall_s,
         source: SourceCounters {
             bytes: src.bytes,
@@ -447,7 +457,7 @@ fn summarise(
 
 fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
     let src = &s.source;
-    outln!("== live summary: {} @ {} baud, mode {}, {:.1} s", s.port, s.baud, s.mode, s.wall_s);
+    outln!("== live summary: {}, mode {}, {:.1} s", display::port_text(&s.port, s.baud), s.mode, s.wall_s);
     outln!(
         "lines {}  samples {}  rejected {}  ({})",
         src.lines,
