@@ -84,7 +84,7 @@ for name in ["none", "mcap", "rrd", "both"]:
           f"(engine loop {eng:.3f} s + drain {drain:.3f} s; process {wall:.2f} s)  " + "; ".join(extra))
 PY
 t0=$(date +%s.%N)
-"$bin" report "$out/keep.mcap" -o "$out/report" > /dev/null
+"$bin" report "$out/keep.mcap" --out-dir "$out/report" > /dev/null
 t1=$(date +%s.%N)
 python3 -c "import sys; print(f'report on the MCAP file: {float(sys.argv[2])-float(sys.argv[1]):.2f} s (load {sys.argv[3]})')" "$t0" "$t1" "$(cut -d' ' -f1 /proc/loadavg)"
 du -b "$out"/report/* | awk '{printf "  %-40s %8d bytes\n", $2, $1}' | sed "s|$out/||"

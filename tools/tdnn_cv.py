@@ -37,7 +37,7 @@ import sys
 
 # The training command of models/README.md (labels, split and output aside).
 DEFAULT_TRAIN = (
-    "--channels gyr_norm,acc_norm,gyr_absmax,acc_dev --rate 100 --delays 0:40 "
+    "--channels gyr_norm,acc_norm,gyr_absmax,acc_dev --model-rate 100 --delays 0:40 "
     "--output-transfer tansig --epochs 60 --max-fail 15 --learning-rate 0.001 --seed 2"
 )
 KIND = {"2017-11-22": "walking", "2017-11-27": "running", "2017-12-15": "walk+run",

@@ -16,6 +16,7 @@ macro_rules! outln {
     ($($arg:tt)*) => { $crate::stdout_write(format_args!($($arg)*), true) };
 }
 
+pub mod cli_doc;
 pub mod commands;
 pub mod live;
 pub mod plots;

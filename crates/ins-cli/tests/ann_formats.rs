@@ -113,3 +113,35 @@ fn ann_modes_run_on_every_input_format_with_the_default_model() {
     let r = read_trajectory(&dir.path().join("record-ann.csv")).unwrap();
     assert_eq!(a, r, "arduino and record replays differ");
 }
+
+/// Without `--model` the ANN modes run the embedded `models/default.npz`, the
+/// same network as the file, and the summary and the report line say so.
+#[test]
+fn ann_modes_without_a_model_run_the_embedded_default_and_name_it() {
+    let dir = TempDir::new("ann-embedded").unwrap();
+    let input = repo_root().join("data/xio_short_walk_excerpt.csv");
+    let file_model = repo_root().join("models/default.npz");
+    for mode in ["ann", "ann-sillystatus"] {
+        let embedded = dir.path().join(format!("{mode}-embedded.csv"));
+        let (s, rows) = replay(&input, &embedded, &[os("--mode"), os(mode)]);
+        assert_eq!(s["model"], "embedded:models/default.npz", "{mode}");
+        let from_file = dir.path().join(format!("{mode}-file.csv"));
+        let (f, file_rows) =
+            replay(&input, &from_file, &[os("--mode"), os(mode), os("--model"), file_model.as_os_str()]);
+        assert_eq!(f["model"], file_model.display().to_string(), "{mode}");
+        assert_eq!(rows, file_rows, "{mode}: the embedded model is models/default.npz");
+        // the text report names it too
+        let out = std::process::Command::new(BIN)
+            .args(["replay"])
+            .arg(&input)
+            .args(["--mode", mode])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains(&format!("mode {mode}, model embedded:models/default.npz")), "{text}");
+    }
+    // a mode that uses no network names none
+    let (s, _) = replay(&input, &dir.path().join("eskf.csv"), &[]);
+    assert!(s.get("model").is_none(), "{s}");
+}

@@ -57,7 +57,7 @@ fn case_group(s: &HashMap<(String, String, String), f64>, case: &str) -> String 
 fn regenerates_the_chapter_8_tables_with_the_thesis_values_beside() {
     let dir = TempDir::new("experiments").unwrap();
     let out = Command::new(BIN)
-        .args(["experiments", "--modes", "uog,sillystatus,ann-sillystatus,zupt,eskf", "-o"])
+        .args(["experiments", "--modes", "uog,sillystatus,ann-sillystatus,zupt,eskf", "--out-dir"])
         .arg(dir.path())
         .output()
         .unwrap();
@@ -125,7 +125,7 @@ fn regenerates_the_chapter_8_tables_with_the_thesis_values_beside() {
 fn the_step_and_stop_target_matches_simulate_and_replay() {
     let dir = TempDir::new("experiments-target").unwrap();
     let out = Command::new(BIN)
-        .args(["experiments", "--quiet", "--cases", "III", "--modes", "zupt", "-o"])
+        .args(["experiments", "--quiet", "--cases", "III", "--modes", "zupt", "--out-dir"])
         .arg(dir.path())
         .output()
         .unwrap();

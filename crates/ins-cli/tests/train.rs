@@ -28,7 +28,16 @@ fn train_on_button_labels_then_replay_with_the_model() {
     let stdout = ok(Command::new(BIN)
         .arg("train")
         .arg(&log)
-        .args(["--labels", "button", "--channels", "gyr_norm,acc_dev", "--rate", "86", "--delays", "0:10"])
+        .args([
+            "--labels",
+            "button",
+            "--channels",
+            "gyr_norm,acc_dev",
+            "--model-rate",
+            "86",
+            "--delays",
+            "0:10",
+        ])
         .args(["--hidden", "5", "--epochs", "30", "--division", "block", "--seed", "3", "--out"])
         .arg(&model)
         .arg("--report")
@@ -104,8 +113,16 @@ fn train_and_model_errors_are_clear() {
         Command::new(BIN).args(["replay", "--mode", "ann", "--model"]).arg(&bad).arg(&csv).output().unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad.npz"));
-    // ann mode without any model
+    // ann mode without any model: the shipped one, named
     let out = Command::new(BIN).args(["replay", "--mode", "ann"]).arg(&csv).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("model embedded:models/default.npz"));
+    // --rate is a device's line rate elsewhere: train refuses it and names --model-rate
+    let out = Command::new(BIN).args(["train", "--rate", "100", "-o", "m.npz"]).arg(&csv).output().unwrap();
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("model"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--model-rate 100"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -20,8 +20,11 @@ pub const EMBEDDED_NAME: &str = "embedded:xio_short_walk_excerpt.csv";
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
     /// Folder for `demo_traj.csv` and `demo_summary.json`.
-    #[arg(long, short = 'o', default_value = "out")]
+    #[arg(long, default_value = "out")]
     pub out_dir: PathBuf,
+    /// (`-o` is refused: it names a file everywhere.)
+    #[command(flatten)]
+    pub no_short_out: super::NoShortOut,
     /// Engine options.
     #[command(flatten)]
     pub engine: EngineArgs,
@@ -29,6 +32,7 @@ pub struct DemoArgs {
 
 /// Run the command.
 pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
+    args.no_short_out.check()?;
     let cfg = args.engine.load()?;
     let rec = ins_serial::read_all(EMBEDDED, EMBEDDED_NAME, Format::Csv, &cfg.units)?;
     std::fs::create_dir_all(&args.out_dir)

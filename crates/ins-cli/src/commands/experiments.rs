@@ -25,8 +25,11 @@ pub static SIM_HANDHELD_MODEL: &[u8] = include_bytes!("../../../../models/sim-ha
 #[derive(Debug, clap::Args)]
 pub struct ExperimentsArgs {
     /// Folder for one CSV and one Markdown file per table (created if needed).
-    #[arg(long, short = 'o', value_name = "DIR")]
+    #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
+    /// (`-o` is refused: it names a file everywhere.)
+    #[command(flatten)]
+    pub no_short_out: super::NoShortOut,
     /// Seed of the simulated recordings.
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub seed: u64,
@@ -35,7 +38,7 @@ pub struct ExperimentsArgs {
     pub cases: Vec<Case>,
     /// Modes to run, comma-separated; the configuration's own mode (default
     /// eskf) is always run for the targets.
-    #[arg(long, value_delimiter = ',', default_value = "uog,sillystatus,ann-sillystatus,eskf", value_parser = parse_mode)]
+    #[arg(long, value_delimiter = ',', default_value = "uog,sillystatus,ann-sillystatus,eskf", value_parser = super::mode_parser())]
     pub modes: Vec<Mode>,
     /// Length of every recording, s (default: 120 s or the scenario's script
     /// if longer). Shorter runs faster and drops the later times and blocks.
@@ -59,10 +62,6 @@ fn parse_case(s: &str) -> Result<Case, String> {
     s.parse()
 }
 
-fn parse_mode(s: &str) -> Result<Mode, String> {
-    s.parse()
-}
-
 fn load_model(path: Option<&PathBuf>) -> anyhow::Result<Arc<TdnnModel>> {
     let model = match path {
         Some(p) => {
@@ -78,6 +77,7 @@ fn load_model(path: Option<&PathBuf>) -> anyhow::Result<Arc<TdnnModel>> {
 
 /// Run the command.
 pub fn run(args: ExperimentsArgs) -> anyhow::Result<ExitCode> {
+    args.no_short_out.check()?;
     let config = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path)

@@ -30,9 +30,10 @@ pub struct RecordArgs {
     /// Status line period, s.
     #[arg(long, default_value_t = 1.0, value_name = "S")]
     pub refresh: f64,
-    /// Engine options (the engine runs for the status line).
-    #[command(flatten)]
-    pub engine: EngineArgs,
+    /// Configuration file (TOML) of the engine behind the status line (units,
+    /// start-up); the recording itself is the lines as they came.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
 }
 
 /// Run the command.
@@ -46,7 +47,7 @@ pub fn run(args: RecordArgs) -> anyhow::Result<ExitCode> {
         summary: args.summary,
         display: Some(DisplayMode::Plain),
         refresh: Duration::from_secs_f64(args.refresh),
-        engine: args.engine,
+        engine: EngineArgs { config: args.config, ..EngineArgs::default() },
         sinks: Default::default(),
     };
     crate::live::run(opts, None)

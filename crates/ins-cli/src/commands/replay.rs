@@ -60,6 +60,10 @@ pub struct ReplaySummary {
     pub format: String,
     /// Mode that ran.
     pub mode: String,
+    /// The network that ran (a path, or `embedded:models/default.npz`); absent
+    /// when the mode uses none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
     /// Data lines read (accepted samples).
     pub samples_read: u64,
     /// Lines rejected in total.
@@ -136,12 +140,39 @@ fn progress(len: u64, quiet: bool) -> ProgressBar {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::new(len);
-    if let Ok(style) =
-        ProgressStyle::with_template("{spinner} replay [{bar:40}] {pos}/{len} samples ({per_sec}, {eta})")
-    {
+    if let Ok(style) = ProgressStyle::with_template(
+        "{spinner} replay [{bar:40}] {human_pos}/{human_len} samples ({rate}, {eta})",
+    ) {
+        let style = style.with_key("rate", |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+            let _ = w.write_str(&format_rate(s.per_sec()));
+        });
         bar.set_style(style.progress_chars("=> "));
     }
     bar
+}
+
+/// A rate in samples per second for the progress bar: three significant
+/// digits with a k or M prefix (`510 k samples/s`), not indicatif's
+/// `509,541.3317/s`.
+pub fn format_rate(per_s: f64) -> String {
+    if !per_s.is_finite() || per_s <= 0.0 {
+        return "— samples/s".into();
+    }
+    let (v, prefix) = if per_s >= 1e6 {
+        (per_s / 1e6, "M ")
+    } else if per_s >= 1e3 {
+        (per_s / 1e3, "k ")
+    } else {
+        (per_s, "")
+    };
+    let digits = if v >= 100.0 {
+        0
+    } else if v >= 10.0 {
+        1
+    } else {
+        2
+    };
+    format!("{v:.digits$} {prefix}samples/s")
 }
 
 /// Run the command.
@@ -168,6 +199,7 @@ pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> 
     }
     let frame = cfg.frame;
     let mode = cfg.mode;
+    let model = super::model_name(&args.engine, &cfg);
     let mut engine =
         super::build_engine(&args.engine, cfg).with_context(|| format!("cannot replay {}", rec.source))?;
 
@@ -249,6 +281,7 @@ pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> 
         input: rec.source.clone(),
         format: rec.format.to_string(),
         mode: mode.name().to_string(),
+        model,
         samples_read: rec.len() as u64,
         lines_rejected: rec.rejected_counts.total(),
         rejected_by_reason: rec.rejected_counts.iter().map(|(r, n)| (r.to_string(), n)).collect(),
@@ -266,12 +299,13 @@ pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> 
     if !args.quiet {
         let n = &report.navigation;
         outln!(
-            "{}: {} samples ({} rejected), {:.1} s, mode {}",
+            "{}: {} samples ({} rejected), {:.1} s, mode {}{}",
             report.input,
             report.samples_read,
             report.lines_rejected,
             n.duration_s,
-            report.mode
+            report.mode,
+            report.model.as_ref().map_or_else(String::new, |m| format!(", model {m}"))
         );
         outln!(
             "final position E {:.3} N {:.3} U {:.3} m; 2D path {:.2} m; start-to-end {:.3} m ({:.2} % of path); still {:.1} %",
@@ -320,5 +354,20 @@ fn print_sinks(s: &SinksReport) {
             r.dropped_frames,
             if r.sink.rrd_bytes > 0 { format!("; rrd {} bytes", r.sink.rrd_bytes) } else { String::new() }
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::format_rate;
+
+    #[test]
+    fn progress_rates_read_as_three_digits_with_a_prefix() {
+        assert_eq!(format_rate(509_541.331_7), "510 k samples/s");
+        assert_eq!(format_rate(1_234_567.0), "1.23 M samples/s");
+        assert_eq!(format_rate(45_678.0), "45.7 k samples/s");
+        assert_eq!(format_rate(86.0), "86.0 samples/s");
+        assert_eq!(format_rate(0.0), "— samples/s");
+        assert_eq!(format_rate(f64::NAN), "— samples/s");
     }
 }

@@ -35,9 +35,12 @@ pub struct TrainArgs {
     /// Input channels, comma-separated (docs/model-format.md lists them).
     #[arg(long, default_value = "gyr_x,gyr_y,gyr_z,acc_x,acc_y,acc_z")]
     pub channels: String,
-    /// Model sample rate, Hz (inputs are resampled to it).
-    #[arg(long, default_value_t = 86.0)]
+    /// The network's sample rate, Hz (inputs are resampled to it).
+    #[arg(long = "model-rate", value_name = "HZ", default_value_t = 86.0)]
     pub rate: f64,
+    /// (`--rate` is a device's line rate in `simulate` and `live`: refused here.)
+    #[arg(long = "rate", hide = true, value_name = "HZ")]
+    pub old_rate: Option<f64>,
     /// Input delays `A:B` or `A:STEP:B` (inclusive), as MATLAB's `0:40` or `0:2:80`.
     #[arg(long, default_value = "0:40")]
     pub delays: String,
@@ -211,6 +214,11 @@ fn pick(list: &str, names: &[String]) -> anyhow::Result<Vec<usize>> {
 
 /// Run the command.
 pub fn run(args: TrainArgs) -> anyhow::Result<ExitCode> {
+    if let Some(r) = args.old_rate {
+        anyhow::bail!(
+            "train --rate is now --model-rate {r} (the network's sample rate); --rate is a device's line rate in simulate and live"
+        );
+    }
     let channels: Vec<Channel> = args
         .channels
         .split(',')
