@@ -17,9 +17,14 @@
 //! - [`units`]: LSB to physical units, signed axis permutations ([`units::AxisMap`]).
 //! - [`config`]: the one typed configuration, loadable from TOML.
 //! - [`calibration`]: min/max offset and scale, start-up ("hard") and still ("soft") calibration.
+//! - [`calibration_fit`]: estimating calibration from a recording (ellipsoid and sphere fits,
+//!   still poses, coverage, live-calibration guidance).
+//! - [`calibration_file`]: the `calibration.toml` that `ins-cli calibrate` writes, text in and out.
+//! - [`wmm`]: the World Magnetic Model (embedded coefficients), the local field for calibration.
 //! - [`attitude`]: quaternion attitude from the accelerometer, magnetometer heading, gyro integration.
 //! - [`filters`]: scalar and vector linear Kalman filters, low-pass, moving average, thresholding.
 //! - [`motion`]: motion-state detectors (SillyStatus) and the look-ahead delay.
+//! - [`tdnn`]: the time-delay neural network detector (model, per-stream state, trainer).
 //! - [`strapdown`]: gravity removal, velocity and position integration, zero-velocity updates.
 //! - [`timing`]: sample time from timestamps with gap and duplicate handling.
 //! - [`kalman`]: the error-state Kalman filter of the `eskf` mode.
@@ -29,6 +34,7 @@
 //! - [`sim`]: a seeded simulator of the thesis device (trajectories of chapter 8, sensor errors, firmware view).
 //! - [`experiments`]: the experiments of chapter 8 (cases I–V, Tables 8.1–8.8) on simulated recordings.
 //! - [`batch`]: whole arrays (columns) through the engine, for analysis tools and bindings.
+//! - [`eval`]: accuracy metrics (closed-loop error, ARMSE, detector F1), as `../shared/tools/ins_eval.py`.
 
 pub mod attitude;
 pub mod batch;

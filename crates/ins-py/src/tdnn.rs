@@ -107,7 +107,15 @@ impl TdnnModel {
     #[allow(non_snake_case)]
     fn predict<'py>(&self, py: Python<'py>, X: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let (c, k) = (self.inner.channels().len(), self.inner.outputs());
-        let x = array::<f64>("X", X, None, Some(c))?;
+        // a shape error names the columns the model wants, in order
+        let x = array::<f64>("X", X, None, Some(c)).map_err(|e| {
+            let names: Vec<&str> = self.inner.channels().iter().map(|ch| ch.name()).collect();
+            InputError::new_err(format!(
+                "{}; the model's {c} channels, X's columns in order: {}",
+                e.value(py),
+                names.join(", ")
+            ))
+        })?;
         let n = arrays::rows(&x);
         let x = c_order(x.as_array());
         let model = &self.inner;

@@ -13,6 +13,7 @@ import pytest
 
 import ins_py
 from conftest import EXCERPT as EXCERPT_PATH
+from conftest import REPO
 from conftest import TDNN_FIXTURES, labelled
 
 FIXTURES = ["matlab", "small", "narx", "softmax"]
@@ -66,6 +67,11 @@ def test_predict_rejects_bad_inputs_with_input_error():
     model, x, _ = fixture("matlab")
     with pytest.raises(ins_py.InputError, match=r"X: expected shape \(N, 6\), got \[.*, 5\]"):
         model.predict(x[:, :5])
+    with pytest.raises(ins_py.InputError, match="the model's 6 channels, X's columns in order: " + ", ".join(model.channels)):
+        model.predict(x[:, :5])
+    default = ins_py.TdnnModel.load(REPO / "models" / "default.npz")
+    with pytest.raises(ins_py.InputError, match="gyr_norm, acc_norm, gyr_absmax, acc_dev$"):
+        default.predict(x)
     with pytest.raises(ins_py.InputError, match="X: expected dtype float64"):
         model.predict(x.astype(np.float32))
     with pytest.raises(ins_py.InputError, match="X: expected a numpy array"):
