@@ -1,0 +1,76 @@
+"""The `.rrd` that `ins-cli replay --rrd` writes, read with the pip `rerun-sdk`
+of the SDK version ins-cli is built with (Cargo.lock): its entities, a row for
+every frame, and the last position equal to the trajectory CSV's.
+
+Skipped with a reason where the wheel or the `rerun` feature is absent; a
+failure under CI=true, where .ci/run installs the wheel and builds ins-cli
+with the feature."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import IN_CI, REPO
+
+
+def sdk_version() -> str:
+    lock = (REPO / "Cargo.lock").read_text(encoding="utf-8")
+    m = re.search(r'^name = "rerun"\nversion = "([^"]+)"', lock, re.MULTILINE)
+    assert m, "Cargo.lock has no rerun package"
+    return m.group(1)
+
+
+def need(what: str) -> None:
+    if IN_CI:
+        pytest.fail(f"{what}, and CI=true requires it")
+    pytest.skip(what)
+
+
+def test_the_pip_rerun_sdk_reads_every_frame_of_an_rrd(tmp_path: Path, ins_cli: Path) -> None:
+    try:
+        import rerun
+        import rerun.dataframe as rrd
+    except ImportError:
+        need(f"rerun-sdk=={sdk_version()} is not installed")
+    assert rerun.__version__ == sdk_version(), "the pip wheel must match the SDK of Cargo.lock"
+    log, out, summary, rrd_path = (tmp_path / n for n in ("walk.log", "traj.csv", "s.json", "walk.rrd"))
+    subprocess.run([str(ins_cli), "simulate", "step-and-stop", "--duration", "30", "--out", str(log), "-q"],
+                   check=True, capture_output=True)
+    r = subprocess.run([str(ins_cli), "replay", str(log), "--rrd", str(rrd_path), "--out", str(out),
+                        "--summary", str(summary), "-q"], capture_output=True, text=True)
+    if r.returncode != 0 and "--features rerun" in r.stderr:
+        need("this ins-cli was built without the rerun feature")
+    assert r.returncode == 0, r.stderr
+    stats = json.loads(summary.read_text())["sinks"]["rerun"]
+    assert stats["dropped_frames"] == 0
+    n = json.loads(summary.read_text())["samples_read"]
+    assert stats["inputs_logged"] == stats["outputs_logged"] == n
+
+    rec = rrd.load_recording(str(rrd_path))
+    entities = {c.entity_path for c in rec.schema().component_columns()}
+    for e in ("/world/imu", "/world/imu/cube", "/world/heading", "/world/trajectory",
+              "/plots/raw/acc", "/plots/position", "/plots/velocity", "/plots/euler", "/plots/state/still"):
+        assert e in entities, sorted(entities)
+    assert not [e for e in entities if e.startswith("/world/trajectory/")], "one trajectory entity"
+
+    def column(entity: str, component: str):
+        view = rec.view(index="sensor_time", contents={entity: [component]})
+        return view.select().read_all().column(f"{entity}:{component}")
+
+    # a row for every input and every output frame
+    assert len(column("/plots/raw/acc", "Scalars:scalars")) == n
+    position = column("/plots/position", "Scalars:scalars")
+    assert len(position) == n
+    assert len(column("/world/imu", "Transform3D:translation")) == stats["viz_logged"]
+    # the last position is the trajectory's, and the trajectory strip ends there
+    last = np.loadtxt(out, delimiter=",", skiprows=1)[-1, 1:4]
+    np.testing.assert_allclose(position[-1].as_py(), last, atol=1e-6)
+    strip = column("/world/trajectory", "LineStrips3D:strips")[-1].as_py()[0]
+    assert len(strip) == stats["viz_logged"]
+    np.testing.assert_allclose(strip[-1], last, atol=1e-4)
