@@ -20,6 +20,7 @@ pub mod commands;
 pub mod live;
 pub mod plots;
 pub mod sinks;
+pub mod time;
 pub mod trajectory;
 
 /// Real-time inertial navigation from 9-DOF IMU data (thesis: Tejmlová 2017).
@@ -59,6 +60,8 @@ pub enum Command {
     Live(commands::live::LiveArgs),
     /// Store every line from a serial port with its host time, for an exact replay.
     Record(commands::record::RecordArgs),
+    /// MCAP file tools: `mcap recover IN OUT` completes a file cut short (a killed run).
+    Mcap(commands::mcap::McapArgs),
 }
 
 /// Run a parsed command line.
@@ -76,6 +79,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Live(a) => commands::live::run(a),
         Command::Record(a) => commands::record::run(a),
         Command::Report(a) => commands::report::run(a),
+        Command::Mcap(a) => commands::mcap::run(a),
     }
 }
 

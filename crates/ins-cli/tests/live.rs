@@ -14,6 +14,7 @@ use ins_tests::TempDir;
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use serde_json::Value;
+use std::ffi::OsStr;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
@@ -38,9 +39,15 @@ struct Live {
 
 /// Start `ins-cli live PORT` with a recording, a trajectory and a summary in `dir`.
 fn start_live(port: &Path, dir: &Path, refresh: &str) -> Live {
+    start_live_with(port, dir, refresh, &[])
+}
+
+/// [`start_live`] with more arguments.
+fn start_live_with(port: &Path, dir: &Path, refresh: &str, extra: &[&std::ffi::OsStr]) -> Live {
     let mut child = Command::new(BIN)
         .arg("live")
         .arg(port)
+        .args(extra)
         .args(["--plain", "--refresh", refresh, "--record"])
         .arg(dir.join("raw.log"))
         .arg("--out")
@@ -335,4 +342,76 @@ fn sustained_1khz_for_a_minute_loses_nothing() {
     let rate = summary["source"]["device_rate_hz"].as_f64().unwrap();
     assert!((rate - 1000.0).abs() < 50.0, "{rate}");
     assert_replay_equals_live(dir.path());
+}
+
+/// Issue 21: `live --mcap` at 1 kHz over a pty keeps every sample: the MCAP
+/// logger's ring is lossless, every line is in the file in order, its replay
+/// is the live run bit for bit, and the log times are the host's wall clock
+/// (epoch times within the run, never going back).
+#[test]
+fn mcap_at_1khz_holds_every_sample() {
+    let dir = TempDir::new("live-mcap-1khz").unwrap();
+    let seconds = 20.0;
+    let lines = sim_lines(Scenario::StepAndStop, 7, 1000.0, seconds);
+    let n = lines.len() as u64;
+    let mcap_path = dir.path().join("live.mcap");
+    let mut pty = Pty::open().unwrap();
+    let wall =
+        || std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64;
+    let before = wall();
+    let live = start_live_with(
+        Path::new(pty.path()),
+        dir.path(),
+        "1",
+        &[OsStr::new("--mcap"), mcap_path.as_os_str()],
+    );
+    std::thread::sleep(Duration::from_millis(200));
+    let start = Instant::now();
+    for (k, line) in lines.iter().enumerate() {
+        let due = start + Duration::from_secs_f64(k as f64 / 1000.0);
+        let now = Instant::now();
+        if due > now {
+            std::thread::sleep(due - now);
+        }
+        pty.write_all_patiently(line, Duration::from_secs(10)).unwrap();
+    }
+    let took = start.elapsed().as_secs_f64();
+    assert!(took < seconds * 1.1, "the feeder kept the pace: {took:.1} s");
+    live.wait_samples(n, Duration::from_secs(20));
+    let (summary, _) = live.terminate();
+    let after = wall();
+    assert_eq!(summary["source"]["samples"], n);
+    assert_eq!(summary["samples_lost"], 0);
+    let q = summary["queues"].as_array().unwrap().iter().find(|q| q["name"] == "mcap").unwrap().clone();
+    assert_eq!(q["policy"], "block", "lossless");
+    assert_eq!((q["lost"].as_u64(), q["dropped"].as_u64()), (Some(0), Some(0)), "{q}");
+    assert_eq!(summary["mcap"]["messages"]["/ins/raw"], n);
+
+    let rec = ins_serial::read_file(&mcap_path, ins_serial::Format::Auto, &Default::default()).unwrap();
+    assert_eq!(rec.records.len() as u64, n, "every sample is in the file");
+    assert!(rec.rejected_counts.is_empty(), "a complete file");
+    for (r, line) in rec.records.iter().zip(&lines) {
+        let sent = ins_serial::arduino::parse_line(std::str::from_utf8(line).unwrap().trim()).unwrap();
+        assert_eq!(r.raw, Some(sent), "line {}", r.line);
+    }
+    let bytes = std::fs::read(&mcap_path).unwrap();
+    let mut last = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/ins/input" {
+            assert!(m.log_time >= last && m.log_time >= before && m.log_time <= after, "host wall clock");
+            last = m.log_time;
+        }
+    }
+    // the MCAP file rebuilds the live run
+    let out = Command::new(BIN)
+        .arg("replay")
+        .arg(&mcap_path)
+        .args(["--quiet", "--out"])
+        .arg(dir.path().join("mcap.csv"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "replay failed: {}", String::from_utf8_lossy(&out.stderr));
+    let live = std::fs::read(dir.path().join("live.csv")).unwrap();
+    assert!(live == std::fs::read(dir.path().join("mcap.csv")).unwrap(), "the MCAP replay is the live run");
 }

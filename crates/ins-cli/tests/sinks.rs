@@ -54,6 +54,21 @@ struct McapContents {
     tf: Vec<serde_json::Value>,
     imu: Vec<cdr::Imu>,
     raw_lines: Vec<u64>,
+    /// Log time of the first `/ins/input` message, ns, and its sample time, s.
+    start: (u64, f64),
+    /// Log times per topic, in file order.
+    times: BTreeMap<String, Vec<u64>>,
+    profile: String,
+}
+
+/// The wall clock, Unix ns.
+fn unix_ns() -> u64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64
+}
+
+/// Nanoseconds of a CDR stamp.
+fn stamp_ns(s: &cdr::Stamp) -> i128 {
+    i128::from(s.sec) * 1_000_000_000 + i128::from(s.nanosec)
 }
 
 fn read_mcap(path: &Path) -> McapContents {
@@ -74,7 +89,16 @@ fn read_mcap_compressed(path: &Path, compression: &str) -> McapContents {
         tf: Vec::new(),
         imu: Vec::new(),
         raw_lines: Vec::new(),
+        start: (0, f64::NAN),
+        times: BTreeMap::new(),
+        profile: String::new(),
     };
+    for r in mcap::read::LinearReader::new(&bytes).unwrap() {
+        if let mcap::records::Record::Header(h) = r.unwrap() {
+            c.profile = h.profile;
+            break;
+        }
+    }
     let stats = summary.stats.as_ref().expect("statistics");
     for (id, ch) in &summary.channels {
         let schema = ch.schema.as_ref().expect("every channel has a schema");
@@ -86,7 +110,13 @@ fn read_mcap_compressed(path: &Path, compression: &str) -> McapContents {
     }
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
+        c.times.entry(m.channel.topic.clone()).or_default().push(m.log_time);
+        assert_eq!(m.log_time, m.publish_time);
         match m.channel.topic.as_str() {
+            "/ins/input" if c.start.1.is_nan() => {
+                let i = ins_serial::mcap::InputMessage::parse_cdr(&m.data).unwrap();
+                c.start = (m.log_time, i.time_s);
+            }
             "/ins/navigation" => c.navigation.push(serde_json::from_slice(&m.data).unwrap()),
             "/tf" => c.tf.push(serde_json::from_slice(&m.data).unwrap()),
             "/imu" => c.imu.push(cdr::decode_imu(&m.data).unwrap()),
@@ -111,7 +141,10 @@ fn close_f32(logged: &serde_json::Value, x: f64) -> bool {
 /// (columns: t, E N U, vE vN vU, qw qx qy qz, ...): `/imu` has every output,
 /// `/ins/navigation` and `/tf` the first, the last, and those of the default
 /// `--viz-rate` (50 Hz of sensor time) between.
-fn outputs_match_trajectory(c: &McapContents, rows: &[Vec<f64>]) {
+/// `replay_clock`: log times (and the stamps, which carry them) are the start
+/// time plus the sensor time since the first input; otherwise (live) the
+/// host's clock, checked by the caller.
+fn outputs_match_trajectory(c: &McapContents, rows: &[Vec<f64>], replay_clock: bool) {
     assert_eq!(c.imu.len(), rows.len());
     let duration = rows[rows.len() - 1][0] - rows[0][0];
     let expect = (duration * 50.0).floor() as usize + 1;
@@ -139,12 +172,17 @@ fn outputs_match_trajectory(c: &McapContents, rows: &[Vec<f64>]) {
             (tf["parent_frame_id"].as_str(), tf["child_frame_id"].as_str()),
             (Some("enu"), Some("imu"))
         );
-        let stamp =
-            tf["timestamp"]["sec"].as_f64().unwrap() + tf["timestamp"]["nsec"].as_f64().unwrap() * 1e-9;
-        assert!((stamp - row[0]).abs() <= 6e-7);
+        // stamps are log times: the start time at the first input's sensor time
+        let (start_ns, t0) = c.start;
+        let since = |ns: i128| (ns - i128::from(start_ns)) as f64 * 1e-9 + t0;
+        let tf_ns = i128::from(tf["timestamp"]["sec"].as_u64().unwrap()) * 1_000_000_000
+            + i128::from(tf["timestamp"]["nsec"].as_u64().unwrap());
         let imu = &c.imu[k];
-        assert!((imu.stamp.secs() - nav["time_s"].as_f64().unwrap()).abs() < 1e-6);
-        assert!((imu.stamp.secs() - row[0]).abs() < 1e-6);
+        if replay_clock {
+            assert!((since(tf_ns) - row[0]).abs() <= 6e-7);
+            assert!((since(stamp_ns(&imu.stamp)) - nav["time_s"].as_f64().unwrap()).abs() < 1e-6);
+            assert!((since(stamp_ns(&imu.stamp)) - row[0]).abs() < 1e-6);
+        }
         assert_eq!(imu.frame_id, "imu");
         let q = [row[8], row[9], row[10], row[7]]; // x y z w
         for j in 0..4 {
@@ -218,7 +256,7 @@ fn mcap_of_an_arduino_run_reads_back_and_replays_identically() {
     assert_eq!(s["sinks"]["mcap"]["total_messages"].as_u64().unwrap(), c.counts.values().sum::<u64>());
     assert_eq!(s["sinks"]["mcap"]["dropped_frames"].as_u64().unwrap(), 0, "replay never drops");
     // decoded messages agree with the trajectory the same run wrote
-    outputs_match_trajectory(&c, &rows);
+    outputs_match_trajectory(&c, &rows, true);
     // MCAP as input: auto-detected, rebuilt from the raw channel
     let s2 = replay(&mcap_path, &dir.path().join("traj2.csv"), &[]);
     assert_eq!(s2["format"], "mcap");
@@ -242,6 +280,7 @@ fn live_sim_mcap_reads_back_and_replays_the_live_run() {
     if cfg!(feature = "rerun") {
         args.extend([os("--rrd"), rrd.as_os_str()]);
     }
+    let wall_before = unix_ns();
     let out = Command::new(BIN).args(&args).stdin(Stdio::null()).output().unwrap();
     assert!(
         out.status.success(),
@@ -254,8 +293,7 @@ fn live_sim_mcap_reads_back_and_replays_the_live_run() {
     assert!(n > 1000, "20 s at 86 Hz: {n} samples");
     let queue = |name: &str| s["queues"].as_array().unwrap().iter().find(|q| q["name"] == name).cloned();
     let q = queue("mcap").expect("an mcap queue");
-    assert_eq!(q["policy"], "drop", "the engine never waits for the logger");
-    // 2 events per sample, far below the ring's 16384: nothing can be dropped here
+    assert_eq!(q["policy"], "block", "the logger is lossless, as the recorder");
     assert_eq!(q["dropped"].as_u64().unwrap(), 0);
     let (_, rows) = read_trajectory(&traj).unwrap();
     assert_eq!(rows.len() as u64, n);
@@ -263,7 +301,15 @@ fn live_sim_mcap_reads_back_and_replays_the_live_run() {
     let c = read_arduino_mcap(&mcap_path, n);
     assert_eq!(s["mcap"]["total_messages"].as_u64().unwrap(), c.counts.values().sum::<u64>());
     assert!(c.raw_lines.windows(2).all(|w| w[0] < w[1]), "raw lines in order");
-    outputs_match_trajectory(&c, &rows);
+    outputs_match_trajectory(&c, &rows, false);
+    // log times are the host's wall clock at each sample's arrival: within
+    // the run, never going back on a channel
+    let (t_start, t_end) = (wall_before, unix_ns());
+    for topic in ["/ins/input", "/imu"] {
+        let times = &c.times[topic];
+        assert!(times.windows(2).all(|w| w[0] <= w[1]), "{topic}: monotonic");
+        assert!(times[0] >= t_start && times[times.len() - 1] <= t_end, "{topic}: within the run");
+    }
     // the raw channel rebuilds the live input: its replay is the live run
     let s2 = replay(&mcap_path, &dir.path().join("replayed.csv"), &[]);
     assert_eq!(s2["samples_read"].as_u64().unwrap(), n);
@@ -334,90 +380,232 @@ fn mcap_of_a_csv_run_replays_identically() {
     trajectories_match(&a, &b);
 }
 
-/// True when the top-level records of `bytes` (opcode, u64 length, body)
-/// include a message index: a chunk before it is complete.
-fn completed_chunk(bytes: &[u8]) -> bool {
-    let mut pos = 8;
-    while let Some(len) = bytes.get(pos + 1..pos + 9) {
-        if bytes[pos] == 0x07 {
-            return true;
-        }
-        pos += 9 + u64::from_le_bytes(len.try_into().unwrap()).min(1 << 40) as usize;
+/// `python3` with the `mcap` package (1.x), or `None` (skipping, visibly,
+/// outside CI; CI's venv installs it, see .ci/run).
+fn python_with_mcap(test: &str) -> Option<String> {
+    let ok =
+        Command::new("python3").args(["-c", "import mcap.reader"]).output().is_ok_and(|o| o.status.success());
+    if ok {
+        return Some("python3".into());
     }
-    false
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("{test}: CI=true needs python3 with the mcap package (the .ci/run venv provides it)");
+    }
+    eprintln!("SKIP (python part of) {test}: python3 with the mcap package not available (pip install mcap)");
+    None
 }
 
-/// A logger killed mid-run leaves a file whose completed chunks a linear
-/// reader still reads; `replay` takes what is there and reports the cut.
+/// Messages the Python `mcap` reader gets from `path`: `default`, the seekable
+/// `make_reader` with its default options (log-time order, the summary's
+/// indexes); `linear`, its documented reader for a file without summary, the
+/// stream reader in file order (`NonSeekingReader`, `log_time_order=False`),
+/// up to the cut (where it raises `EndOfFile`). Returns (messages, how it ended).
+fn python_read(py: &str, path: &Path, how: &str) -> (u64, String) {
+    const SCRIPT: &str = r#"
+import sys
+from mcap.exceptions import McapError
+from mcap.reader import NonSeekingReader, make_reader
+path, how = sys.argv[1], sys.argv[2]
+n, end = 0, "end"
+with open(path, "rb") as f:
+    try:
+        if how == "default":
+            it = make_reader(f).iter_messages()
+        else:
+            it = NonSeekingReader(f).iter_messages(log_time_order=False)
+        for _schema, _channel, _message in it:
+            n += 1
+    except McapError as e:
+        end = type(e).__name__
+print(n, end)
+"#;
+    let out = Command::new(py).args(["-c", SCRIPT]).arg(path).arg(how).output().unwrap();
+    assert!(out.status.success(), "python: {}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let (n, end) = text.trim().split_once(' ').unwrap();
+    (n.parse().unwrap(), end.to_string())
+}
+
+/// Messages a linear read of the whole records of an MCAP file gets.
+fn linear_messages(bytes: &[u8]) -> u64 {
+    let prefix = ins_serial::mcap::readable_prefix(bytes);
+    let options = mcap::read::Options::IgnoreEndMagic.into();
+    mcap::MessageStream::new_with_options(prefix, options).unwrap().map_while(Result::ok).count() as u64
+}
+
+/// Issue 20 #6: a replay logging MCAP SIGKILLed at any moment (0.5 s in and
+/// later) leaves a file from which `ins-cli replay` and the Python `mcap`
+/// reader recover every message but at most the last second of data, and
+/// which `ins-cli mcap recover` turns into a complete file that the Python
+/// reader reads with its default options.
 #[test]
-fn killed_logger_leaves_readable_chunks() {
+fn killed_replay_mcap_recovers_all_but_the_last_second() {
     let dir = TempDir::new("mcap-kill").unwrap();
     let log = simulated(&dir, "300");
-    let mcap_path = dir.path().join("cut.mcap");
-    // paced at 10x recorded speed: ~30 s to run, killed after a few flushes (1 s each)
-    let mut child = Command::new(BIN)
+    let full = dir.path().join("full.csv");
+    replay(&log, &full, &[]);
+    let (_, full_rows) = read_trajectory(&full).unwrap();
+    let python = python_with_mcap("killed_replay_mcap_recovers_all_but_the_last_second");
+    let speed = 4.0;
+    for kill_at in [0.5, 1.0, 2.0, 3.5] {
+        let path = dir.path().join(format!("killed-{kill_at}.mcap"));
+        let spawned = Instant::now();
+        let mut child = Command::new(BIN)
+            .args([os("replay"), log.as_os_str(), os("--speed"), os("4"), os("--quiet")])
+            .args([os("--mcap"), path.as_os_str()])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        // the file appears as the replay loop starts (header and metadata flushed at once)
+        let mut created = None;
+        while spawned.elapsed().as_secs_f64() < kill_at {
+            if created.is_none() && std::fs::metadata(&path).is_ok_and(|m| m.len() > 0) {
+                created = Some(spawned.elapsed().as_secs_f64());
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the replay must still be running when killed");
+        let killed = spawned.elapsed().as_secs_f64();
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        // paced from the loop's start: the sensor time it had reached at most
+        let reached_s = speed * (killed - created.unwrap_or(killed));
+        let bytes = std::fs::read(&path).unwrap();
+        assert!(!bytes.ends_with(ins_serial::mcap::MAGIC), "cut mid-run");
+        let messages = linear_messages(&bytes);
+
+        // ins-cli replay reads what is complete and says how much was cut
+        let csv = dir.path().join(format!("killed-{kill_at}.csv"));
+        let summary = csv.with_extension("json");
+        let out = Command::new(BIN)
+            .args([os("replay"), path.as_os_str(), os("--out"), csv.as_os_str()])
+            .args([os("--summary"), summary.as_os_str()])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let (samples, recovered_s) = if out.status.success() {
+            let s: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+            assert_eq!(s["rejected_by_reason"]["mcap_truncated"], 1, "{stderr}");
+            assert!(stderr.contains("mcap_truncated") && stderr.contains("mcap recover"), "{stderr}");
+            let (_, rows) = read_trajectory(&csv).unwrap();
+            let n = rows.len();
+            // the same run, up to the end's look-ahead
+            let k = n.saturating_sub(200);
+            assert_eq!(rows[..k], full_rows[..k], "the recovered run is the run's start");
+            (n, rows[n - 1][0] - rows[0][0])
+        } else {
+            assert!(stderr.contains("before the first complete chunk"), "{stderr}");
+            assert_eq!(messages, 0);
+            (0, 0.0)
+        };
+        let lost_s = reached_s - recovered_s;
+        eprintln!(
+            "killed at {killed:.2} s (loop from {:.2} s): {samples} samples, {messages} messages, \
+             {recovered_s:.2} s of data recovered of at most {reached_s:.2} s: lost <= {lost_s:.2} s",
+            created.unwrap_or(f64::NAN)
+        );
+        // a chunk closes before it spans 1 s of data; 0.25 s of wall time
+        // (a second of data here) of slack for a loaded machine
+        assert!(lost_s <= 1.1 + 0.25 * speed, "lost {lost_s:.2} s of data");
+
+        // `mcap recover` makes it complete: summary, indexes, every message
+        let fixed = dir.path().join(format!("fixed-{kill_at}.mcap"));
+        let out = run(&[os("mcap"), os("recover"), path.as_os_str(), fixed.as_os_str()]);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains("cut short") && text.contains(&format!("{messages} messages")), "{text}");
+        let fixed_bytes = std::fs::read(&fixed).unwrap();
+        let sm = mcap::Summary::read(&fixed_bytes).unwrap().expect("a summary");
+        assert_eq!(sm.stats.as_ref().unwrap().message_count, messages);
+        assert_eq!(
+            mcap::MessageStream::new(&fixed_bytes).unwrap().map(Result::unwrap).count() as u64,
+            messages
+        );
+        if samples > 0 {
+            let again = dir.path().join(format!("fixed-{kill_at}.csv"));
+            let s = replay(&fixed, &again, &[]);
+            assert_eq!(s["lines_rejected"], 0, "complete now");
+            assert!(std::fs::read(&again).unwrap() == std::fs::read(&csv).unwrap(), "the same samples");
+        }
+        if let Some(py) = &python {
+            // the killed file: read linearly up to the cut; the default
+            // reader needs the summary that `mcap recover` writes
+            assert_eq!(python_read(py, &path, "linear"), (messages, "EndOfFile".to_string()));
+            assert_eq!(python_read(py, &fixed, "default"), (messages, "end".to_string()));
+        }
+    }
+}
+
+/// Issue 21: log times are epoch times — the input's modification time at
+/// the first sample by default, `--start-time` (RFC 3339 or Unix seconds)
+/// when given, an MCAP input's own start when replaying one — and the
+/// header profile is empty (`ros2` requires CDR on every channel).
+#[test]
+fn mcap_log_times_are_epoch_times_from_the_start_time() {
+    let dir = TempDir::new("mcap-times").unwrap();
+    let log = simulated(&dir, "20");
+    let mtime = std::fs::metadata(&log).unwrap().modified().unwrap();
+    let mtime = mtime.duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos() as u64;
+    let mcap = |name: &str, extra: &[&std::ffi::OsStr]| {
+        let path = dir.path().join(name);
+        let mut args = vec![os("--mcap"), path.as_os_str()];
+        args.extend_from_slice(extra);
+        let s = replay(&log, &path.with_extension("csv"), &args);
+        (path, s)
+    };
+    let (a, s) = mcap("default.mcap", &[]);
+    let n = s["samples_read"].as_u64().unwrap();
+    let c = read_arduino_mcap(&a, n);
+    assert_eq!(c.start.0, mtime, "the first input at the file's modification time");
+    assert_eq!(s["sinks"]["mcap"]["first_log_time_ns"].as_u64().unwrap(), mtime);
+    let t2000 = ins_serial::mcap::EPOCH_2000_NS;
+    assert!(c.times.values().flatten().all(|&t| t >= t2000), "every log time after 2000-01-01");
+    assert_eq!(c.profile, "");
+    // log time = start + sensor time since the first input, exactly
+    let (_, rows) = read_trajectory(&a.with_extension("csv")).unwrap();
+    let expect: Vec<u64> =
+        rows.iter().map(|r| mtime + ((r[0] - c.start.1) * 1e9).round() as u64).collect::<Vec<_>>();
+    let imu = &c.times["/imu"];
+    for k in [0, rows.len() / 2, rows.len() - 1] {
+        assert!(imu[k].abs_diff(expect[k]) <= 1000, "{} vs {}", imu[k], expect[k]);
+    }
+
+    let t = 1_798_174_200_000_000_000; // 2026-12-25T04:50:00Z
+    let (b, _) = mcap("rfc3339.mcap", &[os("--start-time"), os("2026-12-25T05:50:00+01:00")]);
+    let cb = read_arduino_mcap(&b, n);
+    assert_eq!(cb.start.0, t);
+    let (u, _) = mcap("unix.mcap", &[os("--start-time"), os("1798174200.5")]);
+    assert_eq!(read_arduino_mcap(&u, n).start.0, t + 500_000_000);
+    // the trajectory does not depend on the start time
+    let traj = |p: &Path| std::fs::read(p.with_extension("csv")).unwrap();
+    assert!(traj(&a) == traj(&b) && traj(&a) == traj(&u));
+
+    // an MCAP input keeps its own start: the replayed file has the same log times
+    let again = dir.path().join("again.mcap");
+    let s2 = replay(&b, &again.with_extension("csv"), &[os("--mcap"), again.as_os_str()]);
+    assert_eq!(s2["samples_read"].as_u64().unwrap(), n);
+    let c2 = read_arduino_mcap(&again, n);
+    assert_eq!(c2.times, cb.times, "log times reproduced");
+    assert!(traj(&again) == traj(&b), "trajectory reproduced bit for bit");
+
+    let out = Command::new(BIN)
         .args([
             os("replay"),
             log.as_os_str(),
-            os("--speed"),
-            os("10"),
-            os("--quiet"),
             os("--mcap"),
-            mcap_path.as_os_str(),
+            again.as_os_str(),
+            os("--start-time"),
+            os("noon"),
         ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
+        .output()
         .unwrap();
-    // kill once the file holds a completed chunk (a message index record
-    // follows each; on a loaded machine that can take a while)
-    let started = Instant::now();
-    loop {
-        std::thread::sleep(Duration::from_millis(200));
-        let bytes = std::fs::read(&mcap_path).unwrap_or_default();
-        if (completed_chunk(&bytes) && started.elapsed() > Duration::from_secs(2))
-            || started.elapsed() > Duration::from_secs(60)
-        {
-            break;
-        }
-    }
-    assert!(child.try_wait().unwrap().is_none(), "the replay must still be running when killed");
-    child.kill().unwrap();
-    child.wait().unwrap();
-
-    let bytes = std::fs::read(&mcap_path).unwrap();
+    assert!(!out.status.success());
     assert!(
-        mcap::Summary::read(&bytes).is_err() || mcap::Summary::read(&bytes).unwrap().is_none(),
-        "no summary: cut mid-run"
+        String::from_utf8_lossy(&out.stderr).contains("RFC 3339"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
-    // the linear reader: completed chunks decode, the tail (if any) errors
-    let mut chunks = 0;
-    for r in mcap::read::LinearReader::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
-        .unwrap()
-    {
-        match r {
-            Ok(mcap::records::Record::Chunk { .. }) => chunks += 1,
-            Ok(_) => {}
-            Err(_) => break,
-        }
-    }
-    assert!(chunks >= 1, "at least one completed chunk");
-    let mut inputs = 0;
-    for m in
-        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into()).unwrap()
-    {
-        match m {
-            Ok(m) if m.channel.topic == "/ins/raw" => inputs += 1,
-            Ok(_) => {}
-            Err(_) => break,
-        }
-    }
-    assert!(inputs > 100, "messages of the completed chunks are readable: {inputs}");
-    // replay reads the completed chunks and reports the truncation
-    let out = Command::new(BIN).args([os("replay"), mcap_path.as_os_str()]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("mcap_truncated") || bytes.ends_with(ins_serial::mcap::MAGIC), "{stderr}");
 }
 
 #[test]

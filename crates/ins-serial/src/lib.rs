@@ -73,4 +73,4 @@ pub mod truth;
 pub use error::ReadError;
 pub use format::Format;
 pub use reader::{Marks, Record, RejectCounts, Rejected, SampleReader};
-pub use recording::{Recording, read_all, read_file};
+pub use recording::{Recording, StartSource, read_all, read_file, recording_start};

@@ -444,6 +444,65 @@ pub fn readable_prefix(bytes: &[u8]) -> &[u8] {
     &bytes[..whole_records(bytes).0.min(bytes.len())]
 }
 
+/// Where a file cut short stops being readable.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Truncation {
+    /// Bytes of the magic and the whole records before the cut.
+    pub readable_bytes: u64,
+    /// Size of the file.
+    pub file_bytes: u64,
+    /// Why the rest is not readable.
+    pub reason: String,
+}
+
+impl Truncation {
+    /// Bytes after the last whole record (an unfinished record).
+    pub fn cut_bytes(&self) -> u64 {
+        self.file_bytes - self.readable_bytes
+    }
+}
+
+/// `None` for a whole MCAP file (ending with the footer's magic); otherwise
+/// where its readable prefix ends ([`readable_prefix`]).
+pub fn truncation(bytes: &[u8]) -> Option<Truncation> {
+    let (valid, why) = whole_records(bytes);
+    why.map(|reason| Truncation { readable_bytes: valid as u64, file_bytes: bytes.len() as u64, reason })
+}
+
+/// Epoch times before this (2000-01-01T00:00:00Z, ns) are not taken as a
+/// recording's start: files written before 2026-12 have log times from 0.
+pub const EPOCH_2000_NS: u64 = 946_684_800_000_000_000;
+
+/// The log time of the first input message (`/ins/raw` or `/ins/input`) of an
+/// MCAP stream, if it is an epoch time (after 2000-01-01): the recording's own
+/// start. Reads only as far as that message (the first chunk).
+pub fn first_input_log_time<R: std::io::Read>(mut r: R) -> Option<u64> {
+    use ::mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut reader = LinearReader::new_with_options(LinearReaderOptions::default().with_skip_end_magic(true));
+    let mut inputs = std::collections::BTreeSet::new();
+    while let Some(event) = reader.next_event() {
+        match event.ok()? {
+            LinearReadEvent::ReadRequest(n) => {
+                let k = r.read(reader.insert(n)).ok()?;
+                if k == 0 {
+                    return None;
+                }
+                reader.notify_read(k);
+            }
+            LinearReadEvent::Record { data, opcode } => match ::mcap::parse_record(opcode, data).ok()? {
+                ::mcap::records::Record::Channel(c) if c.topic == TOPIC_RAW || c.topic == TOPIC_INPUT => {
+                    inputs.insert(c.id);
+                }
+                ::mcap::records::Record::Message { header, .. } if inputs.contains(&header.channel_id) => {
+                    return (header.log_time >= EPOCH_2000_NS).then_some(header.log_time);
+                }
+                _ => {}
+            },
+        }
+    }
+    None
+}
+
 /// True when `bytes` start with the MCAP magic.
 pub fn is_mcap(bytes: &[u8]) -> bool {
     bytes.starts_with(MAGIC)
@@ -462,6 +521,12 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
     // The mcap reader trusts record lengths (a huge one overflows inside it):
     // hand it only the prefix of whole top-level records, as a cut file.
     let (valid, cut) = whole_records(bytes);
+    let cut_bytes = bytes.len() - valid;
+    let lost = if cut_bytes > 0 {
+        format!("{cut_bytes} bytes of an unfinished record after byte {valid} of {} left out", bytes.len())
+    } else {
+        "no summary".to_string()
+    };
     if valid == MAGIC.len() && cut.is_some() {
         return Err(mcap_error(cut.unwrap_or_default()));
     }
@@ -473,7 +538,7 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
     let mut counts = RejectCounts::default();
     let mut rejected = Vec::new();
     let mut messages: u64 = 0;
-    let mut cut = cut;
+    let mut stream_error = None;
     let mut reject = |counts: &mut RejectCounts, line: u64, reason: &'static str, message: String| {
         counts.add(reason);
         if rejected.len() < crate::reader::FIRST_REJECTIONS {
@@ -484,16 +549,10 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
         let m = match m {
             Ok(m) => m,
             Err(e) => {
-                if messages == 0 {
+                if messages == 0 && cut.is_none() {
                     return Err(mcap_error(e.to_string()));
                 }
-                cut = None;
-                reject(
-                    &mut counts,
-                    messages + 1,
-                    "mcap_truncated",
-                    format!("the file is unreadable after message {messages} ({e}); the rest is ignored"),
-                );
+                stream_error = Some(e.to_string());
                 break;
             }
         };
@@ -514,11 +573,30 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
             _ => {}
         }
     }
-    if let Some(why) = cut {
-        if messages == 0 {
-            return Err(mcap_error(why));
+    match (cut, stream_error) {
+        (None, None) => {}
+        (Some(why), _) if messages == 0 => {
+            return Err(mcap_error(format!(
+                "{why}: {lost}, before the first complete chunk: no message to read (a run killed within its first second leaves none)"
+            )));
         }
-        reject(&mut counts, messages + 1, "mcap_truncated", format!("{why}; read up to message {messages}"));
+        (Some(why), e) => {
+            let e = e.map(|e| format!(" ({e})")).unwrap_or_default();
+            reject(
+                &mut counts,
+                messages + 1,
+                "mcap_truncated",
+                format!(
+                    "{why}: {lost}; read {messages} messages{e}; `ins-cli mcap recover` rewrites it as a complete file"
+                ),
+            );
+        }
+        (None, Some(e)) => reject(
+            &mut counts,
+            messages + 1,
+            "mcap_truncated",
+            format!("the file is unreadable after message {messages} ({e}); the rest is ignored"),
+        ),
     }
     let records: Vec<Record> = if !raw.is_empty() {
         raw.iter()

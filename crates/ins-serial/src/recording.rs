@@ -42,6 +42,65 @@ impl Recording {
     }
 }
 
+/// Where the wall-clock start of a recording came from ([`recording_start`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StartSource {
+    /// The log time of an MCAP file's first input message.
+    McapLogTime,
+    /// The `unix_ns` of a raw recording's header plus its first line's host time.
+    RecordHeader,
+    /// The file's modification time (text recordings carry no date).
+    Modified,
+}
+
+impl StartSource {
+    /// Words for the summary.
+    pub fn describe(self) -> &'static str {
+        match self {
+            StartSource::McapLogTime => "the MCAP input's first log time",
+            StartSource::RecordHeader => "the raw recording's header",
+            StartSource::Modified => "the input file's modification time",
+        }
+    }
+}
+
+/// The wall-clock time, Unix nanoseconds, at which the recording at `path`
+/// (read as `format`, never [`Format::Auto`]) started: an MCAP input's first
+/// input log time when it is an epoch time; a raw recording's header
+/// (`unix_ns=`) plus the host time of its first line; otherwise the file's
+/// modification time. `None` if none of these can be read (a pipe).
+pub fn recording_start(path: &Path, format: Format) -> Option<(u64, StartSource)> {
+    let own = match format {
+        Format::Mcap => File::open(path)
+            .ok()
+            .and_then(|f| crate::mcap::first_input_log_time(BufReader::new(f)))
+            .map(|ns| (ns, StartSource::McapLogTime)),
+        Format::Record => File::open(path)
+            .ok()
+            .and_then(|f| record_start(BufReader::new(f)))
+            .map(|ns| (ns, StartSource::RecordHeader)),
+        Format::Auto | Format::Arduino | Format::Csv => None,
+    };
+    own.or_else(|| {
+        let modified = std::fs::metadata(path).ok()?.modified().ok()?;
+        let ns = modified.duration_since(std::time::UNIX_EPOCH).ok()?.as_nanos();
+        Some((u64::try_from(ns).ok()?, StartSource::Modified))
+    })
+}
+
+/// `unix_ns` of the header of a raw recording plus the host time of its first data line.
+fn record_start<R: BufRead>(r: R) -> Option<u64> {
+    let mut lines = r.split(b'\n');
+    let header = lines.next()?.ok()?;
+    let header = std::str::from_utf8(&header).ok()?;
+    let origin: u64 = header.split(' ').find_map(|kv| kv.strip_prefix("unix_ns="))?.trim().parse().ok()?;
+    let host_ns = lines.take(64).flatten().filter(|l| !l.starts_with(b"#")).find_map(|l| {
+        let tab = l.iter().position(|&b| b == b'\t')?;
+        std::str::from_utf8(&l[..tab]).ok()?.parse::<u64>().ok()
+    });
+    (origin >= crate::mcap::EPOCH_2000_NS).then(|| origin.saturating_add(host_ns.unwrap_or(0)))
+}
+
 /// Read everything from `reader` into memory; errors name the source `name`.
 ///
 /// With [`Format::Auto`] an input starting with the MCAP magic is read as

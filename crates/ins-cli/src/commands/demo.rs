@@ -43,6 +43,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
         summary: Some(summary.clone()),
         quiet: false,
         speed: None,
+        start_time: None,
         sinks: Default::default(),
         engine: args.engine,
     };

@@ -7,6 +7,7 @@ pub mod eval;
 pub mod experiments;
 pub mod field;
 pub mod live;
+pub mod mcap;
 pub mod record;
 pub mod replay;
 pub mod report;

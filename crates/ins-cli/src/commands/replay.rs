@@ -43,6 +43,13 @@ pub struct ReplayArgs {
     /// of as fast as possible (thesis 7.2.6: the custom reading speed).
     #[arg(long, value_name = "FACTOR")]
     pub speed: Option<f64>,
+    /// Wall-clock time of the first sample, for the MCAP log times: RFC 3339
+    /// (2026-12-25T04:50:00Z, 2026-12-25T05:50:00.5+01:00) or Unix seconds.
+    /// Default: the recording's own start (an MCAP input's first log time, a
+    /// raw recording's header), else the input file's modification time
+    /// (docs/mcap.md, "Times").
+    #[arg(long, value_name = "TIME", value_parser = crate::time::parse_start_time)]
+    pub start_time: Option<u64>,
     /// MCAP and rerun sinks.
     #[command(flatten)]
     pub sinks: SinkArgs,
@@ -185,10 +192,23 @@ pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> 
         )?),
         None => None,
     };
+    // MCAP log times: epoch times from the start time
+    let start = match args.start_time {
+        Some(ns) => Some((ns, "--start-time")),
+        None if args.sinks.mcap.is_some() => {
+            ins_serial::recording_start(&args.input, rec.format).map(|(ns, from)| (ns, from.describe()))
+        }
+        None => None,
+    };
+    let start = start.unwrap_or_else(|| {
+        let now = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+        (u64::try_from(now.as_nanos()).unwrap_or(0), "the current time (the input has no date)")
+    });
     let meta = SinkMeta {
         source: rec.source.clone(),
         format: rec.format.to_string(),
         mode: mode.name().to_string(),
+        clock: crate::sinks::mcap::LogClock::Start { unix_ns: start.0 },
     };
     let mut sinks = Sinks::open(&args.sinks, &meta, args.speed.is_some())?;
     let mut summary = SummaryBuilder::default();
@@ -240,7 +260,7 @@ pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> 
     let sinks = sinks.finish()?;
     let sinks_finish_s = finishing.elapsed().as_secs_f64();
     if !args.quiet {
-        print_sinks(&sinks);
+        print_sinks(&sinks, start);
     }
 
     let nav = summary.navigation();
@@ -298,12 +318,13 @@ fn pace(started: Instant, due_s: f64) {
     }
 }
 
-fn print_sinks(s: &SinksReport) {
+fn print_sinks(s: &SinksReport, (start_ns, from): (u64, &str)) {
     if let Some(m) = &s.mcap {
         outln!(
-            "mcap: {} messages, {} bytes; engine waited {:.3} s on the logger{}",
+            "mcap: {} messages, {} bytes, log times from {} ({from}); engine waited {:.3} s on the logger{}",
             m.sink.total_messages,
             m.sink.bytes,
+            crate::time::format_rfc3339(start_ns),
             m.producer_wait_s,
             if m.dropped_frames > 0 {
                 format!("; {} frames DROPPED (queue full)", m.dropped_frames)

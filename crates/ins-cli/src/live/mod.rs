@@ -9,7 +9,7 @@ pub mod sinks;
 
 use crate::commands::EngineArgs;
 use crate::commands::replay::EngineCounters;
-use crate::sinks::mcap::McapStats;
+use crate::sinks::mcap::{LogClock, McapStats};
 use crate::sinks::{OpenSinks, RerunStats, SinkArgs, SinkMeta};
 use crate::trajectory::NavigationSummary;
 use anyhow::Context;
@@ -56,15 +56,18 @@ pub struct LiveOptions {
     pub sinks: SinkArgs,
 }
 
-/// Ring of the MCAP and rerun sinks of a live run: drops when full (the
-/// engine never waits for them), 16384 events (minutes of a device at 86 Hz),
-/// polled every 10 ms, [`Sink::tick`](ins_core::pipeline::Sink::tick)ed every `tick` (the
-/// viewer sends its batch, the logger closes a chunk once a second).
-pub fn frame_sink_spec(name: &str, tick: Duration) -> SinkSpec {
+/// Ring of the MCAP and rerun sinks of a live run: 16384 events (minutes of
+/// a device at 86 Hz, 8 s at 1 kHz), polled every 10 ms,
+/// [`Sink::tick`](ins_core::pipeline::Sink::tick)ed every `tick` (the viewer
+/// sends its batch, the logger hands its batch to its writer thread). The
+/// viewer's drops when full (the engine never waits for it); the MCAP
+/// logger's is lossless like the recorder's (`Overflow::LOSSLESS`: a file is
+/// complete; the engine waits up to 5 s for room, then counts the sample lost).
+pub fn frame_sink_spec(name: &str, tick: Duration, overflow: Overflow) -> SinkSpec {
     SinkSpec {
         name: name.into(),
         capacity: 16384,
-        overflow: Overflow::Drop,
+        overflow,
         wants: Wants::All,
         wake: Wake::Every(Duration::from_millis(10)),
         tick: Some(tick),
@@ -256,6 +259,9 @@ pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCod
     let units = cfg.units;
     let engine = crate::commands::build_engine(&opts.engine, cfg)?;
     let clock = Clock::start();
+    // the wall clock at the monotonic clock's origin: MCAP log times are this
+    // plus each sample's monotonic arrival time (epoch times that never go back)
+    let origin_unix_ns = u64::try_from(unix_ns()).unwrap_or(0).saturating_sub(clock.now_ns());
     let connect = SerialConnect { settings: opts.port.clone() };
     let mut source = LiveSource::new(connect, units, clock)?;
     if !opts.wait {
@@ -277,19 +283,25 @@ pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCod
         SinkSpec::logger("trajectory", Wants::Outputs),
         Box::new(sinks::TrajectorySink::new(traj_file, frame, Arc::clone(&nav_slot))?),
     );
-    let meta =
-        SinkMeta { source: opts.port.path.clone(), format: "arduino".into(), mode: mode.name().into() };
+    let meta = SinkMeta {
+        source: opts.port.path.clone(),
+        format: "arduino".into(),
+        mode: mode.name().into(),
+        clock: LogClock::Host { origin_unix_ns },
+    };
     let open = OpenSinks::open(&opts.sinks, &meta)?;
     let mcap_slot = sinks::ReportSlot::<McapStats>::default();
     if let Some(s) = open.mcap {
         let adapter = sinks::FrameSinkAdapter::new(s, units, Arc::clone(&mcap_slot));
-        pipeline = pipeline.sink(frame_sink_spec("mcap", Duration::from_millis(250)), Box::new(adapter));
+        pipeline = pipeline
+            .sink(frame_sink_spec("mcap", Duration::from_millis(250), Overflow::LOSSLESS), Box::new(adapter));
     }
     let rerun_slot = sinks::ReportSlot::<RerunStats>::default();
     #[cfg(feature = "rerun")]
     if let Some(s) = open.rerun {
         let adapter = sinks::FrameSinkAdapter::new(s, units, Arc::clone(&rerun_slot));
-        pipeline = pipeline.sink(frame_sink_spec("rerun", Duration::from_millis(50)), Box::new(adapter));
+        pipeline = pipeline
+            .sink(frame_sink_spec("rerun", Duration::from_millis(50), Overflow::Drop), Box::new(adapter));
     }
     if let Some(m) = opts.display {
         pipeline = pipeline.sink(SinkSpec::display("display", opts.refresh), Box::new(DisplaySink::new(m)));

@@ -99,7 +99,7 @@ impl<S: FrameSink> Sink<LiveEvent, LiveStats> for FrameSinkAdapter<S> {
                 // does not (impossible short of a bug) is skipped, not fatal
                 if let Ok((sample, raw)) = self.decoder.decode(bytes.as_bytes(), *host_ns) {
                     let r = Record { line: *line, sample, raw: Some(raw), marks: Marks::default() };
-                    sink.input(&r).map_err(io_err)?;
+                    sink.input_at(&r, *host_ns).map_err(io_err)?;
                 }
             }
             Event::Input(LiveEvent::Lost { .. }) => self.decoder.interrupt(),

@@ -87,6 +87,12 @@ impl Stamp {
         Stamp { sec: sec as i32, nanosec }
     }
 
+    /// From nanoseconds (an MCAP log time; seconds clamped to the `i32` range).
+    pub fn from_nanos(ns: u64) -> Stamp {
+        let sec = (ns / 1_000_000_000).min(i32::MAX as u64) as i32;
+        Stamp { sec, nanosec: (ns % 1_000_000_000) as u32 }
+    }
+
     /// As seconds.
     pub fn secs(&self) -> f64 {
         f64::from(self.sec) + f64::from(self.nanosec) * 1e-9

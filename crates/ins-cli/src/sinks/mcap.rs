@@ -144,13 +144,52 @@ impl Compression {
     }
 }
 
+/// How message log times are made (docs/mcap.md, "Times").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogClock {
+    /// The sample's sensor time in nanoseconds (the recording's own origin,
+    /// negative times clamp to 0): what files had before 2026-12; kept for
+    /// tests and tools that want it.
+    #[default]
+    Sensor,
+    /// Epoch time for a replay: `unix_ns` at the first input's sensor time,
+    /// then the sensor time elapsed since (`replay --start-time`).
+    Start {
+        /// Epoch nanoseconds of the first input.
+        unix_ns: u64,
+    },
+    /// Epoch time for a live run: the host's wall clock when each sample
+    /// arrived, `origin_unix_ns` plus the monotonic host time given with the
+    /// input ([`McapFileSink::input_at`]), so it never goes backwards. Outputs
+    /// get the time of their own input sample.
+    Host {
+        /// Epoch nanoseconds of host time 0 (the run's monotonic clock origin).
+        origin_unix_ns: u64,
+    },
+}
+
+/// `unix_ns + dt_s` in nanoseconds, clamped to the `u64` range (NaN: `unix_ns`).
+fn shifted(unix_ns: u64, dt_s: f64) -> u64 {
+    if !dt_s.is_finite() {
+        return unix_ns;
+    }
+    let ns = i128::from(unix_ns) + (dt_s * 1e9).round() as i128;
+    ns.clamp(0, i128::from(u64::MAX)) as u64
+}
+
 /// Options of the logger.
 #[derive(Debug, Clone)]
 pub struct McapOptions {
     /// Uncompressed bytes after which a chunk is closed.
     pub chunk_size: u64,
-    /// Wall time after which the open chunk is closed and the file flushed.
+    /// Log time a chunk may span: the chunk is closed (and the file flushed)
+    /// before the first message this much later than the chunk's earliest.
+    pub chunk_span: Duration,
+    /// Wall time after which the open chunk is closed and the file flushed
+    /// (and, at most this often, synced to the disk).
     pub flush_interval: Duration,
+    /// How log times are made.
+    pub clock: LogClock,
     /// Chunk compression.
     pub compression: Compression,
     /// Rate of the derived and visualization channels (`/ins/attitude`,
@@ -168,7 +207,11 @@ impl Default for McapOptions {
             // the same CPU as 4 MiB in measured replays, and a chunk
             // completes (readable after a kill) four times as often in a fast replay
             chunk_size: ::mcap::WriteOptions::DEFAULT_CHUNK_SIZE,
-            flush_interval: Duration::from_secs(1),
+            // a killed run loses at most the last second: a second of data,
+            // or half a second of wall time plus the queues' latency
+            chunk_span: Duration::from_secs(1),
+            flush_interval: Duration::from_millis(500),
+            clock: LogClock::Sensor,
             compression: Compression::Lz4,
             viz_rate_hz: super::DEFAULT_VIZ_RATE_HZ,
         }
@@ -182,8 +225,12 @@ pub struct McapStats {
     pub messages: BTreeMap<String, u64>,
     /// Messages in all.
     pub total_messages: u64,
-    /// Explicit flushes (chunk closed and file flushed on the wall-clock interval).
-    pub flushes: u64,
+    /// Chunks written (each one complete, and the file flushed after it).
+    pub chunks: u64,
+    /// Times the file was synced to the disk (at most every flush interval).
+    pub syncs: u64,
+    /// Log time of the first message, epoch ns (0 without a message).
+    pub first_log_time_ns: u64,
     /// Message payload bytes (before compression and MCAP framing).
     pub payload_bytes: u64,
     /// File size, bytes (0 when not written to a file).
@@ -260,7 +307,8 @@ pub enum McapSinkError {
 
 /// Where encoded messages go: the MCAP writer, or a batch for a writer thread.
 trait Put {
-    fn put(&mut self, ch: Ch, time_s: f64, data: &[u8]) -> Result<(), McapSinkError>;
+    /// One message at `log_ns` (the message's log and publish time).
+    fn put(&mut self, ch: Ch, log_ns: u64, data: &[u8]) -> Result<(), McapSinkError>;
 }
 
 /// The CPU half of the logger: turns inputs and outputs into message
@@ -271,9 +319,82 @@ pub struct Encoder {
     imu: cdr::Imu,
     mag: cdr::MagneticField,
     viz: RateLimiter,
-    /// The previous output, and whether its `/ins/state` and its other
-    /// derived messages went out.
-    prev: Option<(Output, bool, bool)>,
+    /// The previous output, its log time, and whether its `/ins/state` and
+    /// its other derived messages went out.
+    prev: Option<(Output, u64, bool, bool)>,
+    times: LogTimes,
+}
+
+/// Inputs waiting for their outputs ([`LogClock::Host`]): at most this many
+/// (far more than any look-ahead delay).
+const PENDING_INPUTS: usize = 8192;
+
+/// The log times of a run ([`LogClock`]).
+struct LogTimes {
+    clock: LogClock,
+    /// Sensor time of the first input ([`LogClock::Start`]).
+    t0: Option<f64>,
+    /// Host clock: (sensor time, log time) of the inputs whose outputs have
+    /// not come yet, in input order.
+    pending: std::collections::VecDeque<(f64, u64)>,
+    /// Host clock: log time minus sensor time of the latest input, ns (for an
+    /// output whose input is not pending: a dropped frame).
+    offset_ns: i128,
+}
+
+impl LogTimes {
+    fn new(clock: LogClock) -> Self {
+        LogTimes { clock, t0: None, pending: Default::default(), offset_ns: 0 }
+    }
+
+    /// Log time of an input at sensor time `t` that arrived at host time `host_ns`.
+    fn input(&mut self, t: f64, host_ns: Option<u64>) -> u64 {
+        match self.clock {
+            LogClock::Sensor => nanos(t),
+            LogClock::Start { unix_ns } => shifted(unix_ns, t - *self.t0.get_or_insert(t)),
+            LogClock::Host { origin_unix_ns } => {
+                let ns = match host_ns {
+                    Some(h) => origin_unix_ns.saturating_add(h),
+                    None => self.at_offset(t),
+                };
+                if t.is_finite() {
+                    self.offset_ns = i128::from(ns) - (t * 1e9).round() as i128;
+                }
+                if self.pending.len() >= PENDING_INPUTS {
+                    self.pending.pop_front();
+                }
+                self.pending.push_back((t, ns));
+                ns
+            }
+        }
+    }
+
+    /// Log time of an output at sensor time `t`: that of its input.
+    fn output(&mut self, t: f64) -> u64 {
+        match self.clock {
+            LogClock::Sensor => nanos(t),
+            LogClock::Start { unix_ns } => shifted(unix_ns, t - *self.t0.get_or_insert(t)),
+            LogClock::Host { .. } => {
+                // outputs come in input order: the input is at the front,
+                // unless frames were lost or the engine refused a sample
+                match self.pending.iter().position(|&(ti, _)| ti.to_bits() == t.to_bits()) {
+                    Some(k) => {
+                        let ns = self.pending[k].1;
+                        self.pending.drain(..=k);
+                        ns
+                    }
+                    None => self.at_offset(t),
+                }
+            }
+        }
+    }
+
+    fn at_offset(&self, t: f64) -> u64 {
+        if !t.is_finite() {
+            return 0;
+        }
+        ((t * 1e9).round() as i128 + self.offset_ns).clamp(0, i128::from(u64::MAX)) as u64
+    }
 }
 
 /// The flags of `/ins/state` whose changes are all logged.
@@ -282,21 +403,24 @@ fn state_flags(o: &Output) -> [bool; 4] {
 }
 
 impl Encoder {
-    fn new(viz_rate_hz: f64) -> Self {
+    fn new(options: &McapOptions) -> Self {
         Encoder {
             buf: Vec::with_capacity(512),
             imu: cdr::Imu { frame_id: FRAME_IMU.into(), ..Default::default() },
             mag: cdr::MagneticField { frame_id: FRAME_IMU.into(), ..Default::default() },
-            viz: RateLimiter::new(viz_rate_hz),
+            viz: RateLimiter::new(options.viz_rate_hz),
             prev: None,
+            times: LogTimes::new(options.clock),
         }
     }
 
-    /// `/ins/input`, and `/ins/raw` when the record carries an Arduino line.
-    /// Full precision: a replay of the file must reproduce the run.
-    fn input<P: Put>(&mut self, r: &Record, out: &mut P) -> Result<(), McapSinkError> {
+    /// `/ins/input`, and `/ins/raw` when the record carries an Arduino line
+    /// (that arrived at host time `host_ns`, when known). Full precision: a
+    /// replay of the file must reproduce the run.
+    fn input<P: Put>(&mut self, r: &Record, host_ns: Option<u64>, out: &mut P) -> Result<(), McapSinkError> {
         let s = &r.sample;
         let t = s.time_s;
+        let ns = self.times.input(t, host_ns);
         if let Some(raw) = &r.raw {
             let mut o = Obj::start(&mut self.buf);
             o.u64("line", r.line).f64("time_s", t).i16s("mag", &raw.mag).i16s("gyr", &raw.gyr);
@@ -306,81 +430,87 @@ impl Encoder {
                 None => o.null("millis"),
             };
             o.opt_bool("button", raw.button).end();
-            out.put(Ch::Raw, t, &self.buf)?;
+            out.put(Ch::Raw, ns, &self.buf)?;
         }
         // binary: exact, and no float formatting (which was a tenth of the logger)
         InputMessage::new(r.line, s).write_cdr(&mut self.buf);
-        out.put(Ch::Input, t, &self.buf)
+        out.put(Ch::Input, ns, &self.buf)
     }
 
     /// Every output channel: the CDR ones always, the derived ones when the
     /// rate limiter takes the output; `/ins/state` also for the outputs on both
     /// sides of a change of its flags (so its steps are exact in a plot).
     fn output<P: Put>(&mut self, o: &Output, out: &mut P) -> Result<(), McapSinkError> {
+        let ns = self.times.output(o.time_s);
         let changed = match self.prev {
-            Some((p, state_done, _)) if state_flags(&p) != state_flags(o) => {
+            Some((p, p_ns, state_done, _)) if state_flags(&p) != state_flags(o) => {
                 if !state_done {
-                    self.state(&p, &Num::f64(p.time_s), out)?;
+                    self.state(&p, p_ns, &Num::f64(p.time_s), out)?;
                 }
                 true
             }
             _ => false,
         };
-        self.calibrated(o, out)?;
+        self.calibrated(o, ns, out)?;
         let take = self.viz.take(o.time_s);
         if take {
-            self.derived(o, true, out)?;
+            self.derived(o, ns, true, out)?;
         } else if changed {
-            self.state(o, &Num::f64(o.time_s), out)?;
+            self.state(o, ns, &Num::f64(o.time_s), out)?;
         }
-        self.prev = Some((*o, take || changed, take));
+        self.prev = Some((*o, ns, take || changed, take));
         Ok(())
     }
 
     /// The end of the stream: the last output goes to every channel it has
     /// not reached (a plot ends where the run ends).
     fn finish<P: Put>(&mut self, out: &mut P) -> Result<(), McapSinkError> {
-        if let Some((p, state_done, derived_done)) = self.prev.take() {
+        if let Some((p, ns, state_done, derived_done)) = self.prev.take() {
             if !derived_done {
-                self.derived(&p, !state_done, out)?;
+                self.derived(&p, ns, !state_done, out)?;
             }
         }
         Ok(())
     }
 
-    /// `/imu`, `/imu/mag`: every output.
-    fn calibrated<P: Put>(&mut self, o: &Output, out: &mut P) -> Result<(), McapSinkError> {
-        let t = o.time_s;
-        let stamp = cdr::Stamp::from_secs(t);
+    /// `/imu`, `/imu/mag`: every output, stamped with its log time `ns`.
+    fn calibrated<P: Put>(&mut self, o: &Output, ns: u64, out: &mut P) -> Result<(), McapSinkError> {
+        let stamp = cdr::Stamp::from_nanos(ns);
         let q = o.attitude.quaternion();
         self.imu.stamp = stamp;
         self.imu.orientation = [q.i, q.j, q.k, q.w];
         self.imu.angular_velocity = v3(&(o.gyr_dps * std::f64::consts::PI / 180.0));
         self.imu.linear_acceleration = v3(&(o.acc_g * ins_core::STANDARD_GRAVITY));
         cdr::encode_imu(&self.imu, &mut self.buf);
-        out.put(Ch::Imu, t, &self.buf)?;
+        out.put(Ch::Imu, ns, &self.buf)?;
         if let Some(m) = o.mag_ut {
             self.mag.stamp = stamp;
             self.mag.magnetic_field = v3(&(m * 1e-6));
             cdr::encode_magnetic_field(&self.mag, &mut self.buf);
-            out.put(Ch::Mag, t, &self.buf)?;
+            out.put(Ch::Mag, ns, &self.buf)?;
         }
         Ok(())
     }
 
     /// `/ins/state`.
-    fn state<P: Put>(&mut self, o: &Output, time: &Num, out: &mut P) -> Result<(), McapSinkError> {
+    fn state<P: Put>(&mut self, o: &Output, ns: u64, time: &Num, out: &mut P) -> Result<(), McapSinkError> {
         let mut j = Obj::start(&mut self.buf);
         j.u64("index", o.index).num("time_s", time);
         j.bool("still", o.still).bool("sillystatus_still", o.silly_still);
         j.opt_f32("network_raw", o.nn_raw).opt_f32("network_filtered", o.nn_filtered);
         j.bool("calibrating", o.calibrating).bool("mag_heading_used", o.mag_heading_used).end();
-        out.put(Ch::State, o.time_s, &self.buf)
+        out.put(Ch::State, ns, &self.buf)
     }
 
     /// `/ins/attitude`, `/ins/navigation`, `/ins/pose`, `/tf`, and `/ins/state`
-    /// when `with_state`.
-    fn derived<P: Put>(&mut self, o: &Output, with_state: bool, out: &mut P) -> Result<(), McapSinkError> {
+    /// when `with_state`, at log time `ns` (the Foxglove timestamps too).
+    fn derived<P: Put>(
+        &mut self,
+        o: &Output,
+        ns: u64,
+        with_state: bool,
+        out: &mut P,
+    ) -> Result<(), McapSinkError> {
         let t = o.time_s;
         let q = o.attitude.quaternion();
         // numbers that appear in several messages are formatted once
@@ -395,20 +525,19 @@ impl Encoder {
         head(&mut j);
         j.nums("quaternion_wxyz", &[qw, qx, qy, qz]).f32s("euler_deg", &v3(&o.euler_deg()));
         j.f32("heading_deg", heading_deg(o)).bool("mag_heading_used", o.mag_heading_used).end();
-        out.put(Ch::Attitude, t, &self.buf)?;
+        out.put(Ch::Attitude, ns, &self.buf)?;
 
         let mut j = Obj::start(&mut self.buf);
         head(&mut j);
         j.nums("position_enu_m", &[px, py, pz]).f32s("velocity_enu_mps", &v3(&o.velocity_mps));
         j.f32s("acc_enu_mps2", &v3(&o.acc_nav_mps2)).f32s("acc_enu_kf_mps2", &v3(&o.acc_nav_filtered_mps2));
         j.end();
-        out.put(Ch::Navigation, t, &self.buf)?;
+        out.put(Ch::Navigation, ns, &self.buf)?;
 
         if with_state {
-            self.state(o, &time, out)?;
+            self.state(o, ns, &time, out)?;
         }
 
-        let ns = nanos(t);
         let stamp = |j: &mut Obj<'_>| {
             j.u64("sec", ns / 1_000_000_000).u64("nsec", ns % 1_000_000_000);
         };
@@ -424,17 +553,25 @@ impl Encoder {
             j.obj("position", xyz).obj("orientation", xyzw);
         });
         j.end();
-        out.put(Ch::Pose, t, &self.buf)?;
+        out.put(Ch::Pose, ns, &self.buf)?;
 
         let mut j = Obj::start(&mut self.buf);
         j.obj("timestamp", stamp).str("parent_frame_id", FRAME_ENU).str("child_frame_id", FRAME_IMU);
         j.obj("translation", xyz).obj("rotation", xyzw).end();
-        out.put(Ch::Tf, t, &self.buf)
+        out.put(Ch::Tf, ns, &self.buf)
     }
 }
 
 /// The I/O half of the logger: the `mcap` crate's writer, channels created
-/// on first use (a CSV input has no raw channel), counts, periodic flushes.
+/// on first use (a CSV input has no raw channel), counts, chunks.
+///
+/// Crash safety: the crate buffers each chunk in memory (`disable_seeking`)
+/// and writes it as one whole record when it is closed, and this writer
+/// closes chunks itself ([`McapOptions::chunk_size`], [`McapOptions::chunk_span`],
+/// [`McapOptions::flush_interval`]) and flushes the file after each. So the
+/// file is at every moment a sequence of complete records, plus at most one
+/// record being written: a process killed at any point leaves a valid prefix
+/// (without summary) that loses at most the open chunk.
 struct ChannelWriter<W: Write + Seek> {
     writer: ::mcap::Writer<W>,
     ids: [Option<u16>; 9],
@@ -442,12 +579,19 @@ struct ChannelWriter<W: Write + Seek> {
     sequence: u32,
     payload_bytes: u64,
     options: McapOptions,
-    last_flush: Instant,
-    flushes: u64,
+    /// The open chunk: its earliest log time, when it opened, uncompressed
+    /// record bytes in it.
+    chunk: Option<(u64, Instant, u64)>,
+    chunks: u64,
+    /// The file, for `sync_data` at most every flush interval.
+    sync: Option<File>,
+    last_sync: Instant,
+    syncs: u64,
+    first_log_time_ns: Option<u64>,
 }
 
 impl<W: Write + Seek> ChannelWriter<W> {
-    fn new(w: W, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
+    fn new(w: W, meta: &SinkMeta, options: McapOptions, sync: Option<File>) -> Result<Self, McapSinkError> {
         let (compression, level) = match options.compression {
             Compression::Lz4 => (Some(::mcap::Compression::Lz4), 0),
             Compression::Zstd(level) => (Some(::mcap::Compression::Zstd), level),
@@ -467,7 +611,15 @@ impl<W: Write + Seek> ChannelWriter<W> {
             // single-threaded zstd: worker threads (the crate's default, one
             // per core) compete with the engine and lock a mutex per message
             .compression_threads(0)
-            .chunk_size(Some(options.chunk_size))
+            // chunks in memory, written whole when closed (the default writes
+            // a chunk's header first and seeks back to fill in its length: a
+            // killed run left an unfinished record that readers choke on);
+            // the same CPU (docs/mcap.md, "Cost")
+            .disable_seeking(true)
+            // closed here, so that every chunk is followed by a flush
+            .chunk_size(None)
+            // not `ros2`: that profile requires CDR on every channel, and the
+            // derived channels are JSON (docs/mcap.md, "File layout")
             .profile("")
             .library(concat!("ins-cli ", env!("CARGO_PKG_VERSION"), " (mcap crate)"))
             .create(w)?;
@@ -477,6 +629,8 @@ impl<W: Write + Seek> ChannelWriter<W> {
         md.insert("mode".to_string(), meta.mode.clone());
         md.insert("ins_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
         writer.write_metadata(&::mcap::records::Metadata { name: "ins".into(), metadata: md })?;
+        // header and metadata on disk at once
+        writer.flush()?;
         Ok(ChannelWriter {
             writer,
             ids: [None; 9],
@@ -484,8 +638,12 @@ impl<W: Write + Seek> ChannelWriter<W> {
             sequence: 0,
             payload_bytes: 0,
             options,
-            last_flush: Instant::now(),
-            flushes: 0,
+            chunk: None,
+            chunks: 0,
+            sync,
+            last_sync: Instant::now(),
+            syncs: 0,
+            first_log_time_ns: None,
         })
     }
 
@@ -500,24 +658,43 @@ impl<W: Write + Seek> ChannelWriter<W> {
         Ok(id)
     }
 
+    /// Close the open chunk if it has been open for the flush interval.
     fn maybe_flush(&mut self) -> Result<(), McapSinkError> {
-        if self.last_flush.elapsed() >= self.options.flush_interval {
-            self.flush()?;
+        match self.chunk {
+            Some((_, opened, _)) if opened.elapsed() >= self.options.flush_interval => self.flush(),
+            _ => Ok(()),
+        }
+    }
+
+    /// Close the open chunk (written whole), flush the file, and sync it to
+    /// the disk if the last sync is a flush interval old.
+    fn flush(&mut self) -> Result<(), McapSinkError> {
+        if self.chunk.take().is_some() {
+            self.chunks += 1;
+        }
+        self.writer.flush()?;
+        if let Some(f) = &self.sync
+            && self.last_sync.elapsed() >= self.options.flush_interval
+        {
+            f.sync_data().map_err(::mcap::McapError::Io)?;
+            self.last_sync = Instant::now();
+            self.syncs += 1;
         }
         Ok(())
     }
 
-    fn flush(&mut self) -> Result<(), McapSinkError> {
-        self.writer.flush()?;
-        self.last_flush = Instant::now();
-        self.flushes += 1;
-        Ok(())
-    }
-
     fn finish(mut self) -> Result<(McapStats, W), McapSinkError> {
+        if self.chunk.take().is_some() {
+            self.chunks += 1;
+        }
         self.writer.finish()?;
-        let mut stats =
-            McapStats { flushes: self.flushes, payload_bytes: self.payload_bytes, ..Default::default() };
+        let mut stats = McapStats {
+            chunks: self.chunks,
+            syncs: self.syncs,
+            payload_bytes: self.payload_bytes,
+            first_log_time_ns: self.first_log_time_ns.unwrap_or(0),
+            ..Default::default()
+        };
         for ch in Ch::ALL {
             if self.ids[ch as usize].is_some() {
                 stats.messages.insert(ch.spec().0.to_string(), self.counts[ch as usize]);
@@ -526,17 +703,39 @@ impl<W: Write + Seek> ChannelWriter<W> {
         }
         let mut w = self.writer.into_inner();
         w.flush().map_err(::mcap::McapError::Io)?;
+        if let Some(f) = &self.sync {
+            f.sync_data().map_err(::mcap::McapError::Io)?;
+            stats.syncs += 1;
+        }
         Ok((stats, w))
     }
 }
 
+/// Bytes of a Message record besides its payload (opcode, length, header).
+const MESSAGE_RECORD_OVERHEAD: u64 = 1 + 8 + 2 + 4 + 8 + 8;
+
 impl<W: Write + Seek> Put for ChannelWriter<W> {
-    fn put(&mut self, ch: Ch, time_s: f64, data: &[u8]) -> Result<(), McapSinkError> {
+    fn put(&mut self, ch: Ch, log_ns: u64, data: &[u8]) -> Result<(), McapSinkError> {
+        if let Some((first, _, bytes)) = self.chunk {
+            let span = u64::try_from(self.options.chunk_span.as_nanos()).unwrap_or(u64::MAX);
+            if bytes >= self.options.chunk_size || log_ns.saturating_sub(first) >= span {
+                self.flush()?;
+            }
+        }
         let channel_id = self.id(ch)?;
-        let t = nanos(time_s);
         self.sequence = self.sequence.wrapping_add(1);
-        let header = MessageHeader { channel_id, sequence: self.sequence, log_time: t, publish_time: t };
+        let header =
+            MessageHeader { channel_id, sequence: self.sequence, log_time: log_ns, publish_time: log_ns };
         self.writer.write_to_known_channel(&header, data)?;
+        let size = MESSAGE_RECORD_OVERHEAD + data.len() as u64;
+        match &mut self.chunk {
+            Some((first, _, bytes)) => {
+                *first = (*first).min(log_ns);
+                *bytes += size;
+            }
+            None => self.chunk = Some((log_ns, Instant::now(), size)),
+        }
+        self.first_log_time_ns.get_or_insert(log_ns);
         self.counts[ch as usize] += 1;
         self.payload_bytes += data.len() as u64;
         Ok(())
@@ -553,28 +752,39 @@ pub struct McapLogger<W: Write + Seek> {
 impl McapLogger<BufWriter<File>> {
     /// Create `path` and start the file.
     pub fn create(path: &Path, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
-        McapLogger::new(create_file(path)?, meta, options)
+        let (w, sync) = create_file(path)?;
+        let enc = Encoder::new(&options);
+        Ok(McapLogger { enc, out: ChannelWriter::new(w, meta, options, Some(sync))? })
     }
 }
 
-fn create_file(path: &Path) -> Result<BufWriter<File>, McapSinkError> {
-    let file = File::create(path)
-        .map_err(|error| McapSinkError::Create { path: path.display().to_string(), error })?;
-    Ok(BufWriter::with_capacity(256 * 1024, file))
+/// The buffered file, and a handle of it for `sync_data`.
+fn create_file(path: &Path) -> Result<(BufWriter<File>, File), McapSinkError> {
+    let error = |error| McapSinkError::Create { path: path.display().to_string(), error };
+    let file = File::create(path).map_err(error)?;
+    let sync = file.try_clone().map_err(error)?;
+    Ok((BufWriter::with_capacity(256 * 1024, file), sync))
 }
 
 impl<W: Write + Seek> McapLogger<W> {
     /// Start an MCAP stream on `w`: header, and a metadata record `ins` with
     /// `meta`.
     pub fn new(w: W, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
-        let enc = Encoder::new(options.viz_rate_hz);
-        Ok(McapLogger { enc, out: ChannelWriter::new(w, meta, options)? })
+        let enc = Encoder::new(&options);
+        Ok(McapLogger { enc, out: ChannelWriter::new(w, meta, options, None)? })
     }
 
     /// Log one input record: `/ins/input`, and `/ins/raw` when it carries an
     /// Arduino line.
     pub fn write_input(&mut self, r: &Record) -> Result<(), McapSinkError> {
-        self.enc.input(r, &mut self.out)?;
+        self.enc.input(r, None, &mut self.out)?;
+        self.out.maybe_flush()
+    }
+
+    /// [`Self::write_input`] for a record that arrived at host time `host_ns`
+    /// ([`LogClock::Host`]).
+    pub fn write_input_at(&mut self, r: &Record, host_ns: u64) -> Result<(), McapSinkError> {
+        self.enc.input(r, Some(host_ns), &mut self.out)?;
         self.out.maybe_flush()
     }
 
@@ -607,14 +817,14 @@ impl<W: Write + Seek> McapLogger<W> {
 #[derive(Default)]
 struct Batch {
     data: Vec<u8>,
-    /// Channel, time, end of the payload in `data`.
-    msgs: Vec<(Ch, f64, usize)>,
+    /// Channel, log time, end of the payload in `data`.
+    msgs: Vec<(Ch, u64, usize)>,
 }
 
 impl Put for Batch {
-    fn put(&mut self, ch: Ch, time_s: f64, data: &[u8]) -> Result<(), McapSinkError> {
+    fn put(&mut self, ch: Ch, log_ns: u64, data: &[u8]) -> Result<(), McapSinkError> {
         self.data.extend_from_slice(data);
-        self.msgs.push((ch, time_s, self.data.len()));
+        self.msgs.push((ch, log_ns, self.data.len()));
         Ok(())
     }
 }
@@ -627,9 +837,9 @@ const BATCH_MESSAGES: usize = 2048;
 /// writes them with the `mcap` crate (records, lz4, indexes, the file). Each
 /// half costs about as much CPU as the other (docs/mcap.md, "Cost"), so the
 /// logger keeps up with twice the sample rate it would on one thread. The
-/// writer thread flushes every [`McapOptions::flush_interval`] even when no
-/// batch comes (an idle live device), so a killed process loses at most that
-/// much.
+/// writer thread closes the open chunk after [`McapOptions::flush_interval`]
+/// even when no batch comes (an idle live device), so a killed process loses
+/// at most that much besides what the queues hold.
 pub struct McapFileSink {
     enc: Encoder,
     batch: Batch,
@@ -642,9 +852,12 @@ pub struct McapFileSink {
 impl McapFileSink {
     /// Create the file and start the writer thread.
     pub fn create(path: &Path, meta: &SinkMeta, options: McapOptions) -> Result<Self, McapSinkError> {
-        let interval = options.flush_interval;
-        let enc = Encoder::new(options.viz_rate_hz);
-        let mut out = ChannelWriter::new(create_file(path)?, meta, options)?;
+        // checked a few times per interval: a chunk is closed at most a fifth
+        // of the interval late
+        let poll = options.flush_interval / 5;
+        let enc = Encoder::new(&options);
+        let (w, sync) = create_file(path)?;
+        let mut out = ChannelWriter::new(w, meta, options, Some(sync))?;
         let (tx, rx) = mpsc::sync_channel::<Batch>(4);
         let (back_tx, recycled) = mpsc::sync_channel::<Batch>(8);
         let io = |error| McapSinkError::Create { path: path.display().to_string(), error };
@@ -652,7 +865,7 @@ impl McapFileSink {
             .name("ins-mcap-write".into())
             .spawn(move || -> Result<McapStats, McapSinkError> {
                 loop {
-                    match rx.recv_timeout(interval) {
+                    match rx.recv_timeout(poll) {
                         Ok(mut b) => {
                             let mut start = 0;
                             for &(ch, t, end) in &b.msgs {
@@ -708,7 +921,14 @@ impl McapFileSink {
 
     /// Encode one input record.
     pub fn input(&mut self, r: &Record) -> Result<(), McapSinkError> {
-        self.enc.input(r, &mut self.batch)?;
+        self.enc.input(r, None, &mut self.batch)?;
+        if self.batch.msgs.len() >= BATCH_MESSAGES { self.send() } else { Ok(()) }
+    }
+
+    /// Encode one input record that arrived at host time `host_ns`
+    /// ([`LogClock::Host`]: its log time).
+    pub fn input_at(&mut self, r: &Record, host_ns: u64) -> Result<(), McapSinkError> {
+        self.enc.input(r, Some(host_ns), &mut self.batch)?;
         if self.batch.msgs.len() >= BATCH_MESSAGES { self.send() } else { Ok(()) }
     }
 
@@ -1082,6 +1302,137 @@ mod tests {
         assert_eq!(b.bytes, bytes.len() as u64);
         assert_eq!((a.messages, a.payload_bytes), (b.messages, b.payload_bytes));
         assert!(w.into_inner() == bytes, "identical files");
+    }
+
+    /// A writer that refuses to seek (but tells its position): the logger
+    /// only appends.
+    struct AppendOnly(Vec<u8>);
+
+    impl Write for AppendOnly {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Seek for AppendOnly {
+        fn seek(&mut self, to: std::io::SeekFrom) -> std::io::Result<u64> {
+            match to {
+                std::io::SeekFrom::Current(0) => Ok(self.0.len() as u64),
+                _ => Err(std::io::Error::other("the logger must not seek")),
+            }
+        }
+    }
+
+    /// Issue 20 #6: the logger only appends whole records, so a file killed at
+    /// any byte is a valid prefix plus at most one unfinished record, and
+    /// `read_mcap` gets every input of the chunks completed before the cut,
+    /// in order. Chunks close after `chunk_span` of log time (here 100 inputs).
+    #[test]
+    fn a_file_cut_at_any_byte_reads_every_completed_chunk() {
+        use ::mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+        for compression in [Compression::Lz4, Compression::None] {
+            let opts = McapOptions {
+                compression,
+                chunk_span: Duration::from_millis(1163), // 100 inputs at 86 Hz
+                flush_interval: Duration::from_secs(3600),
+                ..Default::default()
+            };
+            let mut l = McapLogger::new(AppendOnly(Vec::new()), &SinkMeta::default(), opts).unwrap();
+            let n = 600;
+            for k in 0..n {
+                l.write_input(&record(k)).unwrap();
+                l.write(&output(k)).unwrap();
+            }
+            let (stats, w) = l.finish().unwrap();
+            let bytes = w.0;
+            assert!(stats.chunks >= 5, "{} chunks", stats.chunks);
+            // where each chunk ends, and the inputs written before that end
+            let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
+            let mut ends = Vec::new();
+            for ci in &summary.chunk_indexes {
+                let idx = summary.read_message_indexes(&bytes, ci).unwrap();
+                let (_, inputs) = idx.iter().find(|(c, _)| c.topic == TOPIC_INPUT).unwrap();
+                let times: Vec<u64> = inputs.iter().map(|e| e.log_time).collect();
+                let span = times.iter().max().unwrap() - times.iter().min().unwrap();
+                assert!(span < 1_163_000_000, "a chunk's inputs span {span} ns");
+                ends.push(((ci.chunk_start_offset + ci.chunk_length) as usize, inputs.len()));
+            }
+            let first_end = ends[0].0;
+            // 150 cuts spread over the file, and both sides of every chunk's end
+            let mut cuts: Vec<usize> = (first_end - 50..bytes.len()).step_by(bytes.len() / 150).collect();
+            cuts.extend(ends.iter().flat_map(|&(e, _)| [e - 1, e, e + 1]));
+            for cut in cuts {
+                let prefix = &bytes[..cut];
+                let expect: usize = ends.iter().filter(|&&(e, _)| e <= cut).map(|&(_, k)| k).sum();
+                if expect == 0 {
+                    let e = ins_serial::mcap::read_mcap(prefix, "cut.mcap", &Default::default()).unwrap_err();
+                    assert!(e.to_string().contains("before the first complete chunk"), "{e}");
+                    continue;
+                }
+                let rec = ins_serial::mcap::read_mcap(prefix, "cut.mcap", &Default::default()).unwrap();
+                assert_eq!(rec.records.len(), expect, "cut at {cut} of {}", bytes.len());
+                for (k, r) in rec.records.iter().enumerate() {
+                    let want = record(k as u64);
+                    assert_eq!((r.line, r.raw, r.sample.time_s), (want.line, want.raw, want.sample.time_s));
+                }
+                if cut < bytes.len() {
+                    assert_eq!(rec.rejected_counts.iter().collect::<Vec<_>>(), [("mcap_truncated", 1)]);
+                }
+                // the prefix is whole records plus at most one unfinished one
+                let t = ins_serial::mcap::truncation(prefix).unwrap();
+                let mut reader = LinearReader::new_with_options(
+                    LinearReaderOptions::default().with_skip_end_magic(true).with_validate_chunk_crcs(true),
+                );
+                let mut input = &prefix[..t.readable_bytes as usize];
+                while let Some(event) = reader.next_event() {
+                    match event.unwrap() {
+                        LinearReadEvent::ReadRequest(n) => {
+                            let k = n.min(input.len());
+                            reader.insert(k).copy_from_slice(&input[..k]);
+                            input = &input[k..];
+                            reader.notify_read(k);
+                            if k == 0 {
+                                break;
+                            }
+                        }
+                        LinearReadEvent::Record { .. } => {}
+                    }
+                }
+            }
+        }
+    }
+
+    /// Log times: sensor time; epoch from a start time at the first input;
+    /// the host clock for live inputs, and their outputs get their input's.
+    #[test]
+    fn log_times_follow_the_clock() {
+        let t = [2.5, 2.51, 2.52, 2.53];
+        let mut s = LogTimes::new(LogClock::Sensor);
+        assert_eq!(s.input(2.5, None), 2_500_000_000);
+        assert_eq!(s.input(-1.0, None), 0);
+        let start = 1_798_174_200_000_000_000;
+        let mut s = LogTimes::new(LogClock::Start { unix_ns: start });
+        assert_eq!(s.input(t[0], None), start);
+        assert_eq!(s.input(t[1], None), start + 10_000_000);
+        assert_eq!(s.output(t[0]), start);
+        assert_eq!(s.input(1.5, None), start - 1_000_000_000, "time going back stays an epoch time");
+        let origin = start;
+        let mut h = LogTimes::new(LogClock::Host { origin_unix_ns: origin });
+        // arrivals 3 ms late, with jitter; outputs come later, in order
+        let arrivals = [1_003_000_000, 1_013_500_000, 1_022_900_000, 1_033_000_000];
+        for (ti, a) in t.iter().zip(arrivals) {
+            assert_eq!(h.input(*ti, Some(a)), origin + a);
+        }
+        assert_eq!(h.output(t[0]), origin + arrivals[0]);
+        // t[1]'s output lost: t[2] still finds its own input
+        assert_eq!(h.output(t[2]), origin + arrivals[2]);
+        // an output without a pending input: its sensor time at the latest offset
+        assert_eq!(h.output(2.54), origin + arrivals[3] + 10_000_000);
+        assert_eq!(h.pending.len(), 1, "t[3] waits for its output");
     }
 
     /// The JSON schemas are JSON, and every field the logger writes is one of

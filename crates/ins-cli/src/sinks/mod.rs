@@ -62,6 +62,12 @@ pub trait FrameSink: Send + 'static {
     type Report: Send + 'static;
     /// An input sample.
     fn input(&mut self, r: &Record) -> anyhow::Result<()>;
+    /// An input sample that arrived at host time `host_ns` (a live run's
+    /// monotonic clock): the MCAP logger stamps it with the wall clock.
+    fn input_at(&mut self, r: &Record, host_ns: u64) -> anyhow::Result<()> {
+        let _ = host_ns;
+        self.input(r)
+    }
     /// An engine output.
     fn output(&mut self, o: &Output) -> anyhow::Result<()>;
     /// Called when the queue ran empty (live input): flush what is batched.
@@ -317,6 +323,9 @@ pub struct SinkMeta {
     pub format: String,
     /// The engine mode.
     pub mode: String,
+    /// How the MCAP logger makes log times (epoch times from `replay`'s start
+    /// time, or `live`'s host clock).
+    pub clock: mcap::LogClock,
 }
 
 /// Default rate of the visualization channels, Hz of sensor time
@@ -485,6 +494,7 @@ impl OpenSinks {
             let options = mcap::McapOptions {
                 viz_rate_hz: args.viz_rate,
                 compression: args.mcap_compression.into(),
+                clock: meta.clock,
                 ..Default::default()
             };
             sinks.mcap = Some(mcap::McapFileSink::create(path, meta, options)?);
@@ -513,10 +523,9 @@ impl OpenSinks {
 
 impl Sinks {
     /// Open every sink `args` asks for, each on its own thread. The MCAP
-    /// logger's queue blocks when full (`replay` as fast as possible: a
-    /// complete file, the engine waits) or drops and counts (`paced`: replay at
-    /// recorded speed, where the engine must keep time like a live run); the
-    /// viewer's always drops.
+    /// logger's queue blocks when full (the file is complete; a paced replay
+    /// falls behind its clock rather than lose a sample, as `live`'s lossless
+    /// rings do); the viewer's always drops.
     pub fn open(args: &SinkArgs, meta: &SinkMeta, paced: bool) -> anyhow::Result<Sinks> {
         let open = OpenSinks::open(args, meta)?;
         let mut sinks = Sinks::default();
@@ -529,11 +538,7 @@ impl Sinks {
             q
         };
         if let Some(sink) = open.mcap {
-            let mut q = latency(QueueOptions::logger());
-            if paced {
-                q.overflow = Overflow::Drop;
-            }
-            sinks.mcap = Some(Background::spawn("mcap", sink, q)?);
+            sinks.mcap = Some(Background::spawn("mcap", sink, latency(QueueOptions::logger()))?);
         }
         #[cfg(feature = "rerun")]
         if let Some(sink) = open.rerun {
@@ -606,6 +611,10 @@ impl FrameSink for mcap::McapFileSink {
 
     fn input(&mut self, r: &Record) -> anyhow::Result<()> {
         Ok(mcap::McapFileSink::input(self, r)?)
+    }
+
+    fn input_at(&mut self, r: &Record, host_ns: u64) -> anyhow::Result<()> {
+        Ok(mcap::McapFileSink::input_at(self, r, host_ns)?)
     }
 
     fn output(&mut self, o: &Output) -> anyhow::Result<()> {
