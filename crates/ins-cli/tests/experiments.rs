@@ -161,7 +161,7 @@ fn the_step_and_stop_target_matches_simulate_and_replay() {
 #[test]
 fn refuses_bad_arguments() {
     for args in [
-        &["experiments", "--cases", "VI"][..],
+        &["experiments", "--cases", "VII"][..],
         &["experiments", "--modes", "gyro"],
         &["experiments", "--duration", "-5"],
         &["experiments", "--model", "/nonexistent/model.npz"],

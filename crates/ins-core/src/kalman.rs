@@ -35,6 +35,9 @@
 //! the stride smoother ([`crate::smoother`]).
 
 mod blocks;
+pub mod stance_height;
+
+pub use stance_height::StanceHeightConfig;
 
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -181,6 +184,10 @@ pub struct EskfConfig {
     /// Which attitude rotates a sample's specific force into the navigation
     /// frame in [`Eskf::predict`] (see [`ForceAttitude`]).
     pub force_attitude: ForceAttitude,
+    /// `[eskf.filter.stance_height]`: the height of a stance on the same
+    /// floor as the previous one is observed equal to it
+    /// ([`Eskf::stance_height`], [`stance_height`]).
+    pub stance_height: StanceHeightConfig,
 }
 
 /// Which attitude rotates a sample's specific force in [`Eskf::predict`]
@@ -227,6 +234,7 @@ impl Default for EskfConfig {
             init_acc_bias_sigma: 0.05,
             init_gyr_bias_sigma: 0.002,
             force_attitude: ForceAttitude::Updated,
+            stance_height: StanceHeightConfig::default(),
         }
     }
 }
@@ -262,6 +270,8 @@ pub struct Eskf {
     yaw_held: HeldRows,
     /// What the smoother needs of the current step, when recording.
     log: Option<Box<StepLog>>,
+    /// The floor of the stance-height update.
+    floor: stance_height::Floor,
 }
 
 /// The transition matrix of one propagation step, `F = I + A·dt`, by its
@@ -317,9 +327,9 @@ pub struct ScalarUpdate {
 pub struct StepLog {
     /// The propagation into this step.
     pub transition: Transition,
-    /// The scalar updates of this step, in the order applied (at most eight:
-    /// heading, three ZUPT, three ZARU and the held mean of a quiet period's
-    /// vertical ZARUs; the vector keeps its capacity).
+    /// The scalar updates of this step, in the order applied (at most nine:
+    /// heading, three ZUPT, three ZARU, the held mean of a quiet period's
+    /// vertical ZARUs and the stance height; the vector keeps its capacity).
     pub updates: Vec<ScalarUpdate>,
 }
 
@@ -509,6 +519,7 @@ impl Eskf {
             quiet_s: 0.0,
             yaw_held: HeldRows::default(),
             log: None,
+            floor: stance_height::Floor::default(),
         }
     }
 
@@ -517,7 +528,7 @@ impl Eskf {
     pub fn record_steps(&mut self, on: bool) {
         if on != self.log.is_some() {
             self.log = on.then(|| {
-                Box::new(StepLog { transition: Transition::identity(), updates: Vec::with_capacity(8) })
+                Box::new(StepLog { transition: Transition::identity(), updates: Vec::with_capacity(9) })
             });
         }
     }
@@ -548,10 +559,11 @@ impl Eskf {
 
     /// Re-start at attitude `q` keeping position (after a recalibration).
     pub fn reset_attitude(&mut self, q: UnitQuaternion<f64>) {
-        let p = self.p;
+        let (p, floor) = (self.p, self.floor);
         let recording = self.log.is_some();
         *self = Eskf::new(self.cfg, q, self.gravity);
         self.p = p;
+        self.floor = floor;
         self.record_steps(recording);
     }
 
@@ -560,6 +572,7 @@ impl Eskf {
         self.flush();
         self.p = Vector3::zeros();
         self.v = Vector3::zeros();
+        self.floor = stance_height::Floor::default();
         for i in 0..6 {
             for j in 0..15 {
                 self.cov.0[at(i, j)] = 0.0;
@@ -777,6 +790,23 @@ impl Eskf {
             n += 1;
         }
         self.update_rows(idx::BG, &rows[..n]);
+    }
+
+    /// The stance-height pseudo-measurement (`[eskf.filter.stance_height]`,
+    /// see [`stance_height`]): call once per sample, after the ZUPT and
+    /// before [`Eskf::inject`], with the sample's still decision. In a stance
+    /// whose height is within `gate_m` of the previous stance's end, each
+    /// still sample observes `z = h_floor` (`h = e_z` on `δp`, σ `sigma_m`).
+    pub fn stance_height(&mut self, still: bool) {
+        let cfg = self.cfg.stance_height;
+        if !cfg.enabled {
+            return;
+        }
+        let z = self.p.z + self.dx[idx::P + 2];
+        if let Some(h) = self.floor.step(&cfg, still, z) {
+            self.update_scalar(idx::P + 2, h - self.p.z, cfg.sigma_m * cfg.sigma_m);
+            self.floor.set_last(self.p.z + self.dx[idx::P + 2]);
+        }
     }
 
     /// One scalar measurement `hᵀ δx[j..j+3]` of a 3-element block starting at

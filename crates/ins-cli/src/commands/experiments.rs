@@ -30,8 +30,8 @@ pub struct ExperimentsArgs {
     /// Seed of the simulated recordings.
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub seed: u64,
-    /// Cases to run (I..V, 1..5 or scenario names), comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "I,II,III,IV,V", value_parser = parse_case)]
+    /// Cases to run (I..VI, 1..6 or scenario names), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "I,II,III,IV,V,VI", value_parser = parse_case)]
     pub cases: Vec<Case>,
     /// Modes to run, comma-separated; the configuration's own mode (default
     /// eskf) is always run for the targets.

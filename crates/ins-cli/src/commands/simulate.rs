@@ -53,7 +53,7 @@ pub struct SensorArgs {
 /// Arguments of `ins-cli simulate`.
 #[derive(Debug, clap::Args)]
 pub struct SimulateArgs {
-    /// table, hand, step-and-stop, discontinuous, fluent, shaking or tumble.
+    /// table, hand, step-and-stop, discontinuous, fluent, shaking, tumble or stairs.
     #[arg(value_parser = parse_scenario)]
     pub scenario: Scenario,
     /// Recording to write (Arduino lines); standard output when absent.

@@ -968,6 +968,7 @@ impl Engine {
                 f.zaru(&w_b);
             }
         }
+        f.stance_height(still);
         f.inject();
         match next {
             prewalk::Next::Go => {}

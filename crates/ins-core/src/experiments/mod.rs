@@ -63,7 +63,7 @@ pub enum ExperimentError {
     },
 }
 
-/// The five cases of chapter 8.
+/// The five cases of chapter 8, and a staircase (not in the thesis).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Case {
     /// 8.1: the IMU stayed still on the table.
@@ -76,11 +76,15 @@ pub enum Case {
     IV,
     /// 8.5: held in the hand during fluent walking.
     V,
+    /// Not in the thesis: held in the hand, step and stop up a flight of 12
+    /// stairs (2.04 m), then on the landing ([`Scenario::Stairs`]): the
+    /// vertical channel must follow the climb.
+    VI,
 }
 
 impl Case {
     /// All cases, in chapter order.
-    pub const ALL: [Case; 5] = [Case::I, Case::II, Case::III, Case::IV, Case::V];
+    pub const ALL: [Case; 6] = [Case::I, Case::II, Case::III, Case::IV, Case::V, Case::VI];
 
     /// The simulated scenario.
     pub fn scenario(self) -> Scenario {
@@ -90,6 +94,7 @@ impl Case {
             Case::III => Scenario::StepAndStop,
             Case::IV => Scenario::Discontinuous,
             Case::V => Scenario::Fluent,
+            Case::VI => Scenario::Stairs,
         }
     }
 
@@ -101,6 +106,7 @@ impl Case {
             Case::III => "III",
             Case::IV => "IV",
             Case::V => "V",
+            Case::VI => "VI",
         }
     }
 
@@ -112,6 +118,7 @@ impl Case {
             Case::III => "8.3",
             Case::IV => "8.4",
             Case::V => "8.5",
+            Case::VI => "(not in the thesis)",
         }
     }
 
@@ -123,6 +130,7 @@ impl Case {
             Case::III => "IMU held in the hand during Step and Stop motion",
             Case::IV => "IMU held in the hand during discontinuous walking",
             Case::V => "IMU held in the hand during fluent walking",
+            Case::VI => "IMU held in the hand during step and stop up a flight of stairs",
         }
     }
 
@@ -156,7 +164,9 @@ impl std::str::FromStr for Case {
             })
             .map(|(_, c)| c)
             .ok_or_else(|| {
-                format!("unknown case {s:?}; expected I..V, 1..5 or table, hand, step-and-stop, discontinuous, fluent")
+                format!(
+                    "unknown case {s:?}; expected I..VI, 1..6 or table, hand, step-and-stop, discontinuous, fluent, stairs"
+                )
             })
     }
 }
@@ -276,6 +286,10 @@ pub struct CaseRun {
     pub trajectory: Trajectory,
     /// One run per mode, in [`Settings::modes_run`] order.
     pub runs: Vec<ModeRun>,
+    /// Case VI: the configuration's mode again with the stance-height
+    /// constraint off (`eskf.filter.stance_height.enabled = false`), when
+    /// the configuration has it on: what the constraint changes on stairs.
+    pub vertical_off: Option<ModeRun>,
 }
 
 /// Everything the experiments produced.
@@ -379,13 +393,41 @@ pub fn run(settings: &Settings) -> Result<Experiments, ExperimentError> {
             let path_2d_m = cumulative_path(outputs.iter().map(|o| o.position_m));
             runs.push(ModeRun { mode, outputs, path_2d_m });
         }
+        let vertical_off = if case == Case::VI && settings.config.eskf.filter.stance_height.enabled {
+            let mut cfg = settings.config.clone();
+            cfg.eskf.filter.stance_height.enabled = false;
+            let mode = settings.config.mode;
+            let outputs = run_mode(&inputs, &cfg, mode, settings.model.as_ref())?;
+            let path_2d_m = cumulative_path(outputs.iter().map(|o| o.position_m));
+            Some(ModeRun { mode, outputs, path_2d_m })
+        } else {
+            None
+        };
         let truth_path_2d_m = cumulative_path(truth.iter().map(|t| t.position));
-        cases.push(CaseRun { case, truth, truth_path_2d_m, segments, scripted_end_s, trajectory, runs });
+        cases.push(CaseRun {
+            case,
+            truth,
+            truth_path_2d_m,
+            segments,
+            scripted_end_s,
+            trajectory,
+            runs,
+            vertical_off,
+        });
     }
     Ok(Experiments { settings: settings.clone(), cases })
 }
 
 impl CaseRun {
+    /// Case VI: the last line before the walker walks on from the top stair
+    /// (after the climb's 12 steps).
+    pub fn top_of_stairs_index(&self) -> Option<usize> {
+        (self.case == Case::VI)
+            .then(|| self.after_steps_s(crate::sim::STAIR_STEPS))
+            .flatten()
+            .and_then(|t| self.index_at(t))
+    }
+
     /// Index of the last line at or before `t` (true time), if the recording reaches `t`.
     pub fn index_at(&self, t: f64) -> Option<usize> {
         let last = self.truth.last()?;
@@ -714,6 +756,58 @@ pub fn step_table(cr: &CaseRun) -> Table {
     }
 }
 
+/// Case VI: the height at the top of the stairs and at the end (on the
+/// landing), with the stance-height constraint on (the configuration's mode)
+/// and off.
+pub fn stairs_table(cr: &CaseRun, mode: Mode) -> Table {
+    let on = cr.mode(mode);
+    let runs: Vec<(&str, Option<&ModeRun>)> =
+        vec![("constraint on", on), ("constraint off", cr.vertical_off.as_ref())];
+    let columns: Vec<String> = runs.iter().map(|(l, _)| format!("{} {l}", mode_label(mode))).collect();
+    let mut rows = Vec::new();
+    let points = [
+        ("top of the stairs", cr.top_of_stairs_index()),
+        ("end (on the landing)", cr.truth.len().checked_sub(1)),
+    ];
+    for (group, k) in points {
+        let Some(k) = k else { continue };
+        let truth = cr.truth[k].position;
+        let cell = |f: &dyn Fn(&Output) -> f64| -> Vec<Cell> {
+            runs.iter().map(|(_, r)| r.map_or(Cell::Empty, |r| Cell::Num(f(&r.outputs[k])))).collect()
+        };
+        let lines: Vec<(&str, Vec<Cell>)> = vec![
+            ("true height [m]", runs.iter().map(|_| Cell::Num(truth.z)).collect()),
+            ("estimated height [m]", cell(&|o| o.position_m.z)),
+            ("height error [m]", cell(&|o| o.position_m.z - truth.z)),
+            (
+                "height error [% of the climb]",
+                cell(&|o| 100.0 * (o.position_m.z - truth.z) / truth.z.abs().max(1e-9)),
+            ),
+            ("error 2D [m]", cell(&|o| (o.position_m.xy() - truth.xy()).norm())),
+        ];
+        for (label, cells) in lines {
+            rows.push(Row { group: Some(group.into()), label: label.into(), cells });
+        }
+    }
+    Table {
+        id: "stairs".into(),
+        thesis_number: None,
+        title: format!(
+            "Case VI (not in the thesis): {} stairs of {} m rise and {} m run, step and stop, in the hand",
+            crate::sim::STAIR_STEPS,
+            crate::sim::STAIR_RISE_M,
+            crate::sim::STAIR_RUN_M
+        ),
+        label_header: "quantity".into(),
+        columns,
+        rows,
+        notes: vec![
+            "The stance-height constraint (eskf.filter.stance_height) observes the height of a stance within gate_m of the previous stance's; each stair rises more than the gate, so every step of the climb passes unconstrained, and the landing's stances are held to the top stair's height."
+                .into(),
+        ],
+    }
+}
+
 /// The sides of the walked polygon: (first walk start, last walk end) of each
 /// run of walks between turns.
 fn sides(segments: &[SegmentInfo]) -> Vec<(f64, f64)> {
@@ -889,6 +983,18 @@ impl Experiments {
                 thesis_m: thesis::CASE_III_ANN_P2D_40_STEPS_M,
             });
         }
+        if let Some(cr) = self.case(Case::VI)
+            && let (Some(k), Some(run)) = (cr.top_of_stairs_index(), cr.mode(mode))
+        {
+            let climb = cr.truth[k].position.z;
+            out.push(Target {
+                name: "case VI, stairs, height error at the top (5 % of the climb)",
+                mode,
+                value_m: (run.outputs[k].position_m.z - climb).abs(),
+                target_m: 0.05 * climb,
+                thesis_m: f64::NAN,
+            });
+        }
         out
     }
 
@@ -993,6 +1099,7 @@ impl Experiments {
                     out.push(step_table(cr));
                 }
                 Case::IV => out.push(case_iv_table(cr)),
+                Case::VI => out.push(stairs_table(cr, self.settings.config.mode)),
                 _ => {}
             }
         }

@@ -154,3 +154,32 @@ fn step_and_stop_closes_within_the_target_on_average() {
     let white_mean = (1..=5).map(|seed| target(seed, &white)).sum::<f64>() / 5.0;
     assert!(white_mean > 0.2, "white model: mean {white_mean}");
 }
+
+/// Case VI, the staircase: with the default stance-height constraint the
+/// height at the top of the 12 stairs is within 5 % of the climb (each stair
+/// rises more than the gate, so no step is flattened), and the run without
+/// the constraint is there to compare; a gate above a riser flattens the
+/// climb, which the case shows.
+#[test]
+fn the_staircase_keeps_its_climb_with_the_stance_height_constraint() {
+    let top = |cfg: &Config| {
+        let s = Settings { config: cfg.clone(), ..settings(&[Case::VI], &[Mode::Eskf], None) };
+        let ex = run(&s).unwrap();
+        let cr = ex.case(Case::VI).unwrap();
+        let k = cr.top_of_stairs_index().unwrap();
+        let climb = cr.truth[k].position.z;
+        assert!((climb - 2.04).abs() < 0.02, "climb {climb} m");
+        let on = cr.mode(Mode::Eskf).unwrap().outputs[k].position_m.z - climb;
+        let off = cr.vertical_off.as_ref().map(|r| r.outputs[k].position_m.z - climb);
+        let target = ex.targets().into_iter().find(|t| t.name.starts_with("case VI")).unwrap();
+        assert!((target.value_m - on.abs()).abs() < 1e-12);
+        (on / climb, off.map(|o| o / climb))
+    };
+    let (on, off) = top(&Config::default());
+    assert!(on.abs() <= 0.05, "height error at the top {:.2} % of the climb", 100.0 * on);
+    assert!(off.is_some_and(|o| o.abs() <= 0.05), "without the constraint: {off:?}");
+    let mut high = Config::default();
+    high.eskf.filter.stance_height.gate_m = 0.2;
+    let (flat, _) = top(&high);
+    assert!(flat < -0.9, "a gate above the riser flattens the stairs: {flat}");
+}

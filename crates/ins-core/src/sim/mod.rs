@@ -31,7 +31,7 @@ mod scenario;
 pub mod sensors;
 pub mod trajectory;
 
-pub use scenario::{Scenario, ScenarioError};
+pub use scenario::{STAIR_RISE_M, STAIR_RUN_M, STAIR_STEPS, Scenario, ScenarioError};
 pub use sensors::{DrawnSensor, SensorErrors, SensorSpec};
 pub use trajectory::{SegmentInfo, SegmentKind, Trajectory, Truth};
 

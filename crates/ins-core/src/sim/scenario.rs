@@ -21,6 +21,11 @@ pub enum Scenario {
     Fluent,
     /// Still – shake – still, twice (Figure 4.17); saturates the accelerometer.
     Shaking,
+    /// Not in the thesis: step and stop up a flight of stairs, 12 steps of
+    /// 0.17 m rise and 0.28 m run (2.04 m up), then 5 level steps of 0.8 m on
+    /// the landing, still phases between the steps (the vertical channel,
+    /// `eskf.filter.stance_height`, must not flatten the climb).
+    Stairs,
     /// Calibration (4.4.3, B.3): the unit turned in the hand through the 26
     /// directions of gravity of a cube (faces, edges, corners: pitch −90°, −45°,
     /// 0°, 45°, 90° × roll in 45° steps) and held still 2.5 s in each, for
@@ -30,7 +35,7 @@ pub enum Scenario {
 
 impl Scenario {
     /// All scenarios, in chapter order.
-    pub const ALL: [Scenario; 7] = [
+    pub const ALL: [Scenario; 8] = [
         Scenario::Table,
         Scenario::Hand,
         Scenario::StepAndStop,
@@ -38,6 +43,7 @@ impl Scenario {
         Scenario::Fluent,
         Scenario::Shaking,
         Scenario::Tumble,
+        Scenario::Stairs,
     ];
 
     /// The command-line name.
@@ -50,6 +56,7 @@ impl Scenario {
             Scenario::Fluent => "fluent",
             Scenario::Shaking => "shaking",
             Scenario::Tumble => "tumble",
+            Scenario::Stairs => "stairs",
         }
     }
 
@@ -121,6 +128,18 @@ impl Scenario {
                     .still(10.0);
                 s
             }
+            Scenario::Stairs => {
+                let mut s = Script::new(30.0);
+                s.still(5.0);
+                for _ in 0..STAIR_STEPS {
+                    s.climb(STAIR_RUN_M, STAIR_RISE_M, 1, 1.0).still(1.2);
+                }
+                for _ in 0..5 {
+                    s.walk(0.8, 1, 1.0).still(1.2);
+                }
+                s.still(3.0);
+                s
+            }
             Scenario::Shaking => {
                 let mut s = Script::new(30.0);
                 s.still(10.0).shake(5.0).still(10.0).shake(5.0).still(10.0);
@@ -149,6 +168,13 @@ impl fmt::Display for Scenario {
         f.write_str(self.name())
     }
 }
+
+/// Steps of the flight of [`Scenario::Stairs`].
+pub const STAIR_STEPS: u32 = 12;
+/// Rise of one stair, m.
+pub const STAIR_RISE_M: f64 = 0.17;
+/// Run (tread) of one stair, m.
+pub const STAIR_RUN_M: f64 = 0.28;
 
 /// The poses of [`Scenario::Tumble`] after the flat start, (roll, pitch)
 /// degrees: gravity in body axes is (−sin θ, sin φ cos θ, cos φ cos θ), so the
@@ -185,7 +211,7 @@ const TUMBLE_POSES: [(f64, f64); 25] = [
 /// Error parsing a [`Scenario`] name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "unknown scenario {0:?}; expected one of table, hand, step-and-stop, discontinuous, fluent, shaking, tumble"
+    "unknown scenario {0:?}; expected one of table, hand, step-and-stop, discontinuous, fluent, shaking, tumble, stairs"
 )]
 pub struct ScenarioError(pub String);
 

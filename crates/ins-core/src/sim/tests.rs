@@ -173,6 +173,31 @@ fn step_and_stop_presses_the_button_for_every_step_and_turn() {
 }
 
 #[test]
+fn stairs_climb_twelve_risers_and_walk_on_the_landing() {
+    let s = run(SimConfig::new(Scenario::Stairs));
+    let climb = f64::from(STAIR_STEPS) * STAIR_RISE_M;
+    let end = s.last().unwrap().truth;
+    // 12 × 0.17 m up, up to the hand's sway (a few mm)
+    assert!((end.position.z - climb).abs() < 0.01, "height at the end {} m", end.position.z);
+    // every still phase of the climb stands on a stair: its height is a whole number of risers
+    let mut stair_heights = Vec::new();
+    for w in s.windows(2) {
+        if w[0].truth.still && !w[1].truth.still {
+            stair_heights.push(w[0].truth.position.z);
+        }
+    }
+    // the start, the 12 stairs and the first 4 landing steps end in a still phase that the walker leaves
+    assert_eq!(stair_heights.len(), 1 + STAIR_STEPS as usize + 4, "{stair_heights:?}");
+    for (k, z) in stair_heights.iter().take(STAIR_STEPS as usize + 1).enumerate() {
+        assert!((z - k as f64 * STAIR_RISE_M).abs() < 0.01, "stance {k} at {z} m");
+    }
+    // 12 treads and 5 level steps of 0.8 m, North-North-East (azimuth 30°)
+    let horizontal = end.position.xy().norm();
+    let scripted = f64::from(STAIR_STEPS) * STAIR_RUN_M + 5.0 * 0.8;
+    assert!((horizontal - scripted).abs() < 0.02, "{horizontal} m vs {scripted} m");
+}
+
+#[test]
 fn duration_overrides_and_the_unit_stays_still_after_the_script() {
     let s = run(SimConfig::new(Scenario::Shaking).with_duration(60.0));
     let t_end = s.last().unwrap().truth.time_s;

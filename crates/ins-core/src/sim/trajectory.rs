@@ -40,10 +40,12 @@ pub struct Truth {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Motion {
     Still,
-    /// Walk `distance` metres straight ahead in `steps` steps.
+    /// Walk `distance` metres straight ahead in `steps` steps, climbing
+    /// `rise` metres (0 on a level floor; a flight of stairs otherwise).
     Walk {
         distance: f64,
         steps: u32,
+        rise: f64,
     },
     /// Turn on the spot by `delta` radians of yaw (negative = clockwise = right).
     Turn {
@@ -65,6 +67,8 @@ struct Segment {
     t1: f64,
     /// Walker position (E, N) at the start of the segment.
     pos: [f64; 2],
+    /// Height of the floor the walker stands on at the start of the segment, m.
+    height: f64,
     /// Walker yaw at the start of the segment.
     yaw: f64,
     /// (roll, pitch) offset of the unit at the start of the segment, rad.
@@ -149,6 +153,7 @@ pub(crate) struct Script {
     segments: Vec<Segment>,
     t: f64,
     pos: [f64; 2],
+    height: f64,
     yaw: f64,
     orient: [f64; 2],
 }
@@ -160,6 +165,7 @@ impl Script {
             segments: Vec::new(),
             t: 0.0,
             pos: [0.0, 0.0],
+            height: 0.0,
             yaw: FRAC_PI_2 - azimuth_deg.to_radians(),
             orient: [0.0, 0.0],
         }
@@ -170,15 +176,17 @@ impl Script {
             t0: self.t,
             t1: self.t + duration,
             pos: self.pos,
+            height: self.height,
             yaw: self.yaw,
             orient: self.orient,
             motion,
         };
         self.t += duration;
         match motion {
-            Motion::Walk { distance, .. } => {
+            Motion::Walk { distance, rise, .. } => {
                 self.pos[0] += distance * self.yaw.cos();
                 self.pos[1] += distance * self.yaw.sin();
+                self.height += rise;
             }
             Motion::Turn { delta } => self.yaw += delta,
             Motion::Reorient { roll, pitch } => {
@@ -198,7 +206,13 @@ impl Script {
 
     /// Walk straight ahead.
     pub(crate) fn walk(&mut self, distance: f64, steps: u32, duration: f64) -> &mut Script {
-        self.push(duration, Motion::Walk { distance, steps: steps.max(1) })
+        self.push(duration, Motion::Walk { distance, steps: steps.max(1), rise: 0.0 })
+    }
+
+    /// Walk straight ahead up (`rise` > 0) or down a flight of stairs:
+    /// `steps` steps covering `distance` metres and climbing `rise` metres.
+    pub(crate) fn climb(&mut self, distance: f64, rise: f64, steps: u32, duration: f64) -> &mut Script {
+        self.push(duration, Motion::Walk { distance, steps: steps.max(1), rise })
     }
 
     /// Turn on the spot by `delta_deg` of azimuth (positive = clockwise = right turn).
@@ -231,12 +245,14 @@ impl Script {
 pub enum SegmentKind {
     /// The walker stands still.
     Still,
-    /// Walks `distance_m` straight ahead in `steps` steps.
+    /// Walks `distance_m` straight ahead in `steps` steps, climbing `rise_m`.
     Walk {
         /// Distance, m.
         distance_m: f64,
         /// Steps.
         steps: u32,
+        /// Height climbed (stairs), m; 0 on a level floor.
+        rise_m: f64,
     },
     /// Turns on the spot by `azimuth_deg` (positive = clockwise = right).
     Turn {
@@ -270,6 +286,7 @@ pub struct SegmentInfo {
 pub struct Trajectory {
     segments: Vec<Segment>,
     end_pos: [f64; 2],
+    end_height: f64,
     end_yaw: f64,
     end_orient: [f64; 2],
     end_t: f64,
@@ -296,6 +313,7 @@ impl Trajectory {
         let mut tr = Trajectory {
             segments: script.segments.clone(),
             end_pos: script.pos,
+            end_height: script.height,
             end_yaw: script.yaw,
             end_orient: script.orient,
             end_t: script.t,
@@ -323,7 +341,9 @@ impl Trajectory {
                 t1: s.t1,
                 kind: match s.motion {
                     Motion::Still => SegmentKind::Still,
-                    Motion::Walk { distance, steps } => SegmentKind::Walk { distance_m: distance, steps },
+                    Motion::Walk { distance, steps, rise } => {
+                        SegmentKind::Walk { distance_m: distance, steps, rise_m: rise }
+                    }
                     Motion::Turn { delta } => SegmentKind::Turn { azimuth_deg: -delta.to_degrees() },
                     Motion::Shake => SegmentKind::Shake,
                     Motion::Reorient { roll, pitch } => {
@@ -339,8 +359,11 @@ impl Trajectory {
         let (walker, yaw, extra, wobble, orient) = self.walker_motion(t);
         let (c, s) = (yaw.cos(), yaw.sin());
         let [lf, ll] = self.lever;
-        let mut pos =
-            [walker[0] + c * lf - s * ll + extra[0], walker[1] + s * lf + c * ll + extra[1], extra[2]];
+        let mut pos = [
+            walker[0] + c * lf - s * ll + extra[0],
+            walker[1] + s * lf + c * ll + extra[1],
+            walker[2] + extra[2],
+        ];
         let mut euler = [
             Jet::c(self.tilt[0]) + orient[0] + wobble[0],
             Jet::c(self.tilt[1]) + orient[1] + wobble[1],
@@ -359,18 +382,19 @@ impl Trajectory {
     /// The walker at `t`: position (E, N) on the ground, yaw, and the unit's
     /// extra displacement (bounce, sway, shaking), attitude wobble and
     /// (roll, pitch) pose offset.
-    fn walker_motion(&self, t: f64) -> ([Jet; 2], Jet, [Jet; 3], [Jet; 3], [Jet; 2]) {
+    fn walker_motion(&self, t: f64) -> ([Jet; 3], Jet, [Jet; 3], [Jet; 3], [Jet; 2]) {
         let i = self.segments.partition_point(|s| s.t1 <= t);
         let seg = self.segments.get(i).copied().unwrap_or(Segment {
             t0: self.end_t,
             t1: f64::INFINITY,
             pos: self.end_pos,
+            height: self.end_height,
             yaw: self.end_yaw,
             orient: self.end_orient,
             motion: Motion::Still,
         });
         let zero = Jet::c(0.0);
-        let mut walker = [Jet::c(seg.pos[0]), Jet::c(seg.pos[1])];
+        let mut walker = [Jet::c(seg.pos[0]), Jet::c(seg.pos[1]), Jet::c(seg.height)];
         let mut extra = [zero; 3];
         let mut yaw = Jet::c(seg.yaw);
         let mut wobble = [zero; 3];
@@ -378,7 +402,7 @@ impl Trajectory {
         let span = seg.t1 - seg.t0;
         match seg.motion {
             Motion::Still => {}
-            Motion::Walk { distance, steps } => {
+            Motion::Walk { distance, steps, rise } => {
                 let tau = Jet::normalised(t, seg.t0, span);
                 let n = f64::from(steps);
                 let r = (1.0 / n).min(0.5);
@@ -390,6 +414,7 @@ impl Trajectory {
                 let (c, s) = (seg.yaw.cos(), seg.yaw.sin());
                 walker[0] = walker[0] + along * c - lateral * s;
                 walker[1] = walker[1] + along * s + lateral * c;
+                walker[2] = walker[2] + progress(tau, r) * rise;
                 extra[2] = e * (Jet::c(1.0) - phase.cos()) * (0.5 * STEP_BOUNCE_M);
                 wobble[0] = e * (tau * (PI * n)).sin() * STEP_WOBBLE_RAD[1];
                 wobble[1] = e * (phase + 0.4).sin() * STEP_WOBBLE_RAD[0];
@@ -424,12 +449,12 @@ impl Trajectory {
     }
 
     /// The walker (not the unit) at `t`: its position on the ground (East,
-    /// North, 0) relative to its own start, m, and the azimuth it faces,
+    /// North, floor height) relative to its own start, m, and the azimuth it faces,
     /// degrees in [0, 360). The unit is `lever_arm_m` in front of it, plus the
     /// step bounce, sway and tremor.
     pub fn walker_at(&self, t: f64) -> (Vector3<f64>, f64) {
         let (w, yaw, _, _, _) = self.walker_motion(t);
-        (Vector3::new(w[0].v, w[1].v, 0.0), (90.0 - yaw.v.to_degrees()).rem_euclid(360.0))
+        (Vector3::new(w[0].v, w[1].v, w[2].v), (90.0 - yaw.v.to_degrees()).rem_euclid(360.0))
     }
 
     /// The true state at time `t` (seconds from the start).
@@ -521,7 +546,7 @@ mod tests {
         assert!((tr.walker_at(7.5).1 - 120.0).abs() < 1e-9);
         let segs = tr.segments();
         assert_eq!(segs.len(), 10);
-        assert_eq!(segs[1].kind, SegmentKind::Walk { distance_m: 4.0, steps: 5 });
+        assert_eq!(segs[1].kind, SegmentKind::Walk { distance_m: 4.0, steps: 5, rise_m: 0.0 });
         assert!(
             matches!(segs[2].kind, SegmentKind::Turn { azimuth_deg } if (azimuth_deg - 90.0).abs() < 1e-9)
         );
