@@ -21,6 +21,9 @@
 //! - zero-angular-rate update (ZARU): `z = ω_m`, `h = b̂_g`;
 //! - magnetometer heading: `z = ψ_mag`, `h = ψ(q̂)`, `H = e_z` on `δθ`, with a
 //!   time-correlated error (see [`Eskf::heading`]).
+//! - stance height: in a stance on the same floor as the previous one,
+//!   `z = h_floor`, `h = p̂_z` (see [`Eskf::stance_height`] and
+//!   [`stance_height`]).
 //!
 //! Covariance: stored as its packed upper triangle ([`PackedCov`]), so it is
 //! symmetric by construction; propagation `P ← F P Fᵀ + Q` with `F = I + A·dt`
