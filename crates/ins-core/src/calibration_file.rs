@@ -32,6 +32,15 @@ pub enum CalibrationFileError {
     /// The resulting configuration does not validate.
     #[error(transparent)]
     Config(#[from] crate::config::ConfigError),
+    /// A value of the file is out of its range (named by its key in the
+    /// file, e.g. `accelerometer.offset`).
+    #[error("calibration file field `{field}`: {reason}")]
+    Invalid {
+        /// Dotted key in the file.
+        field: String,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 /// A full correction `matrix · (raw − offset)` and how it was found.
@@ -178,7 +187,43 @@ impl CalibrationFile {
         if f.version != 1 {
             return Err(CalibrationFileError::Version(f.version));
         }
+        f.validate().map_err(|e| match e {
+            crate::config::ConfigError::Invalid { field, reason } => {
+                CalibrationFileError::Invalid { field, reason }
+            }
+            other => CalibrationFileError::Config(other),
+        })?;
         Ok(f)
+    }
+
+    /// Range checks: offsets within the sensor's physical range
+    /// ([`crate::units::MAX_ACC_G`], [`crate::units::MAX_MAG_UT`]), matrix
+    /// entries within ±[`crate::config::MAX_CALIBRATION_GAIN`], the field
+    /// positive; every value finite.
+    pub fn validate(&self) -> Result<(), crate::config::ConfigError> {
+        use crate::config::{MAX_CALIBRATION_GAIN, Section};
+        use crate::units::{MAX_ACC_G, MAX_MAG_UT};
+        let sensor =
+            |c: &SensorCalibration, s: &Section, range: f64| -> Result<(), crate::config::ConfigError> {
+                s.vector(&c.offset, range, "offset")?;
+                for row in &c.matrix {
+                    s.vector(row, MAX_CALIBRATION_GAIN, "matrix")?;
+                }
+                Ok(())
+            };
+        if let Some(a) = &self.accelerometer {
+            sensor(a, &Section::new("accelerometer"), MAX_ACC_G)?;
+        }
+        if let Some(m) = &self.magnetometer {
+            let s = Section::new("magnetometer");
+            sensor(&m.correction, &s, MAX_MAG_UT)?;
+            s.positive_up_to(m.field_ut, MAX_MAG_UT, "field_ut")?;
+        }
+        if let Some(site) = &self.site {
+            let s = Section::new("site");
+            s.within(site.declination_deg, -180.0, 180.0, "declination_deg")?;
+        }
+        Ok(())
     }
 
     /// The file as TOML text.
@@ -334,5 +379,33 @@ mod tests {
         }
         assert!(matches!(f.apply_to(&mut Config::default()), Err(CalibrationFileError::Config(_))));
         assert!(CalibrationFile::from_toml("version = 1\nbogus = 3\n").is_err());
+    }
+
+    #[test]
+    fn absurd_values_are_refused_naming_the_field() {
+        let mut f = sample();
+        if let Some(a) = f.accelerometer.as_mut() {
+            a.offset[1] = 1e308;
+        }
+        let err = CalibrationFile::from_toml(&f.to_toml()).unwrap_err().to_string();
+        assert!(err.contains("`accelerometer.offset`"), "{err}");
+        let mut f = sample();
+        if let Some(m) = f.magnetometer.as_mut() {
+            m.correction.offset[0] = -1e308;
+        }
+        let err = CalibrationFile::from_toml(&f.to_toml()).unwrap_err().to_string();
+        assert!(err.contains("`magnetometer.offset`"), "{err}");
+        let mut f = sample();
+        if let Some(a) = f.accelerometer.as_mut() {
+            a.matrix[1][1] = 1e308;
+        }
+        let err = CalibrationFile::from_toml(&f.to_toml()).unwrap_err().to_string();
+        assert!(err.contains("`accelerometer.matrix`"), "{err}");
+        let mut f = sample();
+        if let Some(m) = f.magnetometer.as_mut() {
+            m.field_ut = 1e308;
+        }
+        let err = CalibrationFile::from_toml(&f.to_toml()).unwrap_err().to_string();
+        assert!(err.contains("`magnetometer.field_ut`"), "{err}");
     }
 }

@@ -36,7 +36,7 @@ pub enum ConfigError {
     #[error("configuration field `{field}`: {reason}")]
     Invalid {
         /// Dotted path of the field.
-        field: &'static str,
+        field: String,
         /// What is wrong with it.
         reason: String,
     },
@@ -952,9 +952,25 @@ pub struct Config {
 }
 
 impl Config {
-    /// Parse TOML text (fields not given keep their defaults) and validate.
+    /// Parse TOML text (fields not given keep their defaults, in nested
+    /// tables too: `[detector.foot]` with only `still_limit` keeps the foot
+    /// profile's limits) and validate.
     pub fn from_toml(text: &str) -> Result<Config, ConfigError> {
-        let cfg: Config = toml::from_str(text)?;
+        let cfg: Config = match toml::from_str(text) {
+            Ok(cfg) => cfg,
+            // a nested table that leaves fields out (`[detector.handheld]`,
+            // `[filters.gyro_lowpass]`, `[ann.kf]`): merge the file onto the
+            // defaults, so that each field left out keeps the default of
+            // its own place; other errors keep the parser's line and column
+            Err(e) if e.message().starts_with("missing field") => {
+                let user: toml::Table = toml::from_str(text)?;
+                let mut root = toml::Value::try_from(Config::default())
+                    .map_err(|e| ConfigError::Key { key: String::new(), reason: e.to_string() })?;
+                merge_toml(&mut root, toml::Value::Table(user));
+                root.try_into()?
+            }
+            Err(e) => return Err(e.into()),
+        };
         cfg.validate()?;
         Ok(cfg)
     }
@@ -1008,21 +1024,7 @@ impl Config {
     }
 
     fn edit(&mut self, key: &str, value: Option<toml::Value>) -> Result<(), ConfigError> {
-        fn merge(into: &mut toml::Value, value: toml::Value) {
-            match (into, value) {
-                (toml::Value::Table(t), toml::Value::Table(v)) => {
-                    for (k, x) in v {
-                        match t.get_mut(&k) {
-                            Some(slot) => merge(slot, x),
-                            None => {
-                                t.insert(k, x);
-                            }
-                        }
-                    }
-                }
-                (slot, v) => *slot = v,
-            }
-        }
+        let merge = merge_toml;
         let err = |reason: String| ConfigError::Key { key: key.to_string(), reason };
         let parts: Vec<&str> = key.split('.').collect();
         if parts.iter().any(|p| p.is_empty()) {
@@ -1056,306 +1058,427 @@ impl Config {
         Ok(())
     }
 
-    /// Check ranges that serde cannot.
+    /// Check every numeric key against its documented range
+    /// (docs/configuration.md, "Valid ranges"); the error names the key. Each
+    /// section checks its own fields ([`Section`]), and the whole checks the
+    /// rules that span sections.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        fn check(ok: bool, field: &'static str, reason: &str) -> Result<(), ConfigError> {
-            if ok { Ok(()) } else { Err(ConfigError::Invalid { field, reason: reason.to_string() }) }
+        self.units.validate(&Section::new("units"))?;
+        self.alignment.validate(&Section::new("alignment"))?;
+        self.calibration.validate(&Section::new("calibration"))?;
+        self.detector.validate(&Section::new("detector"))?;
+        self.ann.validate(&Section::new("ann"))?;
+        self.filters.validate(&Section::new("filters"))?;
+        self.attitude.validate(&Section::new("attitude"))?;
+        self.strapdown.validate(&Section::new("strapdown"))?;
+        self.eskf.validate(&Section::new("eskf"))?;
+        Section::new("eskf").check(
+            self.eskf.startup_s <= self.calibration.startup_timeout_s,
+            "startup_s",
+            "must be in [0, calibration.startup_timeout_s]",
+        )
+    }
+}
+
+/// Merge `value` into `into`: tables field by field (fields `value` leaves
+/// out keep theirs), anything else replaced.
+fn merge_toml(into: &mut toml::Value, value: toml::Value) {
+    match (into, value) {
+        (toml::Value::Table(t), toml::Value::Table(v)) => {
+            for (k, x) in v {
+                match t.get_mut(&k) {
+                    Some(slot) => merge_toml(slot, x),
+                    None => {
+                        t.insert(k, x);
+                    }
+                }
+            }
         }
-        let pos = |v: f64| v.is_finite() && v > 0.0;
-        check(
-            self.detector.fallback_after_s.is_finite() && self.detector.fallback_after_s >= 0.0,
-            "detector.fallback_after_s",
+        (slot, v) => *slot = v,
+    }
+}
+
+/// The range checks of one configuration section: every error names the
+/// dotted key (`section.field`). Each section's struct has a `validate` that
+/// takes its [`Section`], beside its definition.
+#[derive(Debug, Clone)]
+pub struct Section {
+    name: String,
+}
+
+impl Section {
+    /// The section at dotted path `name` (`""` for the root).
+    pub fn new(name: &str) -> Section {
+        Section { name: name.to_string() }
+    }
+
+    /// A subsection.
+    pub fn sub(&self, name: &str) -> Section {
+        Section { name: self.key(name) }
+    }
+
+    fn key(&self, field: &str) -> String {
+        if self.name.is_empty() { field.to_string() } else { format!("{}.{field}", self.name) }
+    }
+
+    /// An error for `field` unless `ok`.
+    pub fn check(&self, ok: bool, field: &str, reason: &str) -> Result<(), ConfigError> {
+        if ok {
+            Ok(())
+        } else {
+            Err(ConfigError::Invalid { field: self.key(field), reason: reason.to_string() })
+        }
+    }
+
+    /// Finite and > 0.
+    pub fn positive(&self, v: f64, field: &str) -> Result<(), ConfigError> {
+        self.check(v.is_finite() && v > 0.0, field, &format!("must be a finite number > 0, got {v}"))
+    }
+
+    /// Finite and ≥ 0 (0 is usually "off").
+    pub fn non_negative(&self, v: f64, field: &str) -> Result<(), ConfigError> {
+        self.check(v.is_finite() && v >= 0.0, field, &format!("must be a finite number >= 0, got {v}"))
+    }
+
+    /// Finite and in `[lo, hi]`.
+    pub fn within(&self, v: f64, lo: f64, hi: f64, field: &str) -> Result<(), ConfigError> {
+        self.check(
+            v.is_finite() && (lo..=hi).contains(&v),
+            field,
+            &format!("must be in [{lo}, {hi}], got {v}"),
+        )
+    }
+
+    /// Finite and in `(0, hi]`.
+    pub fn positive_up_to(&self, v: f64, hi: f64, field: &str) -> Result<(), ConfigError> {
+        self.check(v.is_finite() && v > 0.0 && v <= hi, field, &format!("must be in (0, {hi}], got {v}"))
+    }
+
+    /// A count in `[lo, hi]`.
+    pub fn count(&self, v: u32, lo: u32, hi: u32, field: &str) -> Result<(), ConfigError> {
+        self.check((lo..=hi).contains(&v), field, &format!("must be in [{lo}, {hi}], got {v}"))
+    }
+
+    /// Every component finite and within ±`max`.
+    pub fn vector(&self, v: &[f64; 3], max: f64, field: &str) -> Result<(), ConfigError> {
+        self.check(
+            v.iter().all(|x| x.is_finite() && x.abs() <= max),
+            field,
+            &format!("every component must be finite and within ±{max}, got {v:?}"),
+        )
+    }
+}
+
+/// Longest window of a window detector, samples (25 s at 400 Hz): its buffer
+/// is allocated at start.
+pub const MAX_WINDOW_SAMPLES: u32 = 10_000;
+
+/// Largest entry of a calibration matrix: a correction scales a sensor by
+/// about 1 (the magnetometer's soft iron by a few).
+pub const MAX_CALIBRATION_GAIN: f64 = 100.0;
+
+impl AlignmentConfig {
+    /// Range checks ([`Section`]).
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        s.check(
+            self.body.is_rotation(),
+            "body",
+            "must be a rotation (a reflection makes the frame left-handed)",
+        )
+    }
+}
+
+impl CalibrationConfig {
+    /// Range checks ([`Section`]). Offsets lie within the physical range of
+    /// the sensor ([`crate::units::MAX_ACC_G`], [`crate::units::MAX_MAG_UT`]),
+    /// matrix entries within ±[`MAX_CALIBRATION_GAIN`].
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        use crate::units::{MAX_ACC_G, MAX_MAG_UT};
+        s.within(self.startup_s, 0.0, 600.0, "startup_s")?;
+        s.check(
+            self.startup_min_s.is_finite()
+                && self.startup_min_s >= 0.0
+                && self.startup_min_s <= self.startup_s,
+            "startup_min_s",
+            "must be in [0, startup_s]",
+        )?;
+        s.positive(self.startup_gyro_limit_dps, "startup_gyro_limit_dps")?;
+        s.check(
+            self.startup_timeout_s.is_finite()
+                && self.startup_timeout_s >= self.startup_s
+                && self.startup_timeout_s <= 3600.0,
+            "startup_timeout_s",
+            "must be >= startup_s and at most 3600",
+        )?;
+        s.positive_up_to(self.local_field_ut, MAX_MAG_UT, "local_field_ut")?;
+        s.check(
+            self.declination_deg.is_finite() && self.declination_deg.abs() <= 180.0,
+            "declination_deg",
+            "must be within ±180",
+        )?;
+        s.check(
+            self.field_gate.is_finite() && self.field_gate > 0.0 && self.field_gate < 1.0,
+            "field_gate",
+            "must be in (0, 1)",
+        )?;
+        s.within(self.soft_min_still_s, 0.0, 3600.0, "soft_min_still_s")?;
+        s.positive(self.soft_max_bias_change_dps, "soft_max_bias_change_dps")?;
+        let minmax = |min: Option<[f64; 3]>, max: Option<[f64; 3]>, range: f64, field: &str| match (min, max)
+        {
+            (None, None) => Ok(()),
+            (Some(lo), Some(hi)) => {
+                let (fmin, fmax) = field.split_once('/').unwrap_or((field, field));
+                s.vector(&lo, range, fmin)?;
+                s.vector(&hi, range, fmax)?;
+                s.check(lo.iter().zip(hi.iter()).all(|(a, b)| b > a), field, "every max must exceed its min")
+            }
+            _ => s.check(false, field, "min and max must be given together"),
+        };
+        minmax(self.acc_min, self.acc_max, MAX_ACC_G, "acc_min/acc_max")?;
+        minmax(self.mag_min, self.mag_max, MAX_MAG_UT, "mag_min/mag_max")?;
+        let affine =
+            |off: Option<[f64; 3]>, m: Option<[[f64; 3]; 3]>, mm: bool, range: f64, field: &str| match (
+                off, m,
+            ) {
+                (None, None) => Ok(()),
+                (Some(o), Some(m)) => {
+                    let (foff, fmat) = field.split_once('/').unwrap_or((field, field));
+                    s.vector(&o, range, foff)?;
+                    for row in &m {
+                        s.vector(row, MAX_CALIBRATION_GAIN, fmat)?;
+                    }
+                    let det = nalgebra::Matrix3::from_fn(|i, j| m[i][j]).determinant();
+                    s.check(det.abs() > 1e-12, field, "must be finite with an invertible matrix")?;
+                    s.check(!mm, field, "give either the offset/matrix or min/max, not both")
+                }
+                _ => s.check(false, field, "offset and matrix must be given together"),
+            };
+        affine(self.acc_offset, self.acc_matrix, self.acc_min.is_some(), MAX_ACC_G, "acc_offset/acc_matrix")?;
+        affine(self.mag_offset, self.mag_matrix, self.mag_min.is_some(), MAX_MAG_UT, "mag_offset/mag_matrix")
+    }
+}
+
+impl SillyThresholds {
+    /// Range checks ([`Section`]).
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        s.positive_up_to(self.acc_limit_g, crate::units::MAX_ACC_G, "acc_limit_g")?;
+        s.positive_up_to(self.gyro_limit_dps, crate::units::MAX_GYR_DPS, "gyro_limit_dps")?;
+        s.count(self.still_limit, 1, MAX_WINDOW_SAMPLES, "still_limit")
+    }
+}
+
+impl ClassicalConfig {
+    /// Range checks ([`Section`]): the window is bounded by
+    /// [`MAX_WINDOW_SAMPLES`].
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        s.count(self.window, 1, MAX_WINDOW_SAMPLES, "window")?;
+        s.positive(self.shoe_sigma_a, "shoe_sigma_a")?;
+        s.positive(self.shoe_sigma_w, "shoe_sigma_w")?;
+        s.positive(self.shoe_gamma, "shoe_gamma")?;
+        s.positive(self.ared_gamma, "ared_gamma")?;
+        s.positive(self.amvd_gamma, "amvd_gamma")?;
+        s.positive(self.mbgtd_gamma, "mbgtd_gamma")
+    }
+}
+
+impl AdaptiveConfig {
+    /// Range checks ([`Section`]).
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        s.positive(self.sigma_a, "sigma_a")?;
+        s.positive(self.gamma_min, "gamma_min")?;
+        s.positive(self.gamma_max, "gamma_max")?;
+        s.check(self.gamma_max >= self.gamma_min, "gamma_min/gamma_max", "gamma_max must be >= gamma_min")?;
+        s.positive(self.factor, "factor")?;
+        s.non_negative(self.rise_decades_per_s, "rise_decades_per_s")?;
+        s.within(self.hold_s, 0.0, 600.0, "hold_s")
+    }
+}
+
+impl DetectorConfig {
+    /// Range checks ([`Section`]).
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        self.handheld.validate(&s.sub("handheld"))?;
+        self.foot.validate(&s.sub("foot"))?;
+        self.classical.validate(&s.sub("classical"))?;
+        self.adaptive.validate(&s.sub("adaptive"))?;
+        s.positive(self.auto_foot_gyro_dps, "auto_foot_gyro_dps")?;
+        s.positive(self.auto_foot_acc_g, "auto_foot_acc_g")?;
+        s.check(self.lookahead <= 1024, "lookahead", "must be at most 1024 samples")?;
+        s.check(
+            self.fallback_after_s.is_finite() && self.fallback_after_s >= 0.0,
+            "fallback_after_s",
             "must be zero (off) or a positive number of seconds",
         )?;
-        check(
-            self.detector.fallback_min_still_s.is_finite() && self.detector.fallback_min_still_s >= 0.0,
-            "detector.fallback_min_still_s",
+        s.check(
+            self.fallback_min_still_s.is_finite() && self.fallback_min_still_s >= 0.0,
+            "fallback_min_still_s",
             "must be zero (any still sample) or a positive number of seconds",
         )?;
-        check(
-            self.detector.run_impact_g.is_finite() && self.detector.run_impact_g >= 0.0,
-            "detector.run_impact_g",
+        s.check(
+            self.run_impact_g.is_finite() && self.run_impact_g >= 0.0,
+            "run_impact_g",
             "must be zero (off) or a positive specific force in g",
         )?;
-        check(
-            self.detector.run_hold_s.is_finite() && self.detector.run_hold_s >= 0.0,
-            "detector.run_hold_s",
+        s.check(
+            self.run_hold_s.is_finite() && self.run_hold_s >= 0.0,
+            "run_hold_s",
             "must be zero or a positive number of seconds",
         )?;
-        let d = &self.detector;
-        check(
-            d.run_stance_statistic.is_finite() && d.run_stance_statistic >= 0.0,
-            "detector.run_stance_statistic",
+        s.check(
+            self.run_stance_statistic.is_finite() && self.run_stance_statistic >= 0.0,
+            "run_stance_statistic",
             "must be zero (off) or a positive statistic",
         )?;
-        check(
-            d.run_stance_statistic == 0.0 || d.run_swing_statistic > d.run_stance_statistic,
-            "detector.run_swing_statistic",
+        s.check(
+            self.run_stance_statistic == 0.0
+                || (self.run_swing_statistic.is_finite()
+                    && self.run_swing_statistic > self.run_stance_statistic),
+            "run_swing_statistic",
             "must lie above run_stance_statistic",
         )?;
         let non_negative = |v: f64| v.is_finite() && v >= 0.0;
-        check(
-            non_negative(d.run_still_gyro_dps),
-            "detector.run_still_gyro_dps",
+        s.check(
+            non_negative(self.run_still_gyro_dps),
+            "run_still_gyro_dps",
             "must be zero (off) or a positive rate in deg/s",
         )?;
-        check(
-            non_negative(d.stance_min_ratio) && (d.stance_min_ratio == 0.0 || d.stance_min_ratio >= 1.0),
-            "detector.stance_min_ratio",
+        s.check(
+            non_negative(self.stance_min_ratio)
+                && (self.stance_min_ratio == 0.0 || self.stance_min_ratio >= 1.0),
+            "stance_min_ratio",
             "must be zero (off) or a ratio of at least 1",
         )?;
-        check(
-            non_negative(d.stance_min_cap_dps),
-            "detector.stance_min_cap_dps",
+        s.check(
+            non_negative(self.stance_min_cap_dps),
+            "stance_min_cap_dps",
             "must be a non-negative rate in deg/s",
         )?;
-        check(
-            d.stance_min_swing_dps.is_finite() && d.stance_min_swing_dps > 0.0,
-            "detector.stance_min_swing_dps",
+        s.check(
+            self.stance_min_swing_dps.is_finite() && self.stance_min_swing_dps > 0.0,
+            "stance_min_swing_dps",
             "must be a positive rate in deg/s",
         )?;
-        check(
-            d.stance_min_acc_g.is_finite() && d.stance_min_acc_g > 0.0,
-            "detector.stance_min_acc_g",
+        s.check(
+            self.stance_min_acc_g.is_finite() && self.stance_min_acc_g > 0.0,
+            "stance_min_acc_g",
             "must be a positive specific force in g",
         )?;
-        check(d.stance_min_samples >= 1, "detector.stance_min_samples", "must be at least 1")?;
-        check(
-            non_negative(d.run_contact_s),
-            "detector.run_contact_s",
+        s.count(self.stance_min_samples, 1, MAX_WINDOW_SAMPLES, "stance_min_samples")?;
+        s.check(
+            non_negative(self.run_contact_s),
+            "run_contact_s",
             "must be zero (off) or a positive number of seconds",
         )?;
-        check(
-            non_negative(d.run_replay_acc_g),
-            "detector.run_replay_acc_g",
+        s.check(
+            non_negative(self.run_replay_acc_g),
+            "run_replay_acc_g",
             "must be zero (the foot's limit) or a positive specific force in g",
         )?;
-        check(
-            non_negative(d.run_impact_swing_dps),
-            "detector.run_impact_swing_dps",
+        s.check(
+            non_negative(self.run_impact_swing_dps),
+            "run_impact_swing_dps",
             "must be zero (any impact) or a positive rate in deg/s",
         )?;
-        check(
-            non_negative(d.run_impact_swing_s),
-            "detector.run_impact_swing_s",
+        s.check(
+            non_negative(self.run_impact_swing_s),
+            "run_impact_swing_s",
             "must be zero or a positive number of seconds",
         )?;
-        check(
-            non_negative(d.auto_replay_min_still_s),
-            "detector.auto_replay_min_still_s",
+        s.check(
+            non_negative(self.auto_replay_min_still_s),
+            "auto_replay_min_still_s",
             "must be zero (any still sample) or a positive number of seconds",
         )?;
-        check(
-            self.detector.auto_replay_s.is_finite()
-                && self.detector.auto_replay_s >= 0.0
-                && self.detector.auto_replay_s <= 600.0,
-            "detector.auto_replay_s",
+        s.check(
+            self.auto_replay_s.is_finite() && self.auto_replay_s >= 0.0 && self.auto_replay_s <= 600.0,
+            "auto_replay_s",
             "must be zero (off) or a number of seconds up to 600",
         )?;
-        check(
-            self.detector.auto_replay_lever_m.is_finite()
-                && (0.0..=2.0).contains(&self.detector.auto_replay_lever_m),
-            "detector.auto_replay_lever_m",
+        s.check(
+            self.auto_replay_lever_m.is_finite() && (0.0..=2.0).contains(&self.auto_replay_lever_m),
+            "auto_replay_lever_m",
             "must be in [0, 2] m (0 = replay whenever there are stances to take back)",
         )?;
-        check(
-            self.detector.auto_replay_run_s.is_finite()
-                && (0.0..=60.0).contains(&self.detector.auto_replay_run_s),
-            "detector.auto_replay_run_s",
+        s.check(
+            self.auto_replay_run_s.is_finite() && (0.0..=60.0).contains(&self.auto_replay_run_s),
+            "auto_replay_run_s",
             "must be zero (off) or a number of seconds up to 60",
-        )?;
-        check(pos(self.units.acc_g_per_lsb), "units.acc_g_per_lsb", "must be positive")?;
-        check(pos(self.units.gyr_dps_per_lsb), "units.gyr_dps_per_lsb", "must be positive")?;
-        check(pos(self.units.mag_gauss_per_lsb), "units.mag_gauss_per_lsb", "must be positive")?;
-        check(pos(self.units.default_rate_hz), "units.default_rate_hz", "must be positive")?;
-        check(
-            self.alignment.body.is_rotation(),
-            "alignment.body",
-            "must be a rotation (a reflection makes the frame left-handed)",
-        )?;
-        check(self.units.mag_axes.is_rotation(), "units.mag_axes", "must be a rotation")?;
-        let c = &self.calibration;
-        check(c.startup_s.is_finite() && c.startup_s >= 0.0, "calibration.startup_s", "must be >= 0")?;
-        check(
-            c.startup_min_s.is_finite() && c.startup_min_s >= 0.0 && c.startup_min_s <= c.startup_s,
-            "calibration.startup_min_s",
-            "must be in [0, startup_s]",
-        )?;
-        check(pos(c.startup_gyro_limit_dps), "calibration.startup_gyro_limit_dps", "must be positive")?;
-        check(
-            c.startup_timeout_s.is_finite() && c.startup_timeout_s >= c.startup_s,
-            "calibration.startup_timeout_s",
-            "must be >= startup_s",
-        )?;
-        check(pos(c.local_field_ut), "calibration.local_field_ut", "must be positive")?;
-        check(
-            c.declination_deg.is_finite() && c.declination_deg.abs() <= 180.0,
-            "calibration.declination_deg",
-            "must be within ±180",
-        )?;
-        check(
-            c.field_gate.is_finite() && c.field_gate > 0.0 && c.field_gate < 1.0,
-            "calibration.field_gate",
-            "must be in (0, 1)",
-        )?;
-        check(
-            c.soft_min_still_s.is_finite() && c.soft_min_still_s >= 0.0,
-            "calibration.soft_min_still_s",
-            "must be >= 0",
-        )?;
-        check(pos(c.soft_max_bias_change_dps), "calibration.soft_max_bias_change_dps", "must be positive")?;
-        let minmax = |min: Option<[f64; 3]>, max: Option<[f64; 3]>, field| match (min, max) {
-            (None, None) => Ok(()),
-            (Some(lo), Some(hi)) => check(
-                lo.iter().zip(hi.iter()).all(|(a, b)| a.is_finite() && b.is_finite() && b > a),
-                field,
-                "every max must exceed its min",
-            ),
-            _ => check(false, field, "min and max must be given together"),
-        };
-        minmax(c.acc_min, c.acc_max, "calibration.acc_min/acc_max")?;
-        minmax(c.mag_min, c.mag_max, "calibration.mag_min/mag_max")?;
-        let affine = |off: Option<[f64; 3]>, m: Option<[[f64; 3]; 3]>, mm: bool, field| match (off, m) {
-            (None, None) => Ok(()),
-            (Some(o), Some(m)) => {
-                let finite = o.iter().chain(m.iter().flatten()).all(|x| x.is_finite());
-                let det = nalgebra::Matrix3::from_fn(|i, j| m[i][j]).determinant();
-                check(finite && det.abs() > 1e-12, field, "must be finite with an invertible matrix")?;
-                check(!mm, field, "give either the offset/matrix or min/max, not both")
-            }
-            _ => check(false, field, "offset and matrix must be given together"),
-        };
-        affine(c.acc_offset, c.acc_matrix, c.acc_min.is_some(), "calibration.acc_offset/acc_matrix")?;
-        affine(c.mag_offset, c.mag_matrix, c.mag_min.is_some(), "calibration.mag_offset/mag_matrix")?;
-        for (t, name) in
-            [(&self.detector.handheld, "detector.handheld"), (&self.detector.foot, "detector.foot")]
-        {
-            check(pos(t.acc_limit_g) && pos(t.gyro_limit_dps), name, "limits must be positive")?;
-            check(t.still_limit >= 1, name, "still_limit must be at least 1")?;
-        }
-        check(self.detector.lookahead <= 1024, "detector.lookahead", "must be at most 1024 samples")?;
-        check(pos(self.detector.auto_foot_gyro_dps), "detector.auto_foot_gyro_dps", "must be positive")?;
-        check(pos(self.detector.auto_foot_acc_g), "detector.auto_foot_acc_g", "must be positive")?;
-        let cl = &self.detector.classical;
-        check(cl.window >= 1, "detector.classical.window", "must be at least 1")?;
-        check(
-            pos(cl.shoe_sigma_a) && pos(cl.shoe_sigma_w),
-            "detector.classical.shoe_sigma_a/shoe_sigma_w",
-            "must be positive",
-        )?;
-        for (v, name) in [
-            (cl.shoe_gamma, "detector.classical.shoe_gamma"),
-            (cl.ared_gamma, "detector.classical.ared_gamma"),
-            (cl.amvd_gamma, "detector.classical.amvd_gamma"),
-            (cl.mbgtd_gamma, "detector.classical.mbgtd_gamma"),
-        ] {
-            check(pos(v), name, "must be positive")?;
-        }
-        let ad = &self.detector.adaptive;
-        check(pos(ad.sigma_a), "detector.adaptive.sigma_a", "must be positive")?;
-        check(
-            pos(ad.gamma_min) && pos(ad.gamma_max) && ad.gamma_max >= ad.gamma_min,
-            "detector.adaptive.gamma_min/gamma_max",
-            "must be positive with gamma_max >= gamma_min",
-        )?;
-        check(ad.factor.is_finite() && ad.factor >= 0.0, "detector.adaptive.factor", "must be >= 0")?;
-        check(
-            ad.rise_decades_per_s.is_finite() && ad.rise_decades_per_s >= 0.0,
-            "detector.adaptive.rise_decades_per_s",
-            "must be >= 0",
-        )?;
-        check(ad.hold_s.is_finite() && ad.hold_s >= 0.0, "detector.adaptive.hold_s", "must be >= 0")?;
-        for (k, name) in [
-            (&self.ann.kf, "ann.kf"),
-            (&self.filters.acc_kf.kf, "filters.acc_kf.kf"),
-            (&self.filters.mag_kf.kf, "filters.mag_kf.kf"),
-        ] {
-            check(
-                k.p0.is_finite() && k.p0 >= 0.0 && pos(k.q) && pos(k.r),
-                name,
-                "p0 >= 0, q > 0 and r > 0 required",
-            )?;
-        }
-        check(self.ann.boundary.is_finite(), "ann.boundary", "must be finite")?;
-        let a = &self.filters.gyro_lowpass;
-        check((0.0..1.0).contains(&a.alpha_still), "filters.gyro_lowpass.alpha_still", "must be in [0, 1)")?;
-        check(
-            (0.0..1.0).contains(&a.alpha_moving),
-            "filters.gyro_lowpass.alpha_moving",
-            "must be in [0, 1)",
-        )?;
-        check(
-            self.attitude.singular_limit_deg.is_finite()
-                && (0.0..90.0).contains(&self.attitude.singular_limit_deg),
-            "attitude.singular_limit_deg",
+        )
+    }
+}
+
+impl KalmanConstants {
+    /// Range checks ([`Section`]).
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        s.non_negative(self.p0, "p0")?;
+        s.positive(self.q, "q")?;
+        s.positive(self.r, "r")
+    }
+}
+
+impl AnnConfig {
+    /// Range checks ([`Section`]).
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        s.check(self.boundary.is_finite(), "boundary", "must be finite")?;
+        self.kf.validate(&s.sub("kf"))
+    }
+}
+
+impl FilterConfig {
+    /// Range checks ([`Section`]).
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        let a = &self.gyro_lowpass;
+        let g = s.sub("gyro_lowpass");
+        g.check((0.0..1.0).contains(&a.alpha_still), "alpha_still", "must be in [0, 1)")?;
+        g.check((0.0..1.0).contains(&a.alpha_moving), "alpha_moving", "must be in [0, 1)")?;
+        self.acc_kf.kf.validate(&s.sub("acc_kf.kf"))?;
+        self.mag_kf.kf.validate(&s.sub("mag_kf.kf"))
+    }
+}
+
+impl AttitudeConfig {
+    /// Range checks ([`Section`]).
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        s.check(
+            self.singular_limit_deg.is_finite() && (0.0..90.0).contains(&self.singular_limit_deg),
+            "singular_limit_deg",
             "must be in [0, 90)",
+        )
+    }
+}
+
+impl StrapdownConfig {
+    /// Range checks ([`Section`]).
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        s.positive_up_to(self.gravity_mps2, 100.0, "gravity_mps2")?;
+        s.check(
+            self.gap_periods.is_finite() && self.gap_periods > 1.0 && self.gap_periods <= 1e6,
+            "gap_periods",
+            "must exceed 1 (and be at most 1e6)",
         )?;
-        check(pos(self.strapdown.gravity_mps2), "strapdown.gravity_mps2", "must be positive")?;
-        let sm = &self.eskf.smoother;
-        check(sm.still_samples >= 1, "eskf.smoother.still_samples", "must be at least 1")?;
-        check(sm.max_samples > sm.still_samples, "eskf.smoother.max_samples", "must exceed still_samples")?;
-        check(
-            self.eskf.startup_s.is_finite()
-                && self.eskf.startup_s >= 0.0
-                && self.eskf.startup_s <= self.calibration.startup_timeout_s,
-            "eskf.startup_s",
-            "must be in [0, calibration.startup_timeout_s]",
-        )?;
-        let ef = &self.eskf.filter;
-        for (v, name) in [
-            (ef.heading_sigma, "eskf.filter.heading_sigma"),
-            (ef.heading_bias_sigma, "eskf.filter.heading_bias_sigma"),
-        ] {
-            check(v.is_finite() && v >= 0.0, name, "must be >= 0")?;
-        }
-        check(pos(ef.heading_bias_tau_s), "eskf.filter.heading_bias_tau_s", "must be positive")?;
-        check(
-            ef.heading_bias_turn_deg.is_finite() && ef.heading_bias_turn_deg >= 0.0,
-            "eskf.filter.heading_bias_turn_deg",
-            "must be zero (off) or a positive heading change in degrees",
-        )?;
-        check(
-            ef.zupt_roll_lever_m.is_finite() && ef.zupt_roll_lever_m >= 0.0,
-            "eskf.filter.zupt_roll_lever_m",
-            "must be zero (off) or a positive lever in metres",
-        )?;
-        check(
-            ef.zaru_yaw_quiet_s.is_finite() && ef.zaru_yaw_quiet_s >= 0.0,
-            "eskf.filter.zaru_yaw_quiet_s",
-            "must be >= 0",
-        )?;
-        check(pos(ef.zaru_yaw_quiet_dps), "eskf.filter.zaru_yaw_quiet_dps", "must be positive")?;
-        check(
-            self.eskf.zupt_statistic_ref.is_finite() && self.eskf.zupt_statistic_ref >= 0.0,
-            "eskf.zupt_statistic_ref",
-            "must be >= 0",
-        )?;
-        for (v, name) in [
-            (self.eskf.slow_gait_speed_mps, "eskf.slow_gait_speed_mps"),
-            (self.eskf.slow_gait_window_s, "eskf.slow_gait_window_s"),
-            (self.eskf.slow_gait_min_still_s, "eskf.slow_gait_min_still_s"),
-            (self.eskf.still_tilt_first_s, "eskf.still_tilt_first_s"),
-        ] {
-            check(v.is_finite() && v >= 0.0, name, "must be >= 0")?;
-        }
-        check(
-            self.eskf.still_tilt_max_deg.is_finite()
-                && self.eskf.still_tilt_max_deg >= 0.0
-                && self.eskf.still_tilt_max_deg < 90.0,
-            "eskf.still_tilt_max_deg",
+        s.positive(self.recalibrate_after_gap_s, "recalibrate_after_gap_s")
+    }
+}
+
+impl EskfModeConfig {
+    /// Range checks ([`Section`]); `startup_s` against the calibration's
+    /// timeout is checked by [`Config::validate`].
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        self.filter.validate(&s.sub("filter"))?;
+        self.smoother.validate(&s.sub("smoother"))?;
+        s.within(self.startup_s, 0.0, 600.0, "startup_s")?;
+        s.non_negative(self.zupt_statistic_ref, "zupt_statistic_ref")?;
+        s.non_negative(self.slow_gait_speed_mps, "slow_gait_speed_mps")?;
+        s.non_negative(self.slow_gait_window_s, "slow_gait_window_s")?;
+        s.non_negative(self.slow_gait_min_still_s, "slow_gait_min_still_s")?;
+        s.non_negative(self.still_tilt_first_s, "still_tilt_first_s")?;
+        s.check(
+            self.still_tilt_max_deg.is_finite()
+                && self.still_tilt_max_deg >= 0.0
+                && self.still_tilt_max_deg < 90.0,
+            "still_tilt_max_deg",
             "must be >= 0 and below 90 (0 = off)",
-        )?;
-        check(
-            self.strapdown.gap_periods.is_finite() && self.strapdown.gap_periods > 1.0,
-            "strapdown.gap_periods",
-            "must exceed 1",
-        )?;
-        check(
-            pos(self.strapdown.recalibrate_after_gap_s),
-            "strapdown.recalibrate_after_gap_s",
-            "must be positive",
-        )?;
-        Ok(())
+        )
     }
 }
 
@@ -1512,5 +1635,81 @@ mod tests {
             let err = Config::from_toml(toml).unwrap_err().to_string();
             assert!(err.contains(field), "{err}");
         }
+    }
+
+    #[test]
+    fn every_section_checks_its_ranges() {
+        for (toml, field) in [
+            ("[detector.classical]\nwindow = 1000000000\n", "detector.classical.window"),
+            ("[detector.classical]\nwindow = 0\n", "detector.classical.window"),
+            ("[detector.handheld]\nstill_limit = 4000000000\n", "detector.handheld.still_limit"),
+            ("[detector.foot]\nacc_limit_g = 0.0\n", "detector.foot.acc_limit_g"),
+            ("[detector.adaptive]\nfactor = 0.0\n", "detector.adaptive.factor"),
+            ("[detector.adaptive]\nhold_s = inf\n", "detector.adaptive.hold_s"),
+            ("[eskf.filter]\nacc_noise = nan\n", "eskf.filter.acc_noise"),
+            ("[eskf.filter]\nacc_noise = 0.0\n", "eskf.filter.acc_noise"),
+            ("[eskf.filter]\ngyr_noise = -1.0\n", "eskf.filter.gyr_noise"),
+            ("[eskf.filter]\nzupt_sigma = inf\n", "eskf.filter.zupt_sigma"),
+            ("[eskf.filter]\nzupt_sigma = 0.0\n", "eskf.filter.zupt_sigma"),
+            ("[eskf.filter]\nzaru_sigma = -0.1\n", "eskf.filter.zaru_sigma"),
+            ("[eskf.filter]\nacc_bias_walk = nan\n", "eskf.filter.acc_bias_walk"),
+            ("[eskf.filter]\ninit_tilt_sigma = 0.0\n", "eskf.filter.init_tilt_sigma"),
+            ("[eskf.filter]\nheading_sigma = 0.0\nheading_bias_sigma = 0.0\n", "eskf.filter.heading_sigma"),
+            ("[eskf.smoother]\nmax_samples = 4000000000\n", "eskf.smoother.max_samples"),
+            ("[eskf]\nstartup_s = nan\n", "eskf.startup_s"),
+            ("[eskf]\nslow_gait_window_s = -1.0\n", "eskf.slow_gait_window_s"),
+            ("[ann.kf]\np0 = 1.0\nq = 0.0\nr = 2.0\n", "ann.kf.q"),
+            ("[filters.mag_kf.kf]\np0 = 1.0\nq = 0.5\nr = nan\n", "filters.mag_kf.kf.r"),
+            (
+                "[filters.gyro_lowpass]\nalpha_still = 1.0\nalpha_moving = 0.0\n",
+                "filters.gyro_lowpass.alpha_still",
+            ),
+            ("[units]\ndefault_rate_hz = 1e12\n", "units.default_rate_hz"),
+            ("[units]\nacc_g_per_lsb = 0.0\n", "units.acc_g_per_lsb"),
+            ("[strapdown]\ngravity_mps2 = 1e308\n", "strapdown.gravity_mps2"),
+            ("[strapdown]\ngap_periods = 1.0\n", "strapdown.gap_periods"),
+            ("[calibration]\nstartup_s = 1e9\n", "calibration.startup_s"),
+            ("[calibration]\nlocal_field_ut = 1e308\n", "calibration.local_field_ut"),
+            ("[calibration]\nsoft_min_still_s = nan\n", "calibration.soft_min_still_s"),
+            ("[attitude]\nsingular_limit_deg = 90.0\n", "attitude.singular_limit_deg"),
+            (
+                "[calibration]\nacc_offset = [1e308, 0.0, 0.0]\nacc_matrix = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n",
+                "calibration.acc_offset",
+            ),
+            (
+                "[calibration]\nmag_offset = [0.0, 0.0, 0.0]\nmag_matrix = [[1e308, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n",
+                "calibration.mag_matrix",
+            ),
+            (
+                "[calibration]\nacc_min = [-1e308, -1.0, -1.0]\nacc_max = [1.0, 1.0, 1.0]\n",
+                "calibration.acc_min",
+            ),
+        ] {
+            let err = Config::from_toml(toml).expect_err(toml).to_string();
+            assert!(err.contains(&format!("`{field}`")), "{toml}: {err}");
+        }
+    }
+
+    #[test]
+    fn partial_nested_tables_keep_the_defaults_of_their_place() {
+        let cfg = Config::from_toml("[detector.handheld]\nstill_limit = 8\n").unwrap();
+        let d = DetectorConfig::default();
+        assert_eq!(cfg.detector.handheld, SillyThresholds { still_limit: 8, ..d.handheld });
+        let cfg = Config::from_toml("[detector.foot]\ngyro_limit_dps = 30.0\n").unwrap();
+        assert_eq!(cfg.detector.foot, SillyThresholds { gyro_limit_dps: 30.0, ..d.foot });
+        assert_eq!(cfg.detector.handheld, d.handheld);
+        let cfg =
+            Config::from_toml("[filters.gyro_lowpass]\nalpha_still = 0.5\n[ann.kf]\nr = 3.0\n").unwrap();
+        assert_eq!(cfg.filters.gyro_lowpass.alpha_still, 0.5);
+        assert_eq!(cfg.filters.gyro_lowpass.alpha_moving, 0.0);
+        assert_eq!(cfg.ann.kf, KalmanConstants { r: 3.0, ..AnnConfig::default().kf });
+        let cfg = Config::from_toml("[filters.acc_kf]\nenabled = true\n").unwrap();
+        assert!(cfg.filters.acc_kf.enabled);
+        assert_eq!(cfg.filters.acc_kf.kf, FilterConfig::default().acc_kf.kf);
+        // unknown fields are still named, in partial tables too
+        let err = Config::from_toml("[detector.handheld]\nstill_limt = 8\n").unwrap_err().to_string();
+        assert!(err.contains("still_limt"), "{err}");
+        let err = Config::from_toml("[detector.handheld]\nstill_limit = 0\n").unwrap_err().to_string();
+        assert!(err.contains("detector.handheld.still_limit"), "{err}");
     }
 }

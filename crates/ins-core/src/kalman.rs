@@ -204,6 +204,46 @@ pub enum ForceAttitude {
     Updated,
 }
 
+impl EskfConfig {
+    /// Range checks ([`crate::config::Section`]): noises and sigmas finite
+    /// and > 0 (a zero sigma makes an update singular, a NaN or infinite one
+    /// wrecks the filter), the bias walks and the heading's correlated part
+    /// finite and >= 0 (0: a constant bias, independent headings).
+    pub fn validate(&self, s: &crate::config::Section) -> Result<(), crate::config::ConfigError> {
+        s.positive(self.acc_noise, "acc_noise")?;
+        s.positive(self.gyr_noise, "gyr_noise")?;
+        s.non_negative(self.acc_bias_walk, "acc_bias_walk")?;
+        s.non_negative(self.gyr_bias_walk, "gyr_bias_walk")?;
+        s.positive(self.zupt_sigma, "zupt_sigma")?;
+        s.check(
+            self.zupt_roll_lever_m.is_finite() && self.zupt_roll_lever_m >= 0.0,
+            "zupt_roll_lever_m",
+            "must be zero (off) or a positive lever in metres",
+        )?;
+        s.positive(self.zaru_max_dps, "zaru_max_dps")?;
+        s.positive(self.zaru_sigma, "zaru_sigma")?;
+        s.non_negative(self.zaru_yaw_quiet_s, "zaru_yaw_quiet_s")?;
+        s.positive(self.zaru_yaw_quiet_dps, "zaru_yaw_quiet_dps")?;
+        s.non_negative(self.heading_sigma, "heading_sigma")?;
+        s.non_negative(self.heading_bias_sigma, "heading_bias_sigma")?;
+        s.check(
+            self.heading_sigma > 0.0 || self.heading_bias_sigma > 0.0,
+            "heading_sigma",
+            "heading_sigma and heading_bias_sigma must not both be 0",
+        )?;
+        s.positive(self.heading_bias_tau_s, "heading_bias_tau_s")?;
+        s.check(
+            self.heading_bias_turn_deg.is_finite() && self.heading_bias_turn_deg >= 0.0,
+            "heading_bias_turn_deg",
+            "must be zero (off) or a positive heading change in degrees",
+        )?;
+        s.positive(self.init_tilt_sigma, "init_tilt_sigma")?;
+        s.positive(self.init_heading_sigma, "init_heading_sigma")?;
+        s.positive(self.init_acc_bias_sigma, "init_acc_bias_sigma")?;
+        s.positive(self.init_gyr_bias_sigma, "init_gyr_bias_sigma")
+    }
+}
+
 impl Default for EskfConfig {
     fn default() -> Self {
         EskfConfig {

@@ -65,6 +65,19 @@ impl Default for SmootherConfig {
     }
 }
 
+/// Most samples the smoother may hold (`max_samples`): each holds a state
+/// and its covariance, about 1.5 kB.
+pub const MAX_SMOOTHER_SAMPLES: u32 = 1 << 20;
+
+impl SmootherConfig {
+    /// Range checks ([`crate::config::Section`]).
+    pub fn validate(&self, s: &crate::config::Section) -> Result<(), crate::config::ConfigError> {
+        s.count(self.still_samples, 1, MAX_SMOOTHER_SAMPLES, "still_samples")?;
+        s.check(self.max_samples > self.still_samples, "max_samples", "must exceed still_samples")?;
+        s.count(self.max_samples, 2, MAX_SMOOTHER_SAMPLES, "max_samples")
+    }
+}
+
 /// Counters of the smoother.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct SmootherStats {

@@ -162,7 +162,45 @@ impl Default for Units {
 /// Microtesla per gauss.
 pub const UT_PER_GAUSS: f64 = 100.0;
 
+/// Largest accelerometer value (any axis) the engine accepts, g: twice the
+/// ±16 g full scale of the 9-axis MEMS parts such recordings come from
+/// (MPU-9150, x-io NGIMU; the thesis' LSM6DS0 runs at ±2 g). The recordings of
+/// `../shared/data` reach 8 g at a running heel strike. A sample beyond it is a
+/// corrupt line, not a measurement, and is refused
+/// ([`crate::engine::EngineStats::rejected_out_of_range`]).
+pub const MAX_ACC_G: f64 = 32.0;
+
+/// Largest angular rate (any axis) the engine accepts, deg/s: twice the
+/// ±2000 °/s full scale of the same parts (the recordings reach 1150 °/s,
+/// a phone swung in the hand).
+pub const MAX_GYR_DPS: f64 = 4000.0;
+
+/// Largest magnetic field (any axis) the engine accepts, µT: above the
+/// largest MEMS magnetometer full scale (AK09916 ±4900 µT; the MPU-9150's
+/// AK8975 ±1200 µT, the thesis' LIS3MDL ±400 µT at ±4 G). The Earth's field
+/// is 25–65 µT.
+pub const MAX_MAG_UT: f64 = 5000.0;
+
+/// Whether every value of `s` lies within the physical range above (and is
+/// finite). The time is not checked here: the timing stage re-anchors a clock
+/// that jumps ([`crate::timing`]).
+pub fn in_physical_range(s: &Sample) -> bool {
+    let within = |v: &Vector3<f64>, max: f64| v.iter().all(|x| x.abs() <= max);
+    within(&s.acc_g, MAX_ACC_G)
+        && within(&s.gyr_dps, MAX_GYR_DPS)
+        && s.mag_ut.as_ref().is_none_or(|m| within(m, MAX_MAG_UT))
+}
+
 impl Units {
+    /// Range checks ([`crate::config::Section`]).
+    pub fn validate(&self, s: &crate::config::Section) -> Result<(), crate::config::ConfigError> {
+        s.positive(self.acc_g_per_lsb, "acc_g_per_lsb")?;
+        s.positive(self.gyr_dps_per_lsb, "gyr_dps_per_lsb")?;
+        s.positive(self.mag_gauss_per_lsb, "mag_gauss_per_lsb")?;
+        s.positive_up_to(self.default_rate_hz, 100_000.0, "default_rate_hz")?;
+        s.check(self.mag_axes.is_rotation(), "mag_axes", "must be a rotation")
+    }
+
     /// Convert one raw line to physical units. `time_s` comes from the timing
     /// stage (device `millis`, host clock or the nominal rate).
     #[inline]

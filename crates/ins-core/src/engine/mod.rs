@@ -63,6 +63,13 @@ pub struct EngineStats {
     pub samples_in: u64,
     /// Samples refused because a value was not finite.
     pub rejected_nonfinite: u64,
+    /// Samples refused because a sensor value lay outside the physical range
+    /// ([`crate::units::MAX_ACC_G`], [`crate::units::MAX_GYR_DPS`],
+    /// [`crate::units::MAX_MAG_UT`]): a corrupt line, not a measurement.
+    pub rejected_out_of_range: u64,
+    /// Times the sample clock jumped back (beyond jitter) or far forward and
+    /// was re-anchored ([`crate::timing`]): a device restart or a corrupt time.
+    pub clock_restarts: u64,
     /// Outputs produced.
     pub outputs: u64,
     /// Outputs marked still.
@@ -320,6 +327,7 @@ impl Engine {
         s.duplicates = t.duplicates;
         s.gaps = t.gaps;
         s.longest_gap_s = t.longest_gap_s;
+        s.clock_restarts = t.clock_restarts;
         s.startup_restarts += self.startup.restarts();
         s.soft_updates = self.soft.updates();
         s.soft_rejected = self.soft.rejected();
@@ -334,6 +342,12 @@ impl Engine {
     /// gets in operation.
     pub fn last_detector_input(&self) -> &Sample {
         &self.detector_input
+    }
+
+    /// The error-state filter of the `eskf` mode, once it runs (for its
+    /// covariance and biases; read only).
+    pub fn filter(&self) -> Option<&Eskf> {
+        self.eskf.as_ref()
     }
 
     /// Current gyro bias estimate, deg/s.
@@ -391,8 +405,10 @@ impl Engine {
     }
 
     /// Process one sample. Returns the output of the sample `delay()` places
-    /// earlier once the delay line is full; `None` before that and for a sample
-    /// with a non-finite value (counted in [`EngineStats::rejected_nonfinite`]).
+    /// earlier once the delay line is full; `None` before that, for a sample
+    /// with a non-finite value (counted in [`EngineStats::rejected_nonfinite`])
+    /// and for one outside the physical range of the sensors (counted in
+    /// [`EngineStats::rejected_out_of_range`]).
     pub fn step(&mut self, sample: &Sample) -> Option<Output> {
         self.step_with_still(sample, None)
     }
@@ -413,6 +429,10 @@ impl Engine {
             && sample.mag_ut.is_none_or(|m| m.iter().all(|v| v.is_finite()));
         if !finite {
             self.stats.rejected_nonfinite += 1;
+            return None;
+        }
+        if !crate::units::in_physical_range(sample) {
+            self.stats.rejected_out_of_range += 1;
             return None;
         }
         let mut pending = self.stage_a(sample);
@@ -485,7 +505,10 @@ impl Engine {
             }
         });
 
-        let (dt, kind, raw_dt) = self.timing.step(s.time_s);
+        let step = self.timing.step(s.time_s);
+        let (dt, kind, raw_dt) = (step.dt, step.kind, step.raw_dt);
+        // the re-anchored time: the input's until a clock restart
+        let time_s = step.time_s;
         let mut zero_velocity = false;
         if kind == StepKind::Gap && raw_dt > self.cfg.strapdown.recalibrate_after_gap_s {
             self.want_recalibration = true;
@@ -501,7 +524,7 @@ impl Engine {
         let mut calibrating = !self.startup_done;
         let mut provisional = self.q;
         if calibrating {
-            if let Some(r) = self.startup.push(s.time_s, &gyr_aligned, &acc, mag.as_ref()) {
+            if let Some(r) = self.startup.push(time_s, &gyr_aligned, &acc, mag.as_ref()) {
                 self.startup_done = true;
                 self.stats.calibrations += 1;
                 if r.timed_out {
@@ -557,7 +580,7 @@ impl Engine {
         };
 
         let detector_input =
-            Sample { time_s: s.time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
+            Sample { time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
         self.detector_input = detector_input;
         let was_foot = self.silly.is_foot();
         let silly = self.silly.push_vectors(&gyr_corrected, &acc);
@@ -617,7 +640,7 @@ impl Engine {
 
         let pending = Pending {
             index,
-            time_s: s.time_s,
+            time_s,
             dt,
             gyr_uncorrected: gyr_aligned,
             gyr,

@@ -240,6 +240,40 @@ fn gaps_duplicates_and_nonfinite_samples_are_handled() {
 }
 
 #[test]
+fn out_of_range_samples_are_refused_and_clock_restarts_keep_integrating() {
+    let q = UnitQuaternion::identity();
+    let mut noise = Noise(6);
+    let mut samples: Vec<Sample> =
+        (0..600).map(|k| still_sample(k as f64 / 100.0, Vector3::zeros(), &mut noise, &q)).collect();
+    samples[300].acc_g.x = 1e308; // finite, absurd
+    samples[310].gyr_dps.z = -1e5;
+    samples[320].acc_g.z = 1000.0; // a 1000 g row
+    samples[330].mag_ut = Some(Vector3::new(0.0, 1e6, 0.0));
+    // the device restarts at 4 s: its clock starts from zero again
+    for (k, s) in samples.iter_mut().enumerate().skip(400) {
+        s.time_s = (k - 400) as f64 / 100.0;
+    }
+    samples[500].time_s = 1e308; // one absurd time
+    let mut e = Engine::new(Config::default()).unwrap();
+    let out = run_all(&mut e, &samples);
+    let st = e.stats();
+    assert_eq!(st.rejected_out_of_range, 4);
+    assert_eq!(st.rejected_nonfinite, 0);
+    assert_eq!(out.len(), 596);
+    assert_eq!(st.clock_restarts, 3, "the restart, and the absurd time's jump out and back");
+    assert_eq!((st.duplicates, st.gaps, st.calibrations), (0, 0, 1));
+    assert!(out.windows(2).all(|w| w[1].time_s > w[0].time_s), "the output time stays monotonic");
+    let last = out.last().unwrap();
+    assert!((last.time_s - 5.99).abs() < 0.02, "{}", last.time_s);
+    assert!(!last.calibrating, "a restart does not restart the calibration");
+    for o in &out {
+        assert!(o.position_m.iter().chain(o.velocity_mps.iter()).all(|v| v.is_finite()));
+    }
+    let worst = out.iter().map(|o| o.position_m.norm()).fold(0.0, f64::max);
+    assert!(worst < 1e-3, "still data moved {worst} m");
+}
+
+#[test]
 fn recalibration_request_resets_position() {
     let (samples, _) = push_and_turn(100.0);
     let mut c = cfg(Mode::Zupt);
