@@ -19,6 +19,8 @@ pub fn stats_dict<'py>(py: Python<'py>, s: &EngineStats) -> PyResult<Bound<'py, 
     let d = PyDict::new(py);
     d.set_item("samples_in", s.samples_in)?;
     d.set_item("rejected_nonfinite", s.rejected_nonfinite)?;
+    d.set_item("rejected_out_of_range", s.rejected_out_of_range)?;
+    d.set_item("clock_restarts", s.clock_restarts)?;
     d.set_item("outputs", s.outputs)?;
     d.set_item("still_outputs", s.still_outputs)?;
     d.set_item("duplicates", s.duplicates)?;

@@ -197,6 +197,67 @@ pub struct RecordingResult {
     pub truth_axes: Option<TruthAxes>,
     /// Published numbers, when known.
     pub published: Option<Published>,
+    /// Present only when the truth does not cover the recording: the span
+    /// the truth covers, on which alone ARMSE and detector figures were
+    /// scored (the closed-loop figures stay those of the whole recording).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub truth_coverage: Option<TruthCoverage>,
+}
+
+/// Where the truth covers only part of a recording ([`RecordingResult::truth_coverage`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TruthCoverage {
+    /// First and last time of the recording's outputs, s.
+    pub recording_s: [f64; 2],
+    /// First and last time of the truth, s.
+    pub truth_s: [f64; 2],
+    /// Share of the recording's time span the truth covers, 0–1.
+    pub covered_fraction: f64,
+    /// Outputs inside the truth's span (those scored against it).
+    pub scored_samples: usize,
+}
+
+impl TruthCoverage {
+    /// A warning for the user: what was scored.
+    pub fn warning(&self, name: &str) -> String {
+        format!(
+            "{name}: the truth covers {:.1}–{:.1} s of the recording's {:.1}–{:.1} s ({:.0} %): \
+             ARMSE and detector figures score only those {} samples",
+            self.truth_s[0],
+            self.truth_s[1],
+            self.recording_s[0],
+            self.recording_s[1],
+            100.0 * self.covered_fraction,
+            self.scored_samples
+        )
+    }
+}
+
+/// A truth that starts later or ends earlier than the recording by more
+/// than this, seconds (or one truth sample), does not cover it.
+pub const TRUTH_COVER_TOLERANCE_S: f64 = 0.1;
+
+/// Where the truth (times `gt_t`) does not cover the outputs' times `t`: the
+/// coverage and the index range of the outputs inside the truth's span.
+fn coverage(t: &[f64], gt_t: &[f64]) -> Option<(TruthCoverage, std::ops::Range<usize>)> {
+    let (&t0, &t1) = (t.first()?, t.last()?);
+    let (&g0, &g1) = (gt_t.first()?, gt_t.last()?);
+    let step = if gt_t.len() > 1 { (g1 - g0) / (gt_t.len() - 1) as f64 } else { 0.0 };
+    let tol = TRUTH_COVER_TOLERANCE_S.max(step);
+    if g0 <= t0 + tol && g1 >= t1 - tol {
+        return None;
+    }
+    let from = t.partition_point(|&x| x < g0);
+    let to = t.partition_point(|&x| x <= g1).max(from);
+    let span = t1 - t0;
+    let covered = (g1.min(t1) - g0.max(t0)).max(0.0);
+    let c = TruthCoverage {
+        recording_s: [t0, t1],
+        truth_s: [g0, g1],
+        covered_fraction: if span > 0.0 { covered / span } else { 0.0 },
+        scored_samples: to - from,
+    };
+    Some((c, from..to))
 }
 
 /// Means over the recordings that have each figure.
@@ -325,9 +386,19 @@ pub fn evaluate_trial<E: std::fmt::Display>(
     let t: Vec<f64> = outputs.iter().map(|o| o.time_s).collect();
     let p: Vec<Vector3<f64>> = outputs.iter().map(|o| o.position_m).collect();
     let still: Vec<bool> = outputs.iter().map(|o| o.still).collect();
-    let (mut a, mut a_smoothed, mut d, mut axes) = (None, None, None, None);
+    let (mut a, mut a_smoothed, mut d, mut axes, mut truth_coverage) = (None, None, None, None, None);
     if let Some(truth) = &truth {
         let gt_t = truth.time()?;
+        // a truth that covers only part of the recording scores that part
+        let r = match coverage(&t, gt_t) {
+            None => 0..t.len(),
+            Some((c, r)) => {
+                truth_coverage = Some(c);
+                r
+            }
+        };
+        let (t, p, still) = (&t[r.clone()], &p[r.clone()], &still[r.clone()]);
+        let smoothed = smoothed.as_ref().map(|sm| &sm[r]);
         let gt_p: Vec<Vector3<f64>> = truth.positions()?.into_iter().map(Vector3::from).collect();
         let ax = opts.truth_axes.unwrap_or(if trial.published.is_some() {
             TruthAxes::Neu
@@ -336,7 +407,7 @@ pub fn evaluate_trial<E: std::fmt::Display>(
         });
         axes = Some(ax);
         let gt_enu = truth_to_enu(&gt_p, ax);
-        a = armse(&t, &p, gt_t, &gt_enu);
+        a = armse(t, p, gt_t, &gt_enu);
         a_smoothed = match &smoothed {
             Some(sm) => {
                 let ts: Vec<f64> = sm.iter().map(|o| o.time_s).collect();
@@ -348,7 +419,7 @@ pub fn evaluate_trial<E: std::fmt::Display>(
             None => None,
         };
         if let Ok(label) = truth.column(&opts.truth_column) {
-            d = Some(detector_metrics(&t, &still, gt_t, label));
+            d = (!t.is_empty()).then(|| detector_metrics(t, still, gt_t, label));
         }
     }
     let published = match &trial.published {
@@ -364,6 +435,7 @@ pub fn evaluate_trial<E: std::fmt::Display>(
         detector: d,
         truth_axes: axes,
         published,
+        truth_coverage,
     };
     Ok(Evaluated { result, outputs })
 }

@@ -31,6 +31,13 @@ pub const DETECT_LOOKAHEAD_LINES: usize = 64;
 /// Longest part of a line kept in memory.
 const READ_CAP: usize = csv::MAX_ROW_BYTES;
 
+/// A line longer than this, bytes, ends the reading with an error: no
+/// recording of ours has one (an Arduino line is at most
+/// [`arduino::MAX_LINE_BYTES`], a CSV row [`csv::MAX_ROW_BYTES`]), and an
+/// input without line ends (`/dev/zero`, a binary file) would otherwise be
+/// scanned forever. Shorter over-long lines are rejected one by one.
+pub const MAX_LINE_SCAN_BYTES: usize = 1 << 20;
+
 /// One accepted sample and where it came from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Record {
@@ -273,6 +280,12 @@ fn read_bounded_line<R: BufRead>(reader: &mut R, buf: &mut Vec<u8>, cap: usize) 
         reader.consume(used);
         if newline.is_some() {
             break;
+        }
+        if len > MAX_LINE_SCAN_BYTES {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("no line end within {MAX_LINE_SCAN_BYTES} bytes: not a line-based recording"),
+            ));
         }
     }
     if !any {
@@ -702,6 +715,24 @@ mod tests {
         assert_eq!(buf, b"1234567");
         assert_eq!(read_bounded_line(&mut r, &mut buf, 100).unwrap(), Some(2));
         assert_eq!(read_bounded_line(&mut r, &mut buf, 100).unwrap(), None);
+    }
+
+    #[test]
+    fn endless_line_is_an_error() {
+        // /dev/zero: no line end ever
+        let zeros = io::Read::take(io::repeat(0), 64 << 20);
+        let mut r = io::BufReader::new(zeros);
+        let mut buf = Vec::new();
+        let e = read_bounded_line(&mut r, &mut buf, 100).unwrap_err();
+        assert!(e.to_string().contains("no line end"), "{e}");
+        let e = SampleReader::with_name(
+            io::BufReader::new(io::repeat(0)),
+            "/dev/zero",
+            Format::Auto,
+            Units::default(),
+        )
+        .unwrap_err();
+        assert!(e.to_string().starts_with("/dev/zero: line 1: read error: no line end"), "{e}");
     }
 
     fn raw(millis: Option<u32>) -> RawSample {
