@@ -10,7 +10,7 @@
 use ins_core::sim::{Scenario, SimConfig, Simulator};
 use ins_serial::arduino::format_line;
 use ins_serial::port::Pty;
-use ins_tests::TempDir;
+use ins_tests::{TempDir, shared_data};
 use nix::sys::signal::{Signal, kill};
 use nix::unistd::Pid;
 use serde_json::Value;
@@ -38,9 +38,15 @@ struct Live {
 
 /// Start `ins-cli live PORT` with a recording, a trajectory and a summary in `dir`.
 fn start_live(port: &Path, dir: &Path, refresh: &str) -> Live {
+    start_live_with(port, dir, refresh, &[])
+}
+
+/// [`start_live`] with `extra` arguments.
+fn start_live_with(port: &Path, dir: &Path, refresh: &str, extra: &[&str]) -> Live {
     let mut child = Command::new(BIN)
         .arg("live")
         .arg(port)
+        .args(extra)
         .args(["--plain", "--refresh", refresh, "--record"])
         .arg(dir.join("raw.log"))
         .arg("--out")
@@ -335,4 +341,70 @@ fn sustained_1khz_for_a_minute_loses_nothing() {
     let rate = summary["source"]["device_rate_hz"].as_f64().unwrap();
     assert!((rate - 1000.0).abs() < 50.0, "{rate}");
     assert_replay_equals_live(dir.path());
+}
+
+/// 2D path length of trajectory rows (time, E, N, ...).
+fn path_2d(rows: &[Vec<f64>]) -> f64 {
+    rows.windows(2).map(|w| (w[1][1] - w[0][1]).hypot(w[1][2] - w[0][2])).sum()
+}
+
+/// The thesis' board reset while the port stays open: its `millis()` starts
+/// again from zero half-way through the x-io short walk (sent as Arduino
+/// lines at ±16 g / ±2000 °/s sensitivities). `live` re-anchors the clock,
+/// counts the restart and keeps integrating: the second half's path is the
+/// one the same lines give without the reset (before: 0.30 m of 22 m, the
+/// second half frozen as duplicates, with no notice).
+#[test]
+fn a_device_clock_restart_mid_walk_keeps_the_walk_tracked() {
+    let Some(data) = shared_data("a_device_clock_restart_mid_walk_keeps_the_walk_tracked") else { return };
+    let dir = TempDir::new("live-restart").unwrap();
+    let cfg_path = dir.path().join("cfg.toml");
+    let cfg_text = "[units]\nacc_g_per_lsb = 0.00048828125\ngyr_dps_per_lsb = 0.06103515625\n\
+                    [attitude]\nmag_heading = \"never\"\n";
+    std::fs::write(&cfg_path, cfg_text).unwrap();
+    let cfg = ins_core::Config::from_toml(cfg_text).unwrap();
+    let rec = ins_serial::read_file(&data.join("xio_short_walk.csv"), ins_serial::Format::Auto, &cfg.units)
+        .unwrap();
+    let samples: Vec<ins_core::Sample> = rec.samples().copied().collect();
+    let half = samples.len() / 2;
+    let t_half = samples[half].time_s;
+    let line = |s: &ins_core::Sample, millis: f64| {
+        format_line(&cfg.units.to_raw(s, Some(millis.round() as u32))).into_bytes()
+    };
+    // the reference: the same lines with the clock running on
+    let clean: Vec<Vec<u8>> = samples.iter().map(|s| line(s, 100_000.0 + 1000.0 * s.time_s)).collect();
+    let restarted: Vec<Vec<u8>> = samples
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let ms =
+                if k < half { 100_000.0 + 1000.0 * s.time_s } else { 5.0 + 1000.0 * (s.time_s - t_half) };
+            line(s, ms)
+        })
+        .collect();
+    let clean_bytes = clean.concat();
+    let mut reader =
+        ins_serial::SampleReader::new(&clean_bytes[..], ins_serial::Format::Arduino, cfg.units).unwrap();
+    let reference: Vec<ins_core::Sample> = reader.by_ref().map(|r| r.unwrap().sample).collect();
+    let mut engine = ins_core::Engine::new(cfg.clone()).unwrap();
+    let out = ins_core::engine::run_all(&mut engine, &reference);
+    let rows: Vec<Vec<f64>> = out.iter().map(|o| vec![o.time_s, o.position_m.x, o.position_m.y]).collect();
+    let want = path_2d(&rows[half..]);
+
+    let mut pty = Pty::open().unwrap();
+    let mut args = vec!["--config"];
+    let cfg_arg = cfg_path.display().to_string();
+    args.push(&cfg_arg);
+    let live = start_live_with(Path::new(pty.path()), dir.path(), "0.2", &args);
+    write_paced(&mut pty, &restarted, 100, Duration::from_millis(5));
+    let status = live.wait_samples(samples.len() as u64, Duration::from_secs(60));
+    assert_eq!(field(&status, "clock_restarts"), Some(1), "{status}");
+    let (summary, _) = live.terminate();
+    assert_eq!(summary["engine"]["clock_restarts"], 1, "{}", summary["engine"]);
+    let (_, rows) = ins_tests::read_trajectory(&dir.path().join("live.csv")).unwrap();
+    assert_eq!(rows.len(), samples.len());
+    let got = path_2d(&rows[half..]);
+    eprintln!("second half after the reset: path {got:.2} m, without the reset {want:.2} m");
+    assert!(want > 15.0, "the reference walks: {want} m");
+    assert!((got - want).abs() < 0.05 * want, "second half {got} m, without the reset {want} m");
 }

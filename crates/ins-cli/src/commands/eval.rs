@@ -134,7 +134,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
     let setup = Setup { model: load_model(&args.engine, &cfg)?, cfg };
     let mut results = Vec::with_capacity(trials.len());
     for t in &trials {
-        results.push(evaluate(t, &args, &setup).with_context(|| format!("evaluating {}", t.imu.display()))?);
+        let r = evaluate(t, &args, &setup).with_context(|| format!("evaluating {}", t.imu.display()))?;
+        if let Some(c) = &r.truth_coverage {
+            eprintln!("warning: {}", c.warning(&t.imu.display().to_string()));
+        }
+        results.push(r);
     }
     let report = Report::new(results);
     let (results, totals) = (&report.results, &report.totals);

@@ -87,6 +87,12 @@ pub struct ReplaySummary {
 pub struct EngineCounters {
     /// Samples refused for non-finite values.
     pub rejected_nonfinite: u64,
+    /// Samples refused for a sensor value outside the physical range
+    /// (docs/reliability.md, "Input faults").
+    pub rejected_out_of_range: u64,
+    /// Clock restarts: the sample time jumped back or far forward and was
+    /// re-anchored.
+    pub clock_restarts: u64,
     /// Duplicated timestamps.
     pub duplicates: u64,
     /// Gaps.
@@ -95,6 +101,10 @@ pub struct EngineCounters {
     pub longest_gap_s: f64,
     /// Start-up calibrations.
     pub calibrations: u64,
+    /// Whether a start-up calibration completed: `false` when the recording
+    /// ended before one did (too short, or its time never advanced), so that
+    /// no output carries a navigation solution (docs/reliability.md).
+    pub calibrated: bool,
     /// Start-up windows restarted by motion.
     pub startup_restarts: u64,
     /// Soft gyro-bias updates.
@@ -116,10 +126,13 @@ impl EngineCounters {
     pub fn new(s: &EngineStats, lookahead: usize) -> Self {
         EngineCounters {
             rejected_nonfinite: s.rejected_nonfinite,
+            rejected_out_of_range: s.rejected_out_of_range,
+            clock_restarts: s.clock_restarts,
             duplicates: s.duplicates,
             gaps: s.gaps,
             longest_gap_s: s.longest_gap_s,
             calibrations: s.calibrations,
+            calibrated: s.calibrations > 0,
             startup_restarts: s.startup_restarts,
             soft_updates: s.soft_updates,
             mag_heading_updates: s.mag_heading_updates,
@@ -245,6 +258,9 @@ pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> 
 
     let nav = summary.navigation();
     let stats = engine.stats();
+    if let Some(w) = calibration_warning(&stats, nav.duration_s) {
+        eprintln!("warning: {}: {w}", rec.source);
+    }
     let report = ReplaySummary {
         input: rec.source.clone(),
         format: rec.format.to_string(),
@@ -285,6 +301,18 @@ pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> 
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The warning for a run whose start-up calibration never completed: every
+/// output is a calibrating one, at the origin (docs/reliability.md).
+pub fn calibration_warning(s: &EngineStats, duration_s: f64) -> Option<String> {
+    (s.calibrations == 0 && s.samples_in > 0).then(|| {
+        format!(
+            "the start-up calibration never completed ({} samples over {duration_s:.3} s of sample time, \
+             {} duplicated times): no navigation solution, every output is still calibrating",
+            s.samples_in, s.duplicates
+        )
+    })
 }
 
 /// Sleep until `due_s` after `started` (replay at recorded speed).

@@ -139,6 +139,10 @@ impl DisplaySink {
                 src.duplicates,
                 src.rate_changes
             ),
+            format!(
+                "engine: clock restarts {}, out-of-range samples {}, non-finite samples {}",
+                s.engine.clock_restarts, s.engine.rejected_out_of_range, s.engine.rejected_nonfinite
+            ),
             format!("queues (high-water/capacity){queues}"),
             format!("last: {}", src.last_notice.as_deref().unwrap_or("-")),
         ]
@@ -154,7 +158,8 @@ impl DisplaySink {
         let lost: u64 = s.queues.iter().map(|q| q.lost).sum();
         format!(
             "live t={:.1}s connected={} sps={:.1} state={} pos_m={:.3},{:.3},{:.3} vel_mps={:.3},{:.3},{:.3} \
-             heading_deg={hdg:.1} lines={} samples={} rejected={} losses={} connects={} dropped={dropped} lost={lost}",
+             heading_deg={hdg:.1} lines={} samples={} rejected={} losses={} connects={} dropped={dropped} lost={lost} \
+             clock_restarts={} range_rejected={}",
             s.elapsed_s,
             u8::from(src.connected),
             src.sps,
@@ -169,7 +174,9 @@ impl DisplaySink {
             src.samples,
             src.rejected.total(),
             src.losses,
-            src.connects
+            src.connects,
+            s.engine.clock_restarts,
+            s.engine.rejected_out_of_range
         )
     }
 

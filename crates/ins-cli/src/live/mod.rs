@@ -468,10 +468,13 @@ fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
         src.device_rate_hz
     );
     outln!(
-        "engine: calibrations {}  gaps {}  duplicates {}  lookahead {}  latency median {:.1} µs  p99 {:.1} µs  max {:.1} µs",
+        "engine: calibrations {}  gaps {}  duplicates {}  clock restarts {}  out of range {}  non-finite {}  lookahead {}  latency median {:.1} µs  p99 {:.1} µs  max {:.1} µs",
         s.engine.calibrations,
         s.engine.gaps,
         s.engine.duplicates,
+        s.engine.clock_restarts,
+        s.engine.rejected_out_of_range,
+        s.engine.rejected_nonfinite,
         s.engine.lookahead,
         s.latency_us.median,
         s.latency_us.p99,
