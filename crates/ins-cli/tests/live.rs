@@ -401,6 +401,10 @@ fn a_device_clock_restart_mid_walk_keeps_the_walk_tracked() {
     assert_eq!(field(&status, "clock_restarts"), Some(1), "{status}");
     let (summary, _) = live.terminate();
     assert_eq!(summary["engine"]["clock_restarts"], 1, "{}", summary["engine"]);
+    // the device monitor re-anchors too: no storm of duplicates after the reset
+    let src = &summary["source"];
+    assert_eq!(src["clock_restarts"], 1, "{src}");
+    assert!(src["duplicates"].as_u64().unwrap() < 300, "{src}");
     let (_, rows) = ins_tests::read_trajectory(&dir.path().join("live.csv")).unwrap();
     assert_eq!(rows.len(), samples.len());
     let got = path_2d(&rows[half..]);

@@ -147,6 +147,8 @@ pub struct SourceCounters {
     pub duplicates: u64,
     /// Rate changes.
     pub rate_changes: u64,
+    /// Device clock restarts (the board reset with the port open).
+    pub clock_restarts: u64,
     /// Device rate, Hz.
     pub device_rate_hz: f64,
     /// SPS at the end.
@@ -411,6 +413,7 @@ fn summarise(
             longest_gap_s: src.longest_gap_s,
             duplicates: src.duplicates,
             rate_changes: src.rate_changes,
+            clock_restarts: src.clock_restarts,
             device_rate_hz: src.device_rate_hz,
             sps: src.sps,
         },

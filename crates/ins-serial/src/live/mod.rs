@@ -93,6 +93,15 @@ pub enum Notice {
         /// Time of the sample, s.
         at_s: f64,
     },
+    /// The device clock jumped back beyond jitter, or far forward (a board
+    /// reset with the port open: `millis()` from zero again): re-anchored,
+    /// as the engine does ([`ins_core::timing`]).
+    ClockRestart {
+        /// Time of the sample, s.
+        at_s: f64,
+        /// The jump, s (negative: back).
+        jump_s: f64,
+    },
     /// The sample rate changed (firmware, baud rate or load).
     RateChange {
         /// The rate before, Hz.
@@ -107,6 +116,9 @@ impl fmt::Display for Notice {
         match self {
             Notice::Gap { at_s, length_s } => write!(f, "gap of {:.0} ms at t={at_s:.2} s", length_s * 1e3),
             Notice::Duplicate { at_s } => write!(f, "duplicate timestamp at t={at_s:.3} s"),
+            Notice::ClockRestart { at_s, jump_s } => {
+                write!(f, "device clock restarted (jumped {jump_s:+.3} s) at t={at_s:.3} s")
+            }
             Notice::RateChange { from_hz, to_hz } => write!(f, "rate changed {from_hz:.1} → {to_hz:.1} Hz"),
         }
     }
@@ -134,6 +146,8 @@ pub struct StreamMonitor {
     pub duplicates: u64,
     /// Rate changes.
     pub rate_changes: u64,
+    /// Device clock restarts (re-anchored).
+    pub clock_restarts: u64,
     sps_start_ns: Option<u64>,
     sps_count: u64,
     sps: f64,
@@ -156,6 +170,18 @@ impl StreamMonitor {
         self.roll(host_ns);
         let last = self.last_t.replace(t)?;
         let dt = t - last;
+        let nominal = self
+            .established_hz
+            .map(|hz| 1.0 / hz)
+            .or_else(|| (self.window_n > 0).then(|| self.window_sum / f64::from(self.window_n)));
+        let back = nominal.is_some_and(|nom| dt < -ins_core::timing::RESTART_BACKWARD_PERIODS * nom);
+        if back || dt > ins_core::timing::RESTART_FORWARD_S {
+            // re-anchored at `t` (kept by the `replace` above)
+            self.clock_restarts += 1;
+            self.window_sum = 0.0;
+            self.window_n = 0;
+            return Some(Notice::ClockRestart { at_s: t, jump_s: dt });
+        }
         if dt.is_nan() || dt <= 0.0 {
             self.duplicates += 1;
             self.last_t = Some(last.max(t));
@@ -164,10 +190,6 @@ impl StreamMonitor {
             self.window_n += 1;
             return Some(Notice::Duplicate { at_s: t });
         }
-        let nominal = self
-            .established_hz
-            .map(|hz| 1.0 / hz)
-            .or_else(|| (self.window_n > 0).then(|| self.window_sum / f64::from(self.window_n)));
         if let Some(nom) = nominal
             && dt > GAP_PERIODS * nom
         {
@@ -404,7 +426,9 @@ pub struct LiveStats {
     pub duplicates: u64,
     /// Rate changes.
     pub rate_changes: u64,
-    /// The last notice (gap, duplicate, rate change, loss, reconnect).
+    /// Device clock restarts.
+    pub clock_restarts: u64,
+    /// The last notice (gap, duplicate, rate change, clock restart, loss, reconnect).
     pub last_notice: Option<String>,
 }
 
@@ -614,6 +638,7 @@ impl<C: Connect> Source for LiveSource<C> {
         s.longest_gap_s = m.longest_gap_s;
         s.duplicates = m.duplicates;
         s.rate_changes = m.rate_changes;
+        s.clock_restarts = m.clock_restarts;
         s.recent_rejections = self.recent.iter().cloned().collect();
         if let Some(since) = self.down_since {
             s.down_s += since.elapsed().as_secs_f64();

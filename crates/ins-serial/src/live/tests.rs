@@ -269,6 +269,30 @@ fn monitor_sees_gaps_duplicates_and_rate_changes() {
 }
 
 #[test]
+fn monitor_re_anchors_a_clock_restart() {
+    let mut m = StreamMonitor::new();
+    let mut host = 0u64;
+    let mut notices = Vec::new();
+    for k in 0..200 {
+        host += 10_000_000;
+        notices.extend(m.observe(50.0 + f64::from(k) * 0.01, host));
+    }
+    // the board resets: its clock starts from zero again
+    for k in 0..200 {
+        host += 10_000_000;
+        notices.extend(m.observe(f64::from(k) * 0.01, host));
+    }
+    assert_eq!(notices.len(), 1, "{notices:?}");
+    assert!(matches!(notices[0], Notice::ClockRestart { jump_s, .. } if (jump_s + 51.99).abs() < 1e-9));
+    assert!(
+        notices[0].to_string().starts_with("device clock restarted (jumped -51.990 s)"),
+        "{}",
+        notices[0]
+    );
+    assert_eq!((m.clock_restarts, m.duplicates, m.gaps), (1, 0, 0));
+}
+
+#[test]
 fn decoder_segments_follow_the_host_clock() {
     let mut d = LineDecoder::new(Units::default());
     let (a, _) = d.decode(&line(1000), 0).unwrap();
