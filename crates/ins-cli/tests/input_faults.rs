@@ -258,6 +258,15 @@ fn config_check_refuses_out_of_range_values_and_accepts_partial_tables() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(key) && !err.contains("panicked"), "{err}");
     }
+    // every configuration of the repository passes the ranges
+    let configs = ins_tests::repo_root().join("configs");
+    for entry in std::fs::read_dir(&configs).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|x| x == "toml") {
+            let out = Command::new(BIN).args(["config", "--check"]).arg(&path).output().unwrap();
+            assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        }
+    }
     std::fs::write(&cfg, "[detector.handheld]\nstill_limit = 6\n").unwrap();
     let out = Command::new(BIN).args(["config", "--check"]).arg(&cfg).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -205,10 +205,11 @@ pub enum ForceAttitude {
 }
 
 impl EskfConfig {
-    /// Range checks ([`crate::config::Section`]): noises and sigmas finite
-    /// and > 0 (a zero sigma makes an update singular, a NaN or infinite one
-    /// wrecks the filter), the bias walks and the heading's correlated part
-    /// finite and >= 0 (0: a constant bias, independent headings).
+    /// Range checks ([`crate::config::Section`]): noises and measurement
+    /// sigmas finite and > 0 (a zero sigma makes an update singular, a NaN or
+    /// infinite one wrecks the filter), the bias walks, the initial
+    /// uncertainties and the heading's correlated part finite and >= 0 (0: a
+    /// constant bias, a state known at the start, independent headings).
     pub fn validate(&self, s: &crate::config::Section) -> Result<(), crate::config::ConfigError> {
         s.positive(self.acc_noise, "acc_noise")?;
         s.positive(self.gyr_noise, "gyr_noise")?;
@@ -237,10 +238,12 @@ impl EskfConfig {
             "heading_bias_turn_deg",
             "must be zero (off) or a positive heading change in degrees",
         )?;
-        s.positive(self.init_tilt_sigma, "init_tilt_sigma")?;
-        s.positive(self.init_heading_sigma, "init_heading_sigma")?;
-        s.positive(self.init_acc_bias_sigma, "init_acc_bias_sigma")?;
-        s.positive(self.init_gyr_bias_sigma, "init_gyr_bias_sigma")
+        // an initial uncertainty of 0 is a state known exactly (pyshoe's
+        // filter, configs/pyshoe-filter.toml, starts with zero bias sigmas)
+        s.non_negative(self.init_tilt_sigma, "init_tilt_sigma")?;
+        s.non_negative(self.init_heading_sigma, "init_heading_sigma")?;
+        s.non_negative(self.init_acc_bias_sigma, "init_acc_bias_sigma")?;
+        s.non_negative(self.init_gyr_bias_sigma, "init_gyr_bias_sigma")
     }
 }
 
