@@ -371,3 +371,20 @@ def test_smoothed_stream_follows_the_causal_one(excerpt):
     moved = max(np.linalg.norm(np.subtract(s.position, o.position)) for s, o in zip(smoothed, causal))
     assert moved > 0.01, moved  # 0.29 m at most over the excerpt's strides
     assert plain.smoothed() == []
+
+
+def test_absurd_samples_and_clock_restarts_are_counted():
+    """docs/reliability.md, "Input faults": a finite but absurd value is refused
+    and counted, a clock that restarts is re-anchored and counted."""
+    n = 600
+    t = np.arange(n) * 0.01
+    t[400:] -= 3.5  # the device restarts: its clock jumps back
+    g = np.zeros((n, 3))
+    a = np.tile([0.0, 0.0, 1.0], (n, 1))
+    a[300, 0] = 1e308
+    traj = ins_py.Engine().process(time=t, gyroscope=g, accelerometer=a)
+    assert len(traj) == n - 1
+    assert traj.stats["rejected_out_of_range"] == 1
+    assert traj.stats["clock_restarts"] == 1
+    assert np.isfinite(traj.position).all()
+    assert (np.diff(traj.time) > 0).all(), "the engine's time goes on through the restart"
