@@ -154,6 +154,8 @@ pub struct SourceCounters {
     pub duplicates: u64,
     /// Rate changes.
     pub rate_changes: u64,
+    /// Device clock restarts (the board reset with the port open).
+    pub clock_restarts: u64,
     /// Device rate, Hz.
     pub device_rate_hz: f64,
     /// SPS at the end.
@@ -433,6 +435,7 @@ fn summarise(
             longest_gap_s: src.longest_gap_s,
             duplicates: src.duplicates,
             rate_changes: src.rate_changes,
+            clock_restarts: src.clock_restarts,
             device_rate_hz: src.device_rate_hz,
             sps: src.sps,
         },
@@ -490,10 +493,13 @@ fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
         src.device_rate_hz
     );
     outln!(
-        "engine: calibrations {}  gaps {}  duplicates {}  lookahead {}  latency median {:.1} µs  p99 {:.1} µs  max {:.1} µs",
+        "engine: calibrations {}  gaps {}  duplicates {}  clock restarts {}  out of range {}  non-finite {}  lookahead {}  latency median {:.1} µs  p99 {:.1} µs  max {:.1} µs",
         s.engine.calibrations,
         s.engine.gaps,
         s.engine.duplicates,
+        s.engine.clock_restarts,
+        s.engine.rejected_out_of_range,
+        s.engine.rejected_nonfinite,
         s.engine.lookahead,
         s.latency_us.median,
         s.latency_us.p99,
