@@ -18,6 +18,7 @@ macro_rules! outln {
 
 pub mod commands;
 pub mod live;
+pub mod outputs;
 pub mod plots;
 pub mod sinks;
 pub mod trajectory;

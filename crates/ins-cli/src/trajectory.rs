@@ -70,6 +70,11 @@ impl<W: Write> TrajectoryWriter<W> {
         )
     }
 
+    /// The writer rows go to.
+    pub fn get_ref(&self) -> &W {
+        &self.out
+    }
+
     /// Flush what was written so far.
     pub fn flush(&mut self) -> std::io::Result<()> {
         self.out.flush()

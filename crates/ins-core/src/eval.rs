@@ -29,12 +29,49 @@ pub struct LoopMetrics {
 
 /// Closed-loop error and path length of a trajectory.
 pub fn loop_metrics(p: &[Vector3<f64>]) -> LoopMetrics {
-    let (Some(first), Some(last)) = (p.first(), p.last()) else {
-        return LoopMetrics { loop_error_2d_m: 0.0, loop_error_3d_m: 0.0, path_length_2d_m: 0.0 };
-    };
-    let d = last - first;
-    let path = p.windows(2).map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y)).sum();
-    LoopMetrics { loop_error_2d_m: d.x.hypot(d.y), loop_error_3d_m: d.norm(), path_length_2d_m: path }
+    let mut acc = LoopAccumulator::default();
+    p.iter().for_each(|v| acc.push(*v));
+    acc.finish()
+}
+
+/// [`loop_metrics`] of a trajectory that streams by, one position at a time
+/// (the same figures, bit for bit).
+#[derive(Debug, Clone, Copy)]
+pub struct LoopAccumulator {
+    first: Option<Vector3<f64>>,
+    last: Option<Vector3<f64>>,
+    path: f64,
+}
+
+impl Default for LoopAccumulator {
+    fn default() -> Self {
+        // the empty sum of the slice form (`Iterator::sum`), whatever its sign
+        LoopAccumulator { first: None, last: None, path: std::iter::empty::<f64>().sum() }
+    }
+}
+
+impl LoopAccumulator {
+    /// The next position.
+    pub fn push(&mut self, p: Vector3<f64>) {
+        if let Some(l) = self.last {
+            self.path += (p.x - l.x).hypot(p.y - l.y);
+        }
+        self.first.get_or_insert(p);
+        self.last = Some(p);
+    }
+
+    /// The figures so far.
+    pub fn finish(&self) -> LoopMetrics {
+        let (Some(first), Some(last)) = (self.first, self.last) else {
+            return LoopMetrics { loop_error_2d_m: 0.0, loop_error_3d_m: 0.0, path_length_2d_m: 0.0 };
+        };
+        let d = last - first;
+        LoopMetrics {
+            loop_error_2d_m: d.x.hypot(d.y),
+            loop_error_3d_m: d.norm(),
+            path_length_2d_m: self.path,
+        }
+    }
 }
 
 /// pyshoe's ARMSE figures.
@@ -106,7 +143,8 @@ fn resample(t: &[f64], p: &[Vector3<f64>], at: &[f64]) -> Vec<Vector3<f64>> {
 
 /// pyshoe's ARMSE of an estimated track (`est_t`, `est_p`) against the truth
 /// (`gt_t`, `gt_p`). The estimate is resampled onto the truth times when the
-/// lengths differ.
+/// lengths differ. Computed with [`ArmseFirstPass`] and [`ArmseSecondPass`],
+/// the form for tracks that stream by.
 pub fn armse(
     est_t: &[f64],
     est_p: &[Vector3<f64>],
@@ -117,47 +155,258 @@ pub fn armse(
         return None;
     }
     let est = if est_p.len() != gt_p.len() { resample(est_t, est_p, gt_t) } else { est_p.to_vec() };
-    let e0 = est[0];
-    let g0 = gt_p[0];
-    let est: Vec<Vector3<f64>> = est.iter().map(|v| v - e0).collect();
-    let gt: Vec<Vector3<f64>> = gt_p.iter().map(|v| v - g0).collect();
-    // d[i] = distance from the start of est[i + 1]; the evaluator then indexes est[ind]
-    let d: Vec<f64> = est[1..].iter().map(|v| v.x.hypot(v.y)).collect();
-    let ind = d.iter().position(|&x| x >= 0.8).unwrap_or_else(|| 300.min(est.len() - 1));
-    let (v1, v2) = (est[ind], gt[ind]);
-    let ang = v2.y.atan2(v2.x) - v1.y.atan2(v1.x);
-    let rotated_error = |ang: f64| {
-        let (s, c) = ang.sin_cos();
-        let mut sum2 = 0.0;
-        let mut sum3 = 0.0;
-        let mut last = 0.0;
-        for (e, g) in est.iter().zip(&gt) {
-            let x = c * e.x - s * e.y - g.x;
-            let y = s * e.x + c * e.y - g.y;
-            let z = e.z - g.z;
-            sum2 += ((x * x + y * y) / 2.0).sqrt();
-            sum3 += ((x * x + y * y + z * z) / 3.0).sqrt();
-            last = x.hypot(y);
+    let mut first = ArmseFirstPass::default();
+    for (k, (e, g)) in est.iter().zip(gt_p).enumerate() {
+        first.push(gt_t.get(k).copied().unwrap_or(f64::NAN), *e, *g);
+    }
+    let mut second = first.finish()?;
+    for (e, g) in est.iter().zip(gt_p) {
+        second.push(*e, *g);
+    }
+    Some(second.finish())
+}
+
+/// The first of the two passes of [`armse`] over the paired samples (the
+/// estimate already on the truth's samples): the start of both tracks, the
+/// sample of pyshoe's heading alignment and the sums of the least-squares
+/// heading. Holds a few numbers, whatever the length of the tracks.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ArmseFirstPass {
+    n: usize,
+    e0: Vector3<f64>,
+    g0: Vector3<f64>,
+    /// `(truth time, est, truth)` relative to the starts: the sample before,
+    /// the alignment sample once found, sample 300 (the fallback).
+    prev: Option<(f64, Vector3<f64>, Vector3<f64>)>,
+    aligned: Option<(f64, Vector3<f64>, Vector3<f64>)>,
+    at_300: Option<(f64, Vector3<f64>, Vector3<f64>)>,
+    cross: f64,
+    dot: f64,
+}
+
+impl ArmseFirstPass {
+    /// The next pair: the truth time, the estimated and the true position.
+    pub fn push(&mut self, gt_t: f64, e: Vector3<f64>, g: Vector3<f64>) {
+        if self.n == 0 {
+            (self.e0, self.g0) = (e, g);
         }
-        (sum2, sum3, last)
-    };
-    let (sum2, sum3, last) = rotated_error(ang);
-    // least-squares heading: maximise sum(g . R e), i.e. atan2(sum(e x g), sum(e . g))
-    let (cross, dot) = est
-        .iter()
-        .zip(&gt)
-        .fold((0.0, 0.0), |(cr, dt), (e, g)| (cr + e.x * g.y - e.y * g.x, dt + e.x * g.x + e.y * g.y));
-    let (fitted2, _, _) = rotated_error(cross.atan2(dot));
-    let n = est.len() as f64;
-    let wrapped = ang.sin().atan2(ang.cos()).to_degrees();
-    Some(ArmseMetrics {
-        armse_2d_m: sum2 / n,
-        armse_3d_m: sum3 / n,
-        final_error_2d_m: last,
-        alignment_time_s: gt_t.get(ind).copied().unwrap_or(f64::NAN),
-        alignment_rotation_deg: if wrapped <= -180.0 { wrapped + 360.0 } else { wrapped },
-        armse_2d_fitted_heading_m: fitted2 / n,
-    })
+        let (e, g) = (e - self.e0, g - self.g0);
+        // pyshoe: the first sample (after the start) 0.8 m from the start
+        // gives the index of the sample *before* it
+        if self.n >= 1 && self.aligned.is_none() && e.x.hypot(e.y) >= 0.8 {
+            self.aligned = self.prev;
+        }
+        if self.n == 300 {
+            self.at_300 = Some((gt_t, e, g));
+        }
+        // the evaluation order of the slice form's fold, `(cr + a) − b`
+        #[allow(clippy::assign_op_pattern)]
+        {
+            self.cross = self.cross + e.x * g.y - e.y * g.x;
+            self.dot = self.dot + e.x * g.x + e.y * g.y;
+        }
+        self.prev = Some((gt_t, e, g));
+        self.n += 1;
+    }
+
+    /// The second pass, `None` with fewer than two pairs.
+    pub fn finish(self) -> Option<ArmseSecondPass> {
+        if self.n < 2 {
+            return None;
+        }
+        // never 0.8 m away: sample min(300, n − 1)
+        let (t, v1, v2) = self.aligned.or(self.at_300).or(self.prev)?;
+        let ang = v2.y.atan2(v2.x) - v1.y.atan2(v1.x);
+        let wrapped = ang.sin().atan2(ang.cos()).to_degrees();
+        Some(ArmseSecondPass {
+            e0: self.e0,
+            g0: self.g0,
+            rot: ang.sin_cos(),
+            fitted_rot: self.cross.atan2(self.dot).sin_cos(),
+            alignment_time_s: t,
+            alignment_rotation_deg: if wrapped <= -180.0 { wrapped + 360.0 } else { wrapped },
+            n: 0,
+            sum2: 0.0,
+            sum3: 0.0,
+            last: 0.0,
+            fitted2: 0.0,
+        })
+    }
+}
+
+/// The second pass of [`armse`]: the same pairs again, rotated by the
+/// heading the first pass found.
+#[derive(Debug, Clone, Copy)]
+pub struct ArmseSecondPass {
+    e0: Vector3<f64>,
+    g0: Vector3<f64>,
+    rot: (f64, f64),
+    fitted_rot: (f64, f64),
+    alignment_time_s: f64,
+    alignment_rotation_deg: f64,
+    n: usize,
+    sum2: f64,
+    sum3: f64,
+    last: f64,
+    fitted2: f64,
+}
+
+impl ArmseSecondPass {
+    /// The next pair, as given to the first pass.
+    pub fn push(&mut self, e: Vector3<f64>, g: Vector3<f64>) {
+        let (e, g) = (e - self.e0, g - self.g0);
+        let (s, c) = self.rot;
+        let x = c * e.x - s * e.y - g.x;
+        let y = s * e.x + c * e.y - g.y;
+        let z = e.z - g.z;
+        self.sum2 += ((x * x + y * y) / 2.0).sqrt();
+        self.sum3 += ((x * x + y * y + z * z) / 3.0).sqrt();
+        self.last = x.hypot(y);
+        let (s, c) = self.fitted_rot;
+        let x = c * e.x - s * e.y - g.x;
+        let y = s * e.x + c * e.y - g.y;
+        self.fitted2 += ((x * x + y * y) / 2.0).sqrt();
+        self.n += 1;
+    }
+
+    /// The figures.
+    pub fn finish(self) -> ArmseMetrics {
+        let n = self.n as f64;
+        ArmseMetrics {
+            armse_2d_m: self.sum2 / n,
+            armse_3d_m: self.sum3 / n,
+            final_error_2d_m: self.last,
+            alignment_time_s: self.alignment_time_s,
+            alignment_rotation_deg: self.alignment_rotation_deg,
+            armse_2d_fitted_heading_m: self.fitted2 / n,
+        }
+    }
+}
+
+/// Values that [`Interp`] interpolates, component by component as [`interp`].
+pub trait Lerp: Copy {
+    /// `a + w (b − a)`.
+    fn lerp(a: Self, b: Self, w: f64) -> Self;
+}
+
+impl Lerp for f64 {
+    fn lerp(a: f64, b: f64, w: f64) -> f64 {
+        a + w * (b - a)
+    }
+}
+
+impl<const N: usize> Lerp for [f64; N] {
+    fn lerp(a: Self, b: Self, w: f64) -> Self {
+        std::array::from_fn(|k| a[k] + w * (b[k] - a[k]))
+    }
+}
+
+/// [`interp`] of a series that streams by: `(t, v)` points in time order
+/// from `source`, queried at times that do not decrease. Holds two points
+/// (and a run of points at one time while it looks for the last), and gives
+/// exactly [`interp`]'s values for such a series and such queries.
+#[derive(Debug)]
+pub struct Interp<V, I> {
+    source: I,
+    ahead: std::collections::VecDeque<(f64, V)>,
+    first: Option<(f64, V)>,
+    a: Option<(f64, V)>,
+    b: Option<(f64, V)>,
+    started: bool,
+}
+
+impl<V: Lerp, I: Iterator<Item = (f64, V)>> Interp<V, I> {
+    /// Interpolate the points of `source`.
+    pub fn new(source: I) -> Self {
+        Interp { source, ahead: Default::default(), first: None, a: None, b: None, started: false }
+    }
+
+    /// The source (to read an error it kept).
+    pub fn source(&self) -> &I {
+        &self.source
+    }
+
+    fn pull(&mut self) -> Option<(f64, V)> {
+        self.ahead.pop_front().or_else(|| self.source.next())
+    }
+
+    /// The value at `x` (held at the ends); `None` when the source is empty.
+    pub fn at(&mut self, x: f64) -> Option<V> {
+        if !self.started {
+            self.started = true;
+            self.first = self.pull();
+            self.a = self.first;
+            self.b = self.pull();
+        }
+        let (t0, v0) = self.first?;
+        if x <= t0 {
+            return Some(v0);
+        }
+        while let Some(b) = self.b
+            && b.0 < x
+        {
+            self.a = self.b;
+            self.b = self.pull();
+        }
+        let (ta, va) = self.a?;
+        let Some((tb, vb)) = self.b else {
+            // past the last point
+            return Some(va);
+        };
+        if tb == x {
+            // at the last time (a run of points at `x` that ends the series):
+            // the last value, as `interp` holds it
+            let mut k = 0;
+            loop {
+                let p = match self.ahead.get(k) {
+                    Some(p) => Some(*p),
+                    None => self.source.next().inspect(|p| self.ahead.push_back(*p)),
+                };
+                match p {
+                    None => return Some(self.ahead.back().map_or(vb, |p| p.1)),
+                    Some(p) if p.0 == x => k += 1,
+                    Some(_) => break,
+                }
+            }
+        }
+        let w = if tb > ta { (x - ta) / (tb - ta) } else { 0.0 };
+        Some(V::lerp(va, vb, w))
+    }
+}
+
+/// [`detector_metrics`] of labels that stream by (the estimate already on
+/// the truth's samples).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DetectorAccumulator {
+    tp: f64,
+    fp: f64,
+    fn_: f64,
+    moving: f64,
+}
+
+impl DetectorAccumulator {
+    /// The next pair: the estimated still label and the truth's column value.
+    pub fn push(&mut self, e: bool, t: f64) {
+        let t = t > 0.5;
+        match (e, t) {
+            (true, true) => self.tp += 1.0,
+            (true, false) => self.fp += 1.0,
+            (false, true) => self.fn_ += 1.0,
+            (false, false) => {}
+        }
+        if !t {
+            self.moving += 1.0;
+        }
+    }
+
+    /// The figures.
+    pub fn finish(&self) -> DetectorMetrics {
+        let (tp, fp, fn_, moving) = (self.tp, self.fp, self.fn_, self.moving);
+        let precision = tp / f64::max(tp + fp, 1.0);
+        let recall = tp / f64::max(tp + fn_, 1.0);
+        let f1 = 2.0 * precision * recall / f64::max(precision + recall, 1e-12);
+        DetectorMetrics { precision, recall, f1, false_still_of_moving: fp / f64::max(moving, 1.0) }
+    }
 }
 
 /// How the horizontal axes of a truth track relate to East-North-Up.
@@ -225,23 +474,11 @@ pub fn detector_metrics(
     } else {
         est_still.to_vec()
     };
-    let (mut tp, mut fp, mut fn_, mut moving) = (0.0, 0.0, 0.0, 0.0);
+    let mut acc = DetectorAccumulator::default();
     for (&e, &t) in est.iter().zip(truth) {
-        let t = t > 0.5;
-        match (e, t) {
-            (true, true) => tp += 1.0,
-            (true, false) => fp += 1.0,
-            (false, true) => fn_ += 1.0,
-            (false, false) => {}
-        }
-        if !t {
-            moving += 1.0;
-        }
+        acc.push(e, t);
     }
-    let precision = tp / f64::max(tp + fp, 1.0);
-    let recall = tp / f64::max(tp + fn_, 1.0);
-    let f1 = 2.0 * precision * recall / f64::max(precision + recall, 1e-12);
-    DetectorMetrics { precision, recall, f1, false_still_of_moving: fp / f64::max(moving, 1.0) }
+    acc.finish()
 }
 
 #[cfg(test)]
@@ -331,6 +568,33 @@ mod tests {
         assert!((m.precision - 2.0 / 3.0).abs() < 1e-12);
         assert!((m.recall - 2.0 / 3.0).abs() < 1e-12);
         assert!((m.false_still_of_moving - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn streamed_interp_is_interp_for_increasing_series() {
+        // times with repeats, also at the end; queries on, between and beyond them
+        let t = [0.0, 0.1, 0.1, 0.25, 0.3, 0.3, 0.3, 0.5, 0.5];
+        let v: Vec<f64> = (0..t.len()).map(|k| (k as f64 * 0.37).sin() * 3.1).collect();
+        let at = [-1.0, 0.0, 0.05, 0.1, 0.1, 0.2, 0.3, 0.31, 0.4999, 0.5, 0.5, 0.7];
+        let want = interp(&t, &v, &at);
+        for n in 1..=t.len() {
+            let want = interp(&t[..n], &v[..n], &at);
+            let mut s = Interp::new(t[..n].iter().copied().zip(v[..n].iter().copied()));
+            let got: Vec<f64> = at.iter().map(|&x| s.at(x).unwrap()).collect();
+            assert_eq!(
+                got.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                want.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                "n = {n}"
+            );
+        }
+        let mut s = Interp::new(t.iter().copied().zip(v.iter().map(|&x| [x, -x])));
+        for (k, &x) in at.iter().enumerate() {
+            assert_eq!(
+                s.at(x).unwrap(),
+                [want[k], interp(&t, &v.iter().map(|x| -x).collect::<Vec<_>>(), &[x])[0]]
+            );
+        }
+        assert!(Interp::new(std::iter::empty::<(f64, f64)>()).at(1.0).is_none());
     }
 
     #[test]

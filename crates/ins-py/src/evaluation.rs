@@ -6,7 +6,7 @@ use crate::arrays::{array, c_order, flat};
 use crate::config::Config;
 use crate::errors::{InputError, ReadError, read_error};
 use ins_core::eval::TruthAxes;
-use ins_serial::evaluation::{EvalError, EvalOptions, Report, evaluate_trial, find_trials};
+use ins_serial::evaluation::{EvalError, EvalOptions, Report, evaluate_trial_with, find_trials};
 use nalgebra::Vector3;
 use pyo3::prelude::*;
 use std::path::PathBuf;
@@ -22,7 +22,9 @@ fn eval_error(e: EvalError) -> PyErr {
     match e {
         EvalError::Read(e) => read_error(e),
         EvalError::Truth(e) => ReadError::new_err(e.to_string()),
-        EvalError::List { .. } | EvalError::Published { .. } => ReadError::new_err(e.to_string()),
+        EvalError::List { .. } | EvalError::Published { .. } | EvalError::Spill { .. } => {
+            ReadError::new_err(e.to_string())
+        }
         EvalError::NoRecording { .. } | EvalError::NoTruthForLabels { .. } => {
             InputError::new_err(e.to_string())
         }
@@ -82,8 +84,8 @@ pub fn evaluate<'py>(
         let trials = find_trials(&paths)?;
         let mut results = Vec::with_capacity(trials.len());
         for t in &trials {
-            let ev = evaluate_trial(t, cfg.clone(), &opts, |c| ins_core::tdnn::engine_for(c, model.clone()))?;
-            results.push(ev.result);
+            let build = |c| ins_core::tdnn::engine_for(c, model.clone());
+            results.push(evaluate_trial_with(t, cfg.clone(), &opts, build, |_| {})?);
         }
         Ok(Report::new(results))
     });

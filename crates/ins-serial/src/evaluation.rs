@@ -15,10 +15,10 @@
 
 use crate::error::ReadError;
 use crate::format::Format;
-use crate::truth::{TruthError, read_truth_file};
+use crate::truth::TruthError;
 use ins_core::eval::{
-    ArmseMetrics, DetectorMetrics, LoopMetrics, TruthAxes, armse, detector_metrics, loop_metrics,
-    truth_to_enu,
+    ArmseFirstPass, ArmseMetrics, DetectorAccumulator, DetectorMetrics, Interp, LoopAccumulator, LoopMetrics,
+    TruthAxes,
 };
 use ins_core::{Config, Engine, Output};
 use nalgebra::Vector3;
@@ -68,6 +68,16 @@ pub enum EvalError {
         file: String,
         /// What is wrong.
         reason: String,
+    },
+    /// The temporary file that holds a trajectory while it is evaluated
+    /// failed.
+    #[error("{imu}: cannot keep the trajectory in a temporary file: {error}")]
+    Spill {
+        /// The recording.
+        imu: String,
+        /// The I/O error.
+        #[source]
+        error: std::io::Error,
     },
     /// The engine could not be built for the configuration (e.g. an `ann`
     /// mode without a model).
@@ -285,98 +295,411 @@ pub struct Evaluated {
     pub outputs: Vec<Output>,
 }
 
-/// Run a fresh engine over `trial` and compute its figures. `cfg` is the
-/// configuration; `build` makes the engine from it (the callers add the
+/// [`evaluate_trial_with`], keeping the evaluated trajectory in memory (for
+/// tests and short recordings).
+pub fn evaluate_trial<E: std::fmt::Display>(
+    trial: &Trial,
+    cfg: Config,
+    opts: &EvalOptions,
+    build: impl FnOnce(Config) -> Result<Engine, E>,
+) -> Result<Evaluated, EvalError> {
+    let mut outputs = Vec::new();
+    let result = evaluate_trial_with(trial, cfg, opts, build, |o| outputs.push(*o))?;
+    Ok(Evaluated { result, outputs })
+}
+
+/// Run a fresh engine over `trial` and compute its figures; `on_output` sees
+/// every output of the evaluated trajectory (the smoothed one with
+/// [`EvalOptions::smoothed`], the causal one otherwise) as it comes. `cfg` is
+/// the configuration; `build` makes the engine from it (the callers add the
 /// network model of the `ann` modes). With truth the stride smoother always
 /// runs, for the smoothed ARMSE beside the causal one (the causal output is
 /// the same with it on, tested bit for bit in `ins-core`).
-pub fn evaluate_trial<E: std::fmt::Display>(
+///
+/// The recording and the truth stream through in constant memory: the
+/// engine's outputs are spilled to an anonymous temporary file (33 bytes per
+/// output and trajectory, only with truth), and the metrics are accumulated
+/// over that file and the truth read again ([`ins_core::eval::ArmseFirstPass`]
+/// and its second pass, [`ins_core::eval::Interp`]), with the same figures,
+/// bit for bit, as the slice functions of [`ins_core::eval`].
+pub fn evaluate_trial_with<E: std::fmt::Display>(
     trial: &Trial,
     mut cfg: Config,
     opts: &EvalOptions,
     build: impl FnOnce(Config) -> Result<Engine, E>,
-) -> Result<Evaluated, EvalError> {
+    mut on_output: impl FnMut(&Output),
+) -> Result<RecordingResult, EvalError> {
     let smoother = opts.smoothed || trial.truth.is_some();
     if smoother {
         cfg.eskf.smoother.enabled = true;
     }
-    let rec = crate::read_file(&trial.imu, Format::Auto, &cfg.units)?;
-    let truth = trial.truth.as_deref().map(read_truth_file).transpose()?;
-    let labels: Vec<Option<bool>> = match &opts.still_from {
+    let stream = crate::open_file(&trial.imu, Format::Auto, &cfg.units)?;
+    let truth = trial.truth.as_deref().map(|p| TruthFile::scan(p, opts)).transpose()?;
+    let mut labels = match &opts.still_from {
         Some(col) => {
             let truth = truth.as_ref().ok_or_else(|| EvalError::NoTruthForLabels {
                 imu: trial.imu.display().to_string(),
                 column: col.clone(),
             })?;
-            let times: Vec<f64> = rec.samples().map(|s| s.time_s).collect();
-            still_labels(truth.time()?, truth.column(col)?, &times)
+            let index = truth.still_from.ok_or_else(|| truth.missing(col))?;
+            Some(Interp::new(truth.rows(truth.time, [index])?))
         }
-        None => vec![None; rec.samples().len()],
+        None => None,
     };
     let mut engine = build(cfg)
         .map_err(|e| EvalError::Engine { imu: trial.imu.display().to_string(), reason: e.to_string() })?;
-    let input = rec.samples().zip(labels.iter().copied());
-    let (outputs, smoothed) = if smoother {
-        let (causal, smoothed) = ins_core::engine::run_all_smoothed_with_still(&mut engine, input);
-        if opts.smoothed { (smoothed, None) } else { (causal, Some(smoothed)) }
-    } else {
-        (ins_core::engine::run_all_with_still(&mut engine, input), None)
+    let spill_err = |e| spill_error(trial, e);
+    let mut tracks = Tracks {
+        on_output: &mut on_output,
+        smoothed: opts.smoothed,
+        loop_acc: LoopAccumulator::default(),
+        samples: 0,
+        // with truth: the evaluated trajectory and, beside the causal one,
+        // the smoothed
+        spill_e: truth.as_ref().map(|_| Spill::new()).transpose().map_err(spill_err)?,
+        spill_s: truth
+            .as_ref()
+            .filter(|_| !opts.smoothed)
+            .map(|_| Spill::new())
+            .transpose()
+            .map_err(spill_err)?,
     };
-    let t: Vec<f64> = outputs.iter().map(|o| o.time_s).collect();
-    let p: Vec<Vector3<f64>> = outputs.iter().map(|o| o.position_m).collect();
-    let still: Vec<bool> = outputs.iter().map(|o| o.still).collect();
+    for r in stream {
+        let r = r?;
+        let still = match labels.as_mut() {
+            Some(l) => {
+                let v = l.at(r.sample.time_s).map_or(f64::NAN, |[v]| v);
+                if v < -0.5 { None } else { Some(v > 0.5) }
+            }
+            None => None,
+        };
+        if let Some(o) = engine.step_with_still(&r.sample, still) {
+            tracks.causal(&o).map_err(spill_err)?;
+        }
+        while let Some(o) = engine.pop_smoothed() {
+            tracks.smoothed(&o).map_err(spill_err)?;
+        }
+    }
+    while let Some(o) = engine.finish() {
+        tracks.causal(&o).map_err(spill_err)?;
+        while let Some(o) = engine.pop_smoothed() {
+            tracks.smoothed(&o).map_err(spill_err)?;
+        }
+    }
+    while let Some(o) = engine.pop_smoothed() {
+        tracks.smoothed(&o).map_err(spill_err)?;
+    }
+    if let Some(l) = labels {
+        l.source().check()?;
+    }
+    let Tracks { loop_acc, samples, spill_e, spill_s, .. } = tracks;
     let (mut a, mut a_smoothed, mut d, mut axes) = (None, None, None, None);
-    if let Some(truth) = &truth {
-        let gt_t = truth.time()?;
-        let gt_p: Vec<Vector3<f64>> = truth.positions()?.into_iter().map(Vector3::from).collect();
+    if let (Some(truth), Some(spill_e)) = (&truth, spill_e) {
         let ax = opts.truth_axes.unwrap_or(if trial.published.is_some() {
             TruthAxes::Neu
         } else {
             TruthAxes::Enu
         });
         axes = Some(ax);
-        let gt_enu = truth_to_enu(&gt_p, ax);
-        a = armse(&t, &p, gt_t, &gt_enu);
-        a_smoothed = match &smoothed {
-            Some(sm) => {
-                let ts: Vec<f64> = sm.iter().map(|o| o.time_s).collect();
-                let ps: Vec<Vector3<f64>> = sm.iter().map(|o| o.position_m).collect();
-                armse(&ts, &ps, gt_t, &gt_enu)
-            }
+        let (m, det) = truth.score(spill_e, ax, true).map_err(|e| e.with_trial(trial))?;
+        a = m;
+        d = det;
+        a_smoothed = match spill_s {
+            Some(sm) => truth.score(sm, ax, false).map_err(|e| e.with_trial(trial))?.0,
             // `smoothed`: the main figures are the smoothed ones
             None if opts.smoothed => a,
             None => None,
         };
-        if let Ok(label) = truth.column(&opts.truth_column) {
-            d = Some(detector_metrics(&t, &still, gt_t, label));
-        }
     }
     let published = match &trial.published {
         Some(f) => published_for(f, &trial.name)?,
         None => None,
     };
-    let result = RecordingResult {
+    Ok(RecordingResult {
         name: trial.name.clone(),
-        samples: outputs.len(),
-        loop_: loop_metrics(&p),
+        samples,
+        loop_: loop_acc.finish(),
         armse: a,
         armse_smoothed: a_smoothed,
         detector: d,
         truth_axes: axes,
         published,
-    };
-    Ok(Evaluated { result, outputs })
+    })
 }
 
-/// The `still_from` column at the IMU's sample times: still where it is above
-/// 0.5, moving at or below 0.5, and `None` (the engine's own detector
-/// decides) where it is below −0.5, so that a column can hold labels over a
-/// span only (an oracle; docs/navigation.md, "Where the gap to pyshoe lies").
-fn still_labels(truth_t: &[f64], column: &[f64], at: &[f64]) -> Vec<Option<bool>> {
-    ins_core::eval::interp(truth_t, column, at)
-        .into_iter()
-        .map(|v| if v < -0.5 { None } else { Some(v > 0.5) })
-        .collect()
+fn spill_error(trial: &Trial, error: std::io::Error) -> EvalError {
+    EvalError::Spill { imu: trial.imu.display().to_string(), error }
+}
+
+/// Where the outputs of an evaluation go as they come.
+struct Tracks<'a> {
+    on_output: &'a mut dyn FnMut(&Output),
+    /// The smoothed trajectory is the evaluated one.
+    smoothed: bool,
+    loop_acc: LoopAccumulator,
+    samples: usize,
+    spill_e: Option<Spill>,
+    spill_s: Option<Spill>,
+}
+
+impl Tracks<'_> {
+    fn evaluated(&mut self, o: &Output) -> std::io::Result<()> {
+        self.loop_acc.push(o.position_m);
+        self.samples += 1;
+        (self.on_output)(o);
+        self.spill_e.as_mut().map_or(Ok(()), |s| s.push(o))
+    }
+
+    fn causal(&mut self, o: &Output) -> std::io::Result<()> {
+        if self.smoothed { Ok(()) } else { self.evaluated(o) }
+    }
+
+    fn smoothed(&mut self, o: &Output) -> std::io::Result<()> {
+        if self.smoothed {
+            return self.evaluated(o);
+        }
+        self.spill_s.as_mut().map_or(Ok(()), |s| s.push(o))
+    }
+}
+
+/// A trajectory kept on disk while the engine runs: per output its time,
+/// position and still flag (33 bytes), in an anonymous temporary file that
+/// disappears with it.
+struct Spill {
+    out: std::io::BufWriter<std::fs::File>,
+    len: usize,
+}
+
+/// One spilled output: time, and `[x, y, z, still]` (still as 0/1, so that it
+/// is interpolated as [`ins_core::eval::detector_metrics`] interpolates it).
+type Point = (f64, [f64; 4]);
+
+impl Spill {
+    fn new() -> std::io::Result<Spill> {
+        Ok(Spill { out: std::io::BufWriter::with_capacity(64 * 1024, tempfile::tempfile()?), len: 0 })
+    }
+
+    fn push(&mut self, o: &Output) -> std::io::Result<()> {
+        use std::io::Write;
+        let p = o.position_m;
+        for v in [o.time_s, p.x, p.y, p.z] {
+            self.out.write_all(&v.to_le_bytes())?;
+        }
+        self.out.write_all(&[u8::from(o.still)])?;
+        self.len += 1;
+        Ok(())
+    }
+
+    /// Read it back from the start (as often as needed).
+    fn reader(&mut self) -> std::io::Result<SpillReader> {
+        use std::io::{Seek, Write};
+        self.out.flush()?;
+        let mut f = self.out.get_ref().try_clone()?;
+        f.seek(std::io::SeekFrom::Start(0))?;
+        Ok(SpillReader {
+            input: std::io::BufReader::with_capacity(64 * 1024, f),
+            left: self.len,
+            error: None,
+        })
+    }
+}
+
+/// The points of a [`Spill`], in order; an I/O error ends them and is kept.
+struct SpillReader {
+    input: std::io::BufReader<std::fs::File>,
+    left: usize,
+    error: Option<std::io::Error>,
+}
+
+impl Iterator for SpillReader {
+    type Item = Point;
+
+    fn next(&mut self) -> Option<Point> {
+        use std::io::Read;
+        if self.left == 0 || self.error.is_some() {
+            return None;
+        }
+        let mut b = [0u8; 33];
+        if let Err(e) = self.input.read_exact(&mut b) {
+            self.error = Some(e);
+            return None;
+        }
+        self.left -= 1;
+        let f = |k: usize| {
+            let mut x = [0u8; 8];
+            x.copy_from_slice(&b[8 * k..8 * k + 8]);
+            f64::from_le_bytes(x)
+        };
+        Some((f(0), [f(1), f(2), f(3), f64::from(b[32])]))
+    }
+}
+
+/// The truth of a trial: its file, checked whole once (every row, the
+/// columns the evaluation needs) and read again for each pass.
+struct TruthFile {
+    path: PathBuf,
+    rows: usize,
+    time: usize,
+    xyz: [usize; 3],
+    label: Option<usize>,
+    still_from: Option<usize>,
+    names: Vec<String>,
+}
+
+/// Points of chosen truth columns (`(time, [values])`); an error ends them
+/// and is kept.
+struct TruthPoints<const N: usize> {
+    rows: crate::truth::TruthRows<std::io::BufReader<std::fs::File>>,
+    time: usize,
+    columns: [usize; N],
+    error: std::cell::RefCell<Option<TruthError>>,
+}
+
+impl<const N: usize> Iterator for TruthPoints<N> {
+    type Item = (f64, [f64; N]);
+
+    fn next(&mut self) -> Option<Self::Item> {
+        match self.rows.next_row() {
+            Ok(Some(row)) => Some((row[self.time], self.columns.map(|c| row[c]))),
+            Ok(None) => None,
+            Err(e) => {
+                self.error.borrow_mut().get_or_insert(e);
+                None
+            }
+        }
+    }
+}
+
+impl<const N: usize> TruthPoints<N> {
+    fn check(&self) -> Result<(), TruthError> {
+        self.error.borrow_mut().take().map_or(Ok(()), Err)
+    }
+}
+
+/// An error of a metrics pass.
+enum PassError {
+    Truth(TruthError),
+    Spill(std::io::Error),
+}
+
+impl PassError {
+    fn with_trial(self, trial: &Trial) -> EvalError {
+        match self {
+            PassError::Truth(e) => EvalError::Truth(e),
+            PassError::Spill(e) => spill_error(trial, e),
+        }
+    }
+}
+
+impl TruthFile {
+    fn scan(path: &Path, opts: &EvalOptions) -> Result<TruthFile, TruthError> {
+        let mut rows = crate::truth::open_truth_file(path)?;
+        let time = rows.index("Time (s)")?;
+        let xyz = [rows.index("X (m)")?, rows.index("Y (m)")?, rows.index("Z (m)")?];
+        let label = rows.index(&opts.truth_column).ok();
+        let still_from = opts.still_from.as_deref().and_then(|c| rows.index(c).ok());
+        let mut n = 0;
+        while rows.next_row()?.is_some() {
+            n += 1;
+        }
+        Ok(TruthFile {
+            path: path.to_path_buf(),
+            rows: n,
+            time,
+            xyz,
+            label,
+            still_from,
+            names: rows.names().to_vec(),
+        })
+    }
+
+    fn missing(&self, column: &str) -> TruthError {
+        TruthError::MissingColumn {
+            name: self.path.display().to_string(),
+            column: column.to_string(),
+            found: self.names.join(", "),
+        }
+    }
+
+    /// The time and `columns` of every row, from the start.
+    fn rows<const N: usize>(&self, time: usize, columns: [usize; N]) -> Result<TruthPoints<N>, TruthError> {
+        Ok(TruthPoints {
+            rows: crate::truth::open_truth_file(&self.path)?,
+            time,
+            columns,
+            error: Default::default(),
+        })
+    }
+
+    /// Call `f(truth time, estimate [x, y, z, still], truth ENU position,
+    /// truth label)` for every truth sample, with the spilled estimate on the
+    /// truth's samples (paired by index when the lengths agree, interpolated
+    /// onto the truth times otherwise, as [`ins_core::eval::armse`]).
+    fn pass(
+        &self,
+        spill: &mut Spill,
+        axes: TruthAxes,
+        mut f: impl FnMut(f64, [f64; 4], Vector3<f64>, f64),
+    ) -> Result<(), PassError> {
+        let label = self.label.unwrap_or(self.time);
+        let [x, y, z] = self.xyz;
+        let mut truth = self.rows(self.time, [x, y, z, label]).map_err(PassError::Truth)?;
+        let enu = |g: [f64; 4]| {
+            let v = Vector3::new(g[0], g[1], g[2]);
+            match axes {
+                TruthAxes::Enu => v,
+                TruthAxes::Neu => Vector3::new(v.y, v.x, v.z),
+            }
+        };
+        let est = spill.reader().map_err(PassError::Spill)?;
+        if spill.len == self.rows {
+            let mut est = est;
+            for ((t, g), (_, e)) in truth.by_ref().zip(est.by_ref()) {
+                f(t, e, enu(g), g[3]);
+            }
+            if let Some(e) = est.error {
+                return Err(PassError::Spill(e));
+            }
+        } else {
+            let mut est = Interp::new(est);
+            for (t, g) in truth.by_ref() {
+                let e = est.at(t).unwrap_or([f64::NAN; 4]);
+                f(t, e, enu(g), g[3]);
+            }
+            if let Some(e) = est.source().error.as_ref() {
+                return Err(PassError::Spill(std::io::Error::new(e.kind(), e.to_string())));
+            }
+        }
+        truth.check().map_err(PassError::Truth)
+    }
+
+    /// ARMSE of a spilled trajectory and, with `detector`, the agreement of
+    /// its still labels with the truth's label column.
+    fn score(
+        &self,
+        mut spill: Spill,
+        axes: TruthAxes,
+        detector: bool,
+    ) -> Result<(Option<ArmseMetrics>, Option<DetectorMetrics>), PassError> {
+        let mut first = ArmseFirstPass::default();
+        let mut det = DetectorAccumulator::default();
+        let score_labels = detector && self.label.is_some();
+        self.pass(&mut spill, axes, |t, e, g, label| {
+            first.push(t, Vector3::new(e[0], e[1], e[2]), g);
+            if score_labels {
+                det.push(e[3] > 0.5, label);
+            }
+        })?;
+        let second = if spill.len < 2 || self.rows < 2 { None } else { first.finish() };
+        let armse = match second {
+            Some(mut second) => {
+                self.pass(&mut spill, axes, |_, e, g, _| second.push(Vector3::new(e[0], e[1], e[2]), g))?;
+                Some(second.finish())
+            }
+            None => None,
+        };
+        Ok((armse, score_labels.then(|| det.finish())))
+    }
 }
 
 #[cfg(test)]
@@ -487,12 +810,5 @@ mod tests {
         let e =
             evaluate_trial(&Trial::of(&imu), Config::default(), &EvalOptions::default(), build).unwrap_err();
         assert!(e.to_string().contains(PUBLISHED_FILE), "{e}");
-    }
-
-    #[test]
-    fn still_from_column_below_minus_half_leaves_the_sample_to_the_detector() {
-        let t = [0.0, 1.0, 2.0, 3.0];
-        let col = [1.0, 0.0, -1.0, 1.0];
-        assert_eq!(super::still_labels(&t, &col, &t), vec![Some(true), Some(false), None, Some(true)]);
     }
 }

@@ -73,4 +73,4 @@ pub mod truth;
 pub use error::ReadError;
 pub use format::Format;
 pub use reader::{Marks, Record, RejectCounts, Rejected, SampleReader};
-pub use recording::{Recording, read_all, read_file};
+pub use recording::{RecordStream, Recording, open_file, read_all, read_file};

@@ -1,4 +1,6 @@
-//! Whole recordings in memory, and opening files.
+//! Whole recordings in memory ([`Recording`], [`read_file`]) and recordings
+//! read as they stream ([`RecordStream`], [`open_file`]): a replay of a
+//! day-long log holds one record at a time.
 
 use crate::error::ReadError;
 use crate::format::Format;
@@ -89,4 +91,164 @@ pub fn read_file(path: &Path, format: Format, units: &Units) -> Result<Recording
     let name = path.display().to_string();
     let file = File::open(path).map_err(|error| ReadError::Open { name: name.clone(), error })?;
     read_all(BufReader::with_capacity(64 * 1024, file), name, format, units)
+}
+
+/// A recording read record by record: line formats through a
+/// [`SampleReader`] (constant memory), MCAP files read whole (their reader
+/// needs the bytes) and then handed out one record at a time. Also made from
+/// a [`Recording`] already in memory.
+#[derive(Debug)]
+pub struct RecordStream<R> {
+    source: String,
+    format: Format,
+    samples: u64,
+    inner: StreamInner<R>,
+}
+
+#[derive(Debug)]
+#[allow(clippy::large_enum_variant)] // one per stream, never moved in a loop
+enum StreamInner<R> {
+    Lines(SampleReader<R>),
+    Whole { records: std::vec::IntoIter<Record>, counts: RejectCounts, first: Vec<Rejected> },
+}
+
+impl<R: BufRead> RecordStream<R> {
+    /// Start reading `reader`; errors name the source `name`. Detection as
+    /// [`read_all`]: with [`Format::Auto`] the MCAP magic means MCAP.
+    pub fn new(
+        mut reader: R,
+        name: impl Into<String>,
+        format: Format,
+        units: &Units,
+    ) -> Result<Self, ReadError> {
+        let name = name.into();
+        let is_mcap = match format {
+            Format::Mcap => true,
+            Format::Auto => {
+                let head = reader.fill_buf().map_err(|error| ReadError::Io {
+                    name: name.clone(),
+                    line: 1,
+                    error,
+                })?;
+                Format::detect_binary(head) == Some(Format::Mcap)
+            }
+            Format::Arduino | Format::Csv | Format::Record => false,
+        };
+        if is_mcap {
+            let mut bytes = Vec::new();
+            reader.read_to_end(&mut bytes).map_err(|error| ReadError::Io {
+                name: name.clone(),
+                line: 1,
+                error,
+            })?;
+            return Ok(Self::from(crate::mcap::read_mcap(&bytes, name, units)?));
+        }
+        let reader = SampleReader::with_name(reader, name, format, *units)?;
+        Ok(RecordStream {
+            source: reader.source_name().to_string(),
+            format: reader.format(),
+            samples: 0,
+            inner: StreamInner::Lines(reader),
+        })
+    }
+}
+
+impl<R> From<Recording> for RecordStream<R> {
+    fn from(rec: Recording) -> Self {
+        RecordStream {
+            source: rec.source,
+            format: rec.format,
+            samples: 0,
+            inner: StreamInner::Whole {
+                records: rec.records.into_iter(),
+                counts: rec.rejected_counts,
+                first: rec.rejected,
+            },
+        }
+    }
+}
+
+impl<R: BufRead> RecordStream<R> {
+    /// Where it comes from (the path as given, or the caller's name).
+    pub fn source_name(&self) -> &str {
+        &self.source
+    }
+
+    /// The format it is read as (never [`Format::Auto`]).
+    pub fn format(&self) -> Format {
+        self.format
+    }
+
+    /// Records delivered so far.
+    pub fn samples_read(&self) -> u64 {
+        self.samples
+    }
+
+    /// Rejected lines so far, by reason.
+    pub fn counts(&self) -> &RejectCounts {
+        match &self.inner {
+            StreamInner::Lines(r) => r.counts(),
+            StreamInner::Whole { counts, .. } => counts,
+        }
+    }
+
+    /// The first [`FIRST_REJECTIONS`](crate::reader::FIRST_REJECTIONS) rejected lines.
+    pub fn first_rejections(&self) -> &[Rejected] {
+        match &self.inner {
+            StreamInner::Lines(r) => r.first_rejections(),
+            StreamInner::Whole { first, .. } => first,
+        }
+    }
+}
+
+impl<R: BufRead> Iterator for RecordStream<R> {
+    type Item = Result<Record, ReadError>;
+
+    /// The next record; an error (I/O, or no valid sample at all) ends the stream.
+    fn next(&mut self) -> Option<Self::Item> {
+        let next = match &mut self.inner {
+            StreamInner::Lines(r) => r.next(),
+            StreamInner::Whole { records, .. } => records.next().map(Ok),
+        };
+        if matches!(next, Some(Ok(_))) {
+            self.samples += 1;
+        }
+        next
+    }
+}
+
+/// Open a file as a [`RecordStream`]. Errors start with the path as given.
+pub fn open_file(
+    path: &Path,
+    format: Format,
+    units: &Units,
+) -> Result<RecordStream<BufReader<File>>, ReadError> {
+    let name = path.display().to_string();
+    let file = File::open(path).map_err(|error| ReadError::Open { name: name.clone(), error })?;
+    RecordStream::new(BufReader::with_capacity(64 * 1024, file), name, format, units)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stream_delivers_what_read_all_reads() {
+        let data = "Time (s),Gyroscope X (deg/s),Gyroscope Y (deg/s),Gyroscope Z (deg/s),\
+                    Accelerometer X (g),Accelerometer Y (g),Accelerometer Z (g)\n\
+                    0,0,0,0,0,0,1\n0.01,0,0,x,0,0,1\n0.02,0,0,0,0,0,1\n";
+        let all = read_all(data.as_bytes(), "a.csv", Format::Auto, &Units::default()).unwrap();
+        let mut s = RecordStream::new(data.as_bytes(), "a.csv", Format::Auto, &Units::default()).unwrap();
+        let streamed: Vec<Record> = s.by_ref().collect::<Result<_, _>>().unwrap();
+        assert_eq!(streamed, all.records);
+        assert_eq!((s.samples_read(), s.format(), s.source_name()), (2, Format::Csv, "a.csv"));
+        assert_eq!(s.counts(), &all.rejected_counts);
+        assert_eq!(s.first_rejections(), &all.rejected[..]);
+        let mut from: RecordStream<&[u8]> = RecordStream::from(all.clone());
+        assert_eq!(from.by_ref().collect::<Result<Vec<_>, _>>().unwrap(), all.records);
+        assert_eq!(from.counts(), &all.rejected_counts);
+        // nothing valid: the first next() is the error
+        let mut bad = RecordStream::new(&b"x y\n"[..], "b", Format::Arduino, &Units::default()).unwrap();
+        assert!(matches!(bad.next(), Some(Err(ReadError::NoValidSample { .. }))));
+    }
 }

@@ -91,42 +91,126 @@ impl TruthTable {
 
 /// Read a truth table from any reader.
 pub fn read_truth<R: BufRead>(reader: R, name: &str) -> Result<TruthTable, TruthError> {
-    let mut names: Vec<String> = Vec::new();
-    let mut columns: Vec<Vec<f64>> = Vec::new();
-    for (k, line) in reader.lines().enumerate() {
-        let line_no = k as u64 + 1;
-        let line = line.map_err(|error| TruthError::Io { name: name.to_string(), error })?;
-        let text = strip_terminator(&line);
-        if text.trim().is_empty() {
-            continue;
+    let mut rows = TruthRows::new(reader, name)?;
+    let names = rows.names().to_vec();
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    while let Some(row) = rows.next_row()? {
+        for (c, v) in columns.iter_mut().zip(row) {
+            c.push(*v);
         }
-        let bad = |reason: String| TruthError::Line { name: name.to_string(), line: line_no, reason };
-        let fields = split_fields(text).ok_or_else(|| bad("unbalanced quotes".into()))?;
-        if names.is_empty() {
-            names = fields.iter().map(|f| f.trim().trim_start_matches('\u{feff}').to_string()).collect();
-            columns = vec![Vec::new(); names.len()];
-            continue;
-        }
-        if fields.len() != names.len() {
-            return Err(bad(format!("{} fields, header has {}", fields.len(), names.len())));
-        }
-        for (i, f) in fields.iter().enumerate() {
-            let v: f64 =
-                f.trim().parse().map_err(|_| bad(format!("column {:?}: not a number: {f:?}", names[i])))?;
-            if !v.is_finite() {
-                return Err(bad(format!("column {:?}: not finite: {f:?}", names[i])));
-            }
-            columns[i].push(v);
-        }
-    }
-    if names.is_empty() || columns[0].is_empty() {
-        return Err(TruthError::Line {
-            name: name.to_string(),
-            line: 1,
-            reason: "no header or no data row".into(),
-        });
     }
     Ok(TruthTable { source: name.to_string(), names, columns })
+}
+
+/// A truth table read row by row (constant memory): the header, then one row
+/// of numbers at a time, checked as [`read_truth`] checks them.
+#[derive(Debug)]
+pub struct TruthRows<R> {
+    lines: std::io::Lines<R>,
+    name: String,
+    names: Vec<String>,
+    line_no: u64,
+    row: Vec<f64>,
+    rows: u64,
+}
+
+impl<R: BufRead> TruthRows<R> {
+    /// Read the header (blank lines before it are skipped); a table without
+    /// one is an error.
+    pub fn new(reader: R, name: &str) -> Result<Self, TruthError> {
+        let mut this = TruthRows {
+            lines: reader.lines(),
+            name: name.to_string(),
+            names: Vec::new(),
+            line_no: 0,
+            row: Vec::new(),
+            rows: 0,
+        };
+        match this.next_fields()? {
+            Some(fields) => {
+                this.names =
+                    fields.iter().map(|f| f.trim().trim_start_matches('\u{feff}').to_string()).collect();
+            }
+            None => return Err(this.empty()),
+        }
+        Ok(this)
+    }
+
+    fn empty(&self) -> TruthError {
+        TruthError::Line { name: self.name.clone(), line: 1, reason: "no header or no data row".into() }
+    }
+
+    fn bad(&self, reason: String) -> TruthError {
+        TruthError::Line { name: self.name.clone(), line: self.line_no, reason }
+    }
+
+    /// The fields of the next non-blank line.
+    fn next_fields(&mut self) -> Result<Option<Vec<String>>, TruthError> {
+        for line in self.lines.by_ref() {
+            self.line_no += 1;
+            let line = line.map_err(|error| TruthError::Io { name: self.name.clone(), error })?;
+            let text = strip_terminator(&line);
+            if text.trim().is_empty() {
+                continue;
+            }
+            let fields = split_fields(text)
+                .ok_or_else(|| TruthError::Line {
+                    name: self.name.clone(),
+                    line: self.line_no,
+                    reason: "unbalanced quotes".into(),
+                })?
+                .iter()
+                .map(|f| f.to_string())
+                .collect();
+            return Ok(Some(fields));
+        }
+        Ok(None)
+    }
+
+    /// Column names in file order.
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The index of a column by exact name.
+    pub fn index(&self, column: &str) -> Result<usize, TruthError> {
+        self.names.iter().position(|n| n == column).ok_or_else(|| TruthError::MissingColumn {
+            name: self.name.clone(),
+            column: column.to_string(),
+            found: self.names.join(", "),
+        })
+    }
+
+    /// The next row, one number per column; `None` at the end (an error
+    /// when there was no row at all).
+    pub fn next_row(&mut self) -> Result<Option<&[f64]>, TruthError> {
+        let Some(fields) = self.next_fields()? else {
+            return if self.rows == 0 { Err(self.empty()) } else { Ok(None) };
+        };
+        if fields.len() != self.names.len() {
+            return Err(self.bad(format!("{} fields, header has {}", fields.len(), self.names.len())));
+        }
+        self.row.clear();
+        for (i, f) in fields.iter().enumerate() {
+            let v: f64 = f
+                .trim()
+                .parse()
+                .map_err(|_| self.bad(format!("column {:?}: not a number: {f:?}", self.names[i])))?;
+            if !v.is_finite() {
+                return Err(self.bad(format!("column {:?}: not finite: {f:?}", self.names[i])));
+            }
+            self.row.push(v);
+        }
+        self.rows += 1;
+        Ok(Some(&self.row))
+    }
+}
+
+/// Open a truth file as [`TruthRows`].
+pub fn open_truth_file(path: &Path) -> Result<TruthRows<std::io::BufReader<std::fs::File>>, TruthError> {
+    let name = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|error| TruthError::Io { name: name.clone(), error })?;
+    TruthRows::new(std::io::BufReader::new(file), &name)
 }
 
 /// Read a truth file.

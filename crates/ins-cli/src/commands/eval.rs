@@ -12,10 +12,12 @@
 //! `../shared/tools/ins_eval.py` (tested).
 
 use super::{EngineArgs, load_model};
+use crate::outputs::{OutFile, cannot_write, write_file};
+use crate::trajectory::TrajectoryWriter;
 use anyhow::Context;
 use ins_core::eval::TruthAxes;
 use ins_core::tdnn::TdnnModel;
-use ins_serial::evaluation::{EvalOptions, RecordingResult, Report, Trial, evaluate_trial, find_trials};
+use ins_serial::evaluation::{EvalOptions, RecordingResult, Report, Trial, evaluate_trial_with, find_trials};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -104,20 +106,25 @@ struct Setup {
 fn evaluate(trial: &Trial, args: &EvalArgs, setup: &Setup) -> anyhow::Result<RecordingResult> {
     let frame = setup.cfg.frame;
     let build = |c| ins_core::tdnn::engine_for(c, setup.model.clone());
-    let ev = evaluate_trial(trial, setup.cfg.clone(), &options(args), build)?;
-    if let Some(dir) = &args.trajectories {
-        let path = dir.join(format!("{}_traj.csv", trial.name));
-        let write = || -> std::io::Result<()> {
-            let f = std::io::BufWriter::new(std::fs::File::create(&path)?);
-            let mut w = crate::trajectory::TrajectoryWriter::new(f, frame)?;
-            for o in &ev.outputs {
-                w.write(o)?;
-            }
-            w.finish().map(drop)
-        };
-        write().with_context(|| format!("cannot write {}", path.display()))?;
+    let Some(dir) = &args.trajectories else {
+        return Ok(evaluate_trial_with(trial, setup.cfg.clone(), &options(args), build, |_| {})?);
+    };
+    // the trajectory is written as it comes, row by row
+    let path = dir.join(format!("{}_traj.csv", trial.name));
+    let mut w = TrajectoryWriter::new(OutFile::create(&path)?, frame).with_context(|| cannot_write(&path))?;
+    let mut error = None;
+    let result = evaluate_trial_with(trial, setup.cfg.clone(), &options(args), build, |o| {
+        if error.is_none()
+            && let Err(e) = w.write(o)
+        {
+            error = Some(e);
+        }
+    })?;
+    if let Some(e) = error {
+        return Err(e).with_context(|| cannot_write(&path));
     }
-    Ok(ev.result)
+    w.finish().with_context(|| cannot_write(&path))?.finish()?;
+    Ok(result)
 }
 
 fn fmt(v: Option<f64>, digits: usize) -> String {
@@ -164,12 +171,11 @@ pub fn run(args: EvalArgs) -> anyhow::Result<ExitCode> {
         })
         .collect();
     if let Some(path) = &args.csv {
-        std::fs::write(path, format!("{header}\n{}\n", rows.join("\n")))
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        write_file(path, format!("{header}\n{}\n", rows.join("\n")).as_bytes())?;
     }
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&report)?;
-        std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))?;
+        write_file(path, text.as_bytes())?;
     }
     let widths = [22, 8, 9, 9, 8, 10, 10, 10, 6, 11, 16, 16, 19];
     let line = |cells: Vec<&str>| {

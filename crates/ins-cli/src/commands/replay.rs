@@ -1,18 +1,21 @@
 //! `ins-cli replay`: run the engine over a recording.
 
 use super::EngineArgs;
+use crate::outputs::{OutFile, cannot_write};
 use crate::sinks::{SinkArgs, SinkMeta, Sinks, SinksReport};
 use crate::trajectory::{NavigationSummary, SummaryBuilder, TrajectoryWriter};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use ins_core::engine::EngineStats;
-use ins_serial::{Format, Recording};
+use ins_serial::{Format, RecordStream, Recording};
 use serde::Serialize;
+use signal_hook::consts::{SIGINT, SIGTERM};
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::{BufWriter, IsTerminal};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// Arguments of `ins-cli replay`.
@@ -80,6 +83,10 @@ pub struct ReplaySummary {
     pub samples_per_s: f64,
     /// What each sink did: frames, drops, waits, file sizes.
     pub sinks: SinksReport,
+    /// The signal that stopped the replay early (`SIGINT`, `SIGTERM`); absent
+    /// when it read the whole recording.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub interrupted_by: Option<&'static str>,
 }
 
 /// Engine counters for the summary.
@@ -131,137 +138,203 @@ impl EngineCounters {
     }
 }
 
-fn progress(len: u64, quiet: bool) -> ProgressBar {
-    if quiet || !std::io::stderr().is_terminal() || len < 200_000 {
+/// A spinner with the samples done (the length of a streamed recording is
+/// not known before its end).
+fn progress(quiet: bool) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
-    let bar = ProgressBar::new(len);
-    if let Ok(style) =
-        ProgressStyle::with_template("{spinner} replay [{bar:40}] {pos}/{len} samples ({per_sec}, {eta})")
-    {
-        bar.set_style(style.progress_chars("=> "));
+    let bar = ProgressBar::new_spinner();
+    if let Ok(style) = ProgressStyle::with_template("{spinner} replay {pos} samples ({per_sec})") {
+        bar.set_style(style);
     }
     bar
 }
 
-/// Run the command.
+/// Run the command: the recording streams through the engine, one record at
+/// a time, so a replay holds no more of it in memory than a live run does.
 pub fn run(args: ReplayArgs) -> anyhow::Result<ExitCode> {
     let cfg = args.engine.load()?;
-    let rec: Recording = ins_serial::read_file(&args.input, args.format, &cfg.units)?;
-    replay(&rec, cfg, &args)
+    check_outputs(&args)?;
+    let stream = ins_serial::open_file(&args.input, args.format, &cfg.units)?;
+    replay_stream(stream, cfg, &args)
 }
 
 /// Replay an already-read recording with the options of `args` (its `input` is
 /// only used for the summary).
-pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> anyhow::Result<ExitCode> {
-    if !args.quiet && !rec.rejected_counts.is_empty() {
-        eprintln!("{}: {}", rec.source, rec.rejected_counts);
-        for r in rec.rejected.iter().take(5) {
-            eprintln!("  {}: {r}", rec.source);
-        }
+pub fn replay(rec: &Recording, cfg: ins_core::Config, args: &ReplayArgs) -> anyhow::Result<ExitCode> {
+    check_outputs(args)?;
+    replay_stream(RecordStream::<std::io::Empty>::from(rec.clone()), cfg, args)
+}
+
+/// Every output file of `args`, with the option that names it.
+fn output_files(args: &ReplayArgs) -> Vec<(&'static str, &std::path::Path)> {
+    let named = [
+        ("--out", &args.out),
+        ("--smoothed-out", &args.smoothed_out),
+        ("--summary", &args.summary),
+        ("--mcap", &args.sinks.mcap),
+        ("--rrd", &args.sinks.rrd),
+    ];
+    named.into_iter().filter_map(|(o, p)| p.as_deref().map(|p| (o, p))).collect()
+}
+
+/// Refuse outputs that are the input or each other, before anything is written.
+fn check_outputs(args: &ReplayArgs) -> anyhow::Result<()> {
+    crate::outputs::check_distinct(Some(&args.input), &output_files(args))
+}
+
+/// SIGINT and SIGTERM: the first stops the replay after the current sample
+/// (the files are completed and the summary written, exit 130 or 143); a
+/// second one ends the process at once.
+fn stop_on_signals() -> anyhow::Result<Arc<AtomicUsize>> {
+    let which = Arc::new(AtomicUsize::new(0));
+    let seen = Arc::new(AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&seen))
+            .context("cannot install the signal handlers")?;
+        signal_hook::flag::register(sig, Arc::clone(&seen)).context("cannot install the signal handlers")?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&which), sig as usize)
+            .context("cannot install the signal handlers")?;
     }
+    Ok(which)
+}
+
+fn signal_name(sig: usize) -> &'static str {
+    match sig as i32 {
+        SIGINT => "SIGINT",
+        SIGTERM => "SIGTERM",
+        _ => "signal",
+    }
+}
+
+/// Replay a stream of records with the options of `args`.
+fn replay_stream<R: std::io::BufRead>(
+    mut stream: RecordStream<R>,
+    mut cfg: ins_core::Config,
+    args: &ReplayArgs,
+) -> anyhow::Result<ExitCode> {
     if let Some(speed) = args.speed {
         anyhow::ensure!(speed.is_finite() && speed > 0.0, "--speed must be a positive number, got {speed}");
     }
+    // the first record before any file is created: a recording without one
+    // valid sample is an error that leaves nothing behind
+    let first = stream.next().transpose()?;
     if args.smoothed_out.is_some() {
         cfg.eskf.smoother.enabled = true;
     }
     let frame = cfg.frame;
     let mode = cfg.mode;
+    let source = stream.source_name().to_string();
     let mut engine =
-        super::build_engine(&args.engine, cfg).with_context(|| format!("cannot replay {}", rec.source))?;
+        super::build_engine(&args.engine, cfg).with_context(|| format!("cannot replay {source}"))?;
 
-    let mut writer = match &args.out {
-        Some(p) => Some(TrajectoryWriter::new(
-            BufWriter::new(File::create(p).with_context(|| format!("cannot create {}", p.display()))?),
-            frame,
-        )?),
-        None => None,
+    let trajectory = |p: &std::path::Path| -> anyhow::Result<TrajectoryWriter<OutFile>> {
+        TrajectoryWriter::new(OutFile::create(p)?, frame).with_context(|| cannot_write(p))
     };
-    let mut smoothed_writer = match &args.smoothed_out {
-        Some(p) => Some(TrajectoryWriter::new(
-            BufWriter::new(File::create(p).with_context(|| format!("cannot create {}", p.display()))?),
-            frame,
-        )?),
-        None => None,
-    };
+    let mut writer = args.out.as_deref().map(trajectory).transpose()?;
+    let mut smoothed_writer = args.smoothed_out.as_deref().map(trajectory).transpose()?;
     let meta = SinkMeta {
-        source: rec.source.clone(),
-        format: rec.format.to_string(),
+        source: source.clone(),
+        format: stream.format().to_string(),
         mode: mode.name().to_string(),
     };
     let mut sinks = Sinks::open(&args.sinks, &meta, args.speed.is_some())?;
+    let signal = stop_on_signals()?;
     let mut summary = SummaryBuilder::default();
-    let bar = progress(rec.len() as u64, args.quiet);
+    let bar = progress(args.quiet);
     let started = Instant::now();
     let mut emit = |o: &ins_core::Output, sinks: &mut Sinks| -> anyhow::Result<()> {
         summary.push(o);
         if let Some(w) = writer.as_mut() {
-            w.write(o)?;
+            w.write(o).with_context(|| cannot_write(w.get_ref().path()))?;
         }
         sinks.output(o)
     };
-    let t0 = rec.records.first().map_or(0.0, |r| r.sample.time_s);
-    for (k, r) in rec.records.iter().enumerate() {
+    let t0 = first.as_ref().map_or(0.0, |r| r.sample.time_s);
+    let mut next = first;
+    let mut k = 0u64;
+    let mut interrupted = None;
+    while let Some(r) = next {
         if let Some(speed) = args.speed {
-            pace(started, (r.sample.time_s - t0) / speed);
+            pace(started, (r.sample.time_s - t0) / speed, &signal);
         }
         // a raw recording of a live run: device losses and the user's commands
         // reach the engine before the same sample as they did live
         r.marks.apply(&mut engine);
-        sinks.input(r)?;
+        sinks.input(&r)?;
         if let Some(o) = engine.step(&r.sample) {
             emit(&o, &mut sinks)?;
         }
         if let Some(w) = smoothed_writer.as_mut() {
             while let Some(o) = engine.pop_smoothed() {
-                w.write(&o)?;
+                w.write(&o).with_context(|| cannot_write(w.get_ref().path()))?;
             }
         }
         if k % 4096 == 0 {
-            bar.set_position(k as u64);
+            bar.set_position(k);
         }
+        k += 1;
+        let sig = signal.load(Ordering::Relaxed);
+        if sig != 0 {
+            interrupted = Some(sig);
+            break;
+        }
+        next = stream.next().transpose()?;
     }
     while let Some(o) = engine.finish() {
         emit(&o, &mut sinks)?;
     }
     if let Some(mut w) = smoothed_writer {
         while let Some(o) = engine.pop_smoothed() {
-            w.write(&o)?;
+            w.write(&o).with_context(|| cannot_write(w.get_ref().path()))?;
         }
-        w.finish().context("cannot write the smoothed trajectory")?;
+        let path = w.get_ref().path().to_path_buf();
+        w.finish().with_context(|| cannot_write(&path))?.finish()?;
     }
     let engine_wall_s = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
     if let Some(w) = writer {
-        w.finish().context("cannot write the trajectory")?;
+        let path = w.get_ref().path().to_path_buf();
+        w.finish().with_context(|| cannot_write(&path))?.finish()?;
     }
     let finishing = Instant::now();
     let sinks = sinks.finish()?;
     let sinks_finish_s = finishing.elapsed().as_secs_f64();
     if !args.quiet {
+        let counts = stream.counts();
+        if !counts.is_empty() {
+            eprintln!("{source}: {counts}");
+            for r in stream.first_rejections().iter().take(5) {
+                eprintln!("  {source}: {r}");
+            }
+        }
         print_sinks(&sinks);
     }
 
     let nav = summary.navigation();
     let stats = engine.stats();
+    let samples = stream.samples_read();
+    let counts = stream.counts();
     let report = ReplaySummary {
-        input: rec.source.clone(),
-        format: rec.format.to_string(),
+        input: source,
+        format: stream.format().to_string(),
         mode: mode.name().to_string(),
-        samples_read: rec.len() as u64,
-        lines_rejected: rec.rejected_counts.total(),
-        rejected_by_reason: rec.rejected_counts.iter().map(|(r, n)| (r.to_string(), n)).collect(),
+        samples_read: samples,
+        lines_rejected: counts.total(),
+        rejected_by_reason: counts.iter().map(|(r, n)| (r.to_string(), n)).collect(),
         navigation: nav,
         engine: EngineCounters::new(&stats, engine.delay()),
         engine_wall_s,
         sinks_finish_s,
-        samples_per_s: rec.len() as f64 / (engine_wall_s + sinks_finish_s).max(1e-9),
+        samples_per_s: samples as f64 / (engine_wall_s + sinks_finish_s).max(1e-9),
         sinks,
+        interrupted_by: interrupted.map(signal_name),
     };
     if let Some(p) = &args.summary {
-        let f = File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
-        serde_json::to_writer_pretty(BufWriter::new(f), &report)?;
+        let mut f = OutFile::create(p)?;
+        serde_json::to_writer_pretty(&mut f, &report).with_context(|| cannot_write(p))?;
+        f.finish()?;
     }
     if !args.quiet {
         let n = &report.navigation;
@@ -284,17 +357,33 @@ pub fn replay(rec: &Recording, mut cfg: ins_core::Config, args: &ReplayArgs) -> 
             100.0 * n.still_fraction
         );
     }
+    if let Some(sig) = interrupted {
+        if !args.quiet {
+            eprintln!(
+                "{}: stopped by {} after {samples} samples; the files are complete up to there",
+                report.input,
+                signal_name(sig)
+            );
+        }
+        return Ok(ExitCode::from(128 + sig as u8));
+    }
     Ok(ExitCode::SUCCESS)
 }
 
-/// Sleep until `due_s` after `started` (replay at recorded speed).
-fn pace(started: Instant, due_s: f64) {
+/// Sleep until `due_s` after `started` (replay at recorded speed; at most
+/// 1 s per sample, so a long gap in the recording is not waited out), waking
+/// early for a signal.
+fn pace(started: Instant, due_s: f64, signal: &AtomicUsize) {
     if !due_s.is_finite() || due_s <= 0.0 {
         return;
     }
-    let ahead = due_s - started.elapsed().as_secs_f64();
-    if ahead > 0.001 {
-        std::thread::sleep(std::time::Duration::from_secs_f64(ahead.min(1.0)));
+    let until = started.elapsed().as_secs_f64() + (due_s - started.elapsed().as_secs_f64()).min(1.0);
+    loop {
+        let ahead = until - started.elapsed().as_secs_f64();
+        if ahead <= 0.001 || signal.load(Ordering::Relaxed) != 0 {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_secs_f64(ahead.min(0.05)));
     }
 }
 

@@ -251,6 +251,16 @@ fn spawn_stdin_commands(handle: Handle<LiveStats>) {
 /// Run live until `q`, Ctrl-C, SIGTERM/SIGHUP, or (with `sim`) the end of the simulation.
 pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCode> {
     let cfg = opts.engine.load()?;
+    let named = [
+        ("--record", &opts.record),
+        ("--out", &opts.out),
+        ("--summary", &opts.summary),
+        ("--mcap", &opts.sinks.mcap),
+        ("--rrd", &opts.sinks.rrd),
+    ];
+    let outputs: Vec<(&str, &std::path::Path)> =
+        named.into_iter().filter_map(|(o, p)| p.as_deref().map(|p| (o, p))).collect();
+    crate::outputs::check_distinct(None, &outputs)?;
     let frame = cfg.frame;
     let mode = cfg.mode;
     let units = cfg.units;
@@ -350,8 +360,9 @@ pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCod
     summary.mcap = mcap_slot.lock().ok().and_then(|mut g| g.take());
     summary.rerun = rerun_slot.lock().ok().and_then(|mut g| g.take());
     if let Some(p) = &opts.summary {
-        let f = File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
-        serde_json::to_writer_pretty(BufWriter::new(f), &summary)?;
+        let mut f = crate::outputs::OutFile::create(p)?;
+        serde_json::to_writer_pretty(&mut f, &summary).with_context(|| crate::outputs::cannot_write(p))?;
+        f.finish()?;
     }
     print_summary(&summary, &report);
     if let Some((o, ..)) = &outcome
