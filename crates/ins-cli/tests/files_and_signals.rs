@@ -152,3 +152,69 @@ fn two_outputs_in_one_file_are_refused_before_anything_is_written() {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     assert_eq!(complete_rows(&x), 300);
 }
+
+/// A walk-like recording of `n` samples at 400 Hz (the x-io short walk's rows
+/// repeated, re-timed), written to `path`.
+fn long_recording(data: &Path, path: &Path, n: usize) {
+    let text = std::fs::read_to_string(data.join("xio_short_walk.csv")).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    let rows: Vec<&str> = lines.map(|l| l.split_once(',').unwrap().1).collect();
+    let mut out = String::with_capacity(n * 80);
+    out.push_str(header);
+    out.push('\n');
+    for k in 0..n {
+        out.push_str(&format!("{:.4},{}\n", k as f64 / 400.0, rows[k % rows.len()]));
+    }
+    std::fs::write(path, out).unwrap();
+}
+
+/// The peak resident memory of a command, kB, sampled from /proc while it runs.
+fn peak_rss_kb(cmd: &mut Command) -> u64 {
+    let mut child = cmd.stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let status = format!("/proc/{}/status", child.id());
+    let mut peak = 0;
+    while child.try_wait().unwrap().is_none() {
+        if let Ok(s) = std::fs::read_to_string(&status)
+            && let Some(kb) = s.lines().find_map(|l| l.strip_prefix("VmHWM:"))
+        {
+            peak = peak.max(kb.trim().trim_end_matches("kB").trim().parse().unwrap_or(0));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(child.wait().unwrap().success());
+    peak
+}
+
+#[test]
+fn replay_and_eval_memory_does_not_grow_with_the_recording() {
+    let Some(data) = shared_data("replay_and_eval_memory_does_not_grow_with_the_recording") else { return };
+    let dir = TempDir::new("rss").unwrap();
+    let mut peaks = Vec::new();
+    for n in [20_000, 100_000] {
+        let input = dir.path().join(format!("walk{n}_imu.csv"));
+        long_recording(&data, &input, n);
+        let (out, summary) = (dir.path().join("o.csv"), dir.path().join("s.json"));
+        let replay = peak_rss_kb(Command::new(BIN).arg("replay").arg(&input).args([
+            os("--out"),
+            out.as_os_str(),
+            os("--summary"),
+            summary.as_os_str(),
+        ]));
+        // a truth beside it (the trajectory itself) for the metrics' passes
+        let traj = std::fs::read_to_string(&out).unwrap();
+        let mut truth = String::from("Time (s),X (m),Y (m),Z (m),Still vicon\n");
+        for l in traj.lines().skip(1) {
+            let f: Vec<&str> = l.split(',').collect();
+            truth.push_str(&format!("{},{},{},{},{}\n", f[0], f[1], f[2], f[3], f[11]));
+        }
+        std::fs::write(dir.path().join(format!("walk{n}_truth.csv")), truth).unwrap();
+        let eval = peak_rss_kb(Command::new(BIN).arg("eval").arg(&input));
+        peaks.push((n, replay, eval));
+    }
+    // 80,000 more samples: in memory (main 023b968, about 134 and 420 bytes
+    // per sample) that was over 10 MB more for replay and over 30 MB for eval
+    let (small, large) = (peaks[0], peaks[1]);
+    assert!(large.1 < small.1 + 4_000, "replay grows with the recording: {peaks:?} (samples, kB, kB)");
+    assert!(large.2 < small.2 + 4_000, "eval grows with the recording: {peaks:?} (samples, kB, kB)");
+}

@@ -73,8 +73,8 @@ pub struct ReplaySummary {
     pub navigation: NavigationSummary,
     /// Engine counters.
     pub engine: EngineCounters,
-    /// Wall time of the engine loop (reading excluded; feeding the sinks'
-    /// queues included), s.
+    /// Wall time of the engine loop (reading the streamed recording and
+    /// feeding the sinks' queues included), s.
     pub engine_wall_s: f64,
     /// Wall time from the end of the engine loop until every sink had drained
     /// its queue and closed its file, s.
