@@ -19,6 +19,7 @@ macro_rules! outln {
 pub mod cli_doc;
 pub mod commands;
 pub mod live;
+pub mod outputs;
 pub mod plots;
 pub mod sinks;
 pub mod time;
