@@ -34,8 +34,9 @@ def need(what: str) -> None:
 
 def test_the_pip_rerun_sdk_reads_every_frame_of_an_rrd(tmp_path: Path, ins_cli: Path) -> None:
     try:
+        import pyarrow as pa
         import rerun
-        import rerun.dataframe as rrd
+        from rerun.experimental import RrdReader
     except ImportError:
         need(f"rerun-sdk=={sdk_version()} is not installed")
     assert rerun.__version__ == sdk_version(), "the pip wheel must match the SDK of Cargo.lock"
@@ -52,16 +53,25 @@ def test_the_pip_rerun_sdk_reads_every_frame_of_an_rrd(tmp_path: Path, ins_cli: 
     n = json.loads(summary.read_text())["samples_read"]
     assert stats["inputs_logged"] == stats["outputs_logged"] == n
 
-    rec = rrd.load_recording(str(rrd_path))
-    entities = {c.entity_path for c in rec.schema().component_columns()}
+    # rerun 0.36 has no `rerun.dataframe` any more: the recording's chunks
+    # are read with `rerun.experimental.RrdReader`, per entity path
+    reader = RrdReader(rrd_path)
+    assert [s.application_id for s in reader.recordings()] == ["ins"]
+    chunks: dict[str, list[pa.RecordBatch]] = {}
+    for chunk in reader.stream():
+        chunks.setdefault(chunk.entity_path, []).append(chunk.to_record_batch())
+    entities = set(chunks)
     for e in ("/world/imu", "/world/imu/cube", "/world/heading", "/world/trajectory",
               "/plots/raw/acc", "/plots/position", "/plots/velocity", "/plots/euler", "/plots/state/still"):
         assert e in entities, sorted(entities)
     assert not [e for e in entities if e.startswith("/world/trajectory/")], "one trajectory entity"
 
-    def column(entity: str, component: str):
-        view = rec.view(index="sensor_time", contents={entity: [component]})
-        return view.select().read_all().column(f"{entity}:{component}")
+    def column(entity: str, component: str) -> list:
+        """The component's values on `sensor_time`, in time order."""
+        rows = [(t, v) for b in chunks[entity] if "sensor_time" in b.schema.names and component in b.schema.names
+                for t, v in zip(b.column("sensor_time").cast(pa.int64()).to_pylist(),
+                                b.column(component).to_pylist(), strict=True)]
+        return [v for _, v in sorted(rows, key=lambda tv: tv[0])]
 
     # a row for every input and every output frame
     assert len(column("/plots/raw/acc", "Scalars:scalars")) == n
@@ -70,7 +80,7 @@ def test_the_pip_rerun_sdk_reads_every_frame_of_an_rrd(tmp_path: Path, ins_cli: 
     assert len(column("/world/imu", "Transform3D:translation")) == stats["viz_logged"]
     # the last position is the trajectory's, and the trajectory strip ends there
     last = np.loadtxt(out, delimiter=",", skiprows=1)[-1, 1:4]
-    np.testing.assert_allclose(position[-1].as_py(), last, atol=1e-6)
-    strip = column("/world/trajectory", "LineStrips3D:strips")[-1].as_py()[0]
+    np.testing.assert_allclose(position[-1], last, atol=1e-6)
+    strip = column("/world/trajectory", "LineStrips3D:strips")[-1][0]
     assert len(strip) == stats["viz_logged"]
     np.testing.assert_allclose(strip[-1], last, atol=1e-4)

@@ -25,7 +25,7 @@ impl<'a> CdrWriter<'a> {
         CdrWriter { out }
     }
     fn align(&mut self, n: usize) {
-        while (self.out.len() - HEADER.len()) % n != 0 {
+        while !(self.out.len() - HEADER.len()).is_multiple_of(n) {
             self.out.push(0);
         }
     }
@@ -100,7 +100,7 @@ impl<'a> CdrReader<'a> {
     }
     /// The next `N` bytes, aligned to `N`.
     pub fn take<const N: usize>(&mut self) -> Result<[u8; N], CdrError> {
-        while (self.pos - HEADER.len()) % N != 0 {
+        while !(self.pos - HEADER.len()).is_multiple_of(N) {
             self.pos += 1;
         }
         let b = self.buf.get(self.pos..self.pos + N).ok_or(CdrError::Short(self.buf.len()))?;

@@ -340,10 +340,10 @@ impl Encoder {
     /// The end of the stream: the last output goes to every channel it has
     /// not reached (a plot ends where the run ends).
     fn finish<P: Put>(&mut self, out: &mut P) -> Result<(), McapSinkError> {
-        if let Some((p, state_done, derived_done)) = self.prev.take() {
-            if !derived_done {
-                self.derived(&p, !state_done, out)?;
-            }
+        if let Some((p, state_done, derived_done)) = self.prev.take()
+            && !derived_done
+        {
+            self.derived(&p, !state_done, out)?;
         }
         Ok(())
     }
@@ -757,8 +757,8 @@ mod tests {
             attitude: UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3 + 0.01 * x),
             gyr_dps: Vector3::new(180.0, 0.0, -90.0),
             acc_g: Vector3::new(0.0, 0.0, 1.0),
-            mag_ut: (k % 2 == 0).then(|| Vector3::new(20.0, 0.0, -40.0)),
-            still: k % 3 == 0,
+            mag_ut: k.is_multiple_of(2).then(|| Vector3::new(20.0, 0.0, -40.0)),
+            still: k.is_multiple_of(3),
             silly_still: true,
             nn_raw: Some(0.123_456_789),
             nn_filtered: None,
@@ -787,7 +787,7 @@ mod tests {
                 gyr_dps: Vector3::new(0.1 * x, -1.0 / 3.0, 2e-7),
                 acc_g: Vector3::new(0.0, 1.0, 0.987_654_321_012_345_6),
                 mag_ut: Some(Vector3::new(12.5, -0.1, 40.0)),
-                button: Some(k % 2 == 0),
+                button: Some(k.is_multiple_of(2)),
             },
             raw: Some(RawSample {
                 mag: [1, -2, 3],
@@ -890,7 +890,7 @@ mod tests {
                         assert_eq!(v["heading_deg"].as_f64().map(|x| x as f32), Some(heading_deg(&o) as f32));
                     }
                     TOPIC_STATE => {
-                        assert_eq!(v["still"], *n % 3 == 0);
+                        assert_eq!(v["still"], (*n).is_multiple_of(3));
                         assert_eq!(v["calibrating"], *n == 0);
                         assert_eq!(
                             v["network_raw"].as_f64().map(|x| x as f32),

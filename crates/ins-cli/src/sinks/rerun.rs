@@ -24,11 +24,12 @@ use super::{FrameSink, RateLimiter, RerunStats, SinkMeta};
 use anyhow::Context;
 use ins_core::Output;
 use ins_serial::Record;
-use rerun::external::re_log_encoding::{EncodingOptions, encoder::DroppableEncoder};
+use rerun::external::re_log_encoding::{Encoder, EncodingOptions};
 use rerun::external::re_log_types::BlueprintActivationCommand;
 use rerun::external::re_log_types::LogMsg;
-use rerun::external::re_types::blueprint::archetypes as bp;
-use rerun::external::re_types::blueprint::components::ContainerKind;
+use rerun::external::re_sdk_types::blueprint::archetypes as bp;
+use rerun::external::re_sdk_types::blueprint::components::ContainerKind;
+use rerun::sink::SinkFlushError;
 use rerun::{RecordingStream, TimeColumn};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -182,7 +183,7 @@ impl RrdFile {
     fn create(path: &Path) -> anyhow::Result<RrdFile> {
         let file =
             std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-        let mut enc = DroppableEncoder::new(
+        let mut enc = Encoder::new_eager(
             rerun::external::re_build_info::CrateVersion::LOCAL,
             EncodingOptions::PROTOBUF_UNCOMPRESSED,
             // small: the encoder's messages (tens to hundreds of kB) bypass
@@ -232,24 +233,29 @@ impl RrdFile {
 
 impl rerun::sink::LogSink for RrdFile {
     fn send(&self, msg: LogMsg) {
-        if let Ok(g) = self.tx.lock() {
-            if let Some(tx) = g.as_ref() {
-                let _ = tx.send(RrdCmd::Msg(Box::new(msg)));
-            }
+        if let Ok(g) = self.tx.lock()
+            && let Some(tx) = g.as_ref()
+        {
+            let _ = tx.send(RrdCmd::Msg(Box::new(msg)));
         }
     }
 
-    fn flush_blocking(&self) {
+    /// Waits for the writer thread whatever `_timeout` says: every frame is
+    /// kept (its errors are reported by [`RerunSink::finish`]).
+    fn flush_blocking(&self, _timeout: std::time::Duration) -> Result<(), SinkFlushError> {
         let (done, wait) = mpsc::sync_channel(1);
         let sent =
             self.tx.lock().ok().and_then(|g| g.as_ref().map(|tx| tx.send(RrdCmd::Flush(done)).is_ok()));
         if sent == Some(true) {
             let _ = wait.recv();
         }
+        Ok(())
     }
 
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
+    /// The file ends with a footer (rerun's index of the chunks) written when
+    /// the sink is dropped.
+    fn defers_finalization_to_shutdown(&self) -> bool {
+        true
     }
 }
 
@@ -322,7 +328,7 @@ fn send_blueprint(rec: &RecordingStream) -> anyhow::Result<()> {
     bp_rec.log(
         "viewport",
         &bp::ViewportBlueprint::new()
-            .with_root_container(rerun::external::re_types::datatypes::Uuid { bytes: root })
+            .with_root_container(rerun::external::re_sdk_types::datatypes::Uuid { bytes: root })
             .with_auto_layout(false)
             .with_auto_views(false),
     )?;
@@ -349,8 +355,8 @@ impl RerunSink {
             let url = if v == "spawn" {
                 let opts = rerun::SpawnOptions::default();
                 rerun::spawn(&opts).context(
-                    "cannot spawn the rerun viewer (is `rerun` 0.24 on PATH? `pip install rerun-sdk==0.24.1` \
-                     or `cargo install rerun-cli@0.24.1`)",
+                    "cannot spawn the rerun viewer (is `rerun` 0.36 on PATH? `pip install rerun-sdk==0.36.3` \
+                     or `cargo install rerun-cli@0.36.3`)",
                 )?;
                 format!("rerun+http://{}/proxy", opts.connect_addr())
             } else {
@@ -361,7 +367,7 @@ impl RerunSink {
             else {
                 anyhow::bail!("bad rerun URL {url:?}: expected rerun+http://HOST:PORT/proxy");
             };
-            sinks.push(Box::new(rerun::sink::GrpcSink::new(uri, rerun::default_flush_timeout())));
+            sinks.push(Box::new(rerun::sink::GrpcSink::new(uri)));
             targets.push(url);
         }
         let mut rrd_error = None;
@@ -383,7 +389,7 @@ impl RerunSink {
                 .with_fill_mode(rerun::FillMode::Solid)
                 .with_labels(["IMU"]),
         )?;
-        rec.log_static("world/imu", &rerun::Transform3D::update_fields().with_axis_length(0.3))?;
+        rec.log_static("world/imu", &rerun::TransformAxes3D::new(0.3))?;
         for (path, names) in SERIES {
             let colors: Vec<rerun::Color> = match names.len() {
                 3 => [RED, GREEN, BLUE].into_iter().map(rerun::Color::from_u32).collect(),
@@ -426,7 +432,7 @@ impl RerunSink {
         path: &'static str,
         v: &[f64],
     ) -> anyhow::Result<()> {
-        if rows == 0 || v.is_empty() || v.len() % rows != 0 {
+        if rows == 0 || v.is_empty() || !v.len().is_multiple_of(rows) {
             return Ok(());
         }
         let per = v.len() / rows;
@@ -619,7 +625,10 @@ impl FrameSink for RerunSink {
             let all = self.trajectory.clone();
             self.log_trajectory(all)?;
         }
-        self.rec.flush_blocking();
+        // Only a viewer can fail the flush (one that went away, say): that is
+        // no error of the run, whose `.rrd` the writer thread still finishes
+        // (its errors are the ones reported below).
+        let _ = self.rec.flush_blocking();
         drop(self.rec);
         if let Some(e) = self.rrd_error.as_ref().and_then(|e| e.lock().ok().and_then(|g| g.clone())) {
             anyhow::bail!("cannot write the rerun recording {e}");
@@ -653,16 +662,16 @@ pub fn thin(all: &[[f32; 3]], max: usize) -> Vec<[f32; 3]> {
 /// stores are left out), decoded with rerun's own decoder: what tests and
 /// users check a saved recording with.
 pub fn rrd_rows(path: &Path) -> anyhow::Result<BTreeMap<String, u64>> {
-    use rerun::external::re_log_encoding::decoder::Decoder;
-    use rerun::external::re_log_types::{LogMsg, StoreKind};
+    use rerun::external::re_log_encoding::Decoder;
+    use rerun::external::re_log_types::StoreKind;
     let file = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let decoder =
-        Decoder::new(std::io::BufReader::new(file)).with_context(|| format!("{}", path.display()))?;
+    let decoder = Decoder::<LogMsg>::decode_eager(std::io::BufReader::new(file))
+        .with_context(|| format!("{}", path.display()))?;
     let mut rows = BTreeMap::new();
     for msg in decoder {
         let msg = msg.with_context(|| format!("{}: undecodable message", path.display()))?;
         if let LogMsg::ArrowMsg(store, arrow) = &msg {
-            if store.kind != StoreKind::Recording {
+            if store.kind() != StoreKind::Recording {
                 continue;
             }
             let chunk = rerun::log::Chunk::from_arrow_msg(arrow)?;

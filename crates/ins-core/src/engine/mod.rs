@@ -651,10 +651,10 @@ impl Engine {
         if std::mem::take(&mut self.prewalk_force) {
             self.replay_prewalk(true);
         }
-        if let Some(s) = self.smoother.as_mut() {
-            if p.reset_position || p.zero_velocity || p.init.is_some() {
-                s.break_chain();
-            }
+        if let Some(s) = self.smoother.as_mut()
+            && (p.reset_position || p.zero_velocity || p.init.is_some())
+        {
+            s.break_chain();
         }
         let out = self.stage_b_causal(p, detector_still, silly_still);
         if let Some(s) = self.smoother.as_mut() {
@@ -949,13 +949,13 @@ impl Engine {
             MagHeading::Always => true,
         };
         let mut mag_heading_used = false;
-        if use_mag && !singular {
-            if let Some(yaw) =
+        if use_mag
+            && !singular
+            && let Some(yaw) =
                 gated.and_then(|m| attitude::yaw_from_mag(&attitude::remove_yaw(&f.q), &m, decl))
-            {
-                f.heading(yaw);
-                mag_heading_used = true;
-            }
+        {
+            f.heading(yaw);
+            mag_heading_used = true;
         }
         if still {
             let sigma = match p.window_statistic.filter(|t| t_ref > 0.0 && t.is_finite()) {

@@ -808,7 +808,7 @@ fn engine_loop<M: Clone, St>(
                         tx.send(shared, Event::Output { output: o, received_ns, emitted_ns });
                     }
                 }
-                if input_counters.consumed.load(Ordering::Relaxed) % 64 == 0
+                if input_counters.consumed.load(Ordering::Relaxed).is_multiple_of(64)
                     && last_publish.elapsed() >= PUBLISH_INTERVAL
                 {
                     publish(&engine, &latency, false);

@@ -446,7 +446,7 @@ mod avx2 {
     unsafe fn hidden(f: super::super::Transfer, z: &mut [f32], b: &[f32]) {
         use super::super::Transfer;
         match f {
-            Transfer::Tansig | Transfer::Logsig | Transfer::Purelin if b.len() % LANES == 0 => {
+            Transfer::Tansig | Transfer::Logsig | Transfer::Purelin if b.len().is_multiple_of(LANES) => {
                 for row in z.chunks_exact_mut(b.len()) {
                     for (zc, bc) in row.chunks_exact_mut(LANES).zip(b.chunks_exact(LANES)) {
                         // SAFETY: AVX2+FMA present; 8-float slices.

@@ -223,12 +223,12 @@ impl TdnnModel {
         // `y = (b2 + LW·a − ymin)/gain + xmin`, into its weights and biases:
         // one division less on the path every output waits on (results differ
         // from the two-step form by rounding, ~1e-16 relative).
-        if spec.output_transfer == Transfer::Purelin {
-            if let Some((m, ymin)) = out_map.take() {
-                for (r, (xmin, gain)) in m.iter().enumerate() {
-                    lw[r * hpad..(r + 1) * hpad].iter_mut().for_each(|w| *w /= gain);
-                    b2[r] = (b2[r] - ymin) / gain + xmin;
-                }
+        if spec.output_transfer == Transfer::Purelin
+            && let Some((m, ymin)) = out_map.take()
+        {
+            for (r, (xmin, gain)) in m.iter().enumerate() {
+                lw[r * hpad..(r + 1) * hpad].iter_mut().for_each(|w| *w /= gain);
+                b2[r] = (b2[r] - ymin) / gain + xmin;
             }
         }
         Ok(TdnnModel {
@@ -385,7 +385,7 @@ impl TdnnModel {
     /// otherwise consecutive windows share their loads. Allocates scratch for
     /// one round of samples.
     pub fn predict_batch(&self, inputs: &[f64], out: &mut [f64]) -> Result<(), TdnnError> {
-        if inputs.len() % self.c != 0 {
+        if !inputs.len().is_multiple_of(self.c) {
             return Err(TdnnError::Length {
                 what: "inputs (N × channels)",
                 expected: inputs.len().div_ceil(self.c) * self.c,
