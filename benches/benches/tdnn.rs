@@ -45,10 +45,10 @@ fn write_model_for_peer(m: &TdnnModel) {
         return;
     };
     let path = target.join("tdnn_bench_model.npz");
-    if let Ok(f) = std::fs::File::create(&path) {
-        if let Err(e) = m.save_npz(std::io::BufWriter::new(f)) {
-            eprintln!("could not write {}: {e}", path.display());
-        }
+    if let Ok(f) = std::fs::File::create(&path)
+        && let Err(e) = m.save_npz(std::io::BufWriter::new(f))
+    {
+        eprintln!("could not write {}: {e}", path.display());
     }
 }
 

@@ -13,9 +13,8 @@ fn every_target_survives_a_smoke_pass() {
     let mut failures = Vec::new();
     for t in Target::ALL {
         let n = match t {
-            // the seeds only: mutated MCAP files abort the process in the mcap
-            // crate (see `mcap_mutations_do_not_abort`)
-            Target::Mcap => 3,
+            // slower per input (each decompresses its chunks twice)
+            Target::Mcap => 300,
             Target::Npz => 1_500,
             Target::Arduino | Target::Csv | Target::Config => 3_000,
         };
@@ -30,14 +29,13 @@ fn every_target_survives_a_smoke_pass() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Known failure, found by this fuzzer: mcap 0.26 reserves the length a
-/// record inside a chunk claims (`sans_io/linear_reader.rs`, `decompress_inner`
-/// -> `reserve_exact`) without bounding it by the chunk or the file, so one
-/// corrupt length aborts the process ("memory allocation of 7883832622689026068
-/// bytes failed"). The guard belongs in `ins_serial::mcap::read_mcap`; run with
-/// `cargo test -p ins-fuzz -- --ignored` once it is there.
+/// Found by this fuzzer: mcap 0.26 reserves the length a record inside a
+/// chunk claims (`sans_io/linear_reader.rs`, `decompress_inner` ->
+/// `reserve_exact`) without bounding it, so one corrupt length aborted the
+/// process ("memory allocation of 7883832622689026068 bytes failed").
+/// `ins_serial::mcap::read_mcap` now checks every chunk before the crate reads
+/// it; the reproducer is `fuzz/crashes/mcap-record-length-abort.mcap`.
 #[test]
-#[ignore = "aborts: mcap crate allocation of a corrupt record length, to be guarded in ins-serial/src/mcap.rs"]
 fn mcap_mutations_do_not_abort() {
     quiet_panics();
     let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("corpus/mcap");

@@ -222,6 +222,17 @@ impl InputMessage {
         })
     }
 
+    /// Whether the time and every value are finite numbers.
+    pub fn is_finite(&self) -> bool {
+        self.time_s.is_finite()
+            && self
+                .gyr_dps
+                .iter()
+                .chain(&self.acc_g)
+                .chain(self.mag_ut.iter().flatten())
+                .all(|v| v.is_finite())
+    }
+
     /// The sample.
     pub fn sample(&self) -> Sample {
         Sample {
@@ -246,7 +257,15 @@ fn whole_records(bytes: &[u8]) -> (usize, Option<String>) {
         let len =
             bytes.get(pos + 1..pos + 9).and_then(|b| <[u8; 8]>::try_from(b).ok()).map(u64::from_le_bytes);
         match len {
-            Some(len) if len <= (bytes.len() - pos - 9) as u64 => pos += 9 + len as usize,
+            Some(len) if len <= (bytes.len() - pos - 9) as u64 => {
+                let end = pos + 9 + len as usize;
+                if bytes[pos] == CHUNK_OPCODE
+                    && let Some(why) = chunk_problem(&bytes[pos + 9..end])
+                {
+                    return (pos, Some(format!("the file is corrupt at byte {pos}: {why}")));
+                }
+                pos = end;
+            }
             _ => {
                 return (
                     pos,
@@ -256,6 +275,72 @@ fn whole_records(bytes: &[u8]) -> (usize, Option<String>) {
         }
     }
     (pos, Some("the file ends without the footer's magic bytes (cut short)".into()))
+}
+
+/// The opcode of a chunk record.
+const CHUNK_OPCODE: u8 = 0x06;
+
+/// The largest decompressed chunk the reader accepts (bytes): a chunk header
+/// claiming more is corrupt (the mcap crate would allocate what it claims).
+const MAX_CHUNK_BYTES: u64 = 1 << 28;
+
+/// Why a chunk record's body (`body`) cannot be handed to the mcap crate, if
+/// it cannot: the crate trusts the uncompressed size and the lengths of the
+/// records inside a chunk and allocates what they claim, so a corrupt one
+/// aborts the process (found by `ins-fuzz`, `fuzz/crashes/`). Each inner
+/// record must lie inside the decompressed records.
+fn chunk_problem(body: &[u8]) -> Option<String> {
+    use std::io::Read;
+    let u64_at =
+        |at: usize| body.get(at..at + 8).and_then(|b| <[u8; 8]>::try_from(b).ok()).map(u64::from_le_bytes);
+    let u32_at =
+        |at: usize| body.get(at..at + 4).and_then(|b| <[u8; 4]>::try_from(b).ok()).map(u32::from_le_bytes);
+    let Some(uncompressed) = u64_at(16) else { return Some("a chunk header is cut".into()) };
+    let Some(comp_len) = u32_at(28) else { return Some("a chunk header is cut".into()) };
+    let comp_end = 32 + comp_len as usize;
+    let Some(compression) = body.get(32..comp_end) else { return Some("a chunk header is cut".into()) };
+    let Some(records_len) = u64_at(comp_end) else { return Some("a chunk header is cut".into()) };
+    let records = body.get(comp_end + 8..).unwrap_or_default();
+    if records_len != records.len() as u64 {
+        return Some(format!("a chunk claims {records_len} bytes of records but holds {}", records.len()));
+    }
+    if uncompressed > MAX_CHUNK_BYTES {
+        return Some(format!("a chunk claims {uncompressed} bytes uncompressed"));
+    }
+    let mut plain = Vec::new();
+    let read = match compression {
+        b"" => {
+            plain.extend_from_slice(records);
+            Ok(0)
+        }
+        b"zstd" => zstd::stream::read::Decoder::new(records)
+            .and_then(|d| d.take(uncompressed + 1).read_to_end(&mut plain)),
+        b"lz4" => lz4::Decoder::new(records).and_then(|d| d.take(uncompressed + 1).read_to_end(&mut plain)),
+        other => {
+            return Some(format!("a chunk has the unknown compression {:?}", String::from_utf8_lossy(other)));
+        }
+    };
+    if let Err(e) = read {
+        return Some(format!("a chunk does not decompress ({e})"));
+    }
+    if plain.len() as u64 != uncompressed {
+        return Some(format!("a chunk claims {uncompressed} bytes uncompressed but holds {}", plain.len()));
+    }
+    let mut pos = 0usize;
+    while pos < plain.len() {
+        let len =
+            plain.get(pos + 1..pos + 9).and_then(|b| <[u8; 8]>::try_from(b).ok()).map(u64::from_le_bytes);
+        match len {
+            Some(len) if len <= (plain.len() - pos - 9) as u64 => pos += 9 + len as usize,
+            _ => {
+                return Some(format!(
+                    "a record inside a chunk runs past the chunk's end (at {pos} of {})",
+                    plain.len()
+                ));
+            }
+        }
+    }
+    None
 }
 
 /// A flat JSON object as written by the logger, numbers kept as text so that
@@ -559,6 +644,12 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
         messages += 1;
         match m.channel.topic.as_str() {
             TOPIC_RAW => match RawMessage::parse(&m.data) {
+                Ok(r) if !r.time_s.is_finite() => reject(
+                    &mut counts,
+                    messages,
+                    "not_a_number",
+                    format!("{TOPIC_RAW}: the time is not a finite number"),
+                ),
                 Ok(r) => raw.push(r),
                 Err(e) => reject(&mut counts, messages, "bad_message", format!("{TOPIC_RAW}: {e}")),
             },
@@ -567,6 +658,14 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
             } else {
                 InputMessage::parse(&m.data)
             } {
+                // a value that is not a finite number is refused as the CSV
+                // reader refuses it (the engine would count it non-finite)
+                Ok(r) if !r.is_finite() => reject(
+                    &mut counts,
+                    messages,
+                    "not_a_number",
+                    format!("{TOPIC_INPUT}: a value is not a finite number"),
+                ),
                 Ok(r) => input.push(r),
                 Err(e) => reject(&mut counts, messages, "bad_message", format!("{TOPIC_INPUT}: {e}")),
             },

@@ -336,7 +336,7 @@ fn replay_stream<R: std::io::BufRead>(
                 w.write(&o).with_context(|| cannot_write(w.get_ref().path()))?;
             }
         }
-        if k % 4096 == 0 {
+        if k.is_multiple_of(4096) {
             bar.set_position(k);
         }
         k += 1;
