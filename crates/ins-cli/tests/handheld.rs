@@ -62,7 +62,7 @@ fn a_hand_held_walk_is_tracked_by_its_steps() {
     let dir = TempDir::new("handheld-ipin").unwrap();
     let imu = data.join("ipin_handheld/trial22_rep02_imu.csv");
     let (traj, summary) = (dir.path().join("t.csv"), dir.path().join("s.json"));
-    let s = replay(&imu, &traj, &summary, &[]);
+    let s = replay(&imu, &traj, &summary, &["--mount", "auto"]);
     assert_eq!(s["engine"]["mount"], "hand", "auto must choose the hand: {}", s["engine"]);
     let steps = s["engine"]["steps"].as_u64().unwrap();
     assert!((90..=180).contains(&steps), "{steps} steps on a 65 m route");
@@ -86,7 +86,7 @@ fn a_hand_held_walk_is_tracked_by_its_steps() {
     let gt: Vec<[f64; 2]> = truth.iter().map(|p| [p[1], p[2]]).collect();
     let route: f64 = gt.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum();
     let rmse = rigid_rmse(&est, &gt);
-    // today's default scored 9.85 m on the 24 walks (a standing trajectory ~10 m)
+    // the foot's filter scored 9.85 m on the 24 walks (a standing trajectory ~10 m)
     assert!(rmse < 0.06 * route, "landmark RMSE {rmse:.2} m on a {route:.1} m route");
     // steps are on the rows, with lengths a person walks
     let lens: Vec<f64> = rows.iter().map(|r| r[12]).filter(|&l| l > 0.0).collect();
@@ -104,7 +104,7 @@ fn a_standstill_in_the_hand_with_a_strong_tremor_does_not_move() {
         .unwrap();
     assert!(out.status.success(), "simulate failed: {}", String::from_utf8_lossy(&out.stderr));
     let (traj, summary) = (dir.path().join("t.csv"), dir.path().join("s.json"));
-    let s = replay(&log, &traj, &summary, &[]);
+    let s = replay(&log, &traj, &summary, &["--mount", "auto"]);
     let d = s["navigation"]["final_error_3d_m"].as_f64().unwrap();
     assert!(d <= 0.05, "{d} m from the start after 120 s still in the hand: {}", s["engine"]);
     assert_eq!(s["engine"]["mount"], "hand");

@@ -10,7 +10,9 @@
 //! - it takes the foot at the first sample with a foot's swing (the detector's
 //!   `auto_foot_gyro_dps` / `auto_foot_acc_g`, hundreds of °/s or several g:
 //!   the same switch that selects SillyStatus' foot thresholds, so a foot
-//!   recording is navigated exactly as with `mount = "foot"` once it is seen);
+//!   recording is navigated exactly as with `mount = "foot"` once it is seen),
+//!   or at a foot's dead-still stances in a stride's rhythm ([`FootStance`]:
+//!   the slowest walks, whose swings never reach those limits);
 //! - it goes back to the hand, for good, when `auto_hand_steps` steps in a row
 //!   pass without a single sample of a foot's dynamics between them: a foot
 //!   swings past those limits at nearly every stride (the gentlest pyshoe
@@ -27,6 +29,7 @@
 //!   are, and a phone held still after its calibration walks on in the hand
 //!   from its first step.
 
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// The configured mount (`mount`).
@@ -34,9 +37,10 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "lowercase")]
 pub enum Mount {
     /// Decide from the dynamics (see the module docs).
-    #[default]
     Auto,
-    /// On a foot: strapdown with zero-velocity updates.
+    /// On a foot: strapdown with zero-velocity updates (the default: `auto`
+    /// costs the foot recordings too much yet, docs/handheld.md).
+    #[default]
     Foot,
     /// In the hand: pedestrian dead reckoning.
     Hand,
@@ -85,6 +89,77 @@ pub enum Change {
     /// A foot that stood: to the hand, from where the output is, until the
     /// next swing.
     Stood,
+}
+
+/// A foot's rest between two swings: the stance that no hand shows.
+///
+/// A foot on the floor is dead still for part of every stride, even in the
+/// slowest shuffle, whose swings stay far below a foot's usual hundreds of
+/// °/s (the two slowest pyshoe walks never pass 250 °/s): within the thesis'
+/// own hand-held still limits (`detector.handheld`: 0.01 g, 2 °/s), with
+/// motion before it and motion again soon after it. A hand that walks is never
+/// that still (none of the 24 `ipin_handheld` walks shows one such rest, in
+/// their walking, stops or calibration waving), and a hand that stands
+/// between steps stands longer than a stance lasts.
+#[derive(Debug, Clone)]
+pub struct FootStance {
+    /// Time since the last motion sample, s (∞: none yet).
+    since_motion_s: f64,
+    /// The quiet gap since the last motion held a dead-still sample.
+    rested: bool,
+    /// Time since the last stance, s (∞: none yet).
+    since_stance_s: f64,
+    /// Stances in a row, each within `STANCE_RHYTHM_S` of the one before.
+    in_row: u32,
+}
+
+/// Motion that bounds a stance: |ω| above this, deg/s, ...
+const STANCE_MOTION_DPS: f64 = 40.0;
+/// ... or the specific force this far from 1 g.
+const STANCE_MOTION_G: f64 = 0.15;
+/// Longest stance between two motions, s: a foot rests for well under a
+/// second between swings in a walk (0.5–0.8 s in the slowest pyshoe walks);
+/// the thesis' step-and-stop stands 1.2 s.
+const STANCE_MAX_S: f64 = 1.0;
+/// A foot's stances recur at every stride: the next within this many
+/// seconds, s ...
+const STANCE_RHYTHM_S: f64 = 3.0;
+/// ... and this many in a row before they count (a hand shows a rest like a
+/// stance now and then, alone: 0–3 in an `ipin_handheld` walk, never two
+/// in a row).
+const STANCES_IN_ROW: u32 = 2;
+
+impl Default for FootStance {
+    fn default() -> Self {
+        FootStance { since_motion_s: f64::INFINITY, rested: false, since_stance_s: f64::INFINITY, in_row: 0 }
+    }
+}
+
+impl FootStance {
+    /// Feed one sample (bias-corrected rate, calibrated specific force) and
+    /// whether it lies within the hand-held still limits. True at the first
+    /// motion sample after a dead-still stance of at most `STANCE_MAX_S`, once
+    /// `STANCES_IN_ROW` of them have followed each other in a foot's rhythm.
+    pub fn push(&mut self, gyr_dps: &Vector3<f64>, acc_g: &Vector3<f64>, dead_still: bool, dt: f64) -> bool {
+        let motion = gyr_dps.norm() > STANCE_MOTION_DPS || (acc_g.norm() - 1.0).abs() > STANCE_MOTION_G;
+        self.since_stance_s += dt;
+        if motion {
+            let stance = self.rested && self.since_motion_s <= STANCE_MAX_S;
+            self.since_motion_s = 0.0;
+            self.rested = false;
+            if !stance {
+                return false;
+            }
+            self.in_row =
+                if self.since_stance_s <= STANCE_RHYTHM_S { self.in_row.saturating_add(1) } else { 1 };
+            self.since_stance_s = 0.0;
+            self.in_row >= STANCES_IN_ROW
+        } else {
+            self.since_motion_s += dt;
+            self.rested |= dead_still;
+            false
+        }
+    }
 }
 
 /// The causal mount decision of `auto` (fixed for `foot` and `hand`).
@@ -292,5 +367,30 @@ mod tests {
             assert_eq!(d.push(true, false, true, false, true, 0.01), Change::Keep);
         }
         assert_eq!(d.carried(), Carried::Foot);
+    }
+
+    #[test]
+    fn dead_still_rests_between_motions_in_a_rhythm_are_a_foot_s_stances() {
+        let mut f = FootStance::default();
+        let swing = Vector3::new(0.0, 80.0, 0.0);
+        let rest = Vector3::zeros();
+        let g = Vector3::new(0.0, 0.0, 1.0);
+        assert!(!f.push(&swing, &g, false, 0.01));
+        // 0.6 s at rest, then the next swing: from the second in a row on
+        for k in 0..3 {
+            for _ in 0..60 {
+                assert!(!f.push(&rest, &g, true, 0.01));
+            }
+            assert_eq!(f.push(&swing, &g, false, 0.01), k >= 1);
+        }
+        // a hand's rest: not dead still (tremor), or longer than a stance
+        for _ in 0..60 {
+            assert!(!f.push(&Vector3::new(3.0, 0.0, 0.0), &g, false, 0.01));
+        }
+        assert!(!f.push(&swing, &g, false, 0.01));
+        for _ in 0..150 {
+            assert!(!f.push(&rest, &g, true, 0.01));
+        }
+        assert!(!f.push(&swing, &g, false, 0.01), "1.5 s is a stand, not a stance");
     }
 }

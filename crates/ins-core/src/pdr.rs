@@ -30,6 +30,7 @@
 //! Nothing here allocates; the pending candidates of a walk not yet confirmed
 //! sit in a fixed array.
 
+use crate::config::{ConfigError, Section};
 use nalgebra::{UnitQuaternion, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -95,49 +96,27 @@ impl Default for PdrConfig {
 }
 
 impl PdrConfig {
-    /// Check ranges; the message names the field.
-    pub fn check(&self) -> Result<(), (&'static str, &'static str)> {
-        let pos = |v: f64| v.is_finite() && v > 0.0;
-        if !pos(self.lowpass_hz) {
-            return Err(("pdr.lowpass_hz", "must be positive"));
-        }
-        if !pos(self.mean_tau_s) {
-            return Err(("pdr.mean_tau_s", "must be positive"));
-        }
-        if !pos(self.peak_min_g) {
-            return Err(("pdr.peak_min_g", "must be positive"));
-        }
-        if !(self.min_interval_s.is_finite() && self.min_interval_s >= 0.0) {
-            return Err(("pdr.min_interval_s", "must be finite, at least 0"));
-        }
-        if !(self.max_interval_s.is_finite() && self.max_interval_s > self.min_interval_s) {
-            return Err(("pdr.max_interval_s", "must be finite and above min_interval_s"));
-        }
-        if !(1..=MAX_CONFIRM as u32).contains(&self.confirm_steps) {
-            return Err(("pdr.confirm_steps", "must be between 1 and 8"));
-        }
-        if !pos(self.weinberg_k) {
-            return Err(("pdr.weinberg_k", "must be positive"));
-        }
-        if !pos(self.max_speed_mps) {
-            return Err(("pdr.max_speed_mps", "must be positive"));
-        }
-        if !self.heading_offset_deg.is_finite() {
-            return Err(("pdr.heading_offset_deg", "must be finite"));
-        }
-        if !pos(self.vertical_tau_s) {
-            return Err(("pdr.vertical_tau_s", "must be positive"));
-        }
-        if !pos(self.bias_tau_s) {
-            return Err(("pdr.bias_tau_s", "must be positive"));
-        }
-        if !pos(self.bias_gate_dps) {
-            return Err(("pdr.bias_gate_dps", "must be positive"));
-        }
-        if !(self.mag_tau_s.is_finite() && self.mag_tau_s >= 0.0) {
-            return Err(("pdr.mag_tau_s", "must be zero (off) or positive"));
-        }
-        Ok(())
+    /// Range checks ([`Section`]; every error names `pdr.<field>`).
+    pub fn validate(&self, s: &Section) -> Result<(), ConfigError> {
+        s.positive_up_to(self.lowpass_hz, 50.0, "lowpass_hz")?;
+        s.positive_up_to(self.mean_tau_s, 60.0, "mean_tau_s")?;
+        s.positive_up_to(self.peak_min_g, 10.0, "peak_min_g")?;
+        s.within(self.min_interval_s, 0.0, 10.0, "min_interval_s")?;
+        s.check(
+            self.max_interval_s.is_finite()
+                && self.max_interval_s > self.min_interval_s
+                && self.max_interval_s <= 10.0,
+            "max_interval_s",
+            "must be above min_interval_s and at most 10 s",
+        )?;
+        s.count(self.confirm_steps, 1, MAX_CONFIRM as u32, "confirm_steps")?;
+        s.positive_up_to(self.weinberg_k, 10.0, "weinberg_k")?;
+        s.positive_up_to(self.max_speed_mps, 100.0, "max_speed_mps")?;
+        s.within(self.heading_offset_deg, -360.0, 360.0, "heading_offset_deg")?;
+        s.positive_up_to(self.vertical_tau_s, 60.0, "vertical_tau_s")?;
+        s.positive_up_to(self.bias_tau_s, 3600.0, "bias_tau_s")?;
+        s.positive_up_to(self.bias_gate_dps, 1000.0, "bias_gate_dps")?;
+        s.within(self.mag_tau_s, 0.0, 3600.0, "mag_tau_s")
     }
 }
 
@@ -252,7 +231,7 @@ impl StepDetector {
     /// candidate when the previous sample was a peak.
     pub fn push(&mut self, time_s: f64, dt: f64, acc_norm_g: f64) -> Option<Candidate> {
         let c = self.cfg;
-        if !(dt > 0.0) {
+        if dt.is_nan() || dt <= 0.0 {
             return None;
         }
         let lp = self.lp.update(acc_norm_g, c.lowpass_hz, dt);
@@ -638,10 +617,15 @@ mod tests {
 
     #[test]
     fn config_ranges() {
-        assert!(PdrConfig::default().check().is_ok());
+        let s = Section::new("pdr");
+        assert!(PdrConfig::default().validate(&s).is_ok());
         let bad = PdrConfig { confirm_steps: 0, ..PdrConfig::default() };
-        assert_eq!(bad.check().unwrap_err().0, "pdr.confirm_steps");
+        assert!(
+            matches!(bad.validate(&s), Err(ConfigError::Invalid { field, .. }) if field == "pdr.confirm_steps")
+        );
         let bad = PdrConfig { max_interval_s: 0.1, ..PdrConfig::default() };
-        assert_eq!(bad.check().unwrap_err().0, "pdr.max_interval_s");
+        assert!(
+            matches!(bad.validate(&s), Err(ConfigError::Invalid { field, .. }) if field == "pdr.max_interval_s")
+        );
     }
 }

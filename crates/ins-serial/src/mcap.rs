@@ -222,6 +222,17 @@ impl InputMessage {
         })
     }
 
+    /// Whether the time and every value are finite numbers.
+    pub fn is_finite(&self) -> bool {
+        self.time_s.is_finite()
+            && self
+                .gyr_dps
+                .iter()
+                .chain(&self.acc_g)
+                .chain(self.mag_ut.iter().flatten())
+                .all(|v| v.is_finite())
+    }
+
     /// The sample.
     pub fn sample(&self) -> Sample {
         Sample {
@@ -246,7 +257,15 @@ fn whole_records(bytes: &[u8]) -> (usize, Option<String>) {
         let len =
             bytes.get(pos + 1..pos + 9).and_then(|b| <[u8; 8]>::try_from(b).ok()).map(u64::from_le_bytes);
         match len {
-            Some(len) if len <= (bytes.len() - pos - 9) as u64 => pos += 9 + len as usize,
+            Some(len) if len <= (bytes.len() - pos - 9) as u64 => {
+                let end = pos + 9 + len as usize;
+                if bytes[pos] == CHUNK_OPCODE
+                    && let Some(why) = chunk_problem(&bytes[pos + 9..end])
+                {
+                    return (pos, Some(format!("the file is corrupt at byte {pos}: {why}")));
+                }
+                pos = end;
+            }
             _ => {
                 return (
                     pos,
@@ -256,6 +275,72 @@ fn whole_records(bytes: &[u8]) -> (usize, Option<String>) {
         }
     }
     (pos, Some("the file ends without the footer's magic bytes (cut short)".into()))
+}
+
+/// The opcode of a chunk record.
+const CHUNK_OPCODE: u8 = 0x06;
+
+/// The largest decompressed chunk the reader accepts (bytes): a chunk header
+/// claiming more is corrupt (the mcap crate would allocate what it claims).
+const MAX_CHUNK_BYTES: u64 = 1 << 28;
+
+/// Why a chunk record's body (`body`) cannot be handed to the mcap crate, if
+/// it cannot: the crate trusts the uncompressed size and the lengths of the
+/// records inside a chunk and allocates what they claim, so a corrupt one
+/// aborts the process (found by `ins-fuzz`, `fuzz/crashes/`). Each inner
+/// record must lie inside the decompressed records.
+fn chunk_problem(body: &[u8]) -> Option<String> {
+    use std::io::Read;
+    let u64_at =
+        |at: usize| body.get(at..at + 8).and_then(|b| <[u8; 8]>::try_from(b).ok()).map(u64::from_le_bytes);
+    let u32_at =
+        |at: usize| body.get(at..at + 4).and_then(|b| <[u8; 4]>::try_from(b).ok()).map(u32::from_le_bytes);
+    let Some(uncompressed) = u64_at(16) else { return Some("a chunk header is cut".into()) };
+    let Some(comp_len) = u32_at(28) else { return Some("a chunk header is cut".into()) };
+    let comp_end = 32 + comp_len as usize;
+    let Some(compression) = body.get(32..comp_end) else { return Some("a chunk header is cut".into()) };
+    let Some(records_len) = u64_at(comp_end) else { return Some("a chunk header is cut".into()) };
+    let records = body.get(comp_end + 8..).unwrap_or_default();
+    if records_len != records.len() as u64 {
+        return Some(format!("a chunk claims {records_len} bytes of records but holds {}", records.len()));
+    }
+    if uncompressed > MAX_CHUNK_BYTES {
+        return Some(format!("a chunk claims {uncompressed} bytes uncompressed"));
+    }
+    let mut plain = Vec::new();
+    let read = match compression {
+        b"" => {
+            plain.extend_from_slice(records);
+            Ok(0)
+        }
+        b"zstd" => zstd::stream::read::Decoder::new(records)
+            .and_then(|d| d.take(uncompressed + 1).read_to_end(&mut plain)),
+        b"lz4" => lz4::Decoder::new(records).and_then(|d| d.take(uncompressed + 1).read_to_end(&mut plain)),
+        other => {
+            return Some(format!("a chunk has the unknown compression {:?}", String::from_utf8_lossy(other)));
+        }
+    };
+    if let Err(e) = read {
+        return Some(format!("a chunk does not decompress ({e})"));
+    }
+    if plain.len() as u64 != uncompressed {
+        return Some(format!("a chunk claims {uncompressed} bytes uncompressed but holds {}", plain.len()));
+    }
+    let mut pos = 0usize;
+    while pos < plain.len() {
+        let len =
+            plain.get(pos + 1..pos + 9).and_then(|b| <[u8; 8]>::try_from(b).ok()).map(u64::from_le_bytes);
+        match len {
+            Some(len) if len <= (plain.len() - pos - 9) as u64 => pos += 9 + len as usize,
+            _ => {
+                return Some(format!(
+                    "a record inside a chunk runs past the chunk's end (at {pos} of {})",
+                    plain.len()
+                ));
+            }
+        }
+    }
+    None
 }
 
 /// A flat JSON object as written by the logger, numbers kept as text so that
@@ -444,6 +529,65 @@ pub fn readable_prefix(bytes: &[u8]) -> &[u8] {
     &bytes[..whole_records(bytes).0.min(bytes.len())]
 }
 
+/// Where a file cut short stops being readable.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Truncation {
+    /// Bytes of the magic and the whole records before the cut.
+    pub readable_bytes: u64,
+    /// Size of the file.
+    pub file_bytes: u64,
+    /// Why the rest is not readable.
+    pub reason: String,
+}
+
+impl Truncation {
+    /// Bytes after the last whole record (an unfinished record).
+    pub fn cut_bytes(&self) -> u64 {
+        self.file_bytes - self.readable_bytes
+    }
+}
+
+/// `None` for a whole MCAP file (ending with the footer's magic); otherwise
+/// where its readable prefix ends ([`readable_prefix`]).
+pub fn truncation(bytes: &[u8]) -> Option<Truncation> {
+    let (valid, why) = whole_records(bytes);
+    why.map(|reason| Truncation { readable_bytes: valid as u64, file_bytes: bytes.len() as u64, reason })
+}
+
+/// Epoch times before this (2000-01-01T00:00:00Z, ns) are not taken as a
+/// recording's start: files written before 2026-12 have log times from 0.
+pub const EPOCH_2000_NS: u64 = 946_684_800_000_000_000;
+
+/// The log time of the first input message (`/ins/raw` or `/ins/input`) of an
+/// MCAP stream, if it is an epoch time (after 2000-01-01): the recording's own
+/// start. Reads only as far as that message (the first chunk).
+pub fn first_input_log_time<R: std::io::Read>(mut r: R) -> Option<u64> {
+    use ::mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut reader = LinearReader::new_with_options(LinearReaderOptions::default().with_skip_end_magic(true));
+    let mut inputs = std::collections::BTreeSet::new();
+    while let Some(event) = reader.next_event() {
+        match event.ok()? {
+            LinearReadEvent::ReadRequest(n) => {
+                let k = r.read(reader.insert(n)).ok()?;
+                if k == 0 {
+                    return None;
+                }
+                reader.notify_read(k);
+            }
+            LinearReadEvent::Record { data, opcode } => match ::mcap::parse_record(opcode, data).ok()? {
+                ::mcap::records::Record::Channel(c) if c.topic == TOPIC_RAW || c.topic == TOPIC_INPUT => {
+                    inputs.insert(c.id);
+                }
+                ::mcap::records::Record::Message { header, .. } if inputs.contains(&header.channel_id) => {
+                    return (header.log_time >= EPOCH_2000_NS).then_some(header.log_time);
+                }
+                _ => {}
+            },
+        }
+    }
+    None
+}
+
 /// True when `bytes` start with the MCAP magic.
 pub fn is_mcap(bytes: &[u8]) -> bool {
     bytes.starts_with(MAGIC)
@@ -462,6 +606,12 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
     // The mcap reader trusts record lengths (a huge one overflows inside it):
     // hand it only the prefix of whole top-level records, as a cut file.
     let (valid, cut) = whole_records(bytes);
+    let cut_bytes = bytes.len() - valid;
+    let lost = if cut_bytes > 0 {
+        format!("{cut_bytes} bytes of an unfinished record after byte {valid} of {} left out", bytes.len())
+    } else {
+        "no summary".to_string()
+    };
     if valid == MAGIC.len() && cut.is_some() {
         return Err(mcap_error(cut.unwrap_or_default()));
     }
@@ -473,7 +623,7 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
     let mut counts = RejectCounts::default();
     let mut rejected = Vec::new();
     let mut messages: u64 = 0;
-    let mut cut = cut;
+    let mut stream_error = None;
     let mut reject = |counts: &mut RejectCounts, line: u64, reason: &'static str, message: String| {
         counts.add(reason);
         if rejected.len() < crate::reader::FIRST_REJECTIONS {
@@ -484,22 +634,22 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
         let m = match m {
             Ok(m) => m,
             Err(e) => {
-                if messages == 0 {
+                if messages == 0 && cut.is_none() {
                     return Err(mcap_error(e.to_string()));
                 }
-                cut = None;
-                reject(
-                    &mut counts,
-                    messages + 1,
-                    "mcap_truncated",
-                    format!("the file is unreadable after message {messages} ({e}); the rest is ignored"),
-                );
+                stream_error = Some(e.to_string());
                 break;
             }
         };
         messages += 1;
         match m.channel.topic.as_str() {
             TOPIC_RAW => match RawMessage::parse(&m.data) {
+                Ok(r) if !r.time_s.is_finite() => reject(
+                    &mut counts,
+                    messages,
+                    "not_a_number",
+                    format!("{TOPIC_RAW}: the time is not a finite number"),
+                ),
                 Ok(r) => raw.push(r),
                 Err(e) => reject(&mut counts, messages, "bad_message", format!("{TOPIC_RAW}: {e}")),
             },
@@ -508,17 +658,44 @@ pub fn read_mcap(bytes: &[u8], name: impl Into<String>, units: &Units) -> Result
             } else {
                 InputMessage::parse(&m.data)
             } {
+                // a value that is not a finite number is refused as the CSV
+                // reader refuses it (the engine would count it non-finite)
+                Ok(r) if !r.is_finite() => reject(
+                    &mut counts,
+                    messages,
+                    "not_a_number",
+                    format!("{TOPIC_INPUT}: a value is not a finite number"),
+                ),
                 Ok(r) => input.push(r),
                 Err(e) => reject(&mut counts, messages, "bad_message", format!("{TOPIC_INPUT}: {e}")),
             },
             _ => {}
         }
     }
-    if let Some(why) = cut {
-        if messages == 0 {
-            return Err(mcap_error(why));
+    match (cut, stream_error) {
+        (None, None) => {}
+        (Some(why), _) if messages == 0 => {
+            return Err(mcap_error(format!(
+                "{why}: {lost}, before the first complete chunk: no message to read (a run killed within its first second leaves none)"
+            )));
         }
-        reject(&mut counts, messages + 1, "mcap_truncated", format!("{why}; read up to message {messages}"));
+        (Some(why), e) => {
+            let e = e.map(|e| format!(" ({e})")).unwrap_or_default();
+            reject(
+                &mut counts,
+                messages + 1,
+                "mcap_truncated",
+                format!(
+                    "{why}: {lost}; read {messages} messages{e}; `ins-cli mcap recover` rewrites it as a complete file"
+                ),
+            );
+        }
+        (None, Some(e)) => reject(
+            &mut counts,
+            messages + 1,
+            "mcap_truncated",
+            format!("the file is unreadable after message {messages} ({e}); the rest is ignored"),
+        ),
     }
     let records: Vec<Record> = if !raw.is_empty() {
         raw.iter()

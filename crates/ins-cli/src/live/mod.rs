@@ -9,7 +9,7 @@ pub mod sinks;
 
 use crate::commands::EngineArgs;
 use crate::commands::replay::EngineCounters;
-use crate::sinks::mcap::McapStats;
+use crate::sinks::mcap::{LogClock, McapStats};
 use crate::sinks::{OpenSinks, RerunStats, SinkArgs, SinkMeta};
 use crate::trajectory::NavigationSummary;
 use anyhow::Context;
@@ -56,15 +56,18 @@ pub struct LiveOptions {
     pub sinks: SinkArgs,
 }
 
-/// Ring of the MCAP and rerun sinks of a live run: drops when full (the
-/// engine never waits for them), 16384 events (minutes of a device at 86 Hz),
-/// polled every 10 ms, [`Sink::tick`](ins_core::pipeline::Sink::tick)ed every `tick` (the
-/// viewer sends its batch, the logger closes a chunk once a second).
-pub fn frame_sink_spec(name: &str, tick: Duration) -> SinkSpec {
+/// Ring of the MCAP and rerun sinks of a live run: 16384 events (minutes of
+/// a device at 86 Hz, 8 s at 1 kHz), polled every 10 ms,
+/// [`Sink::tick`](ins_core::pipeline::Sink::tick)ed every `tick` (the viewer
+/// sends its batch, the logger hands its batch to its writer thread). The
+/// viewer's drops when full (the engine never waits for it); the MCAP
+/// logger's is lossless like the recorder's (`Overflow::LOSSLESS`: a file is
+/// complete; the engine waits up to 5 s for room, then counts the sample lost).
+pub fn frame_sink_spec(name: &str, tick: Duration, overflow: Overflow) -> SinkSpec {
     SinkSpec {
         name: name.into(),
         capacity: 16384,
-        overflow: Overflow::Drop,
+        overflow,
         wants: Wants::All,
         wake: Wake::Every(Duration::from_millis(10)),
         tick: Some(tick),
@@ -92,6 +95,10 @@ pub struct LiveSummary {
     pub baud: u32,
     /// Mode that ran.
     pub mode: String,
+    /// The network that ran (a path, or `embedded:models/default.npz`); absent
+    /// when the mode uses none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
     /// Wall time of the run, s.
     pub wall_s: f64,
     /// The source's counters.
@@ -147,6 +154,8 @@ pub struct SourceCounters {
     pub duplicates: u64,
     /// Rate changes.
     pub rate_changes: u64,
+    /// Device clock restarts (the board reset with the port open).
+    pub clock_restarts: u64,
     /// Device rate, Hz.
     pub device_rate_hz: f64,
     /// SPS at the end.
@@ -251,11 +260,28 @@ fn spawn_stdin_commands(handle: Handle<LiveStats>) {
 /// Run live until `q`, Ctrl-C, SIGTERM/SIGHUP, or (with `sim`) the end of the simulation.
 pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCode> {
     let cfg = opts.engine.load()?;
+    let named = [
+        ("--record", &opts.record),
+        ("--out", &opts.out),
+        ("--summary", &opts.summary),
+        ("--mcap", &opts.sinks.mcap),
+        ("--rrd", &opts.sinks.rrd),
+    ];
+    let outputs: Vec<(&str, &std::path::Path)> =
+        named.into_iter().filter_map(|(o, p)| p.as_deref().map(|p| (o, p))).collect();
+    crate::outputs::check_distinct(None, &outputs)?;
     let frame = cfg.frame;
     let mode = cfg.mode;
     let units = cfg.units;
+    let model = crate::commands::model_name(&opts.engine, &cfg);
+    if let Some(m) = &model {
+        eprintln!("mode {}: network {m}", mode.name());
+    }
     let engine = crate::commands::build_engine(&opts.engine, cfg)?;
     let clock = Clock::start();
+    // the wall clock at the monotonic clock's origin: MCAP log times are this
+    // plus each sample's monotonic arrival time (epoch times that never go back)
+    let origin_unix_ns = u64::try_from(unix_ns()).unwrap_or(0).saturating_sub(clock.now_ns());
     let connect = SerialConnect { settings: opts.port.clone() };
     let mut source = LiveSource::new(connect, units, clock)?;
     if !opts.wait {
@@ -277,19 +303,25 @@ pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCod
         SinkSpec::logger("trajectory", Wants::Outputs),
         Box::new(sinks::TrajectorySink::new(traj_file, frame, Arc::clone(&nav_slot))?),
     );
-    let meta =
-        SinkMeta { source: opts.port.path.clone(), format: "arduino".into(), mode: mode.name().into() };
+    let meta = SinkMeta {
+        source: opts.port.path.clone(),
+        format: "arduino".into(),
+        mode: mode.name().into(),
+        clock: LogClock::Host { origin_unix_ns },
+    };
     let open = OpenSinks::open(&opts.sinks, &meta)?;
     let mcap_slot = sinks::ReportSlot::<McapStats>::default();
     if let Some(s) = open.mcap {
         let adapter = sinks::FrameSinkAdapter::new(s, units, Arc::clone(&mcap_slot));
-        pipeline = pipeline.sink(frame_sink_spec("mcap", Duration::from_millis(250)), Box::new(adapter));
+        pipeline = pipeline
+            .sink(frame_sink_spec("mcap", Duration::from_millis(250), Overflow::LOSSLESS), Box::new(adapter));
     }
     let rerun_slot = sinks::ReportSlot::<RerunStats>::default();
     #[cfg(feature = "rerun")]
     if let Some(s) = open.rerun {
         let adapter = sinks::FrameSinkAdapter::new(s, units, Arc::clone(&rerun_slot));
-        pipeline = pipeline.sink(frame_sink_spec("rerun", Duration::from_millis(50)), Box::new(adapter));
+        pipeline = pipeline
+            .sink(frame_sink_spec("rerun", Duration::from_millis(50), Overflow::Drop), Box::new(adapter));
     }
     if let Some(m) = opts.display {
         pipeline = pipeline.sink(SinkSpec::display("display", opts.refresh), Box::new(DisplaySink::new(m)));
@@ -347,11 +379,13 @@ pub fn run(opts: LiveOptions, mut sim: Option<SimRun>) -> anyhow::Result<ExitCod
     let outcome = sim.take().map(|s| (s.device.finish(), s.scenario, s.seed, s.rate_hz));
     let navigation = nav_slot.lock().ok().and_then(|g| g.clone());
     let mut summary = summarise(&opts, mode.name(), wall_s, &report, navigation, outcome.as_ref());
+    summary.model = model;
     summary.mcap = mcap_slot.lock().ok().and_then(|mut g| g.take());
     summary.rerun = rerun_slot.lock().ok().and_then(|mut g| g.take());
     if let Some(p) = &opts.summary {
-        let f = File::create(p).with_context(|| format!("cannot create {}", p.display()))?;
-        serde_json::to_writer_pretty(BufWriter::new(f), &summary)?;
+        let mut f = crate::outputs::OutFile::create(p)?;
+        serde_json::to_writer_pretty(&mut f, &summary).with_context(|| crate::outputs::cannot_write(p))?;
+        f.finish()?;
     }
     print_summary(&summary, &report);
     if let Some((o, ..)) = &outcome
@@ -396,6 +430,7 @@ fn summarise(
         port: opts.port.path.clone(),
         baud: opts.port.baud,
         mode: mode.to_string(),
+        model: None,
         wall_s,
         source: SourceCounters {
             bytes: src.bytes,
@@ -411,6 +446,7 @@ fn summarise(
             longest_gap_s: src.longest_gap_s,
             duplicates: src.duplicates,
             rate_changes: src.rate_changes,
+            clock_restarts: src.clock_restarts,
             device_rate_hz: src.device_rate_hz,
             sps: src.sps,
         },
@@ -447,7 +483,7 @@ fn summarise(
 
 fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
     let src = &s.source;
-    outln!("== live summary: {} @ {} baud, mode {}, {:.1} s", s.port, s.baud, s.mode, s.wall_s);
+    outln!("== live summary: {}, mode {}, {:.1} s", display::port_text(&s.port, s.baud), s.mode, s.wall_s);
     outln!(
         "lines {}  samples {}  rejected {}  ({})",
         src.lines,
@@ -468,10 +504,13 @@ fn print_summary(s: &LiveSummary, report: &Report<LiveStats>) {
         src.device_rate_hz
     );
     outln!(
-        "engine: calibrations {}  gaps {}  duplicates {}  lookahead {}  latency median {:.1} µs  p99 {:.1} µs  max {:.1} µs",
+        "engine: calibrations {}  gaps {}  duplicates {}  clock restarts {}  out of range {}  non-finite {}  lookahead {}  latency median {:.1} µs  p99 {:.1} µs  max {:.1} µs",
         s.engine.calibrations,
         s.engine.gaps,
         s.engine.duplicates,
+        s.engine.clock_restarts,
+        s.engine.rejected_out_of_range,
+        s.engine.rejected_nonfinite,
         s.engine.lookahead,
         s.latency_us.median,
         s.latency_us.p99,

@@ -10,7 +10,8 @@
 //!   slows the engine) and for the logger of a paced replay (`--speed`, which
 //!   keeps time like a live run); the logger of a replay as fast as possible
 //!   [`Overflow::Block`]s instead (there is no clock to keep, and the file
-//!   stays complete);
+//!   stays complete); so does the rerun sink whenever it writes an `.rrd`
+//!   file (`--rrd`), and only a viewer alone drops;
 //! - `live`: each sink is a pipeline sink on its own thread
 //!   (`crate::live::sinks::FrameSinkAdapter`) behind a dropping ring.
 //!
@@ -62,6 +63,12 @@ pub trait FrameSink: Send + 'static {
     type Report: Send + 'static;
     /// An input sample.
     fn input(&mut self, r: &Record) -> anyhow::Result<()>;
+    /// An input sample that arrived at host time `host_ns` (a live run's
+    /// monotonic clock): the MCAP logger stamps it with the wall clock.
+    fn input_at(&mut self, r: &Record, host_ns: u64) -> anyhow::Result<()> {
+        let _ = host_ns;
+        self.input(r)
+    }
     /// An engine output.
     fn output(&mut self, o: &Output) -> anyhow::Result<()>;
     /// Called when the queue ran empty (live input): flush what is batched.
@@ -317,6 +324,9 @@ pub struct SinkMeta {
     pub format: String,
     /// The engine mode.
     pub mode: String,
+    /// How the MCAP logger makes log times (epoch times from `replay`'s start
+    /// time, or `live`'s host clock).
+    pub clock: mcap::LogClock,
 }
 
 /// Default rate of the visualization channels, Hz of sensor time
@@ -485,6 +495,7 @@ impl OpenSinks {
             let options = mcap::McapOptions {
                 viz_rate_hz: args.viz_rate,
                 compression: args.mcap_compression.into(),
+                clock: meta.clock,
                 ..Default::default()
             };
             sinks.mcap = Some(mcap::McapFileSink::create(path, meta, options)?);
@@ -513,10 +524,9 @@ impl OpenSinks {
 
 impl Sinks {
     /// Open every sink `args` asks for, each on its own thread. The MCAP
-    /// logger's queue blocks when full (`replay` as fast as possible: a
-    /// complete file, the engine waits) or drops and counts (`paced`: replay at
-    /// recorded speed, where the engine must keep time like a live run); the
-    /// viewer's always drops.
+    /// logger's queue blocks when full (the file is complete; a paced replay
+    /// falls behind its clock rather than lose a sample, as `live`'s lossless
+    /// rings do); the viewer's always drops.
     pub fn open(args: &SinkArgs, meta: &SinkMeta, paced: bool) -> anyhow::Result<Sinks> {
         let open = OpenSinks::open(args, meta)?;
         let mut sinks = Sinks::default();
@@ -529,15 +539,18 @@ impl Sinks {
             q
         };
         if let Some(sink) = open.mcap {
-            let mut q = latency(QueueOptions::logger());
-            if paced {
-                q.overflow = Overflow::Drop;
-            }
-            sinks.mcap = Some(Background::spawn("mcap", sink, q)?);
+            sinks.mcap = Some(Background::spawn("mcap", sink, latency(QueueOptions::logger()))?);
         }
+        // a saved .rrd must hold every frame: with --rrd the queue blocks (the
+        // engine waits for the file, even when paced); a viewer alone drops
+        // and counts what it drops
         #[cfg(feature = "rerun")]
         if let Some(sink) = open.rerun {
-            sinks.rerun = Some(Background::spawn("rerun", sink, latency(QueueOptions::viewer()))?);
+            let mut q = latency(QueueOptions::viewer());
+            if args.rrd.is_some() {
+                q.overflow = Overflow::Block;
+            }
+            sinks.rerun = Some(Background::spawn("rerun", sink, q)?);
         }
         Ok(sinks)
     }
@@ -606,6 +619,10 @@ impl FrameSink for mcap::McapFileSink {
 
     fn input(&mut self, r: &Record) -> anyhow::Result<()> {
         Ok(mcap::McapFileSink::input(self, r)?)
+    }
+
+    fn input_at(&mut self, r: &Record, host_ns: u64) -> anyhow::Result<()> {
+        Ok(mcap::McapFileSink::input_at(self, r, host_ns)?)
     }
 
     fn output(&mut self, o: &Output) -> anyhow::Result<()> {

@@ -11,7 +11,9 @@
 //! - `world` (ENU, right-handed, Z up): `world/imu` (transform: position and
 //!   attitude), `world/imu/cube` (the box, body axes), `world/heading` (arrow
 //!   along the body x axis projected on the horizontal plane),
-//!   `world/trajectory/<n>` (line strips, one per batch);
+//!   `world/trajectory` (one line strip, the path so far: it grows with every
+//!   batch; at most [`TRAJECTORY_POINTS`] points while the run goes on, every
+//!   point at the end);
 //! - `plots/raw/{acc,gyr,mag}` (input before calibration),
 //!   `plots/calibrated/{acc,gyr,mag}`, `plots/enu_acc/{before_kf,after_kf}`,
 //!   `plots/euler`, `plots/velocity`, `plots/position`, `plots/heading`,
@@ -22,11 +24,12 @@ use super::{FrameSink, RateLimiter, RerunStats, SinkMeta};
 use anyhow::Context;
 use ins_core::Output;
 use ins_serial::Record;
-use rerun::external::re_log_encoding::{EncodingOptions, encoder::DroppableEncoder};
+use rerun::external::re_log_encoding::{Encoder, EncodingOptions};
 use rerun::external::re_log_types::BlueprintActivationCommand;
 use rerun::external::re_log_types::LogMsg;
-use rerun::external::re_types::blueprint::archetypes as bp;
-use rerun::external::re_types::blueprint::components::ContainerKind;
+use rerun::external::re_sdk_types::blueprint::archetypes as bp;
+use rerun::external::re_sdk_types::blueprint::components::ContainerKind;
+use rerun::sink::SinkFlushError;
 use rerun::{RecordingStream, TimeColumn};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -132,8 +135,10 @@ pub struct RerunSink {
     translations: Vec<[f32; 3]>,
     rotations: Vec<[f32; 4]>,
     heading_vec: Vec<[f32; 3]>,
-    last_point: Option<[f32; 3]>,
-    segment: u64,
+    /// Every trajectory point so far (at the visualization rate).
+    trajectory: Vec<[f32; 3]>,
+    /// Whether the last strip logged was thinned (then `finish` logs it whole).
+    thinned: bool,
     start: Option<[f64; 3]>,
 }
 
@@ -178,7 +183,7 @@ impl RrdFile {
     fn create(path: &Path) -> anyhow::Result<RrdFile> {
         let file =
             std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-        let mut enc = DroppableEncoder::new(
+        let mut enc = Encoder::new_eager(
             rerun::external::re_build_info::CrateVersion::LOCAL,
             EncodingOptions::PROTOBUF_UNCOMPRESSED,
             // small: the encoder's messages (tens to hundreds of kB) bypass
@@ -228,24 +233,29 @@ impl RrdFile {
 
 impl rerun::sink::LogSink for RrdFile {
     fn send(&self, msg: LogMsg) {
-        if let Ok(g) = self.tx.lock() {
-            if let Some(tx) = g.as_ref() {
-                let _ = tx.send(RrdCmd::Msg(Box::new(msg)));
-            }
+        if let Ok(g) = self.tx.lock()
+            && let Some(tx) = g.as_ref()
+        {
+            let _ = tx.send(RrdCmd::Msg(Box::new(msg)));
         }
     }
 
-    fn flush_blocking(&self) {
+    /// Waits for the writer thread whatever `_timeout` says: every frame is
+    /// kept (its errors are reported by [`RerunSink::finish`]).
+    fn flush_blocking(&self, _timeout: std::time::Duration) -> Result<(), SinkFlushError> {
         let (done, wait) = mpsc::sync_channel(1);
         let sent =
             self.tx.lock().ok().and_then(|g| g.as_ref().map(|tx| tx.send(RrdCmd::Flush(done)).is_ok()));
         if sent == Some(true) {
             let _ = wait.recv();
         }
+        Ok(())
     }
 
-    fn as_any(&self) -> &dyn std::any::Any {
-        self
+    /// The file ends with a footer (rerun's index of the chunks) written when
+    /// the sink is dropped.
+    fn defers_finalization_to_shutdown(&self) -> bool {
+        true
     }
 }
 
@@ -318,7 +328,7 @@ fn send_blueprint(rec: &RecordingStream) -> anyhow::Result<()> {
     bp_rec.log(
         "viewport",
         &bp::ViewportBlueprint::new()
-            .with_root_container(rerun::external::re_types::datatypes::Uuid { bytes: root })
+            .with_root_container(rerun::external::re_sdk_types::datatypes::Uuid { bytes: root })
             .with_auto_layout(false)
             .with_auto_views(false),
     )?;
@@ -345,8 +355,8 @@ impl RerunSink {
             let url = if v == "spawn" {
                 let opts = rerun::SpawnOptions::default();
                 rerun::spawn(&opts).context(
-                    "cannot spawn the rerun viewer (is `rerun` 0.24 on PATH? `pip install rerun-sdk==0.24.1` \
-                     or `cargo install rerun-cli@0.24.1`)",
+                    "cannot spawn the rerun viewer (is `rerun` 0.36 on PATH? `pip install rerun-sdk==0.36.3` \
+                     or `cargo install rerun-cli@0.36.3`)",
                 )?;
                 format!("rerun+http://{}/proxy", opts.connect_addr())
             } else {
@@ -357,7 +367,7 @@ impl RerunSink {
             else {
                 anyhow::bail!("bad rerun URL {url:?}: expected rerun+http://HOST:PORT/proxy");
             };
-            sinks.push(Box::new(rerun::sink::GrpcSink::new(uri, rerun::default_flush_timeout())));
+            sinks.push(Box::new(rerun::sink::GrpcSink::new(uri)));
             targets.push(url);
         }
         let mut rrd_error = None;
@@ -379,7 +389,7 @@ impl RerunSink {
                 .with_fill_mode(rerun::FillMode::Solid)
                 .with_labels(["IMU"]),
         )?;
-        rec.log_static("world/imu", &rerun::Transform3D::update_fields().with_axis_length(0.3))?;
+        rec.log_static("world/imu", &rerun::TransformAxes3D::new(0.3))?;
         for (path, names) in SERIES {
             let colors: Vec<rerun::Color> = match names.len() {
                 3 => [RED, GREEN, BLUE].into_iter().map(rerun::Color::from_u32).collect(),
@@ -408,8 +418,8 @@ impl RerunSink {
             translations: Vec::new(),
             rotations: Vec::new(),
             heading_vec: Vec::new(),
-            last_point: None,
-            segment: 0,
+            trajectory: Vec::new(),
+            thinned: false,
             start: None,
         })
     }
@@ -422,7 +432,7 @@ impl RerunSink {
         path: &'static str,
         v: &[f64],
     ) -> anyhow::Result<()> {
-        if rows == 0 || v.is_empty() || v.len() % rows != 0 {
+        if rows == 0 || v.is_empty() || !v.len().is_multiple_of(rows) {
             return Ok(());
         }
         let per = v.len() / rows;
@@ -479,23 +489,28 @@ impl RerunSink {
                 .with_origins(self.translations.iter().copied())
                 .columns_of_unit_batches()?,
         )?;
-        // the trajectory: one line strip per batch, joined to the previous one
-        let mut strip: Vec<[f32; 3]> = self.last_point.into_iter().collect();
-        strip.extend_from_slice(&self.translations);
-        self.last_point = self.translations.last().copied();
+        // the trajectory: one entity, the whole path so far (thinned to a
+        // bounded size while the run goes on, so the file grows linearly)
+        self.trajectory.extend_from_slice(&self.translations);
         if let Some(&t_last) = self.viz_t.last() {
             self.rec.set_duration_secs(TIMELINE, t_last);
-            self.rec.log(
-                format!("world/trajectory/{:05}", self.segment),
-                &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_u32(BLUE)]),
-            )?;
-            self.segment += 1;
+            let strip = thin(&self.trajectory, TRAJECTORY_POINTS);
+            self.thinned = strip.len() < self.trajectory.len();
+            self.log_trajectory(strip)?;
         }
         self.stats.viz_logged += self.viz_t.len() as u64;
         self.viz_t.clear();
         self.translations.clear();
         self.rotations.clear();
         self.heading_vec.clear();
+        Ok(())
+    }
+
+    fn log_trajectory(&self, strip: Vec<[f32; 3]>) -> anyhow::Result<()> {
+        self.rec.log(
+            "world/trajectory",
+            &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_u32(BLUE)]),
+        )?;
         Ok(())
     }
 
@@ -606,7 +621,14 @@ impl FrameSink for RerunSink {
             self.push_viz(VizRow::of(&o)); // the IMU ends where the run ends
         }
         self.flush_batch()?;
-        self.rec.flush_blocking();
+        if self.thinned {
+            let all = self.trajectory.clone();
+            self.log_trajectory(all)?;
+        }
+        // Only a viewer can fail the flush (one that went away, say): that is
+        // no error of the run, whose `.rrd` the writer thread still finishes
+        // (its errors are the ones reported below).
+        let _ = self.rec.flush_blocking();
         drop(self.rec);
         if let Some(e) = self.rrd_error.as_ref().and_then(|e| e.lock().ok().and_then(|g| g.clone())) {
             anyhow::bail!("cannot write the rerun recording {e}");
@@ -618,20 +640,38 @@ impl FrameSink for RerunSink {
     }
 }
 
+/// Most points of the trajectory strip logged while a run goes on.
+pub const TRAJECTORY_POINTS: usize = 4096;
+
+/// At most `max` points of `all`, evenly spaced, the first and the last kept.
+pub fn thin(all: &[[f32; 3]], max: usize) -> Vec<[f32; 3]> {
+    if all.len() <= max || max < 2 {
+        return all.to_vec();
+    }
+    let step = all.len().div_ceil(max - 1);
+    let mut out: Vec<[f32; 3]> = all.iter().step_by(step).copied().collect();
+    if let Some(&last) = all.last()
+        && out.last() != Some(&last)
+    {
+        out.push(last);
+    }
+    out
+}
+
 /// Rows per entity path in the recording store of an `.rrd` file (blueprint
 /// stores are left out), decoded with rerun's own decoder: what tests and
 /// users check a saved recording with.
 pub fn rrd_rows(path: &Path) -> anyhow::Result<BTreeMap<String, u64>> {
-    use rerun::external::re_log_encoding::decoder::Decoder;
-    use rerun::external::re_log_types::{LogMsg, StoreKind};
+    use rerun::external::re_log_encoding::Decoder;
+    use rerun::external::re_log_types::StoreKind;
     let file = std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    let decoder =
-        Decoder::new(std::io::BufReader::new(file)).with_context(|| format!("{}", path.display()))?;
+    let decoder = Decoder::<LogMsg>::decode_eager(std::io::BufReader::new(file))
+        .with_context(|| format!("{}", path.display()))?;
     let mut rows = BTreeMap::new();
     for msg in decoder {
         let msg = msg.with_context(|| format!("{}: undecodable message", path.display()))?;
         if let LogMsg::ArrowMsg(store, arrow) = &msg {
-            if store.kind != StoreKind::Recording {
+            if store.kind() != StoreKind::Recording {
                 continue;
             }
             let chunk = rerun::log::Chunk::from_arrow_msg(arrow)?;

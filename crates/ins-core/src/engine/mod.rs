@@ -36,7 +36,7 @@ use crate::motion::{
     Handover, HandoverCues, LookAhead, MotionDetector, NetworkDetector, SillyStatus, SlowGaitGate,
     StanceMinimum, WindowDetector,
 };
-use crate::mount::{Carried, Change, Mount, MountDecider};
+use crate::mount::{Carried, Change, FootStance, Mount, MountDecider};
 use crate::pdr::{Pdr, PdrStats};
 use crate::smoother::{Smoother, SmootherStats};
 use crate::strapdown::{Strapdown, linear_acceleration};
@@ -65,6 +65,13 @@ pub struct EngineStats {
     pub samples_in: u64,
     /// Samples refused because a value was not finite.
     pub rejected_nonfinite: u64,
+    /// Samples refused because a sensor value lay outside the physical range
+    /// ([`crate::units::MAX_ACC_G`], [`crate::units::MAX_GYR_DPS`],
+    /// [`crate::units::MAX_MAG_UT`]): a corrupt line, not a measurement.
+    pub rejected_out_of_range: u64,
+    /// Times the sample clock jumped back (beyond jitter) or far forward and
+    /// was re-anchored ([`crate::timing`]): a device restart or a corrupt time.
+    pub clock_restarts: u64,
     /// Outputs produced.
     pub outputs: u64,
     /// Outputs marked still.
@@ -110,7 +117,7 @@ pub struct EngineStats {
     /// velocity, `strapdown.max_speed_foot_mps`; the hand's step length,
     /// `pdr.max_speed_mps`).
     pub speed_bounded: u64,
-    /// Samples where the filter's velocity was held to the hand's bound while
+    /// Samples where the filter's velocity was held to the foot's bound while
     /// the steps gave the position (its state only; not in the output).
     pub filter_speed_bounded: u64,
     /// The dead reckoning's counters (steps, dropped candidates, distance).
@@ -148,8 +155,11 @@ struct Pending {
     /// A still decision given from outside ([`Engine::step_with_still`]),
     /// which replaces the mode's detector (and its look-ahead) for this sample.
     external_still: Option<bool>,
-    /// This sample shows a foot's dynamics (above `detector.auto_foot_*`).
+    /// This sample shows a foot's dynamics (above `detector.auto_foot_*`, or
+    /// the end of a foot's dead-still stance, [`FootStance`]).
     swing: bool,
+    /// This sample ends a foot's dead-still stance ([`FootStance`]).
+    foot_stance: bool,
     /// The run latch of the hand-over held at this sample (a running heel
     /// strike or a missed stance recognised a run; `detector.auto_replay_on_run`).
     run_latched: bool,
@@ -219,6 +229,7 @@ pub struct Engine {
     /// Pedestrian dead reckoning (runs on every mount; gives the hand's position).
     pdr: Pdr,
     mount: MountDecider,
+    foot_stance: FootStance,
     /// Output position = PDR position (z 0) + this, while in the hand.
     hand_offset: Vector3<f64>,
     /// Output position = navigation position + this, on the foot.
@@ -249,11 +260,11 @@ impl Engine {
 
     fn build(mut cfg: Config, network: Option<NetworkDetector>) -> Result<Engine, EngineError> {
         cfg.validate()?;
-        // a fixed mount fixes the detector's thresholds too
-        match cfg.mount {
-            Mount::Foot => cfg.detector.profile = Profile::Foot,
-            Mount::Hand => cfg.detector.profile = Profile::Handheld,
-            Mount::Auto => {}
+        // the hand fixes the detector's thresholds too; a foot keeps the
+        // configured profile (`auto` by default: its hand-held limits catch
+        // the dead-still stances of the slowest walks, docs/navigation.md)
+        if cfg.mount == Mount::Hand {
+            cfg.detector.profile = Profile::Handheld;
         }
         let c = &cfg.calibration;
         // a full correction (calibration file) or the thesis' min/max
@@ -345,6 +356,7 @@ impl Engine {
             detector_input: Sample::default(),
             stats: EngineStats::default(),
             pdr: Pdr::new(cfg.pdr),
+            foot_stance: FootStance::default(),
             mount: MountDecider::new(cfg.mount, cfg.detector.auto_hand_steps, cfg.detector.auto_hand_after_s),
             hand_offset: Vector3::zeros(),
             foot_offset: Vector3::zeros(),
@@ -368,6 +380,7 @@ impl Engine {
         s.duplicates = t.duplicates;
         s.gaps = t.gaps;
         s.longest_gap_s = t.longest_gap_s;
+        s.clock_restarts = t.clock_restarts;
         s.startup_restarts += self.startup.restarts();
         s.soft_updates = self.soft.updates();
         s.soft_rejected = self.soft.rejected();
@@ -390,6 +403,12 @@ impl Engine {
     /// gets in operation.
     pub fn last_detector_input(&self) -> &Sample {
         &self.detector_input
+    }
+
+    /// The error-state filter of the `eskf` mode, once it runs (for its
+    /// covariance and biases; read only).
+    pub fn filter(&self) -> Option<&Eskf> {
+        self.eskf.as_ref()
     }
 
     /// Current gyro bias estimate, deg/s.
@@ -448,8 +467,10 @@ impl Engine {
     }
 
     /// Process one sample. Returns the output of the sample `delay()` places
-    /// earlier once the delay line is full; `None` before that and for a sample
-    /// with a non-finite value (counted in [`EngineStats::rejected_nonfinite`]).
+    /// earlier once the delay line is full; `None` before that, for a sample
+    /// with a non-finite value (counted in [`EngineStats::rejected_nonfinite`])
+    /// and for one outside the physical range of the sensors (counted in
+    /// [`EngineStats::rejected_out_of_range`]).
     pub fn step(&mut self, sample: &Sample) -> Option<Output> {
         self.step_with_still(sample, None)
     }
@@ -470,6 +491,10 @@ impl Engine {
             && sample.mag_ut.is_none_or(|m| m.iter().all(|v| v.is_finite()));
         if !finite {
             self.stats.rejected_nonfinite += 1;
+            return None;
+        }
+        if !crate::units::in_physical_range(sample) {
+            self.stats.rejected_out_of_range += 1;
             return None;
         }
         let mut pending = self.stage_a(sample);
@@ -542,7 +567,10 @@ impl Engine {
             }
         });
 
-        let (dt, kind, raw_dt) = self.timing.step(s.time_s);
+        let step = self.timing.step(s.time_s);
+        let (dt, kind, raw_dt) = (step.dt, step.kind, step.raw_dt);
+        // the re-anchored time: the input's until a clock restart
+        let time_s = step.time_s;
         let mut zero_velocity = false;
         if kind == StepKind::Gap && raw_dt > self.cfg.strapdown.recalibrate_after_gap_s {
             self.want_recalibration = true;
@@ -558,7 +586,7 @@ impl Engine {
         let mut calibrating = !self.startup_done;
         let mut provisional = self.q;
         if calibrating {
-            if let Some(r) = self.startup.push(s.time_s, &gyr_aligned, &acc, mag.as_ref()) {
+            if let Some(r) = self.startup.push(time_s, &gyr_aligned, &acc, mag.as_ref()) {
                 self.startup_done = true;
                 self.stats.calibrations += 1;
                 if r.timed_out {
@@ -614,8 +642,12 @@ impl Engine {
         };
 
         let detector_input =
-            Sample { time_s: s.time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
+            Sample { time_s, gyr_dps: gyr_corrected, acc_g: acc, mag_ut: mag, button: s.button };
         self.detector_input = detector_input;
+        let h = &self.cfg.detector.handheld;
+        let dead_still =
+            (acc.norm() - 1.0).abs() <= h.acc_limit_g && gyr_corrected.norm() <= h.gyro_limit_dps;
+        let foot_stance = self.foot_stance.push(&gyr_corrected, &acc, dead_still, dt);
         let was_foot = self.silly.is_foot();
         let silly = self.silly.push_vectors(&gyr_corrected, &acc);
         if !was_foot && self.silly.is_foot() {
@@ -674,7 +706,7 @@ impl Engine {
 
         let pending = Pending {
             index,
-            time_s: s.time_s,
+            time_s,
             dt,
             gyr_uncorrected: gyr_aligned,
             gyr,
@@ -692,7 +724,9 @@ impl Engine {
             zero_velocity,
             foot: self.silly.is_foot(),
             swing: gyr_corrected.norm() > self.cfg.detector.auto_foot_gyro_dps
-                || acc.norm() > self.cfg.detector.auto_foot_acc_g,
+                || acc.norm() > self.cfg.detector.auto_foot_acc_g
+                || foot_stance,
+            foot_stance,
             external_still: None,
             run_latched: self.handover.running(),
         };
@@ -710,10 +744,10 @@ impl Engine {
         if std::mem::take(&mut self.prewalk_force) {
             self.replay_prewalk(true);
         }
-        if let Some(s) = self.smoother.as_mut() {
-            if p.reset_position || p.zero_velocity || p.init.is_some() {
-                s.break_chain();
-            }
+        if let Some(s) = self.smoother.as_mut()
+            && (p.reset_position || p.zero_velocity || p.init.is_some())
+        {
+            s.break_chain();
         }
         self.bounded_now = false;
         let mut out = self.stage_b_causal(p, detector_still, silly_still);
@@ -960,7 +994,14 @@ impl Engine {
         let quiet = p.gyr_unfiltered.norm() < 20.0 && (p.acc.norm() - 1.0).abs() < 0.05;
         self.quiet_s = if quiet { self.quiet_s + p.dt } else { 0.0 };
         let stance = self.quiet_s >= 0.05;
-        match self.mount.push(p.foot, p.swing, stance, step.is_some(), self.pdr.standing(), p.dt) {
+        match self.mount.push(
+            p.foot || p.foot_stance,
+            p.swing,
+            stance,
+            step.is_some(),
+            self.pdr.standing(),
+            p.dt,
+        ) {
             Change::Keep => {}
             Change::ToFoot => {
                 // the first time, the filter's own position (it integrated all
@@ -1116,13 +1157,13 @@ impl Engine {
             MagHeading::Always => true,
         };
         let mut mag_heading_used = false;
-        if use_mag && !singular {
-            if let Some(yaw) =
+        if use_mag
+            && !singular
+            && let Some(yaw) =
                 gated.and_then(|m| attitude::yaw_from_mag(&attitude::remove_yaw(&f.q), &m, decl))
-            {
-                f.heading(yaw);
-                mag_heading_used = true;
-            }
+        {
+            f.heading(yaw);
+            mag_heading_used = true;
         }
         if still {
             let sigma = match p.window_statistic.filter(|t| t_ref > 0.0 && t.is_finite()) {
@@ -1135,11 +1176,12 @@ impl Engine {
                 f.zaru(&w_b);
             }
         }
+        f.stance_height(still);
         f.inject();
-        let vmax = match self.mount.carried() {
-            Carried::Foot => self.cfg.strapdown.max_speed_foot_mps,
-            Carried::Hand => self.cfg.pdr.max_speed_mps,
-        };
+        // the filter is the foot's navigation on every mount (in the hand the
+        // steps give the position and `auto` may still hand it to the foot,
+        // exactly as `mount = "foot"` would have it): the foot's bound
+        let vmax = self.cfg.strapdown.max_speed_foot_mps;
         let speed = f.v.norm();
         if speed > vmax {
             f.v *= vmax / speed;

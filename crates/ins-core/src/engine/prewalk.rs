@@ -326,6 +326,7 @@ mod tests {
             zero_velocity: false,
             foot: false,
             swing: false,
+            foot_stance: false,
             external_still: None,
             run_latched: false,
         }
