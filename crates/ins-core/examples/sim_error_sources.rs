@@ -9,9 +9,8 @@
 //! get from it), the hard iron's heading error, the detector's still recall
 //! and the filter's yaw error at the end of each side.
 //!
-//! `cargo run --release -q -p ins-core --example sim_error_sources [SEEDS [TURN_DEG]]`
-//! (SEEDS e.g. `1,2,8`; TURN_DEG sets `eskf.filter.heading_bias_turn_deg`, the
-//! opt-in turn rule, e.g. 180; docs/experiments.md, "The simulated cases over seeds").
+//! `cargo run --release -q -p ins-core --example sim_error_sources [SEEDS]`
+//! (SEEDS e.g. `1,2,8`; docs/experiments.md, "The simulated cases over seeds").
 
 use ins_core::attitude::wrap_pi;
 use ins_core::config::{Config, Mode};
@@ -44,7 +43,7 @@ struct Run {
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
 
-fn run(seed: u64, errors: SensorErrors, tremor: f64, truth_still: bool, turn_deg: f64) -> Res<Run> {
+fn run(seed: u64, errors: SensorErrors, tremor: f64, truth_still: bool) -> Res<Run> {
     let settings = Settings {
         seed,
         cases: vec![Case::II, Case::III],
@@ -53,8 +52,7 @@ fn run(seed: u64, errors: SensorErrors, tremor: f64, truth_still: bool, turn_deg
         tremor_scale: tremor,
         ..Settings::default()
     };
-    let mut config = Config::default();
-    config.eskf.filter.heading_bias_turn_deg = turn_deg;
+    let config = Config::default();
     let mut out = Run { drawn: String::new(), ii: f64::NAN, iii: f64::NAN };
     for case in [Case::II, Case::III] {
         let sim = simulate(case, &settings)?;
@@ -119,10 +117,6 @@ fn main() -> Res<()> {
         Some(s) => s.split(',').map(|x| x.parse()).collect::<Result<_, _>>()?,
         None => (1..=10).collect(),
     };
-    let turn_deg: f64 = match std::env::args().nth(2) {
-        Some(s) => s.parse()?,
-        None => Config::default().eskf.filter.heading_bias_turn_deg,
-    };
     let c = SensorErrors::calibrated();
     let quiet = |s: SensorSpec| SensorSpec {
         bias_sigma: 0.0,
@@ -185,7 +179,7 @@ fn main() -> Res<()> {
     println!("seeds {seeds:?}; per seed: case II 3D after 120 s | case III 2D back at A m");
     for (name, errors, tremor, truth_still) in variants {
         let runs: Vec<Run> =
-            seeds.iter().map(|&s| run(s, errors, tremor, truth_still, turn_deg)).collect::<Res<_>>()?;
+            seeds.iter().map(|&s| run(s, errors, tremor, truth_still)).collect::<Res<_>>()?;
         let ii: Vec<f64> = runs.iter().map(|r| r.ii).collect();
         let iii: Vec<f64> = runs.iter().map(|r| r.iii).collect();
         println!("{name}");

@@ -11,7 +11,7 @@
 //!   still: the gyro bias is re-estimated over the still period and applied when
 //!   the state changes back to moving (4.4.3).
 
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Vector3};
 
 /// Per-axis offset and scale from extreme values (4.4.14–4.4.15).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -118,29 +118,6 @@ pub struct StartupResult {
     pub timed_out: bool,
     /// True when motion cut the window short after its minimum length.
     pub shortened: bool,
-    /// Mean specific force expressed in the frame of the window's last sample:
-    /// each sample's rotated by the (uncorrected) gyro integral from it to the
-    /// end, g ([`StartupResult::acc_at_end_g`] removes a bias from that integral).
-    pub acc_end_g: Vector3<f64>,
-    /// Mean of `(t_end − t_i) · a_i` over the window, g·s (for
-    /// [`StartupResult::acc_at_end_g`]).
-    pub acc_lead_gs: Vector3<f64>,
-}
-
-impl StartupResult {
-    /// The window's mean specific force in the frame of its last sample, with
-    /// the gyro integral taken about `bias_dps` (the bias the engine adopts):
-    /// the tilt at the end of the window, where the filter starts. A foot or a
-    /// hand that turns during the window (a window cut short by motion ends
-    /// *because* the unit started to move) makes the plain mean the tilt of
-    /// the window's middle: on the pyshoe trial 2018-02-22-10-10-56 0.8° off,
-    /// which integrates to 0.25 m/s in 2 s without an update
-    /// (docs/navigation.md, "The start-up tilt"). The bias enters to first
-    /// order: the measured rotation from sample i to the end holds
-    /// `bias · (t_end − t_i)` too much, which turns `a_i` by that angle.
-    pub fn acc_at_end_g(&self, bias_dps: &Vector3<f64>) -> Vector3<f64> {
-        self.acc_end_g + bias_dps.map(f64::to_radians).cross(&self.acc_lead_gs)
-    }
 }
 
 /// The "hard" start-up calibration: averages while the unit is still. When the
@@ -164,10 +141,6 @@ pub struct StartupCalibration {
     n_mag: u64,
     restarts: u64,
     last_t: f64,
-    /// Sum of the window's specific forces in the frame of its latest sample.
-    acc_end: Vector3<f64>,
-    /// Sum of `(t_i − t_start) · a_i`.
-    acc_moment: Vector3<f64>,
 }
 
 impl StartupCalibration {
@@ -189,8 +162,6 @@ impl StartupCalibration {
             n_mag: 0,
             restarts: 0,
             last_t: 0.0,
-            acc_end: Vector3::zeros(),
-            acc_moment: Vector3::zeros(),
         }
     }
 
@@ -212,8 +183,6 @@ impl StartupCalibration {
         self.n = 0;
         self.n_mag = 0;
         self.window_t = None;
-        self.acc_end = Vector3::zeros();
-        self.acc_moment = Vector3::zeros();
     }
 
     /// Feed one sample (uncorrected gyro); returns the result when the window is complete.
@@ -237,18 +206,10 @@ impl StartupCalibration {
             self.clear_window();
             return None;
         }
-        if self.n > 0 {
-            // the body turned by the gyro since the previous sample: express
-            // the sum so far in the new frame
-            let turn = UnitQuaternion::from_scaled_axis(gyr_dps.map(f64::to_radians) * (t - self.last_t));
-            self.acc_end = turn.inverse_transform_vector(&self.acc_end);
-        }
         self.last_t = t;
         let start = *self.window_t.get_or_insert(t);
         self.gyr += gyr_dps;
         self.acc += acc_g;
-        self.acc_end += acc_g;
-        self.acc_moment += acc_g * (t - start);
         self.n += 1;
         if let Some(m) = mag_ut {
             self.mag += m;
@@ -273,9 +234,6 @@ impl StartupCalibration {
             samples: self.n,
             timed_out,
             shortened,
-            acc_end_g: self.acc_end / n,
-            acc_lead_gs: (self.acc * (self.last_t - self.window_t.unwrap_or(self.last_t)) - self.acc_moment)
-                / n,
         }
     }
 }
@@ -439,47 +397,6 @@ mod tests {
         assert!(r.shortened);
         assert_eq!(r.samples, 120);
         assert!((r.gyro_bias_dps - bias).norm() < 1e-12);
-    }
-
-    #[test]
-    fn startup_tilt_at_the_end_of_a_turning_window() {
-        // the unit turns at 10 deg/s about x for 0.5 s (5 deg) under a gyro
-        // bias, then moves: the mean specific force is the tilt of the
-        // window's middle, the rotated one that of its last sample
-        let mut c = StartupCalibration::new(1.0, 0.1, 20.0, 10.0);
-        let bias = Vector3::new(0.2, -0.1, 0.3);
-        let rate = Vector3::new(10.0, 0.0, 0.0);
-        let dt = 0.005;
-        let mut q = UnitQuaternion::identity();
-        let mut last = Vector3::zeros();
-        let mut result = None;
-        for k in 0..200 {
-            let t = f64::from(k) * dt;
-            if k > 0 {
-                q *= UnitQuaternion::from_scaled_axis(rate.map(f64::to_radians) * dt);
-            }
-            let acc = q.inverse_transform_vector(&Vector3::z());
-            let gyr = if k < 100 { rate + bias } else { Vector3::new(90.0, 0.0, 0.0) };
-            if let Some(r) = c.push(t, &gyr, &acc, None) {
-                result = Some(r);
-                break;
-            }
-            last = acc;
-        }
-        let r = result.expect("the turn ends the window");
-        assert!(r.shortened);
-        let deg = |a: &Vector3<f64>| a.angle(&last).to_degrees();
-        assert!((deg(&r.acc_mean_g) - 2.5).abs() < 0.1, "mean: {}", deg(&r.acc_mean_g));
-        assert!(deg(&r.acc_at_end_g(&bias)) < 0.005, "end: {}", deg(&r.acc_at_end_g(&bias)));
-        // without removing the bias the integral overshoots by bias · lead
-        assert!(deg(&r.acc_at_end_g(&Vector3::zeros())) > 0.02);
-        // a unit at rest (the gyro reads its bias): both are the mean, to
-        // second order in the bias' angle
-        let mut still = StartupCalibration::new(0.5, 0.1, 20.0, 10.0);
-        let r = (0..200)
-            .find_map(|k| still.push(f64::from(k) * dt, &bias, &Vector3::new(0.1, 0.0, 1.0), None))
-            .expect("full window");
-        assert!(r.acc_at_end_g(&bias).angle(&r.acc_mean_g).to_degrees() < 1e-3);
     }
 
     #[test]

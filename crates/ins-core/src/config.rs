@@ -40,6 +40,14 @@ pub enum ConfigError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A key that was a setting once ([`RETIRED_KEYS`]): what became of it.
+    #[error("configuration key `{key}` is no longer a setting: {what}")]
+    Retired {
+        /// The dotted key.
+        key: String,
+        /// What became of it.
+        what: String,
+    },
     /// A dotted key given to [`Config::set`] or [`Config::reset`] cannot be used.
     #[error("configuration key `{key}`: {reason}")]
     Key {
@@ -161,24 +169,6 @@ pub enum StartupBias {
     Zero,
 }
 
-/// Which tilt the start-up calibration gives the filter (`calibration.startup_tilt`).
-///
-/// The start-up window's mean specific force is the tilt of the window's
-/// middle; a unit that turns during the window (a foot that shuffles before
-/// its first step, a window cut short because the unit started to move) is
-/// elsewhere at its end, where the filter starts (docs/navigation.md, "The
-/// start-up tilt").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum StartupTilt {
-    /// The window's mean specific force (the thesis, the default).
-    #[default]
-    Mean,
-    /// Each sample's specific force rotated by the gyro into the frame of the
-    /// window's last sample, then averaged.
-    End,
-}
-
 /// Calibration (sections 4.4 and 7.2.2).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -196,8 +186,6 @@ pub struct CalibrationConfig {
     /// Which start-up windows set the gyro bias to their mean rate
     /// ([`StartupBias`]).
     pub startup_gyro_bias: StartupBias,
-    /// Which tilt the start-up window gives ([`StartupTilt`]).
-    pub startup_tilt: StartupTilt,
     /// Accelerometer per-axis minimum seen while turning the unit (4.4.14–15), g.
     pub acc_min: Option<[f64; 3]>,
     /// Accelerometer per-axis maximum, g.
@@ -249,7 +237,6 @@ impl Default for CalibrationConfig {
             startup_gyro_limit_dps: 10.0,
             startup_timeout_s: 10.0,
             startup_gyro_bias: StartupBias::FullWindow,
-            startup_tilt: StartupTilt::Mean,
             acc_min: None,
             acc_max: None,
             mag_min: None,
@@ -463,15 +450,12 @@ pub struct DetectorConfig {
     pub classical: ClassicalConfig,
     /// Settings of the gait-adapted threshold (`kind = "adaptive"`).
     pub adaptive: AdaptiveConfig,
-    /// With a window detector (`kind` other than `sillystatus`): also still
-    /// whenever SillyStatus (with its profile) says still.
-    pub or_sillystatus: bool,
     /// With a window detector: SillyStatus decides, and the window detector's
     /// "still" counts only once SillyStatus has found no still sample for this
     /// long, seconds (a run: the foot is never as quiet as SillyStatus' limits
     /// during its short stances); SillyStatus' next still (of at least
     /// `fallback_min_still_s`) hands back. 0 = off
-    /// (the window detector alone, or with `or_sillystatus`). The clock starts
+    /// (the window detector alone). The clock starts
     /// again when the `auto` profile switches to the foot limits, so motion
     /// before the first step does not count (docs/navigation.md).
     pub fallback_after_s: f64,
@@ -483,16 +467,6 @@ pub struct DetectorConfig {
     /// longer still in every stride. 0 = any still sample; default 0.02 s
     /// (docs/navigation.md, "Hand-over: short stills and the stance's end").
     pub fallback_min_still_s: f64,
-    /// With `fallback_after_s`: once a still decision (SillyStatus', or the
-    /// window detector's after the hand-over) has begun a stance, the window
-    /// detector's "still" continues it, with the foot profile in use, until
-    /// the window detector calls motion. A stance SillyStatus' fixed limits
-    /// leave early (a slow or shaken foot) keeps its zero-velocity updates
-    /// to the window detector's end of the stance. false = off, the default:
-    /// with the filter's current defaults it takes pyshoe from 0.126 to
-    /// 0.109 m but the x-io loops from 0.028 / 0.115 to 0.041 / 0.184 m,
-    /// past their targets (docs/navigation.md).
-    pub fallback_extend_stance: bool,
     /// With `fallback_after_s`: the run recogniser. A sample whose specific
     /// force reaches this many g (a running heel strike) hands over to the
     /// window detector at once, with the foot profile in use, and keeps it in
@@ -553,29 +527,6 @@ pub struct DetectorConfig {
     /// See `run_impact_swing_dps`, seconds. Default 0.4 s (a running swing
     /// lasts 0.4–0.5 s, its fastest part comes just before the heel strike).
     pub run_impact_swing_s: f64,
-    /// On the foot limits: in a contact phase (from a swing's end, a rate
-    /// magnitude below `stance_min_swing_dps`, to the next swing) in which
-    /// the detector has not said still, a sample is still also when it lies
-    /// in a run of at least `stance_min_samples` samples within
-    /// `stance_min_acc_g` of 1 g whose rate magnitude is at most this ratio
-    /// times the phase's lowest rate so far (and at most
-    /// `stance_min_cap_dps`), the look-ahead's samples included: a foot that
-    /// rolls or pivots on the floor gets its quietest samples as a stance.
-    /// 0 = off, the default (docs/navigation.md, "A still rule relative to
-    /// the stance's own minimum": 1.25 gives walking 0.048 m, but the long
-    /// x-io loop fails with a cap 12 % higher).
-    pub stance_min_ratio: f64,
-    /// With `stance_min_ratio`: the highest rate magnitude it may call
-    /// still, deg/s.
-    pub stance_min_cap_dps: f64,
-    /// With `stance_min_ratio`: the rate magnitude (deg/s) that marks a
-    /// swing and ends a contact phase.
-    pub stance_min_swing_dps: f64,
-    /// With `stance_min_ratio`: the shortest run of quiet samples, samples.
-    pub stance_min_samples: u32,
-    /// With `stance_min_ratio`: the quiet samples' specific force lies
-    /// within this of 1 g, g.
-    pub stance_min_acc_g: f64,
     /// With the `auto` profile in the `eskf` mode (SillyStatus and its window
     /// fallback deciding): when `auto` switches to the foot limits, the filter
     /// goes back to its state at the end of the last still period and runs the
@@ -616,12 +567,6 @@ pub struct DetectorConfig {
     /// start of the replayed period, as after the hand-over: the period is
     /// known to be a running foot's. Default true (docs/navigation.md).
     pub auto_replay_run_window: bool,
-    /// With `auto_replay_run_s`: only a SillyStatus still of this many
-    /// seconds or longer is the walking stance that drops the wait (a blip
-    /// at a run stance's quietest instant is none; the hand-over's
-    /// `fallback_min_still_s` rule). Default 0.02 s; 0 = any still sample
-    /// (docs/navigation.md).
-    pub auto_replay_min_still_s: f64,
 }
 
 impl Default for DetectorConfig {
@@ -639,10 +584,8 @@ impl Default for DetectorConfig {
             kind: DetectorKind::Adaptive,
             classical: ClassicalConfig::default(),
             adaptive: AdaptiveConfig::default(),
-            or_sillystatus: false,
             fallback_after_s: 1.25,
             fallback_min_still_s: 0.02,
-            fallback_extend_stance: false,
             run_impact_g: 7.0,
             run_hold_s: 2.0,
             run_stance_statistic: 1e6,
@@ -652,17 +595,11 @@ impl Default for DetectorConfig {
             run_replay_acc_g: 0.3,
             run_impact_swing_dps: 250.0,
             run_impact_swing_s: 0.4,
-            stance_min_ratio: 0.0,
-            stance_min_cap_dps: 25.0,
-            stance_min_swing_dps: 250.0,
-            stance_min_samples: 4,
-            stance_min_acc_g: 0.05,
             auto_replay_s: 10.0,
             auto_replay_lever_m: 0.3,
             auto_replay_run_s: 1.25,
             auto_replay_on_run: true,
             auto_replay_run_window: true,
-            auto_replay_min_still_s: 0.02,
         }
     }
 }
@@ -814,7 +751,7 @@ pub enum EskfDetector {
     /// detector: SillyStatus decides, the network's "still" counts once
     /// SillyStatus has found no still for `fallback_after_s` with the foot
     /// profile in use, until SillyStatus' next still. With `fallback_after_s`
-    /// 0 the network alone (or either, with `detector.or_sillystatus`). The
+    /// 0 the network alone. The
     /// window detector (`detector.kind`) still weights the zero-velocity
     /// updates (`eskf.zupt_statistic_ref`). For models trained on pyshoe's
     /// tuned SHOE labels (models/README.md, `shoe.npz`).
@@ -978,6 +915,7 @@ impl Config {
     /// tables too: `[detector.foot]` with only `still_limit` keeps the foot
     /// profile's limits) and validate.
     pub fn from_toml(text: &str) -> Result<Config, ConfigError> {
+        check_retired("", &toml::from_str(text)?)?;
         let cfg: Config = match toml::from_str(text) {
             Ok(cfg) => cfg,
             // a nested table that leaves fields out (`[detector.handheld]`,
@@ -1052,6 +990,12 @@ impl Config {
         if parts.iter().any(|p| p.is_empty()) {
             return Err(err("empty key part".into()));
         }
+        if let Some(v) = &value {
+            let prefix = parts[..parts.len() - 1].join(".");
+            let mut t = toml::Table::new();
+            t.insert(parts[parts.len() - 1].to_string(), v.clone());
+            check_retired(&prefix, &t)?;
+        }
         let mut root = toml::Value::try_from(&*self).map_err(|e| err(e.to_string()))?;
         let (last, parents) = parts.split_last().ok_or_else(|| err("empty key".into()))?;
         let mut table = &mut root;
@@ -1101,6 +1045,71 @@ impl Config {
             "must be in [0, calibration.startup_timeout_s]",
         )
     }
+}
+
+/// Keys that were settings once, and what became of each: a file (or a
+/// [`Config::set`]) that still names one gets [`ConfigError::Retired`]
+/// saying so, instead of an unknown-field error. The rules behind the
+/// removed ones were opt-in experiments that were never adopted; their
+/// measured figures are in docs/notes/.
+pub const RETIRED_KEYS: &[(&str, &str)] = &[
+    (
+        "detector.or_sillystatus",
+        "removed with its rule (opt-in, never adopted; docs/notes/2026-12-25-rules.md)",
+    ),
+    (
+        "detector.fallback_extend_stance",
+        "removed with its rule (opt-in, never adopted: x-io 0.028 / 0.115 -> 0.041 / 0.184 m; docs/notes/2026-12-25-rules.md)",
+    ),
+    ("detector.stance_min_ratio", STANCE_MIN),
+    ("detector.stance_min_cap_dps", STANCE_MIN),
+    ("detector.stance_min_swing_dps", STANCE_MIN),
+    ("detector.stance_min_samples", STANCE_MIN),
+    ("detector.stance_min_acc_g", STANCE_MIN),
+    (
+        "eskf.filter.zupt_roll_lever_m",
+        "removed with the rolling-stance ZUPT (opt-in, never adopted; docs/notes/2026-12-25-rules.md)",
+    ),
+    (
+        "eskf.filter.heading_bias_turn_deg",
+        "removed with the turn rule of the heading error (opt-in, never adopted; docs/notes/2026-12-25-rules.md)",
+    ),
+    (
+        "calibration.startup_tilt",
+        "removed: the start-up tilt is the window's mean specific force (the `end` tilt was opt-in, never adopted; docs/notes/2026-12-25-rules.md)",
+    ),
+    (
+        "detector.auto_replay_min_still_s",
+        "removed with its rule: any SillyStatus still after the switch ends the pre-walk replay's wait (the rule gained 0.0003 m on one pyshoe trial; docs/notes/2026-12-25-rules.md)",
+    ),
+];
+
+const STANCE_MIN: &str =
+    "removed with the stance-minimum rule (opt-in, never adopted; docs/notes/2026-12-25-rules.md)";
+
+/// The first retired key ([`RETIRED_KEYS`]) that `table` (the section at
+/// dotted path `prefix`) names.
+fn check_retired(prefix: &str, table: &toml::Table) -> Result<(), ConfigError> {
+    for (key, what) in RETIRED_KEYS {
+        let rest = if prefix.is_empty() {
+            Some(*key)
+        } else {
+            key.strip_prefix(prefix).and_then(|r| r.strip_prefix('.'))
+        };
+        let Some(rest) = rest else { continue };
+        let mut t = table;
+        let mut parts = rest.split('.').peekable();
+        while let Some(part) = parts.next() {
+            match t.get(part) {
+                Some(toml::Value::Table(sub)) if parts.peek().is_some() => t = sub,
+                Some(_) if parts.peek().is_none() => {
+                    return Err(ConfigError::Retired { key: key.to_string(), what: what.to_string() });
+                }
+                _ => break,
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Merge `value` into `into`: tables field by field (fields `value` leaves
@@ -1371,28 +1380,6 @@ impl DetectorConfig {
             "must be zero (off) or a positive rate in deg/s",
         )?;
         s.check(
-            non_negative(self.stance_min_ratio)
-                && (self.stance_min_ratio == 0.0 || self.stance_min_ratio >= 1.0),
-            "stance_min_ratio",
-            "must be zero (off) or a ratio of at least 1",
-        )?;
-        s.check(
-            non_negative(self.stance_min_cap_dps),
-            "stance_min_cap_dps",
-            "must be a non-negative rate in deg/s",
-        )?;
-        s.check(
-            self.stance_min_swing_dps.is_finite() && self.stance_min_swing_dps > 0.0,
-            "stance_min_swing_dps",
-            "must be a positive rate in deg/s",
-        )?;
-        s.check(
-            self.stance_min_acc_g.is_finite() && self.stance_min_acc_g > 0.0,
-            "stance_min_acc_g",
-            "must be a positive specific force in g",
-        )?;
-        s.count(self.stance_min_samples, 1, MAX_WINDOW_SAMPLES, "stance_min_samples")?;
-        s.check(
             non_negative(self.run_contact_s),
             "run_contact_s",
             "must be zero (off) or a positive number of seconds",
@@ -1411,11 +1398,6 @@ impl DetectorConfig {
             non_negative(self.run_impact_swing_s),
             "run_impact_swing_s",
             "must be zero or a positive number of seconds",
-        )?;
-        s.check(
-            non_negative(self.auto_replay_min_still_s),
-            "auto_replay_min_still_s",
-            "must be zero (any still sample) or a positive number of seconds",
         )?;
         s.check(
             self.auto_replay_s.is_finite() && self.auto_replay_s >= 0.0 && self.auto_replay_s <= 600.0,
@@ -1567,11 +1549,6 @@ mod tests {
             "run_replay_acc_g",
             "run_impact_swing_dps",
             "run_impact_swing_s",
-            "auto_replay_min_still_s",
-            "stance_min_ratio",
-            "stance_min_cap_dps",
-            "stance_min_swing_dps",
-            "stance_min_acc_g",
         ] {
             let err = Config::from_toml(&format!("[detector]\n{key} = -1.0\n")).unwrap_err().to_string();
             assert!(err.contains(&format!("detector.{key}")), "{err}");
@@ -1614,6 +1591,33 @@ mod tests {
     }
 
     #[test]
+    fn retired_keys_say_what_became_of_them() {
+        let err = Config::from_toml("[detector]\nstance_min_ratio = 1.25\n").unwrap_err().to_string();
+        assert!(err.contains("`detector.stance_min_ratio` is no longer a setting"), "{err}");
+        let err = Config::from_toml("[eskf.filter]\nzupt_roll_lever_m = 0.1\n").unwrap_err().to_string();
+        assert!(err.contains("eskf.filter.zupt_roll_lever_m"), "{err}");
+        let err = Config::from_toml("[eskf]\nfilter = { heading_bias_turn_deg = 1.0 }\n").unwrap_err();
+        assert!(matches!(err, ConfigError::Retired { .. }), "{err}");
+        let mut cfg = Config::default();
+        let err = cfg.set("calibration.startup_tilt", "end".into()).unwrap_err().to_string();
+        assert!(err.contains("`calibration.startup_tilt` is no longer a setting"), "{err}");
+        let mut t = toml::Table::new();
+        t.insert("or_sillystatus".into(), true.into());
+        let err = cfg.set("detector", t.into()).unwrap_err().to_string();
+        assert!(err.contains("detector.or_sillystatus"), "{err}");
+        // a key of the same name elsewhere is not retired
+        assert!(cfg.set("detector.lookahead", 4.into()).is_ok());
+        assert!(Config::from_toml("[detector]\nlookahead = 4\n").is_ok());
+        // every retired key really is gone
+        let keys = Config::default().to_toml();
+        for (key, _) in RETIRED_KEYS {
+            assert!(Config::default().get(key).is_none(), "{key} is still a key");
+            let leaf = key.rsplit('.').next().unwrap();
+            assert!(!keys.contains(&format!("\n{leaf} =")), "{key}");
+        }
+    }
+
+    #[test]
     fn mode_names_roundtrip() {
         for m in Mode::ALL {
             assert_eq!(m.name().parse::<Mode>().unwrap(), m);
@@ -1650,16 +1654,10 @@ mod tests {
     fn heading_error_settings_are_checked() {
         let ok = Config::from_toml("[eskf.filter]\nheading_bias_sigma = 0.0\n").unwrap();
         assert_eq!(ok.eskf.filter.heading_bias_sigma, 0.0);
-        let ok = Config::from_toml("[eskf.filter]\nheading_bias_turn_deg = 0.0\n").unwrap();
-        assert_eq!(ok.eskf.filter.heading_bias_turn_deg, 0.0);
         for (toml, field) in [
             ("[eskf.filter]\nheading_bias_tau_s = 0.0\n", "eskf.filter.heading_bias_tau_s"),
-            ("[eskf.filter]\nheading_bias_turn_deg = -1.0\n", "eskf.filter.heading_bias_turn_deg"),
-            ("[eskf.filter]\nheading_bias_turn_deg = inf\n", "eskf.filter.heading_bias_turn_deg"),
             ("[eskf.filter]\nheading_bias_sigma = -0.1\n", "eskf.filter.heading_bias_sigma"),
             ("[eskf.filter]\nheading_sigma = nan\n", "eskf.filter.heading_sigma"),
-            ("[eskf.filter]\nzupt_roll_lever_m = -0.1\n", "eskf.filter.zupt_roll_lever_m"),
-            ("[eskf.filter]\nzupt_roll_lever_m = inf\n", "eskf.filter.zupt_roll_lever_m"),
         ] {
             let err = Config::from_toml(toml).unwrap_err().to_string();
             assert!(err.contains(field), "{err}");

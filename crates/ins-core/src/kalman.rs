@@ -117,15 +117,6 @@ pub struct EskfConfig {
     pub gyr_bias_walk: f64,
     /// Standard deviation of a zero-velocity pseudo-measurement, m/s.
     pub zupt_sigma: f64,
-    /// A stance that rolls: the lever from the shoe's contact point (heel,
-    /// toe) to the IMU, m. A foot that rolls about its contact point moves the
-    /// IMU at `ω × r`, perpendicular to `ω`; along `ω` the velocity stays
-    /// zero. With a lever `r` > 0 a zero-velocity update keeps `zupt_sigma`
-    /// along the unit rate axis (navigation frame, bias-corrected) and uses
-    /// `√(σ² + (‖ω‖ r)²)` in the two directions perpendicular to it
-    /// ([`Eskf::zupt_rolling`]). 0: the isotropic update on the navigation
-    /// axes (before; docs/navigation.md, "A stance that rolls").
-    pub zupt_roll_lever_m: f64,
     /// Zero-angular-rate updates while still and the measured rate is below
     /// `zaru_max_dps` on every axis. A foot in stance still rolls by several
     /// degrees per second: an update that takes that for zero would teach the
@@ -164,18 +155,6 @@ pub struct EskfConfig {
     pub heading_bias_sigma: f64,
     /// Correlation time of the correlated heading error, s.
     pub heading_bias_tau_s: f64,
-    /// Heading change over which the correlated heading error decorrelates
-    /// as much as over `heading_bias_tau_s`, degrees. Residual hard and soft
-    /// iron give a heading error that is a function of the heading (one and
-    /// two cycles per turn), so after a turn the magnetometer's error is a
-    /// different one even if little time has passed:
-    /// `ρ = exp(−Δt/τ − |Δψ|/ψ_c)` with `Δψ` the change of the filter's
-    /// heading since the previous heading update, wrapped to ±180° (a full
-    /// turn brings the same error back). 0 (the default): the correlation
-    /// in time alone. Opt-in: 180 helps the simulated step and stop but lets
-    /// a disturbance tied to a place in more on the real Fusion recording
-    /// (docs/navigation.md, "The heading error decorrelates with a turn").
-    pub heading_bias_turn_deg: f64,
     /// Initial attitude uncertainty (roll, pitch), rad.
     pub init_tilt_sigma: f64,
     /// Initial heading uncertainty, rad.
@@ -226,11 +205,6 @@ impl EskfConfig {
         s.non_negative(self.acc_bias_walk, "acc_bias_walk")?;
         s.non_negative(self.gyr_bias_walk, "gyr_bias_walk")?;
         s.positive(self.zupt_sigma, "zupt_sigma")?;
-        s.check(
-            self.zupt_roll_lever_m.is_finite() && self.zupt_roll_lever_m >= 0.0,
-            "zupt_roll_lever_m",
-            "must be zero (off) or a positive lever in metres",
-        )?;
         s.positive(self.zaru_max_dps, "zaru_max_dps")?;
         s.positive(self.zaru_sigma, "zaru_sigma")?;
         s.non_negative(self.zaru_yaw_quiet_s, "zaru_yaw_quiet_s")?;
@@ -243,11 +217,6 @@ impl EskfConfig {
             "heading_sigma and heading_bias_sigma must not both be 0",
         )?;
         s.positive(self.heading_bias_tau_s, "heading_bias_tau_s")?;
-        s.check(
-            self.heading_bias_turn_deg.is_finite() && self.heading_bias_turn_deg >= 0.0,
-            "heading_bias_turn_deg",
-            "must be zero (off) or a positive heading change in degrees",
-        )?;
         // an initial uncertainty of 0 is a state known exactly (pyshoe's
         // filter, configs/pyshoe-filter.toml, starts with zero bias sigmas)
         s.non_negative(self.init_tilt_sigma, "init_tilt_sigma")?;
@@ -265,7 +234,6 @@ impl Default for EskfConfig {
             acc_bias_walk: 1e-4,
             gyr_bias_walk: 1e-5,
             zupt_sigma: 0.01,
-            zupt_roll_lever_m: 0.0,
             zaru: true,
             zaru_max_dps: 1.0,
             zaru_sigma: 0.005,
@@ -274,7 +242,6 @@ impl Default for EskfConfig {
             heading_sigma: 0.05,
             heading_bias_sigma: 0.05,
             heading_bias_tau_s: 60.0,
-            heading_bias_turn_deg: 0.0,
             init_tilt_sigma: 0.02,
             init_heading_sigma: 0.001,
             init_acc_bias_sigma: 0.05,
@@ -308,8 +275,6 @@ pub struct Eskf {
     /// Time since the last heading update (or since the start, whose heading is
     /// taken as one), s: the correlation of the next heading's error with it.
     heading_age_s: f64,
-    /// The filter's heading at the previous heading update (or the start), rad.
-    heading_last_yaw: f64,
     /// Time since the propagated rate last exceeded `zaru_yaw_quiet_dps`, s.
     quiet_s: f64,
     /// The vertical ZARU parts held in the current quiet period.
@@ -561,7 +526,6 @@ impl Eskf {
             dx: SVector::zeros(),
             pending: false,
             heading_age_s: 0.0,
-            heading_last_yaw: crate::attitude::yaw_of(&q),
             quiet_s: 0.0,
             yaw_held: HeldRows::default(),
             log: None,
@@ -745,46 +709,10 @@ impl Eskf {
         }
     }
 
-    /// Zero-velocity update with standard deviation `sigma` for a foot that
-    /// may roll about its contact point, with the measured rate `w_b` (rad/s,
-    /// body): the IMU then moves at `ω × r`, perpendicular to `ω`. With the
-    /// lever `r` = `zupt_roll_lever_m` and `ω = R (w_b − b̂_g)`, the update is
-    /// three rows in the orthonormal basis `u = ω/‖ω‖`, `e₂`, `e₃`: noise
-    /// `σ²` along `u`, `σ² + (‖ω‖ r)²` along `e₂` and `e₃`. Where that
-    /// inflation is below `10⁻⁶ σ²` (or `r` = 0) it is the isotropic update on
-    /// the navigation axes, bit for bit [`Eskf::zupt`] at `sigma = zupt_sigma`.
-    pub fn zupt_rolling(&mut self, sigma: f64, w_b: &Vector3<f64>) {
-        let var = sigma * sigma;
-        let lever = self.cfg.zupt_roll_lever_m;
-        let (w, extra) = if lever > 0.0 {
-            let w = self.q * (w_b - self.b_g);
-            let extra = w.norm_squared() * lever * lever;
-            (w, extra)
-        } else {
-            (Vector3::zeros(), 0.0)
-        };
-        if extra.is_nan() || extra <= 1e-6 * var {
-            self.zupt_isotropic(var);
-            return;
-        }
-        let u = w.normalize();
-        // e₂: u × (the navigation axis least aligned with u), normalised; e₃ = u × e₂
-        let a = u.abs();
-        let axis = if a.x <= a.y && a.x <= a.z {
-            Vector3::x()
-        } else if a.y <= a.z {
-            Vector3::y()
-        } else {
-            Vector3::z()
-        };
-        let e2 = u.cross(&axis).normalize();
-        let e3 = u.cross(&e2);
-        let rows = [
-            (u, -u.dot(&self.v), var),
-            (e2, -e2.dot(&self.v), var + extra),
-            (e3, -e3.dot(&self.v), var + extra),
-        ];
-        self.update_rows(idx::V, &rows);
+    /// Zero-velocity update with standard deviation `sigma` on each
+    /// navigation axis ([`Eskf::zupt`] uses `zupt_sigma`).
+    pub fn zupt_with_sigma(&mut self, sigma: f64) {
+        self.zupt_isotropic(sigma * sigma);
     }
 
     /// Zero-angular-rate update with the measured rate `w_b` (rad/s). With
@@ -941,12 +869,6 @@ impl Eskf {
         let y = crate::attitude::wrap_pi(yaw - crate::attitude::yaw_of(&self.q));
         self.update_scalar(idx::TH + 2, y, var);
         self.heading_age_s = 0.0;
-        // the heading the next turn is counted from (this update's correction,
-        // injected later, adds its fraction of a degree to the next turn);
-        // read only by the turn rule
-        if self.cfg.heading_bias_turn_deg > 0.0 {
-            self.heading_last_yaw = crate::attitude::yaw_of(&self.q);
-        }
     }
 
     /// The noise variance the next heading update would use (rad², see
@@ -959,16 +881,9 @@ impl Eskf {
         if sb2 == 0.0 {
             return white;
         }
-        // ρ = exp(−a/τ) with the age a = Δt + τ |Δψ|/ψ_c (the turn since the
-        // last heading counts as time); (1 + ρ)/(1 − ρ) = 1/tanh(a/(2τ)),
-        // computed without cancellation
-        let mut age = self.heading_age_s;
-        if c.heading_bias_turn_deg > 0.0 {
-            let turn =
-                crate::attitude::wrap_pi(crate::attitude::yaw_of(&self.q) - self.heading_last_yaw).abs();
-            age += c.heading_bias_tau_s * turn / c.heading_bias_turn_deg.to_radians();
-        }
-        let x = age / (2.0 * c.heading_bias_tau_s);
+        // ρ = exp(−Δt/τ); (1 + ρ)/(1 − ρ) = 1/tanh(Δt/(2τ)), computed
+        // without cancellation
+        let x = self.heading_age_s / (2.0 * c.heading_bias_tau_s);
         let t = x.tanh();
         if t > 0.0 { white + sb2 / t } else { f64::INFINITY }
     }
@@ -1162,67 +1077,6 @@ mod tests {
         assert!(f.cov.get(idx::V, idx::V) < 1e-3, "{}", f.cov.get(idx::V, idx::V));
     }
 
-    /// The velocity variance along `h` (navigation frame).
-    fn velocity_variance_along(f: &Eskf, h: &Vector3<f64>) -> f64 {
-        let p = f.covariance();
-        let pv = p.fixed_view::<3, 3>(idx::V, idx::V);
-        (h.transpose() * pv * h)[0]
-    }
-
-    #[test]
-    fn a_rolling_zupt_constrains_the_velocity_along_the_rate_axis_tightly_and_across_it_loosely() {
-        // a foot rolling at 100 °/s about the navigation x axis (attitude identity)
-        let w = Vector3::new(100f64.to_radians(), 0.0, 0.0);
-        let run = |lever: f64| {
-            let cfg = EskfConfig { zupt_roll_lever_m: lever, zaru: false, ..EskfConfig::default() };
-            let mut f = Eskf::new(cfg, UnitQuaternion::identity(), 9.81);
-            // a swing's worth of velocity uncertainty, then one update
-            f.cov.0[at(idx::V, idx::V)] = 1.0;
-            f.cov.0[at(idx::V + 1, idx::V + 1)] = 1.0;
-            f.cov.0[at(idx::V + 2, idx::V + 2)] = 1.0;
-            f.v = Vector3::new(0.3, 0.3, 0.3);
-            f.zupt_rolling(0.01, &w);
-            f.inject();
-            f
-        };
-        let iso = run(0.0);
-        let roll = run(0.15);
-        let s_perp2 = 0.01f64.powi(2) + (100f64.to_radians() * 0.15).powi(2);
-        // along ω: σ₀ as the isotropic update
-        let along = velocity_variance_along(&roll, &Vector3::x());
-        assert!((along - velocity_variance_along(&iso, &Vector3::x())).abs() < 1e-12);
-        assert!(along < 1.1e-4, "{along}");
-        assert!(roll.v.x.abs() < 1e-3, "{}", roll.v.x);
-        // across ω: the variance of a σ_perp measurement of a unit prior
-        for h in [Vector3::y(), Vector3::z()] {
-            let across = velocity_variance_along(&roll, &h);
-            let want = s_perp2 / (1.0 + s_perp2);
-            assert!((across - want).abs() < 1e-9 * want.max(1.0), "{across} {want}");
-            assert!(across > 100.0 * velocity_variance_along(&iso, &h));
-        }
-        // the velocity across ω keeps the prior's weight in it
-        let keep = s_perp2 / (1.0 + s_perp2);
-        for k in 1..3 {
-            assert!((roll.v[k] - 0.3 * keep).abs() < 1e-9, "{:?}", roll.v);
-            assert!(roll.v[k] > 100.0 * iso.v[k].abs(), "{:?} {:?}", roll.v, iso.v);
-        }
-        // no rate: bit for bit the isotropic update
-        let still = |lever: f64| {
-            let cfg = EskfConfig { zupt_roll_lever_m: lever, ..EskfConfig::default() };
-            let mut f = Eskf::new(cfg, UnitQuaternion::identity(), 9.81);
-            f.v = Vector3::new(0.02, -0.01, 0.005);
-            f.zupt_rolling(0.01, &Vector3::zeros());
-            f.inject();
-            (f.v, f.covariance())
-        };
-        assert_eq!(still(0.15), still(0.0));
-        let mut f = Eskf::new(EskfConfig::default(), UnitQuaternion::identity(), 9.81);
-        f.v = Vector3::new(0.02, -0.01, 0.005);
-        f.zupt();
-        f.inject();
-        assert_eq!((f.v, f.covariance()), still(0.0));
-    }
-
     #[test]
     fn zupt_estimates_a_gyro_bias_and_accel_bias() {
         // a still, level unit with a gyro bias: ZARU learns it
@@ -1367,46 +1221,6 @@ mod tests {
         // without a correlated part every heading is white
         let white = EskfConfig { heading_bias_sigma: 0.0, ..cfg };
         assert_eq!(Eskf::new(white, UnitQuaternion::identity(), 9.80665).heading_variance(), 0.02f64.powi(2));
-    }
-
-    #[test]
-    fn a_turn_decorrelates_the_heading_error() {
-        // 1 s after a heading: standing, or turning about the vertical by a
-        // quarter or a whole turn; with ψ_c = 180° a quarter turn counts as
-        // τ/2 of time, a whole turn as none (the iron's error is back)
-        let cfg = EskfConfig {
-            heading_sigma: 0.02,
-            heading_bias_sigma: 0.05,
-            heading_bias_tau_s: 60.0,
-            heading_bias_turn_deg: 180.0,
-            ..Default::default()
-        };
-        let after = |cfg: EskfConfig, turn_rad: f64| {
-            let mut f = Eskf::new(cfg, UnitQuaternion::identity(), 9.80665);
-            let w = Vector3::new(0.0, 0.0, turn_rad);
-            for _ in 0..100 {
-                f.predict(&Vector3::new(0.0, 0.0, 9.80665), &w, 0.01);
-            }
-            f.heading_variance()
-        };
-        let model = |age_s: f64| 0.02f64.powi(2) + 0.05f64.powi(2) / (age_s / 120.0).tanh();
-        let still = after(cfg, 0.0);
-        assert!((still / model(1.0) - 1.0).abs() < 1e-9, "{still}");
-        let quarter = after(cfg, std::f64::consts::FRAC_PI_2);
-        assert!((quarter / model(31.0) - 1.0).abs() < 1e-6, "{quarter} vs {}", model(31.0));
-        assert!(quarter < 0.1 * still, "{quarter} vs {still}");
-        let full = after(cfg, std::f64::consts::TAU);
-        assert!((full / still - 1.0).abs() < 1e-6, "{full} vs {still}");
-        // off: the correlation in time alone
-        let off = EskfConfig { heading_bias_turn_deg: 0.0, ..cfg };
-        assert_eq!(after(off, std::f64::consts::FRAC_PI_2), after(off, 0.0));
-        // an update restarts the count from the heading it leaves
-        let mut f = Eskf::new(cfg, UnitQuaternion::identity(), 9.80665);
-        for _ in 0..100 {
-            f.predict(&Vector3::new(0.0, 0.0, 9.80665), &Vector3::new(0.0, 0.0, 1.0), 0.01);
-        }
-        f.heading(1.0);
-        assert_eq!(f.heading_variance(), f64::INFINITY);
     }
 
     /// 30 s still at 100 Hz, a heading at every sample that is 0.05 rad off (a

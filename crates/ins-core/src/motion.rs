@@ -153,120 +153,6 @@ impl MotionDetector for SillyStatus {
     }
 }
 
-/// The quietest part of a foot's contact phase that SillyStatus misses
-/// (`detector.stance_min_ratio`, docs/navigation.md, "A still rule relative
-/// to the stance's own minimum").
-///
-/// A contact phase runs from the first sample after a swing (angular-rate
-/// magnitude of at least `swing_dps`) to the next swing, on the foot limits
-/// only. Its running minimum `m` is the lowest rate magnitude among its
-/// samples whose specific force lies within `acc_g` of 1 g, up to the newest
-/// sample. In a phase in which the mode's detector has not said still (up to
-/// the newest sample), the sample `delay` places before the newest (the one
-/// leaving the look-ahead) is still when it and at least `min_samples − 1`
-/// neighbours in one run, from `min_samples − 1` samples before it up to the
-/// newest, lie within `acc_g` and at a rate of at most `min(cap_dps, ratio ·
-/// m)`: a foot that rolls or pivots on the floor gets its quietest few
-/// samples as a stance where SillyStatus' fixed limit sees none. Causal
-/// within the look-ahead; the ring is allocated once and a sample costs a few
-/// compares.
-#[derive(Debug, Clone)]
-pub struct StanceMinimum {
-    ratio: f64,
-    cap_dps: f64,
-    acc_g: f64,
-    swing_dps: f64,
-    min_samples: usize,
-    delay: usize,
-    /// Rate magnitude (deg/s) and whether the specific force is within `acc_g`.
-    ring: Vec<(f64, bool)>,
-    pushed: u64,
-    phase_start: Option<u64>,
-    min_dps: f64,
-    /// The detector has said still in the current phase.
-    seen_still: bool,
-}
-
-impl StanceMinimum {
-    /// `ratio` 0 turns the rule off ([`StanceMinimum::push`] always false).
-    pub fn new(
-        ratio: f64,
-        cap_dps: f64,
-        acc_g: f64,
-        swing_dps: f64,
-        min_samples: usize,
-        delay: usize,
-    ) -> Self {
-        let min_samples = min_samples.max(1);
-        StanceMinimum {
-            ratio,
-            cap_dps,
-            acc_g,
-            swing_dps,
-            min_samples,
-            delay,
-            ring: vec![(f64::INFINITY, false); delay + min_samples],
-            pushed: 0,
-            phase_start: None,
-            min_dps: f64::INFINITY,
-            seen_still: false,
-        }
-    }
-
-    /// Whether the rule is on.
-    pub fn enabled(&self) -> bool {
-        self.ratio > 0.0
-    }
-
-    /// Feed the newest sample (rate magnitude, specific-force magnitude,
-    /// whether the foot limits are in use, the mode detector's instantaneous
-    /// decision); returns the rule's decision for the sample `delay` places
-    /// earlier.
-    #[inline]
-    pub fn push(&mut self, gyr_norm_dps: f64, acc_norm_g: f64, foot: bool, detector_still: bool) -> bool {
-        if !self.enabled() {
-            return false;
-        }
-        let newest = self.pushed;
-        let ok = (acc_norm_g - 1.0).abs() <= self.acc_g;
-        if !foot || gyr_norm_dps >= self.swing_dps {
-            self.reset();
-        } else {
-            // out of a phase the minimum and the detector's still are already
-            // cleared (every path that ends a phase clears them)
-            self.phase_start.get_or_insert(newest);
-            if ok && gyr_norm_dps < self.min_dps {
-                self.min_dps = gyr_norm_dps;
-            }
-            self.seen_still |= detector_still;
-        }
-        let cap = self.ring.len() as u64;
-        self.ring[(newest % cap) as usize] = (gyr_norm_dps, ok);
-        self.pushed += 1;
-        let Some(i) = newest.checked_sub(self.delay as u64) else { return false };
-        let Some(start) = self.phase_start.filter(|&s| s <= i && !self.seen_still) else { return false };
-        let limit = self.cap_dps.min(self.ratio * self.min_dps);
-        let quiet = |j: u64| {
-            let (w, ok) = self.ring[(j % cap) as usize];
-            ok && w <= limit
-        };
-        if !quiet(i) {
-            return false;
-        }
-        let first = start.max(i.saturating_sub(self.min_samples as u64 - 1));
-        let back = (first..i).rev().take_while(|&j| quiet(j)).count();
-        let ahead = (i + 1..=newest).take_while(|&j| quiet(j)).count();
-        back + 1 + ahead >= self.min_samples
-    }
-
-    /// Forget the phase (a recalibration).
-    pub fn reset(&mut self) {
-        self.phase_start = None;
-        self.min_dps = f64::INFINITY;
-        self.seen_still = false;
-    }
-}
-
 /// What [`Handover`] reads of one sample besides the two decisions.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HandoverCues {
@@ -287,12 +173,9 @@ pub struct HandoverCues {
 /// (`detector.fallback_after_s`, docs/navigation.md "Fallback for runs"):
 /// SillyStatus decides; the window detector's "still" counts once SillyStatus
 /// has found no still for `after_s` (a run), until SillyStatus' next still
-/// hands back. Two refinements, each off by default:
-/// - `min_still_s`: only a SillyStatus still that has lasted this long
-///   restarts the clock (a few samples within its limits at a run stance's
-///   quietest instant do not hand back);
-/// - `extend`: a stance, once begun by either decision, continues while the
-///   window detector says still.
+/// hands back; only a SillyStatus still that has lasted `min_still_s`
+/// restarts the clock (a few samples within its limits at a run stance's
+/// quietest instant do not hand back).
 ///
 /// And a gait recogniser, the run latch (off unless configured; the
 /// engine's defaults turn it on): a heel strike of at least `impact_g` of
@@ -310,13 +193,10 @@ pub struct HandoverCues {
 pub struct Handover {
     after_s: f64,
     min_still_s: f64,
-    extend: bool,
     /// Seconds since the last SillyStatus still that counted.
     quiet_s: f64,
     /// Length of SillyStatus' current still, seconds (0 while moving).
     silly_run_s: f64,
-    /// The previous decision.
-    last: bool,
     /// Run latch: the impact that recognises a run, g (0 = off).
     run_impact_g: f64,
     /// Run latch: how long it holds after the last such impact, seconds.
@@ -333,9 +213,6 @@ pub struct Handover {
     in_stance: bool,
     /// SillyStatus has found a still of `min_still_s` inside the candidate.
     stance_found: bool,
-    /// Without a hand-over (`after_s` 0): either decision is still
-    /// (`detector.or_sillystatus`; see [`Handover::decide`]).
-    or_silly: bool,
     /// Running stance limits (`detector.run_still_gyro_dps`, 0 = off, and the
     /// foot's `acc_limit_g`) and the consecutive samples they need.
     run_still: SillyThresholds,
@@ -357,14 +234,13 @@ pub struct Handover {
 
 impl Handover {
     /// The hand-over of a detector configuration: `fallback_after_s`,
-    /// `fallback_min_still_s`, `fallback_extend_stance`, the run latch
-    /// (`run_impact_g`, `run_hold_s`), its missed-stance trigger
-    /// (`run_swing_statistic`, `run_stance_statistic`) and `or_sillystatus`.
+    /// `fallback_min_still_s`, the run latch (`run_impact_g`, `run_hold_s`)
+    /// and its missed-stance trigger (`run_swing_statistic`,
+    /// `run_stance_statistic`).
     pub fn from_config(d: &DetectorConfig) -> Self {
-        let mut h = Handover::new(d.fallback_after_s, d.fallback_min_still_s, d.fallback_extend_stance)
+        let mut h = Handover::new(d.fallback_after_s, d.fallback_min_still_s)
             .with_run_latch(d.run_impact_g, d.run_hold_s)
             .with_missed_stance(d.run_swing_statistic, d.run_stance_statistic);
-        h.or_silly = d.or_sillystatus;
         h.run_still = SillyThresholds {
             acc_limit_g: d.foot.acc_limit_g,
             gyro_limit_dps: d.run_still_gyro_dps,
@@ -384,15 +260,13 @@ impl Handover {
     }
 
     /// Hand over after `after_s` seconds without a SillyStatus still of at
-    /// least `min_still_s`; `extend` continues stances with the window detector.
-    pub fn new(after_s: f64, min_still_s: f64, extend: bool) -> Self {
+    /// least `min_still_s`.
+    pub fn new(after_s: f64, min_still_s: f64) -> Self {
         Handover {
             after_s,
             min_still_s,
-            extend,
             quiet_s: 0.0,
             silly_run_s: 0.0,
-            last: false,
             run_impact_g: 0.0,
             run_hold_s: 0.0,
             since_impact_s: f64::INFINITY,
@@ -401,7 +275,6 @@ impl Handover {
             armed: false,
             in_stance: false,
             stance_found: false,
-            or_silly: false,
             run_still: SillyThresholds { acc_limit_g: 0.0, gyro_limit_dps: 0.0, still_limit: 1 },
             run_still_count: 0,
             contact_left_s: 0.0,
@@ -491,22 +364,19 @@ impl Handover {
         let running = self.running();
         let counts = long_still && !running;
         self.quiet_s = if counts { 0.0 } else { self.quiet_s + dt };
-        let continues = self.extend && self.last;
-        let still = silly || (window && foot && (self.handed_over() || running || continues));
-        self.last = still;
-        still
+        silly || (window && foot && (self.handed_over() || running))
     }
 
     /// The decision of SillyStatus (`silly`) with its fallback (`fallback`:
     /// the window detector's or the network's decision, `None` without one):
     /// with a hand-over time ([`Handover::push`], which the `cues` serve),
-    /// else either decision with `or_sillystatus` or the fallback's alone;
+    /// else the fallback's alone;
     /// SillyStatus alone without a fallback.
     #[inline]
     pub fn decide(&mut self, silly: bool, fallback: Option<bool>, cues: &HandoverCues) -> bool {
         match fallback {
             Some(still) if self.after_s > 0.0 => self.push(silly, still, cues),
-            Some(still) => still || (self.or_silly && silly),
+            Some(still) => still,
             None => silly,
         }
     }
@@ -550,7 +420,6 @@ impl Handover {
     /// Forget the current stance (after a recalibration); the clock keeps running.
     pub fn reset(&mut self) {
         self.silly_run_s = 0.0;
-        self.last = false;
     }
 }
 
@@ -812,46 +681,6 @@ mod tests {
         Vector3::new(x, y, z)
     }
 
-    /// A swing, a roll on the floor at 40 °/s with a 5-sample dip to 18 °/s,
-    /// the roll again and the next swing: the rule's decisions (aligned to
-    /// the sample they are for) and whether the detector's stills veto them.
-    fn stance_minimum_run(ratio: f64, detector_still_at: Option<usize>) -> Vec<usize> {
-        let delay = 4;
-        let mut m = StanceMinimum::new(ratio, 25.0, 0.05, 250.0, 4, delay);
-        let mut rates = vec![300.0; 5];
-        rates.extend([40.0; 10]);
-        rates.extend([18.0; 5]);
-        rates.extend([40.0; 10]);
-        rates.extend([300.0; 5]);
-        let mut still = Vec::new();
-        for (k, &w) in rates.iter().enumerate() {
-            if m.push(w, 1.01, true, detector_still_at == Some(k)) {
-                still.push(k - delay);
-            }
-        }
-        still
-    }
-
-    #[test]
-    fn stance_minimum_calls_the_quietest_samples_of_a_rolling_stance_still() {
-        // the dip (samples 15..20) lies within 1.25 × the phase's minimum and
-        // the cap; the roll at 40 °/s does not (SillyStatus' 20 °/s sees nothing)
-        assert_eq!(stance_minimum_run(1.25, None), (15..20).collect::<Vec<_>>());
-        // off
-        assert!(stance_minimum_run(0.0, None).is_empty());
-        // a phase the detector has called still is left to the detector
-        assert!(stance_minimum_run(1.25, Some(8)).is_empty());
-        // a detector still in the previous swing does not count
-        assert_eq!(stance_minimum_run(1.25, Some(2)), (15..20).collect::<Vec<_>>());
-        // too short a dip: fewer than `min_samples` quiet samples
-        let mut m = StanceMinimum::new(1.25, 25.0, 0.05, 250.0, 4, 4);
-        let rates = [300.0, 40.0, 40.0, 18.0, 18.0, 18.0, 40.0, 40.0, 40.0, 40.0, 40.0];
-        assert!(rates.iter().all(|&w| !m.push(w, 1.0, true, false)));
-        // not on the hand-held limits
-        let mut m = StanceMinimum::new(1.25, 25.0, 0.05, 250.0, 4, 4);
-        assert!((0..20).all(|_| !m.push(18.0, 1.0, false, false)));
-    }
-
     #[test]
     fn slow_gait_gate_confirms_stances_only_in_a_slow_gait() {
         let dt = 0.005;
@@ -951,7 +780,7 @@ mod tests {
 
     #[test]
     fn handover_counts_the_window_detector_after_the_silence() {
-        let mut h = Handover::new(0.05, 0.0, false);
+        let mut h = Handover::new(0.05, 0.0);
         // SillyStatus still: still; then 5 samples of silence (0.05 s) with the
         // window detector still: it counts from the 5th on
         let d =
@@ -965,7 +794,7 @@ mod tests {
         // any SillyStatus still hands back
         assert_eq!(handover_run(&mut h, &[(true, true), (false, true)]), [true, false]);
         // never for a hand
-        let mut hand = Handover::new(0.0, 0.0, false);
+        let mut hand = Handover::new(0.0, 0.0);
         assert!(!hand.push(false, true, &cues(0.0, false, 1.0, 0.0, 0.01)));
         assert!(hand.push(false, true, &cues(0.0, true, 1.0, 0.0, 0.01)));
         h.restart_clock();
@@ -975,7 +804,7 @@ mod tests {
     #[test]
     fn handover_ignores_short_sillystatus_stills() {
         // stills shorter than 0.03 s (3 samples at 100 Hz) do not restart the clock
-        let mut h = Handover::new(0.05, 0.03, false);
+        let mut h = Handover::new(0.05, 0.03);
         let silent = [(false, false); 5];
         handover_run(&mut h, &silent);
         assert!(h.handed_over());
@@ -989,43 +818,15 @@ mod tests {
         );
         assert!(!h.handed_over());
         // with 0 every still sample counts
-        let mut any = Handover::new(0.05, 0.0, false);
+        let mut any = Handover::new(0.05, 0.0);
         handover_run(&mut any, &silent);
         assert_eq!(handover_run(&mut any, &[(true, false), (false, true)]), [true, false]);
     }
 
     #[test]
-    fn handover_extends_a_stance_with_the_window_detector() {
-        let mut h = Handover::new(10.0, 0.0, true);
-        // SillyStatus begins a stance and leaves it; the window detector
-        // continues it until it calls motion, and cannot begin one itself
-        let d = handover_run(
-            &mut h,
-            &[(false, true), (true, true), (false, true), (false, true), (false, false), (false, true)],
-        );
-        assert_eq!(d, [false, true, true, true, false, false]);
-        // off: SillyStatus' end is the stance's end
-        let mut off = Handover::new(10.0, 0.0, false);
-        let d = handover_run(&mut off, &[(true, true), (false, true)]);
-        assert_eq!(d, [true, false]);
-        // not in a hand, and a reset forgets the stance
-        let mut hand = Handover::new(10.0, 0.0, true);
-        assert_eq!(
-            [
-                hand.push(true, true, &cues(0.0, false, 1.0, 0.0, 0.01)),
-                hand.push(false, true, &cues(0.0, false, 1.0, 0.0, 0.01))
-            ],
-            [true, false]
-        );
-        assert!(h.push(true, true, &cues(0.0, true, 1.0, 0.0, 0.01)));
-        h.reset();
-        assert!(!h.push(false, true, &cues(0.0, true, 1.0, 0.0, 0.01)));
-    }
-
-    #[test]
     fn handover_run_latch_hands_over_at_a_running_impact() {
         // clock far away (10 s); the latch holds 0.05 s (5 samples at 100 Hz)
-        let mut h = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 0.05);
+        let mut h = Handover::new(10.0, 0.0).with_run_latch(7.0, 0.05);
         let push = |h: &mut Handover, silly: bool, window: bool, acc_g: f64| {
             h.push(silly, window, &cues(0.0, true, acc_g, 0.0, 0.01))
         };
@@ -1050,11 +851,11 @@ mod tests {
         assert!(push(&mut h, true, false, 1.0));
         assert_eq!(h.quiet_s(), 0.0);
         // not in a hand, and off with impact_g 0
-        let mut hand = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 1.0);
+        let mut hand = Handover::new(10.0, 0.0).with_run_latch(7.0, 1.0);
         hand.push(false, false, &cues(0.0, false, 9.0, 0.0, 0.01));
         assert!(!hand.running());
         assert!(!hand.push(false, true, &cues(0.0, true, 1.0, 0.0, 0.01)));
-        let mut off = Handover::new(10.0, 0.0, false);
+        let mut off = Handover::new(10.0, 0.0);
         off.push(false, false, &cues(0.0, true, 12.0, 0.0, 0.01));
         assert!(!off.running());
         assert!(!off.push(false, true, &cues(0.0, true, 1.0, 0.0, 0.01)));
@@ -1063,7 +864,7 @@ mod tests {
     #[test]
     fn handover_counts_only_impacts_that_end_a_swing() {
         // an impact counts within 0.05 s after a rate of 250 deg/s
-        let mut h = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 1.0).with_impact_swing(250.0, 0.05);
+        let mut h = Handover::new(10.0, 0.0).with_run_latch(7.0, 1.0).with_impact_swing(250.0, 0.05);
         // a knock of a slowly turning foot (100 deg/s): no run
         h.push(false, false, &cues(0.0, true, 1.0, 100.0, 0.01));
         h.push(false, false, &cues(0.0, true, 8.0, 120.0, 0.01));
@@ -1076,8 +877,7 @@ mod tests {
         h.push(false, false, &cues(0.0, true, 8.0, 200.0, 0.01));
         assert!(h.running());
         // too long after the swing (0.1 s): none
-        let mut late =
-            Handover::new(10.0, 0.0, false).with_run_latch(7.0, 1.0).with_impact_swing(250.0, 0.05);
+        let mut late = Handover::new(10.0, 0.0).with_run_latch(7.0, 1.0).with_impact_swing(250.0, 0.05);
         late.push(false, false, &cues(0.0, true, 1.0, 400.0, 0.01));
         for _ in 0..10 {
             late.push(false, false, &cues(0.0, true, 1.5, 100.0, 0.01));
@@ -1085,7 +885,7 @@ mod tests {
         late.push(false, false, &cues(0.0, true, 8.0, 100.0, 0.01));
         assert!(!late.running());
         // swing_dps 0: any impact, as before
-        let mut any = Handover::new(10.0, 0.0, false).with_run_latch(7.0, 1.0);
+        let mut any = Handover::new(10.0, 0.0).with_run_latch(7.0, 1.0);
         any.push(false, false, &cues(0.0, true, 8.0, 0.0, 0.01));
         assert!(any.running());
     }
@@ -1133,7 +933,7 @@ mod tests {
     #[test]
     fn handover_missed_stance_sets_the_run_latch() {
         // swing above 100, stance candidates below 10; latch 0.05 s
-        let mut h = Handover::new(10.0, 0.0, false).with_run_latch(0.0, 0.05).with_missed_stance(100.0, 10.0);
+        let mut h = Handover::new(10.0, 0.0).with_run_latch(0.0, 0.05).with_missed_stance(100.0, 10.0);
         let push = |h: &mut Handover, silly: bool, window: bool, t: f64| {
             h.push(silly, window, &cues(t, true, 1.0, 0.0, 0.01))
         };
@@ -1157,15 +957,14 @@ mod tests {
         // the next stance is the window detector's
         assert!(push(&mut h, false, true, 5.0));
         // a shallow dip (never below the stance level) is no candidate
-        let mut g = Handover::new(10.0, 0.0, false).with_run_latch(0.0, 0.05).with_missed_stance(100.0, 10.0);
+        let mut g = Handover::new(10.0, 0.0).with_run_latch(0.0, 0.05).with_missed_stance(100.0, 10.0);
         for t in [500.0, 50.0, 20.0, 500.0] {
             g.push(false, false, &cues(t, true, 1.0, 0.0, 0.01));
         }
         assert!(!g.running());
         // not in a hand, and off with stance 0
         for (foot, stance) in [(false, 10.0), (true, 0.0)] {
-            let mut o =
-                Handover::new(10.0, 0.0, false).with_run_latch(0.0, 0.05).with_missed_stance(100.0, stance);
+            let mut o = Handover::new(10.0, 0.0).with_run_latch(0.0, 0.05).with_missed_stance(100.0, stance);
             for t in [500.0, 5.0, 500.0] {
                 o.push(false, false, &cues(t, foot, 1.0, 0.0, 0.01));
             }

@@ -28,13 +28,13 @@ use crate::attitude;
 use crate::calibration::{Affine, Correction, MinMax, SoftCalibration, StartupCalibration};
 use crate::config::DetectorKind;
 use crate::config::{
-    Config, EskfDetector, EskfGyroLowpass, FieldSource, MagHeading, Mode, Profile, StartupBias, StartupTilt,
+    Config, EskfDetector, EskfGyroLowpass, FieldSource, MagHeading, Mode, Profile, StartupBias,
 };
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
 use crate::motion::{
     Handover, HandoverCues, LookAhead, MotionDetector, NetworkDetector, SillyStatus, SlowGaitGate,
-    StanceMinimum, WindowDetector,
+    WindowDetector,
 };
 use crate::mount::{Carried, Change, FootStance, Mount, MountDecider};
 use crate::pdr::{Pdr, PdrStats};
@@ -189,9 +189,6 @@ pub struct Engine {
     window: Option<WindowDetector>,
     network: Option<NetworkDetector>,
     lookahead: LookAhead<Pending>,
-    /// The quietest part of a contact phase (`detector.stance_min_ratio`),
-    /// decided for the sample leaving the look-ahead.
-    stance_min: StanceMinimum,
     last_detector_still: bool,
     /// `cos(attitude.singular_limit_deg)`, once per run rather than per sample.
     singular_cos: f64,
@@ -309,17 +306,6 @@ impl Engine {
             }),
             network,
             lookahead: LookAhead::with_rule(cfg.detector.lookahead as usize, cfg.detector.lookahead_rule),
-            stance_min: {
-                let d = &cfg.detector;
-                StanceMinimum::new(
-                    if classical_decides(&cfg) { d.stance_min_ratio } else { 0.0 },
-                    d.stance_min_cap_dps,
-                    d.stance_min_acc_g,
-                    d.stance_min_swing_dps,
-                    d.stance_min_samples as usize,
-                    d.lookahead as usize,
-                )
-            },
             last_detector_still: false,
             singular_cos: cfg.attitude.singular_limit_deg.to_radians().cos(),
             handover: Handover::from_config(&cfg.detector),
@@ -453,7 +439,6 @@ impl Engine {
         self.startup_done = false;
         self.silly.reset();
         self.handover.reset();
-        self.stance_min.reset();
         self.slow_gait.reset();
         self.still_run_s = 0.0;
         if let Some(w) = self.window.as_mut() {
@@ -503,15 +488,7 @@ impl Engine {
             self.last_detector_still = s;
         }
         let still = [self.last_detector_still, pending.1];
-        let quiet = self.stance_min.enabled()
-            && self.stance_min.push(
-                pending.0.gyr_unfiltered.norm(),
-                pending.0.acc.norm(),
-                pending.0.foot,
-                self.last_detector_still,
-            );
-        let (item, mut delayed) = self.lookahead.push(pending.0, still)?;
-        delayed[0] |= quiet;
+        let (item, delayed) = self.lookahead.push(pending.0, still)?;
         Some(self.stage_b(&item, delayed))
     }
 
@@ -604,11 +581,7 @@ impl Engine {
                     FieldSource::Startup => r.field_strength_ut,
                     FieldSource::Configured => Some(self.cfg.calibration.local_field_ut),
                 };
-                let acc_tilt = match self.cfg.calibration.startup_tilt {
-                    StartupTilt::End => r.acc_at_end_g(&bias),
-                    StartupTilt::Mean => r.acc_mean_g,
-                };
-                let flat = attitude::remove_yaw(&attitude::tilt_from_accel(&acc_tilt));
+                let flat = attitude::remove_yaw(&attitude::tilt_from_accel(&r.acc_mean_g));
                 let decl = self.cfg.calibration.declination_deg.to_radians();
                 let yaw = r
                     .mag_mean_ut
@@ -1170,8 +1143,7 @@ impl Engine {
                 Some(t) => zupt_sigma * (t / t_ref).sqrt().max(1.0),
                 None => zupt_sigma,
             };
-            // with zupt_roll_lever_m = 0 the isotropic update on the navigation axes
-            f.zupt_rolling(sigma, &w_prop);
+            f.zupt_with_sigma(sigma);
             if zaru {
                 f.zaru(&w_b);
             }
@@ -1237,7 +1209,7 @@ fn startup_length(cfg: &Config) -> f64 {
 /// Whether the mode's still decision is SillyStatus with its fallback (the
 /// `classical` decision of `stage_a`): the `zupt` mode, and `eskf` with the
 /// `sillystatus` or `ann-fallback` detector. The rules that refine that
-/// decision (`detector.stance_min_ratio`, `eskf.slow_gait_*`) act only there.
+/// decision (`eskf.slow_gait_*`) act only there.
 fn classical_decides(cfg: &Config) -> bool {
     cfg.mode == Mode::Zupt
         || (cfg.mode == Mode::Eskf

@@ -24,8 +24,8 @@
 //! the fixed limits miss, so nothing else checks the state it started from;
 //! then the samples since the switch are replayed too, and with
 //! `auto_replay_run_window` the window detector's stills count throughout.
-//! A walk's first stance (a SillyStatus still of `auto_replay_min_still_s`),
-//! found within a stride, drops the period instead.
+//! A walk's first stance (a SillyStatus still), found within a stride, drops
+//! the period instead.
 //!
 //! A hand-held unit never switches, so nothing of this changes its outputs;
 //! the cost is a copy of each moving sample's stage-A data into a buffer
@@ -67,8 +67,6 @@ pub(super) struct Prewalk {
     /// After the switch, waiting for the first SillyStatus still: seconds
     /// waited so far (`detector.auto_replay_run_s`).
     waiting_s: Option<f64>,
-    /// While waiting: the length of SillyStatus' current still, seconds.
-    silly_run_s: f64,
 }
 
 /// What the engine does after [`Prewalk::record`].
@@ -94,7 +92,6 @@ impl Prewalk {
             broken: false,
             labelled: false,
             waiting_s: None,
-            silly_run_s: 0.0,
         }
     }
 
@@ -105,15 +102,12 @@ impl Prewalk {
         self.items = items;
         self.speed = speed;
         self.waiting_s = Some(0.0);
-        self.silly_run_s = 0.0;
     }
 
     /// A sample about to be processed with decision `still` (SillyStatus':
     /// `silly_still`); `filter` is the filter before it. After the switch
     /// the engine waits `d.auto_replay_run_s` for the first stance: a
-    /// SillyStatus still of `d.auto_replay_min_still_s` or longer (a blip at a
-    /// run stance's quietest instant is no walking stance; the hand-over's
-    /// rule) drops the period; with `d.auto_replay_on_run` the hand-over's
+    /// SillyStatus still drops the period; with `d.auto_replay_on_run` the hand-over's
     /// run latch (`p.run_latched`: a run is recognised, so no walking stance
     /// will check the state) replays it at once.
     #[inline]
@@ -126,9 +120,11 @@ impl Prewalk {
         d: &DetectorConfig,
     ) -> Next {
         if let Some(w) = self.waiting_s.as_mut() {
-            self.silly_run_s = if silly_still { self.silly_run_s + p.dt } else { 0.0 };
-            let stance = silly_still && self.silly_run_s >= d.auto_replay_min_still_s;
-            if stance || p.external_still.is_some() || p.reset_position || p.zero_velocity || p.init.is_some()
+            if silly_still
+                || p.external_still.is_some()
+                || p.reset_position
+                || p.zero_velocity
+                || p.init.is_some()
             {
                 return Next::Drop;
             }
@@ -503,24 +499,7 @@ mod tests {
         let mut pw = Prewalk::new(10.0);
         period(&mut pw);
         assert_eq!(pw.record(&item(11, 40.0, up, None), false, false, &f, d), Next::Go);
-        let stance: Vec<Next> =
-            (12..16).map(|k| pw.record(&item(k, 1.0, up, None), true, true, &f, d)).collect();
-        // 0.02 s (`fallback_min_still_s`) of SillyStatus still: four samples at 200 Hz
-        assert_eq!(stance, [Next::Go, Next::Go, Next::Go, Next::Drop]);
-        // a blip shorter than that (a run stance's quietest instant) is no stance
-        let mut pw = Prewalk::new(10.0);
-        period(&mut pw);
-        let blip: Vec<Next> = [true, true, false, false]
-            .iter()
-            .enumerate()
-            .map(|(k, &s)| pw.record(&item(11 + k, 1.0, up, None), s, s, &f, d))
-            .collect();
-        assert_eq!(blip, [Next::Go; 4]);
-        // ... unless blips count (`auto_replay_min_still_s` 0)
-        let any = &DetectorConfig { auto_replay_min_still_s: 0.0, ..waiting(0.0475) };
-        let mut pw = Prewalk::new(10.0);
-        period(&mut pw);
-        assert_eq!(pw.record(&item(11, 1.0, up, None), true, true, &f, any), Next::Drop);
+        assert_eq!(pw.record(&item(12, 1.0, up, None), true, true, &f, d), Next::Drop);
     }
 
     #[test]

@@ -399,7 +399,6 @@ fn window_detectors_drive_the_filter() {
         assert!(out.iter().all(|o| o.position_m.iter().all(|v| v.is_finite())));
         // the statistic-weighted ZUPT changes the updates, and stays finite
         c.eskf.zupt_statistic_ref = t_ref;
-        c.detector.or_sillystatus = true;
         let weighted = run_all(&mut Engine::new(c).unwrap(), &samples);
         assert!(weighted.iter().all(|o| o.position_m.iter().all(|v| v.is_finite())));
         let (a, b) = (out.last().unwrap().velocity_mps, weighted.last().unwrap().velocity_mps);

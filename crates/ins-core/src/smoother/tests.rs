@@ -66,15 +66,14 @@ fn motion(k: usize, moving: bool) -> (Vector3<f64>, Vector3<f64>) {
 #[test]
 fn backward_pass_equals_the_rts_recursion() {
     // the body-axis ZARU, and the navigation-frame one whose vertical rows wait
-    // 0.195 s and are then applied as their mean (rows on the bias block);
-    // and the rolling ZUPT's rows on the velocity block (zupt_roll_lever_m)
-    for (quiet, lever) in [(0.0, 0.0), (0.195, 0.0), (0.0, 0.15)] {
-        backward_pass_equals_the_rts_recursion_with(quiet, lever);
+    // 0.195 s and are then applied as their mean (rows on the bias block)
+    for quiet in [0.0, 0.195] {
+        backward_pass_equals_the_rts_recursion_with(quiet);
     }
 }
 
-fn backward_pass_equals_the_rts_recursion_with(zaru_yaw_quiet_s: f64, zupt_roll_lever_m: f64) {
-    let cfg = EskfConfig { zaru_sigma: 0.01, zaru_yaw_quiet_s, zupt_roll_lever_m, ..EskfConfig::default() };
+fn backward_pass_equals_the_rts_recursion_with(zaru_yaw_quiet_s: f64) {
+    let cfg = EskfConfig { zaru_sigma: 0.01, zaru_yaw_quiet_s, ..EskfConfig::default() };
     let q0 = UnitQuaternion::from_euler_angles(0.05, -0.03, 0.4);
     let mut f = Eskf::new(cfg, q0, G);
     f.record_steps(true);
@@ -96,12 +95,7 @@ fn backward_pass_equals_the_rts_recursion_with(zaru_yaw_quiet_s: f64, zupt_roll_
         p_prior.push(f.covariance());
         if !moving {
             f.heading(0.41);
-            if zupt_roll_lever_m > 0.0 {
-                // a foot rolling at ~40 °/s while still
-                f.zupt_rolling(cfg.zupt_sigma, &(w * 300.0));
-            } else {
-                f.zupt();
-            }
+            f.zupt();
             f.zaru(&w);
         }
         f.inject();
