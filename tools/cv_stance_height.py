@@ -26,14 +26,16 @@ import sys
 import tempfile
 
 GATES_M = [0.02, 0.04, 0.06, 0.08, 0.10, 0.12]
-SIGMAS_M = [0.003, 0.01, 0.03]
+# sigma_m is a fixed value (0.01 m) since 2026-12-25: 0.003-0.03 m moved no
+# figure by more than 0.0002 m (docs/navigation.md)
+SIGMAS_M = [0.01]
 
 
 def evaluate(binary, data, enabled, gate, sigma, tmp):
     cfg = os.path.join(tmp, "cfg.toml")
     with open(cfg, "w") as f:
         f.write("[eskf.filter.stance_height]\n")
-        f.write(f"enabled = {'true' if enabled else 'false'}\ngate_m = {gate}\nsigma_m = {sigma}\n")
+        f.write(f"enabled = {'true' if enabled else 'false'}\ngate_m = {gate}\n")
     out = os.path.join(tmp, "eval.json")
     subprocess.run(
         [binary, "eval", os.path.join(data, "pyshoe_vicon"), os.path.join(data, "xio_short_walk.csv"),

@@ -42,6 +42,8 @@ KIND = {"2017-11-22": "walk", "2017-11-27": "run", "2017-12-15": "walk+run",
 LABELS = ["Still shoe", "Still ared", "Still amvd", "Still mbgtd"]
 
 # one key at a time: (key, values); the defaults of crates/ins-core/src/config.rs
+# (the keys that became fixed values on 2026-12-25 are no longer swept here;
+# their one-at-a-time ablation is docs/notes/2026-12-25-rules.md)
 OAT = [
     ("eskf.filter.acc_noise", [0.035, 0.1, 0.2, 0.3, 0.7, 1.0]),
     ("eskf.filter.gyr_noise", [6e-4, 2e-3, 5e-3, 0.02, 0.05]),
@@ -50,24 +52,14 @@ OAT = [
     ("eskf.filter.zupt_sigma", [0.003, 0.005, 0.02, 0.03, 0.05]),
     ("eskf.zupt_statistic_ref", [0.0, 1e3, 1e4, 1e5]),
     ("eskf.filter.zaru", [False]),
-    ("eskf.filter.zaru_max_dps", [0.25, 0.5, 2.0, 5.0]),
     ("eskf.filter.zaru_sigma", [0.001, 0.002, 0.01, 0.02, 0.05]),
-    ("eskf.filter.zaru_yaw_quiet_s", [0.0, 0.5, 1.0, 3.0, 10.0]),
-    ("eskf.filter.zaru_yaw_quiet_dps", [5.0, 15.0, 60.0]),
-    ("eskf.filter.init_tilt_sigma", [0.0, 0.005, 0.05, 0.1]),
-    ("eskf.filter.init_heading_sigma", [0.0, 0.01]),
     ("eskf.filter.init_acc_bias_sigma", [0.0, 0.01, 0.1, 0.2]),
     ("eskf.filter.init_gyr_bias_sigma", [0.0, 2e-4, 5e-4, 5e-3, 0.01]),
-    ("eskf.filter.force_attitude", ["previous"]),
     ("eskf.startup_s", [0.1, 0.25, 0.5, 2.0]),
-    ("eskf.gyro_lowpass", ["all", "zaru"]),
-    ("eskf.slow_gait_speed_mps", [0.0]),
     ("calibration.startup_gyro_bias", ["any-window", "zero"]),
-    ("calibration.startup_tilt", ["end"]),
     ("calibration.soft", [False]),
     ("filters.gyro_lowpass.alpha_still", [0.0, 0.5, 0.8, 0.95]),
     ("strapdown.gravity_mps2", [9.8029]),
-    ("eskf.smoother.still_samples", [40, 200]),
 ]
 
 # coordinate descent: the keys that matter (from the one-at-a-time table)
@@ -76,20 +68,14 @@ DESCENT_KEYS = [
     ("eskf.filter.gyr_noise", [6e-4, 2e-3, 5e-3, 0.01, 0.015, 0.02, 0.03, 0.05]),
     ("eskf.filter.zupt_sigma", [0.003, 0.005, 0.007, 0.01, 0.015, 0.02, 0.03]),
     ("eskf.zupt_statistic_ref", [0.0, 300.0, 1e3, 3e3, 1e4, 3e4]),
-    ("eskf.gyro_lowpass", ["sillystatus", "zaru", "all"]),
     ("filters.gyro_lowpass.alpha_still", [0.0, 0.5, 0.8, 0.9]),
     ("eskf.filter.zaru", [True, False]),
     ("eskf.filter.zaru_sigma", [0.002, 0.005, 0.01, 0.02, 0.05]),
-    ("eskf.filter.zaru_max_dps", [0.25, 0.5, 1.0, 2.0]),
-    ("eskf.filter.zaru_yaw_quiet_s", [0.0, 1.0, 1.5, 3.0]),
     ("eskf.filter.init_gyr_bias_sigma", [0.0, 2e-4, 5e-4, 2e-3, 5e-3]),
     ("eskf.filter.init_acc_bias_sigma", [0.0, 0.05, 0.1, 0.2]),
     ("eskf.filter.gyr_bias_walk", [0.0, 1e-6, 1e-5, 1e-4]),
     ("calibration.startup_gyro_bias", ["full-window", "zero"]),
     ("eskf.startup_s", [0.5, 1.0, 1.5, 2.0]),
-    ("eskf.filter.init_tilt_sigma", [0.0, 0.02, 0.05]),
-    ("eskf.filter.force_attitude", ["updated", "previous"]),
-    ("eskf.smoother.still_samples", [1, 40, 200]),  # the smoothed figure only
 ]
 
 
@@ -106,8 +92,6 @@ def toml(setting):
     """A TOML of only the keys in `setting` ({dotted key: value})."""
     tables = collections.defaultdict(dict)
     setting = dict(setting)
-    if "filters.gyro_lowpass.alpha_still" in setting:  # the table needs both fields
-        setting.setdefault("filters.gyro_lowpass.alpha_moving", 0.0)
     for key, v in setting.items():
         table, _, leaf = key.rpartition(".")
         tables[table][leaf] = v

@@ -213,57 +213,25 @@ fn adaptive_gait_config_finds_the_stances_of_a_run() {
 }
 
 /// The run latch (docs/navigation.md "A run recogniser"): on a trial that
-/// starts running, its first 9.5 g heel strike (`detector.run_impact_g`)
-/// hands over to the adaptive detector at once instead of after 1.25 s of
-/// SillyStatus silence; on a run whose first heel strikes stay below 7 g,
-/// the first stance SillyStatus misses (`detector.run_stance_statistic`)
-/// does. The early stances that set pyshoe's heading alignment are kept. On
-/// the short x-io walk neither trigger fires, so the latch changes nothing
-/// there.
+/// starts running, its first 9.5 g heel strike hands over to the adaptive
+/// detector at once instead of after 1.25 s of SillyStatus silence; on a run
+/// whose first heel strikes stay below 7 g, the first stance SillyStatus
+/// misses does. The early stances that set pyshoe's heading alignment are
+/// kept. (The latch's thresholds are fixed values since 2026-12-25; without
+/// it these two trials scored 0.390 m and 0.193 m, docs/notes/2026-12-25-rules.md
+/// has the ablation of every rule.)
 #[test]
 fn run_latch_keeps_the_first_stances_of_a_run() {
     let Some(data) = shared_data("run_latch_keeps_the_first_stances_of_a_run") else { return };
     let dir = TempDir::new("eval-run-latch").unwrap();
     let (impact, missed) = ("2017-12-15-18-01-51", "2017-11-27-11-14-03");
     copy_trials(&data, &[impact, missed], dir.path());
-    let off = dir.path().join("off.toml");
-    // the pre-walk replay off in both: its run case (`auto_replay_run_s`) also
-    // mends these two trials, and the test is about the latch
-    std::fs::write(&off, "[detector]\nrun_impact_g = 0.0\nrun_stance_statistic = 0.0\nauto_replay_s = 0.0\n")
-        .unwrap();
-    let impact_only = dir.path().join("impact-only.toml");
-    std::fs::write(&impact_only, "[detector]\nrun_stance_statistic = 0.0\nauto_replay_s = 0.0\n").unwrap();
     let json = dir.path().join("eval.json");
-    let armse = |config: Option<&std::path::Path>| -> (f64, f64) {
-        let args: Vec<&std::ffi::OsStr> = match config {
-            Some(c) => vec!["--config".as_ref(), c.as_os_str()],
-            None => vec![],
-        };
-        eval_to_json(dir.path(), &args, &json);
-        (armse_2d(&json, impact), armse_2d(&json, missed))
-    };
-    // measured: default 0.073 / 0.097 m, impact only 0.073 / 0.193 m, off 0.390 / 0.193 m
-    let (with_impact, with_missed) = armse(None);
-    let (_, impact_only_missed) = armse(Some(&impact_only));
-    let (off_impact, _) = armse(Some(&off));
+    eval_to_json::<&str>(dir.path(), &[], &json);
+    // measured: 0.073 / 0.097 m
+    let (with_impact, with_missed) = (armse_2d(&json, impact), armse_2d(&json, missed));
     assert!(with_impact < 0.12, "{impact}: ARMSE-2D with the run latch {with_impact}");
-    assert!(off_impact > 0.25, "{impact}: ARMSE-2D without it {off_impact}: the trial no longer tests it");
     assert!(with_missed < 0.13, "{missed}: ARMSE-2D with the missed-stance trigger {with_missed}");
-    assert!(impact_only_missed > 0.15, "{missed}: ARMSE-2D without it {impact_only_missed}");
-
-    let xio = data.join("xio_short_walk.csv");
-    let traj = |tag: &str, config: Option<&std::path::Path>| {
-        let out = dir.path().join(format!("{tag}.csv"));
-        let mut cmd = Command::new(BIN);
-        cmd.arg("replay").arg(&xio).arg("--out").arg(&out).arg("--quiet");
-        if let Some(c) = config {
-            cmd.arg("--config").arg(c);
-        }
-        let o = cmd.output().unwrap();
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        std::fs::read(&out).unwrap()
-    };
-    assert!(traj("xio-default", None) == traj("xio-off", Some(&off)), "the latch fired on a walk");
 }
 
 /// `configs/pyshoe-shoe-tdnn.toml` (models/shoe.npz, trained on pyshoe's tuned
@@ -290,15 +258,12 @@ fn shoe_model_config_finds_the_run_the_default_loses() {
         (armse_2d(json, trials[0]), armse_2d(json, trials[1]))
     };
     // measured 0.046 m and 0.083 m; the default's fallback without its run
-    // latch (the default before 2026-12-14's `run_impact_g`): 0.041 m and 0.390 m
+    // latch (the default before 2026-12-14's run latch): 0.041 m and 0.390 m
     let (walk, run) = eval(Some("configs/pyshoe-shoe-tdnn.toml"), &dir.path().join("shoe.json"));
     assert!(walk < 0.07, "walk ARMSE-2D {walk}");
     assert!(run < 0.15, "walk-and-run ARMSE-2D {run}");
-    let no_latch = dir.path().join("no-latch.toml");
-    std::fs::write(&no_latch, "[detector]\nrun_impact_g = 0.0\nrun_stance_statistic = 0.0\n").unwrap();
-    let (default_walk, default_run) = eval(no_latch.to_str(), &dir.path().join("default.json"));
+    let (default_walk, _) = eval(None, &dir.path().join("default.json"));
     assert!(default_walk < 0.07, "default walk ARMSE-2D {default_walk}");
-    assert!(default_run > 0.2, "the fallback found this run: {default_run} (update the test's premise)");
 }
 
 /// `--still-from "Still shoe"` runs the filter on pyshoe's own tuned labels:

@@ -179,9 +179,11 @@ pub struct CalibrationConfig {
     /// time restarts the start-up window; after it, the window is accepted as is, s.
     pub startup_min_s: f64,
     /// The start-up window is interrupted when the angular rate exceeds this, deg/s.
+    #[serde(skip)]
     pub startup_gyro_limit_dps: f64,
     /// Give up waiting for a quiet start-up window after this long, seconds, and
     /// calibrate on the last window anyway.
+    #[serde(skip)]
     pub startup_timeout_s: f64,
     /// Which start-up windows set the gyro bias to their mean rate
     /// ([`StartupBias`]).
@@ -217,9 +219,11 @@ pub struct CalibrationConfig {
     /// "Soft" recalibration when still: re-estimate the gyro bias and normalise the acceleration.
     pub soft: bool,
     /// Minimum still duration before the gyro bias is re-estimated, seconds.
+    #[serde(skip)]
     pub soft_min_still_s: f64,
     /// A re-estimated gyro bias farther than this from the start-up bias is
     /// rejected as motion, deg/s.
+    #[serde(skip)]
     pub soft_max_bias_change_dps: f64,
 }
 
@@ -331,16 +335,21 @@ pub struct ClassicalConfig {
     /// Window, samples.
     pub window: u32,
     /// SHOE accelerometer noise, m/s².
+    #[serde(skip)]
     pub shoe_sigma_a: f64,
     /// SHOE gyroscope noise, rad/s.
+    #[serde(skip)]
     pub shoe_sigma_w: f64,
     /// SHOE threshold γ.
     pub shoe_gamma: f64,
     /// ARED threshold, (rad/s)².
+    #[serde(skip)]
     pub ared_gamma: f64,
     /// AMVD threshold, (m/s²)².
+    #[serde(skip)]
     pub amvd_gamma: f64,
     /// MBGTD threshold: largest distance between two accelerations of the window, m/s².
+    #[serde(skip)]
     pub mbgtd_gamma: f64,
 }
 
@@ -379,6 +388,7 @@ pub struct AdaptiveConfig {
     /// `classical.shoe_sigma_w`). A quarter of pyshoe's 0.01 m/s²: weighting
     /// the specific force more, as SillyStatus' foot limits do (0.05 g against
     /// 20 °/s), kept the x-io loops at 0.07/0.08 m instead of 0.16/0.11 m.
+    #[serde(skip)]
     pub sigma_a: f64,
     /// Lowest threshold (also the threshold after standing still).
     pub gamma_min: f64,
@@ -390,12 +400,14 @@ pub struct AdaptiveConfig {
     /// a still sample, decades per second. With the hold, a fast rise only
     /// acts when stances are being missed (2: a run's stance level, 10–30×
     /// the walking one, is reached in about a second of missed stances).
+    #[serde(skip)]
     pub rise_decades_per_s: f64,
     /// The running minimum holds (does not rise) until this long after the
     /// last still sample, seconds: the longest swing of a gait cycle. The bar
     /// at each heel strike is then set by the previous stance, not by how long
     /// the swing took; it rises only when the stances stop being found (the
     /// gait got faster). 0: it rises from every sample on.
+    #[serde(skip)]
     pub hold_s: f64,
 }
 
@@ -443,6 +455,7 @@ pub struct DetectorConfig {
     pub lookahead: u32,
     /// How the look-ahead decides ([`LookaheadRule`]; default the thesis'
     /// `erode`).
+    #[serde(skip)]
     pub lookahead_rule: LookaheadRule,
     /// Detector of the `zupt` and `eskf` modes.
     pub kind: DetectorKind,
@@ -466,6 +479,7 @@ pub struct DetectorConfig {
     /// which is no sign that the walk is back; a walking stance gives it a
     /// longer still in every stride. 0 = any still sample; default 0.02 s
     /// (docs/navigation.md, "Hand-over: short stills and the stance's end").
+    #[serde(skip)]
     pub fallback_min_still_s: f64,
     /// With `fallback_after_s`: the run recogniser. A sample whose specific
     /// force reaches this many g (a running heel strike) hands over to the
@@ -478,10 +492,12 @@ pub struct DetectorConfig {
     /// 2.7 s of the first step (a few slow-trial knocks do too, at low
     /// angular rates). 0 = off (docs/navigation.md, "A run recogniser: the
     /// heel strike's impact").
+    #[serde(skip)]
     pub run_impact_g: f64,
     /// With `run_impact_g`: how long the run latch holds after the last
     /// impact, seconds (a few running strides, so that weaker strides of the
     /// same run keep it).
+    #[serde(skip)]
     pub run_hold_s: f64,
     /// With `fallback_after_s`: the run latch's second trigger, a stance
     /// SillyStatus did not see. Once the window detector's statistic has
@@ -494,9 +510,11 @@ pub struct DetectorConfig {
     /// a walking stance's quiet middle 10⁴–10⁵, a run's 3·10⁵–10⁶, a swing
     /// 10⁷–10⁸). `run_stance_statistic` 0 = off (docs/navigation.md, "A run
     /// recogniser").
+    #[serde(skip)]
     pub run_stance_statistic: f64,
     /// With `run_stance_statistic`: the swing level of the missed-stance
     /// trigger (see there).
+    #[serde(skip)]
     pub run_swing_statistic: f64,
     /// While the run latch holds: a sample is still also after
     /// `foot.still_limit` consecutive samples whose largest absolute rate is
@@ -504,11 +522,13 @@ pub struct DetectorConfig {
     /// `foot.acc_limit_g` of 1 g: a running stance, whose foot rolls faster
     /// than a walking one's. Default 50 °/s; 0 = off (docs/navigation.md,
     /// "The running stance").
+    #[serde(skip)]
     pub run_still_gyro_dps: f64,
     /// For this long after an impact that sets the run latch the foot is in
     /// contact with the floor: the running stance needs no specific-force
     /// limit until its first run of still samples ends (the sole is loaded
     /// by two to three body weights). Default 0.3 s; 0 = off.
+    #[serde(skip)]
     pub run_contact_s: f64,
     /// In the replay of a pre-walk that the run latch ended
     /// (`auto_replay_on_run`), the running stance (`run_still_gyro_dps`)
@@ -518,14 +538,17 @@ pub struct DetectorConfig {
     /// after heel strikes too weak for the latch's contact rule. Default
     /// 0.3 g; 0 = the foot's limit (docs/navigation.md, "The running stance
     /// in the replay").
+    #[serde(skip)]
     pub run_replay_acc_g: f64,
     /// An impact of `run_impact_g` counts only within `run_impact_swing_s`
     /// after an angular rate (magnitude) of at least this, deg/s: a heel
     /// strike ends a swing, a knock of a slowly moving foot does not.
     /// Default 250 °/s (`auto_foot_gyro_dps`); 0 = any impact.
+    #[serde(skip)]
     pub run_impact_swing_dps: f64,
     /// See `run_impact_swing_dps`, seconds. Default 0.4 s (a running swing
     /// lasts 0.4–0.5 s, its fastest part comes just before the heel strike).
+    #[serde(skip)]
     pub run_impact_swing_s: f64,
     /// With the `auto` profile in the `eskf` mode (SillyStatus and its window
     /// fallback deciding): when `auto` switches to the foot limits, the filter
@@ -539,6 +562,7 @@ pub struct DetectorConfig {
     /// output stays causal); a hand-held unit never switches and is never
     /// replayed. Default 10 s; 0 = off (docs/navigation.md, "Replaying the
     /// pre-walk").
+    #[serde(skip)]
     pub auto_replay_s: f64,
     /// With `auto_replay_s`: the replay happens only if the hand-held run
     /// had the unit moving faster than a foot on the floor can, at most of
@@ -547,6 +571,7 @@ pub struct DetectorConfig {
     /// angular rate, plus `eskf.filter.zupt_sigma`. 0 = whenever the foot
     /// decisions find a still sample. Default 0.3 m (docs/navigation.md,
     /// "Replaying the pre-walk").
+    #[serde(skip)]
     pub auto_replay_lever_m: f64,
     /// With `auto_replay_s`: where the test above keeps the hand-held run,
     /// wait for the first SillyStatus still after the switch; if none comes
@@ -554,6 +579,7 @@ pub struct DetectorConfig {
     /// nothing checks the state the run started from), replay the period
     /// and the samples since the switch after all. Default 1.25 s, the
     /// fallback's `fallback_after_s`; 0 = off (docs/navigation.md).
+    #[serde(skip)]
     pub auto_replay_run_s: f64,
     /// With `auto_replay_run_s`: stop waiting for the first stance as soon as
     /// the hand-over's run latch recognises a run (`run_impact_g`,
@@ -561,11 +587,13 @@ pub struct DetectorConfig {
     /// `auto_replay_run_s`: a run gives no SillyStatus stance that would check
     /// the state it started from, and the latch knows it is a run sooner.
     /// Default true (docs/navigation.md, "Replaying the pre-walk").
+    #[serde(skip)]
     pub auto_replay_on_run: bool,
     /// In a replay of a run (`auto_replay_run_s` ran out, or
     /// `auto_replay_on_run`), the window detector's "still" counts from the
     /// start of the replayed period, as after the hand-over: the period is
     /// known to be a running foot's. Default true (docs/navigation.md).
+    #[serde(skip)]
     pub auto_replay_run_window: bool,
 }
 
@@ -640,8 +668,15 @@ impl Default for AnnConfig {
 pub struct VectorKfConfig {
     /// Whether the filter runs.
     pub enabled: bool,
-    /// Constants shared by the three axes.
+    /// Constants shared by the three axes: fixed at the thesis' P = 1,
+    /// Q = 0.5, R = 2 (7.2.2).
+    #[serde(skip, default = "thesis_kf")]
     pub kf: KalmanConstants,
+}
+
+/// The thesis' scalar Kalman constants (P = 1, Q = 0.5, R = 2; 7.2.2).
+fn thesis_kf() -> KalmanConstants {
+    KalmanConstants { p0: 1.0, q: 0.5, r: 2.0 }
 }
 
 /// Gyro low-pass with state-dependent alpha (6.4.5, formula 6.4.10).
@@ -651,6 +686,7 @@ pub struct GyroLowPassConfig {
     /// α while still ("almost one").
     pub alpha_still: f64,
     /// α while moving ("smaller alpha", little delay); 0 passes the sample through.
+    #[serde(skip)]
     pub alpha_moving: f64,
 }
 
@@ -696,6 +732,7 @@ pub enum MagHeading {
 pub struct AttitudeConfig {
     /// Heading is left to the gyroscope when the body x axis is within this angle
     /// of vertical (6.3: heading undefined with x up or down), degrees.
+    #[serde(skip)]
     pub singular_limit_deg: f64,
     /// When the magnetometer heading is used.
     pub mag_heading: MagHeading,
@@ -715,12 +752,15 @@ pub struct StrapdownConfig {
     pub gravity_mps2: f64,
     /// A time step longer than this many nominal periods is a gap: it is counted
     /// and integrated as one nominal period.
+    #[serde(skip)]
     pub gap_periods: f64,
     /// A gap longer than this, seconds, starts a fresh start-up calibration.
+    #[serde(skip)]
     pub recalibrate_after_gap_s: f64,
     /// Speed bound of the foot mount, m/s: a foot in swing does not move
     /// faster; the filter's velocity is limited to it and every sample where
     /// the bound acts is counted. (The hand's bound is `pdr.max_speed_mps`.)
+    #[serde(skip)]
     pub max_speed_foot_mps: f64,
 }
 
@@ -808,6 +848,7 @@ pub struct EskfModeConfig {
     /// on every sample and weights SillyStatus' stills too.
     pub zupt_statistic_ref: f64,
     /// Where the low-passed gyro is used (see [`EskfGyroLowpass`]).
+    #[serde(skip)]
     pub gyro_lowpass: EskfGyroLowpass,
     /// Length of the start-up ("hard") calibration in this mode, seconds,
     /// replacing `calibration.startup_s`. Shorter than the thesis' 2 s: the
@@ -825,14 +866,17 @@ pub struct EskfModeConfig {
     /// `slow_gait_window_s`, m/s (default 1 m/s: every swing of a normal
     /// walk or run passes it, a very slow step of ~4 s does not); 0 = off.
     /// A foot mounting only (docs/navigation.md, "Very slow gaits").
+    #[serde(skip)]
     pub slow_gait_speed_mps: f64,
     /// With `slow_gait_speed_mps`: how long the speed must stay below it, s
     /// (default 5 s, more than one step of the slowest gait).
+    #[serde(skip)]
     pub slow_gait_window_s: f64,
     /// With `slow_gait_speed_mps`: in a slow gait a run of still decisions
     /// gets its zero-velocity (and zero-rate) updates only once it has
     /// lasted this long, s; shorter runs (a foot gliding through a slow
     /// swing) count as motion. Default 0.03 s; 0 = off.
+    #[serde(skip)]
     pub slow_gait_min_still_s: f64,
     /// With `slow_gait_speed_mps`: in a slow gait only SillyStatus' stills
     /// count, not those of its fallback for runs (the window detector, or
@@ -840,6 +884,7 @@ pub struct EskfModeConfig {
     /// where there is such a hand-over (`detector.fallback_after_s` > 0),
     /// not where the window detector or the network decides alone.
     /// Default true.
+    #[serde(skip)]
     pub slow_gait_sillystatus_only: bool,
     /// A still decision that SillyStatus did not make (the window detector's,
     /// or the running stance's) is dropped where the specific force, rotated
@@ -848,12 +893,14 @@ pub struct EskfModeConfig {
     /// rate and specific-force magnitude pass for a stance still accelerates
     /// sideways (docs/navigation.md, "A stance feels gravity"). A foot
     /// mounting only, eskf mode only. 0 = off.
+    #[serde(skip)]
     pub still_tilt_max_deg: f64,
     /// With `still_tilt_max_deg`: the test applies only in the first this
     /// many seconds of a run of still decisions, s (default 0.05 s, ten
     /// samples at 200 Hz): a swing passes through a quiet instant in a few
     /// samples, a stance lasts; a longer run gets its updates whatever the
     /// filter's tilt says, so a wrong tilt cannot lock out its correction.
+    #[serde(skip)]
     pub still_tilt_first_s: f64,
 }
 
@@ -1084,15 +1131,84 @@ pub const RETIRED_KEYS: &[(&str, &str)] = &[
     ),
 ];
 
+/// Keys that became fixed values on 2026-12-25 (issue 18: the default's
+/// thresholds that a user has no reason to set; each is documented with its
+/// value and the figure that set it in docs/configuration.md, "Fixed
+/// values"): the fields stay in the structs (with `#[serde(skip)]`), so the
+/// engine and its Rust tests read them as before, but a file cannot set them.
+pub const FIXED_KEYS: &[(&str, &str)] = &[
+    ("calibration.startup_gyro_limit_dps", "10.0"),
+    ("calibration.startup_timeout_s", "10.0"),
+    ("calibration.soft_min_still_s", "1.0"),
+    ("calibration.soft_max_bias_change_dps", "1.0"),
+    ("detector.fallback_min_still_s", "0.02"),
+    ("detector.run_impact_g", "7.0"),
+    ("detector.run_hold_s", "2.0"),
+    ("detector.run_stance_statistic", "1e6"),
+    ("detector.run_swing_statistic", "3e7"),
+    ("detector.run_still_gyro_dps", "50.0"),
+    ("detector.run_contact_s", "0.3"),
+    ("detector.run_replay_acc_g", "0.3"),
+    ("detector.run_impact_swing_dps", "250.0"),
+    ("detector.run_impact_swing_s", "0.4"),
+    ("detector.auto_replay_s", "10.0"),
+    ("detector.auto_replay_lever_m", "0.3"),
+    ("detector.auto_replay_run_s", "1.25"),
+    ("detector.auto_replay_on_run", "true"),
+    ("detector.auto_replay_run_window", "true"),
+    ("detector.classical.shoe_sigma_a", "0.01"),
+    ("detector.classical.shoe_sigma_w", "0.1 deg/s in rad/s"),
+    ("detector.classical.ared_gamma", "0.1"),
+    ("detector.classical.amvd_gamma", "0.05"),
+    ("detector.classical.mbgtd_gamma", "0.5"),
+    ("detector.adaptive.sigma_a", "0.0025"),
+    ("detector.adaptive.rise_decades_per_s", "2.0"),
+    ("detector.adaptive.hold_s", "0.5"),
+    ("filters.acc_kf.kf.p0", "1.0"),
+    ("filters.acc_kf.kf.q", "0.5"),
+    ("filters.acc_kf.kf.r", "2.0"),
+    ("filters.mag_kf.kf.p0", "1.0"),
+    ("filters.mag_kf.kf.q", "0.5"),
+    ("filters.mag_kf.kf.r", "2.0"),
+    ("attitude.singular_limit_deg", "10.0"),
+    ("strapdown.gap_periods", "5.0"),
+    ("strapdown.recalibrate_after_gap_s", "1.0"),
+    ("strapdown.max_speed_foot_mps", "10.0"),
+    ("eskf.gyro_lowpass", "sillystatus"),
+    ("eskf.slow_gait_speed_mps", "1.0"),
+    ("eskf.slow_gait_window_s", "5.0"),
+    ("eskf.slow_gait_min_still_s", "0.03"),
+    ("eskf.slow_gait_sillystatus_only", "true"),
+    ("eskf.still_tilt_max_deg", "35.0"),
+    ("eskf.still_tilt_first_s", "0.05"),
+    ("eskf.filter.zaru_max_dps", "1.0"),
+    ("eskf.filter.zaru_yaw_quiet_s", "1.5"),
+    ("eskf.filter.zaru_yaw_quiet_dps", "30.0"),
+    ("eskf.filter.heading_bias_sigma", "0.05"),
+    ("eskf.filter.heading_bias_tau_s", "60.0"),
+    ("eskf.filter.init_tilt_sigma", "0.02"),
+    ("eskf.filter.init_heading_sigma", "0.001"),
+    ("eskf.filter.force_attitude", "updated"),
+    ("eskf.filter.stance_height.sigma_m", "0.01"),
+    ("eskf.smoother.still_samples", "1"),
+    ("eskf.smoother.max_samples", "4096"),
+    ("detector.lookahead_rule", "erode"),
+    ("filters.gyro_lowpass.alpha_moving", "0.0"),
+];
+
 const STANCE_MIN: &str =
     "removed with the stance-minimum rule (opt-in, never adopted; docs/notes/2026-12-25-rules.md)";
 
-/// The first retired key ([`RETIRED_KEYS`]) that `table` (the section at
-/// dotted path `prefix`) names.
+/// The first retired or fixed key ([`RETIRED_KEYS`], [`FIXED_KEYS`]) that
+/// `table` (the section at dotted path `prefix`) names.
 fn check_retired(prefix: &str, table: &toml::Table) -> Result<(), ConfigError> {
-    for (key, what) in RETIRED_KEYS {
+    let fixed = FIXED_KEYS
+        .iter()
+        .map(|(k, v)| (*k, format!("it is fixed at {v} (docs/configuration.md, \"Fixed values\")")));
+    let retired = RETIRED_KEYS.iter().map(|(k, w)| (*k, w.to_string()));
+    for (key, what) in retired.chain(fixed) {
         let rest = if prefix.is_empty() {
-            Some(*key)
+            Some(key)
         } else {
             key.strip_prefix(prefix).and_then(|r| r.strip_prefix('.'))
         };
@@ -1103,7 +1219,7 @@ fn check_retired(prefix: &str, table: &toml::Table) -> Result<(), ConfigError> {
             match t.get(part) {
                 Some(toml::Value::Table(sub)) if parts.peek().is_some() => t = sub,
                 Some(_) if parts.peek().is_none() => {
-                    return Err(ConfigError::Retired { key: key.to_string(), what: what.to_string() });
+                    return Err(ConfigError::Retired { key: key.to_string(), what });
                 }
                 _ => break,
             }
@@ -1608,12 +1724,13 @@ mod tests {
         // a key of the same name elsewhere is not retired
         assert!(cfg.set("detector.lookahead", 4.into()).is_ok());
         assert!(Config::from_toml("[detector]\nlookahead = 4\n").is_ok());
-        // every retired key really is gone
-        let keys = Config::default().to_toml();
-        for (key, _) in RETIRED_KEYS {
+        let err = Config::from_toml("[detector]\nrun_impact_g = 0.0\n").unwrap_err().to_string();
+        assert!(err.contains("`detector.run_impact_g` is no longer a setting: it is fixed at 7.0"), "{err}");
+        let err = Config::from_toml("[filters.mag_kf.kf]\nq = 1.0\n").unwrap_err().to_string();
+        assert!(err.contains("filters.mag_kf.kf.q"), "{err}");
+        // every retired or fixed key really is gone
+        for (key, _) in RETIRED_KEYS.iter().chain(FIXED_KEYS) {
             assert!(Config::default().get(key).is_none(), "{key} is still a key");
-            let leaf = key.rsplit('.').next().unwrap();
-            assert!(!keys.contains(&format!("\n{leaf} =")), "{key}");
         }
     }
 
@@ -1629,39 +1746,34 @@ mod tests {
     fn smoother_settings_are_checked_and_off_by_default() {
         let c = Config::default();
         assert!(!c.eskf.smoother.enabled);
-        let ok = Config::from_toml("[eskf.smoother]\nenabled = true\nstill_samples = 5\n").unwrap();
+        let ok = Config::from_toml("[eskf.smoother]\nenabled = true\n").unwrap();
         assert!(ok.eskf.smoother.enabled);
-        assert_eq!(ok.eskf.smoother.still_samples, 5);
-        let err = Config::from_toml("[eskf.smoother]\nstill_samples = 0\n").unwrap_err().to_string();
-        assert!(err.contains("eskf.smoother.still_samples"), "{err}");
-        let err = Config::from_toml("[eskf.smoother]\nmax_samples = 1\n").unwrap_err().to_string();
-        assert!(err.contains("eskf.smoother.max_samples"), "{err}");
+        // the fixed values are still checked where Rust code sets them
+        let mut bad = Config::default();
+        bad.eskf.smoother.still_samples = 0;
+        assert!(bad.validate().unwrap_err().to_string().contains("eskf.smoother.still_samples"));
+        bad.eskf.smoother.still_samples = 1;
+        bad.eskf.smoother.max_samples = 1;
+        assert!(bad.validate().unwrap_err().to_string().contains("eskf.smoother.max_samples"));
     }
 
     #[test]
-    fn force_attitude_and_gyro_lowpass_parse() {
-        let cfg = Config::from_toml("[eskf.filter]\nforce_attitude = \"updated\"\n").unwrap();
-        assert_eq!(cfg.eskf.filter.force_attitude, crate::kalman::ForceAttitude::Updated);
-        let err = Config::from_toml("[eskf.filter]\nforce_attitude = \"later\"\n").unwrap_err().to_string();
-        assert!(err.contains("force_attitude"), "{err}");
-        let cfg = Config::from_toml("[eskf]\ngyro_lowpass = \"sillystatus\"\n").unwrap();
-        assert_eq!(cfg.eskf.gyro_lowpass, EskfGyroLowpass::Sillystatus);
-        let cfg = Config::from_toml("[eskf]\ngyro_lowpass = \"zaru\"\n").unwrap();
-        assert_eq!(cfg.eskf.gyro_lowpass, EskfGyroLowpass::Zaru);
-    }
-
-    #[test]
-    fn heading_error_settings_are_checked() {
-        let ok = Config::from_toml("[eskf.filter]\nheading_bias_sigma = 0.0\n").unwrap();
-        assert_eq!(ok.eskf.filter.heading_bias_sigma, 0.0);
-        for (toml, field) in [
-            ("[eskf.filter]\nheading_bias_tau_s = 0.0\n", "eskf.filter.heading_bias_tau_s"),
-            ("[eskf.filter]\nheading_bias_sigma = -0.1\n", "eskf.filter.heading_bias_sigma"),
-            ("[eskf.filter]\nheading_sigma = nan\n", "eskf.filter.heading_sigma"),
-        ] {
-            let err = Config::from_toml(toml).unwrap_err().to_string();
-            assert!(err.contains(field), "{err}");
-        }
+    fn fixed_values_keep_their_range_checks() {
+        let mut c = Config::default();
+        c.eskf.filter.heading_bias_tau_s = 0.0;
+        assert!(c.validate().unwrap_err().to_string().contains("eskf.filter.heading_bias_tau_s"));
+        let mut c = Config::default();
+        c.eskf.filter.heading_bias_sigma = -0.1;
+        assert!(c.validate().unwrap_err().to_string().contains("eskf.filter.heading_bias_sigma"));
+        let mut c = Config::default();
+        c.eskf.filter.heading_sigma = 0.0;
+        c.eskf.filter.heading_bias_sigma = 0.0;
+        assert!(c.validate().unwrap_err().to_string().contains("eskf.filter.heading_sigma"));
+        let mut c = Config::default();
+        c.eskf.slow_gait_window_s = -1.0;
+        assert!(c.validate().unwrap_err().to_string().contains("eskf.slow_gait_window_s"));
+        let err = Config::from_toml("[eskf.filter]\nheading_sigma = nan\n").unwrap_err().to_string();
+        assert!(err.contains("eskf.filter.heading_sigma"), "{err}");
     }
 
     #[test]
@@ -1672,7 +1784,6 @@ mod tests {
             ("[detector.handheld]\nstill_limit = 4000000000\n", "detector.handheld.still_limit"),
             ("[detector.foot]\nacc_limit_g = 0.0\n", "detector.foot.acc_limit_g"),
             ("[detector.adaptive]\nfactor = 0.0\n", "detector.adaptive.factor"),
-            ("[detector.adaptive]\nhold_s = inf\n", "detector.adaptive.hold_s"),
             ("[eskf.filter]\nacc_noise = nan\n", "eskf.filter.acc_noise"),
             ("[eskf.filter]\nacc_noise = 0.0\n", "eskf.filter.acc_noise"),
             ("[eskf.filter]\ngyr_noise = -1.0\n", "eskf.filter.gyr_noise"),
@@ -1680,26 +1791,15 @@ mod tests {
             ("[eskf.filter]\nzupt_sigma = 0.0\n", "eskf.filter.zupt_sigma"),
             ("[eskf.filter]\nzaru_sigma = -0.1\n", "eskf.filter.zaru_sigma"),
             ("[eskf.filter]\nacc_bias_walk = nan\n", "eskf.filter.acc_bias_walk"),
-            ("[eskf.filter]\ninit_tilt_sigma = -0.1\n", "eskf.filter.init_tilt_sigma"),
             ("[eskf.filter]\ninit_gyr_bias_sigma = inf\n", "eskf.filter.init_gyr_bias_sigma"),
-            ("[eskf.filter]\nheading_sigma = 0.0\nheading_bias_sigma = 0.0\n", "eskf.filter.heading_sigma"),
-            ("[eskf.smoother]\nmax_samples = 4000000000\n", "eskf.smoother.max_samples"),
             ("[eskf]\nstartup_s = nan\n", "eskf.startup_s"),
-            ("[eskf]\nslow_gait_window_s = -1.0\n", "eskf.slow_gait_window_s"),
             ("[ann.kf]\np0 = 1.0\nq = 0.0\nr = 2.0\n", "ann.kf.q"),
-            ("[filters.mag_kf.kf]\np0 = 1.0\nq = 0.5\nr = nan\n", "filters.mag_kf.kf.r"),
-            (
-                "[filters.gyro_lowpass]\nalpha_still = 1.0\nalpha_moving = 0.0\n",
-                "filters.gyro_lowpass.alpha_still",
-            ),
+            ("[filters.gyro_lowpass]\nalpha_still = 1.0\n", "filters.gyro_lowpass.alpha_still"),
             ("[units]\ndefault_rate_hz = 1e12\n", "units.default_rate_hz"),
             ("[units]\nacc_g_per_lsb = 0.0\n", "units.acc_g_per_lsb"),
             ("[strapdown]\ngravity_mps2 = 1e308\n", "strapdown.gravity_mps2"),
-            ("[strapdown]\ngap_periods = 1.0\n", "strapdown.gap_periods"),
             ("[calibration]\nstartup_s = 1e9\n", "calibration.startup_s"),
             ("[calibration]\nlocal_field_ut = 1e308\n", "calibration.local_field_ut"),
-            ("[calibration]\nsoft_min_still_s = nan\n", "calibration.soft_min_still_s"),
-            ("[attitude]\nsingular_limit_deg = 90.0\n", "attitude.singular_limit_deg"),
             (
                 "[calibration]\nacc_offset = [1e308, 0.0, 0.0]\nacc_matrix = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\n",
                 "calibration.acc_offset",

@@ -124,6 +124,7 @@ pub struct EskfConfig {
     /// grew from 0.12 m to 0.65 m and from 0.17 m to 7.3 m with an ungated ZARU).
     pub zaru: bool,
     /// Largest per-axis rate (bias-corrected) at which a ZARU is applied, deg/s.
+    #[serde(skip)]
     pub zaru_max_dps: f64,
     /// Standard deviation of a zero-angular-rate pseudo-measurement, rad/s.
     pub zaru_sigma: f64,
@@ -141,8 +142,10 @@ pub struct EskfConfig {
     /// `zaru_max_dps`, no longer passes for a gyro bias (docs/navigation.md
     /// "The ZARU's heading part only from standing"). 0: the whole ZARU at
     /// every update (before).
+    #[serde(skip)]
     pub zaru_yaw_quiet_s: f64,
     /// The rate limit of `zaru_yaw_quiet_s`, deg/s.
+    #[serde(skip)]
     pub zaru_yaw_quiet_dps: f64,
     /// Standard deviation of the white part of a magnetometer heading's error
     /// (sensor noise, the sample-and-hold of the magnetometer's output), rad.
@@ -152,12 +155,16 @@ pub struct EskfConfig {
     /// It is a first-order Gauss–Markov process with correlation time
     /// `heading_bias_tau_s`, so repeated headings do not average it away (see
     /// [`Eskf::heading`]). 0 treats every heading as independent.
+    #[serde(skip)]
     pub heading_bias_sigma: f64,
     /// Correlation time of the correlated heading error, s.
+    #[serde(skip)]
     pub heading_bias_tau_s: f64,
     /// Initial attitude uncertainty (roll, pitch), rad.
+    #[serde(skip)]
     pub init_tilt_sigma: f64,
     /// Initial heading uncertainty, rad.
+    #[serde(skip)]
     pub init_heading_sigma: f64,
     /// Initial accelerometer-bias uncertainty, m/s².
     pub init_acc_bias_sigma: f64,
@@ -165,6 +172,7 @@ pub struct EskfConfig {
     pub init_gyr_bias_sigma: f64,
     /// Which attitude rotates a sample's specific force into the navigation
     /// frame in [`Eskf::predict`] (see [`ForceAttitude`]).
+    #[serde(skip)]
     pub force_attitude: ForceAttitude,
     /// `[eskf.filter.stance_height]`: the height of a stance on the same
     /// floor as the previous one is observed equal to it

@@ -52,10 +52,12 @@ pub struct SmootherConfig {
     /// at that much more latency. A shorter still run (a stance) does not
     /// close the span, so e.g. 200 (1 s at 200 Hz) smooths all the strides up
     /// to a real stop together.
+    #[serde(skip)]
     pub still_samples: u32,
     /// Most samples held (memory and latency bound): a full buffer is smoothed
     /// up to its newest still sample that follows motion; only a buffer with
     /// no such sample is emitted unsmoothed.
+    #[serde(skip)]
     pub max_samples: u32,
 }
 

@@ -109,3 +109,27 @@ fn every_key_is_documented_with_its_real_default() {
         problems.join("\n  ")
     );
 }
+
+#[test]
+fn every_fixed_value_is_documented_with_its_value() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/configuration.md");
+    let text = std::fs::read_to_string(path).unwrap();
+    let section = text.split("## Fixed values").nth(1).expect("a Fixed values section");
+    let section = section.split("\n## ").next().unwrap_or(section);
+    let mut problems = Vec::new();
+    for (key, value) in ins_core::config::FIXED_KEYS {
+        let Some(row) = section.lines().find(|l| l.contains(&format!("| `{key}` |"))) else {
+            problems.push(format!("`{key}` has no row"));
+            continue;
+        };
+        let doc = row.trim_start_matches("| ").split(" | ").next().unwrap_or("").trim_matches('`');
+        let same = match (doc.parse::<f64>(), value.parse::<f64>()) {
+            (Ok(a), Ok(b)) => (a - b).abs() <= 1e-9 * b.abs().max(1e-12),
+            _ => doc == *value || doc.trim_matches('"') == *value,
+        };
+        if !same && !value.contains(' ') {
+            problems.push(format!("`{key}`: documented {doc}, fixed at {value}"));
+        }
+    }
+    assert!(problems.is_empty(), "docs/configuration.md, Fixed values:\n  {}", problems.join("\n  "));
+}

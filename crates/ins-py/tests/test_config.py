@@ -73,8 +73,8 @@ def test_errors_name_the_field():
 def test_load_from_file(tmp_path):
     p = tmp_path / "my.toml"
     p.write_text('mode = "uog"\n[detector]\nprofile = "handheld"\n')
-    c = ins_py.Config.load(p, strapdown={"gap_periods": 6.0})
-    assert (c.mode, c["detector.profile"], c["strapdown.gap_periods"]) == ("uog", "handheld", 6.0)
+    c = ins_py.Config.load(p, strapdown={"gravity_mps2": 9.81})
+    assert (c.mode, c["detector.profile"], c["strapdown.gravity_mps2"]) == ("uog", "handheld", 9.81)
     p.write_text("[detector]\nacc_limt = 1\n")
     with pytest.raises(ins_py.ConfigError, match=r"(?s)my\.toml: .*acc_limt"):
         ins_py.Config.load(p)

@@ -153,10 +153,9 @@ fn lookahead_rule_open_keeps_the_end_of_a_stance_still() {
     assert_eq!(first_moving(&no_la), first_moving(&open));
     // and no sample is still that the detector called moving
     assert!(no_la.iter().zip(&open).all(|(a, b)| a.still || !b.still));
-    let parsed = Config::from_toml("[detector]\nlookahead_rule = \"open\"\n").unwrap();
-    assert_eq!(parsed.detector.lookahead_rule, crate::config::LookaheadRule::Open);
-    let err = Config::from_toml("[detector]\nlookahead_rule = \"dilate\"\n").unwrap_err().to_string();
-    assert!(err.contains("dilate"), "{err}");
+    // a fixed value since 2026-12-25: files cannot choose the rule
+    let err = Config::from_toml("[detector]\nlookahead_rule = \"open\"\n").unwrap_err().to_string();
+    assert!(err.contains("`detector.lookahead_rule` is no longer a setting"), "{err}");
 }
 
 #[test]

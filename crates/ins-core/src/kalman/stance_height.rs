@@ -39,6 +39,7 @@ pub struct StanceHeightConfig {
     pub gate_m: f64,
     /// Standard deviation of the height observation of each still sample
     /// of a level stance, m.
+    #[serde(skip)]
     pub sigma_m: f64,
 }
 
