@@ -131,6 +131,12 @@ pub struct StepEvent {
     pub heading_rad: f64,
     /// The speed bound shortened this step.
     pub bounded: bool,
+    /// Steps taken into the position at this sample: 1, or the
+    /// `confirm_steps` candidates of a walk taken together when it is
+    /// confirmed (the event's time, length and heading are the newest's).
+    pub steps: u32,
+    /// Total length of those steps, m (`length_m` when `steps` is 1).
+    pub distance_m: f64,
 }
 
 /// A second-order Butterworth low-pass (bilinear transform), coefficients
@@ -345,6 +351,85 @@ pub struct PdrStats {
     pub distance_m: f64,
 }
 
+/// What a run's step events add up to (`ins-cli report`'s steps section):
+/// fed one event at a time, in time order, at the time of the output that
+/// took it.
+///
+/// Walks are split where two events are more than `gap_s` apart (the dead
+/// reckoning's `max_interval_s`: a pause that long ends its walk). The
+/// walking time is, summed over the walks, the time from a walk's first
+/// event to its last; the cadence counts the steps after each walk's first
+/// event (one interval each) over that time. The first event of a walk is
+/// late by the walk's confirmation and may stand for several steps
+/// ([`StepEvent::steps`]), which is why it starts the clock instead of
+/// adding to it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepSummary {
+    gap_s: f64,
+    /// Step events.
+    pub events: u64,
+    /// Steps (the sum of [`StepEvent::steps`]).
+    pub steps: u64,
+    /// Walks (runs of events no more than `gap_s` apart).
+    pub walks: u64,
+    /// Distance by steps, m (the sum of [`StepEvent::distance_m`]).
+    pub distance_m: f64,
+    /// Shortest and longest step length of the events, m.
+    pub min_length_m: f64,
+    /// See `min_length_m`.
+    pub max_length_m: f64,
+    /// Walking time, s (see the type's docs).
+    pub walking_s: f64,
+    /// Steps within the walking time (after each walk's first event).
+    timed_steps: u64,
+    last_t: Option<f64>,
+}
+
+impl StepSummary {
+    /// Nothing yet; walks split at pauses above `gap_s`.
+    pub fn new(gap_s: f64) -> Self {
+        StepSummary {
+            gap_s,
+            events: 0,
+            steps: 0,
+            walks: 0,
+            distance_m: 0.0,
+            min_length_m: f64::INFINITY,
+            max_length_m: f64::NEG_INFINITY,
+            walking_s: 0.0,
+            timed_steps: 0,
+            last_t: None,
+        }
+    }
+
+    /// One step event, taken by the output at `time_s`.
+    pub fn push(&mut self, time_s: f64, e: &StepEvent) {
+        self.events += 1;
+        self.steps += u64::from(e.steps.max(1));
+        self.distance_m += e.distance_m;
+        self.min_length_m = self.min_length_m.min(e.length_m);
+        self.max_length_m = self.max_length_m.max(e.length_m);
+        match self.last_t {
+            Some(t) if time_s - t <= self.gap_s => {
+                self.walking_s += time_s - t;
+                self.timed_steps += u64::from(e.steps.max(1));
+            }
+            _ => self.walks += 1,
+        }
+        self.last_t = Some(time_s);
+    }
+
+    /// Mean step length, m (distance over steps; NaN without a step).
+    pub fn mean_length_m(&self) -> f64 {
+        if self.steps == 0 { f64::NAN } else { self.distance_m / self.steps as f64 }
+    }
+
+    /// Cadence, steps per minute (NaN without walking time).
+    pub fn cadence_per_min(&self) -> f64 {
+        if self.walking_s > 0.0 { 60.0 * self.timed_steps as f64 / self.walking_s } else { f64::NAN }
+    }
+}
+
 /// The dead reckoning of a hand-held unit: steps, lengths, headings, position.
 #[derive(Debug, Clone)]
 pub struct Pdr {
@@ -475,10 +560,12 @@ impl Pdr {
             return None;
         }
         self.walking = true;
-        let mut last = None;
+        let mut last: Option<StepEvent> = None;
         for k in 0..self.pending_n {
             let (c, hd) = self.pending[k];
-            last = Some(self.take(c, hd));
+            let e = self.take(c, hd);
+            let (steps, distance_m) = last.map_or((0, 0.0), |l| (l.steps, l.distance_m));
+            last = Some(StepEvent { steps: steps + 1, distance_m: distance_m + e.length_m, ..e });
         }
         self.pending_n = 0;
         self.last_step = last;
@@ -503,7 +590,14 @@ impl Pdr {
         self.stats.steps += 1;
         self.stats.distance_m += length;
         self.last_step_t = c.time_s;
-        StepEvent { time_s: c.time_s, length_m: length, heading_rad: heading, bounded }
+        StepEvent {
+            time_s: c.time_s,
+            length_m: length,
+            heading_rad: heading,
+            bounded,
+            steps: 1,
+            distance_m: length,
+        }
     }
 }
 
@@ -549,6 +643,63 @@ mod tests {
         let len = pos.y / n as f64;
         let want = PdrConfig::default().weinberg_k * (0.4f64 * 0.9).powf(0.25);
         assert!((len - want).abs() < 0.1, "length {len} vs about {want}");
+    }
+
+    /// The events account for every step: a walk's confirmation is one event
+    /// standing for `confirm_steps` steps, the others one step each, and their
+    /// distances sum to the position's path.
+    #[test]
+    fn the_events_carry_every_step_and_its_distance() {
+        let mut p = Pdr::new(PdrConfig::default());
+        let q = UnitQuaternion::identity();
+        let w = Vector3::zeros();
+        let (mut events, mut steps, mut dist, mut first) = (0, 0, 0.0, None);
+        for k in 0..1000 {
+            let t = k as f64 * 0.01;
+            let a = Vector3::new(0.0, 0.0, 1.0 + 0.2 * (std::f64::consts::TAU * 2.0 * t).sin());
+            let x = PdrInput { time_s: t, dt: 0.01, acc_g: &a, gyr_dps: &w, mag_yaw: None, attitude: &q };
+            if let Some(e) = p.push(&x) {
+                events += 1;
+                steps += e.steps;
+                dist += e.distance_m;
+                first.get_or_insert(e);
+                if e.steps == 1 {
+                    assert_eq!(e.distance_m, e.length_m);
+                }
+            }
+        }
+        let s = p.stats();
+        assert_eq!(u64::from(steps), s.steps);
+        assert_eq!(first.map(|e| e.steps), Some(PdrConfig::default().confirm_steps));
+        assert_eq!(events, s.steps - u64::from(PdrConfig::default().confirm_steps) + 1);
+        assert!((dist - s.distance_m).abs() < 1e-9 && (dist - p.position().norm()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_summary_adds_up_walks_cadence_and_distance() {
+        let ev = |len: f64, steps: u32| StepEvent {
+            length_m: len,
+            steps,
+            distance_m: len * f64::from(steps),
+            ..StepEvent::default()
+        };
+        let mut s = StepSummary::new(1.0);
+        assert!(s.mean_length_m().is_nan() && s.cadence_per_min().is_nan());
+        // a walk confirmed at 2.0 s with 4 steps, then 10 steps every 0.5 s
+        s.push(2.0, &ev(0.6, 4));
+        for k in 1..=10 {
+            s.push(2.0 + 0.5 * f64::from(k), &ev(0.5 + 0.01 * f64::from(k), 1));
+        }
+        // a pause of 3 s, another walk of one event and two steps
+        s.push(10.0, &ev(0.7, 4));
+        s.push(10.5, &ev(0.8, 1));
+        assert_eq!((s.events, s.steps, s.walks), (13, 19, 2));
+        assert!((s.walking_s - 5.5).abs() < 1e-12, "{}", s.walking_s);
+        assert!((s.cadence_per_min() - 60.0 * 11.0 / 5.5).abs() < 1e-9);
+        let dist = 2.4 + (1..=10).map(|k| 0.5 + 0.01 * f64::from(k)).sum::<f64>() + 2.8 + 0.8;
+        assert!((s.distance_m - dist).abs() < 1e-12);
+        assert!((s.mean_length_m() - dist / 19.0).abs() < 1e-12);
+        assert_eq!((s.min_length_m, s.max_length_m), (0.51, 0.8));
     }
 
     #[test]
