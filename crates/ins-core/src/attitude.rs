@@ -128,8 +128,14 @@ pub fn azimuth_from_yaw(yaw: f64) -> f64 {
 /// Wrap an angle to (−π, π].
 #[inline]
 pub fn wrap_pi(a: f64) -> f64 {
-    let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    if w <= -std::f64::consts::PI { w + std::f64::consts::TAU } else { w }
+    use std::f64::consts::{PI, TAU};
+    let s = a + PI;
+    // `rem_euclid` is a floating-point remainder (a division's cost); an angle
+    // already within one turn, which almost every one is, skips it with the
+    // same bits (`s % TAU` is `s` exactly for 0 <= s < TAU)
+    let r = if (0.0..TAU).contains(&s) { s } else { s.rem_euclid(TAU) };
+    let w = r - PI;
+    if w <= -PI { w + TAU } else { w }
 }
 
 /// Integrate body angular rate `omega_rad` (rad/s) over `dt` seconds.
@@ -161,7 +167,52 @@ mod tests {
             .prop_map(|(r, p, y)| UnitQuaternion::from_euler_angles(r, p, y))
     }
 
+    /// The wrap before its in-range shortcut: the same bits for every angle.
+    fn wrap_pi_by_remainder(a: f64) -> f64 {
+        let w = (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        if w <= -std::f64::consts::PI { w + std::f64::consts::TAU } else { w }
+    }
+
+    #[test]
+    fn wrap_pi_edges_keep_their_bits() {
+        use std::f64::consts::{PI, TAU};
+        for a in [
+            0.0,
+            -0.0,
+            PI,
+            -PI,
+            TAU,
+            -TAU,
+            PI - 1e-16,
+            -PI + 1e-16,
+            1e-300,
+            -1e-300,
+            3.0 * PI,
+            -3.0 * PI,
+            1e6,
+            -1e6,
+            f64::MAX,
+            f64::NAN,
+            f64::INFINITY,
+            f64::MIN_POSITIVE,
+            f64::EPSILON,
+            PI.next_up(),
+            (-PI).next_down(),
+            (TAU - PI).next_down(),
+        ] {
+            assert_eq!(wrap_pi(a).to_bits(), wrap_pi_by_remainder(a).to_bits(), "{a:e}");
+        }
+    }
+
     proptest! {
+        #[test]
+        fn wrap_pi_is_the_remainder_bit_for_bit(a in -20.0f64..20.0, tiny in -1e-12f64..1e-12) {
+            prop_assert_eq!(wrap_pi(a).to_bits(), wrap_pi_by_remainder(a).to_bits());
+            prop_assert_eq!(wrap_pi(tiny).to_bits(), wrap_pi_by_remainder(tiny).to_bits());
+            let w = wrap_pi(a);
+            prop_assert!(w > -std::f64::consts::PI && w <= std::f64::consts::PI);
+        }
+
         #[test]
         fn tilt_takes_gravity_to_up(q in arb_quat(), scale in 0.5f64..2.0) {
             // a unit at attitude q measures the Up specific force rotated into the body
