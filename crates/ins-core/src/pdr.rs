@@ -149,17 +149,39 @@ struct Biquad {
     x: [f64; 2],
     y: [f64; 2],
     primed: bool,
+    /// The coefficients of the period before (`dt`, `b`, `a`): a stream
+    /// stamped in whole milliseconds alternates between two periods (11 and
+    /// 12 ms at 86 Hz), 9 % apart, and would recompute them (a `tan`) at
+    /// nearly every sample. A period seen last time gets its coefficients
+    /// back, the same bits as computing them again.
+    before: Option<(f64, [f64; 3], [f64; 2])>,
+    fc: f64,
 }
 
 impl Biquad {
     fn set(&mut self, fc: f64, dt: f64) {
-        let w = (std::f64::consts::PI * fc * dt).tan();
-        let k = w * w;
-        let s2 = std::f64::consts::SQRT_2;
-        let n = 1.0 / (1.0 + s2 * w + k);
-        let b0 = k * n;
-        self.b = [b0, 2.0 * b0, b0];
-        self.a = [2.0 * (k - 1.0) * n, (1.0 - s2 * w + k) * n];
+        let now = (self.dt, self.b, self.a);
+        if fc.to_bits() != self.fc.to_bits() {
+            self.before = None;
+        }
+        match self.before {
+            Some((d, b, a)) if d.to_bits() == dt.to_bits() => {
+                self.b = b;
+                self.a = a;
+            }
+            _ => {
+                let w = (std::f64::consts::PI * fc * dt).tan();
+                let k = w * w;
+                let s2 = std::f64::consts::SQRT_2;
+                let n = 1.0 / (1.0 + s2 * w + k);
+                let b0 = k * n;
+                self.b = [b0, 2.0 * b0, b0];
+                self.a = [2.0 * (k - 1.0) * n, (1.0 - s2 * w + k) * n];
+            }
+        }
+        // (the state of a filter never set holds no coefficients to keep)
+        self.before = (self.fc.to_bits() == fc.to_bits()).then_some(now);
+        self.fc = fc;
         self.dt = dt;
     }
 
@@ -621,6 +643,24 @@ mod tests {
             pdr.push(&PdrInput { time_s: t, dt, acc_g: &a, gyr_dps: &w, mag_yaw: None, attitude: &q });
         }
         pdr.stats().steps - n0
+    }
+
+    /// The coefficients kept for the period before are those a recomputation
+    /// gives: a low-pass on a stream stamped in whole milliseconds, 11 and 12
+    /// ms alternating, keeps the bits of one that recomputes every time.
+    #[test]
+    fn the_kept_coefficients_keep_the_bits() {
+        let (mut kept, mut fresh) = (Biquad::default(), Biquad::default());
+        let mut restored = 0;
+        for k in 0..2000 {
+            let dt = if k % 3 == 0 { 0.012 } else { 0.011 };
+            let v = 1.0 + 0.3 * (0.1 * f64::from(k)).sin();
+            fresh.before = None;
+            let had = kept.before.is_some_and(|(d, ..)| d == dt) && (dt - kept.dt).abs() > 0.02 * kept.dt;
+            restored += usize::from(had);
+            assert_eq!(kept.update(v, 3.0, dt).to_bits(), fresh.update(v, 3.0, dt).to_bits(), "sample {k}");
+        }
+        assert!(restored > 1000, "{restored}");
     }
 
     #[test]
