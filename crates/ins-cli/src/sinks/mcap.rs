@@ -59,9 +59,11 @@ pub const TOPIC_STATE: &str = "/ins/state";
 pub const TOPIC_POSE: &str = "/ins/pose";
 /// Topic: transform ENU → IMU, `foxglove.FrameTransform` (JSON).
 pub const TOPIC_TF: &str = "/tf";
+/// Topic: one message per step event of the dead reckoning, `ins.Step` (JSON).
+pub const TOPIC_STEP: &str = "/ins/step";
 
 /// Every topic the logger may write, in the order of docs/mcap.md.
-pub const TOPICS: [&str; 9] = [
+pub const TOPICS: [&str; 10] = [
     TOPIC_RAW,
     TOPIC_INPUT,
     TOPIC_IMU,
@@ -71,13 +73,15 @@ pub const TOPICS: [&str; 9] = [
     TOPIC_STATE,
     TOPIC_POSE,
     TOPIC_TF,
+    TOPIC_STEP,
 ];
 
 /// JSON schemas of the `ins.*` output messages (name, schema text).
-pub const JSON_SCHEMAS: [(&str, &str); 3] = [
+pub const JSON_SCHEMAS: [(&str, &str); 4] = [
     ("ins.Attitude", SCHEMA_ATTITUDE),
     ("ins.Navigation", SCHEMA_NAVIGATION),
     ("ins.MotionState", SCHEMA_STATE),
+    ("ins.Step", SCHEMA_STEP),
 ];
 
 macro_rules! vec3_prop {
@@ -114,6 +118,12 @@ const SCHEMA_NAVIGATION: &str = concat!(
 );
 
 const SCHEMA_STATE: &str = r#"{"title": "ins.MotionState", "description": "Motion state of Table 7.1 and the detectors behind it", "type": "object", "properties": {"index": {"type": "integer", "description": "0-based input sample index"}, "time_s": {"type": "number", "description": "sensor time, s"}, "still": {"type": "boolean", "description": "final state used by the navigation"}, "sillystatus_still": {"type": "boolean", "description": "SillyStatus decision"}, "network_raw": {"type": ["number", "null"], "description": "raw network output (null without a network), single precision"}, "network_filtered": {"type": ["number", "null"], "description": "network output after the scalar LKF, single precision"}, "calibrating": {"type": "boolean", "description": "start-up calibration still collecting"}, "mag_heading_used": {"type": "boolean"}}, "required": ["index", "time_s", "still", "sillystatus_still", "network_raw", "network_filtered", "calibrating", "mag_heading_used"]}"#;
+
+const SCHEMA_STEP: &str = concat!(
+    r#"{"title": "ins.Step", "description": "A step event of the pedestrian dead reckoning (docs/handheld.md): the step taken into the position at this sample. At a walk's confirmation its first confirm_steps steps are taken at once: one message with steps > 1, the newest step's time, length and heading, and their total distance. Numbers in single precision but the times", "type": "object", "properties": {"index": {"type": "integer", "description": "0-based input sample index of the output that took the step"}, "time_s": {"type": "number", "description": "sensor time of that output, s"}, "step_time_s": {"type": "number", "description": "sensor time of the step's peak, s"}, "length_m": {"type": "number", "description": "step length after the speed bound, m"}, "heading_deg": {"type": "number", "description": "walking direction, azimuth: deg clockwise from north, 0..360"}, "steps": {"type": "integer", "minimum": 1, "description": "steps taken at this sample (1, or confirm_steps at a walk's confirmation)"}, "distance_m": {"type": "number", "description": "total length of those steps, m"}, "bounded": {"type": "boolean", "description": "the speed bound shortened the step"}, "mount": {"type": "string", "enum": ["foot", "hand"], "description": "the mount that formed the position (a foot's position is the filter's, not the steps')"}, "#,
+    vec3_prop!("position_enu_m", "the output's position after the step: east, north, up, m"),
+    r#"}, "required": ["index", "time_s", "step_time_s", "length_m", "heading_deg", "steps", "distance_m", "bounded", "mount", "position_enu_m"]}"#
+);
 
 /// `foxglove.PoseInFrame` JSON schema (Foxglove's published schema, abridged descriptions).
 pub const SCHEMA_POSE_IN_FRAME: &str = r#"{"title": "foxglove.PoseInFrame", "description": "A timestamped pose for an object or reference frame in 3D space", "type": "object", "properties": {"timestamp": {"type": "object", "title": "time", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999}}}, "frame_id": {"type": "string"}, "pose": {"title": "foxglove.Pose", "type": "object", "properties": {"position": {"title": "foxglove.Vector3", "type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}}}, "orientation": {"title": "foxglove.Quaternion", "type": "object", "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "w": {"type": "number"}}}}}}}"#;
@@ -264,11 +274,22 @@ enum Ch {
     State,
     Pose,
     Tf,
+    Step,
 }
 
 impl Ch {
-    const ALL: [Ch; 9] =
-        [Ch::Raw, Ch::Input, Ch::Imu, Ch::Mag, Ch::Attitude, Ch::Navigation, Ch::State, Ch::Pose, Ch::Tf];
+    const ALL: [Ch; 10] = [
+        Ch::Raw,
+        Ch::Input,
+        Ch::Imu,
+        Ch::Mag,
+        Ch::Attitude,
+        Ch::Navigation,
+        Ch::State,
+        Ch::Pose,
+        Ch::Tf,
+        Ch::Step,
+    ];
 
     /// (topic, schema name, schema encoding, schema text, message encoding)
     fn spec(self) -> (&'static str, &'static str, &'static str, &'static str, &'static str) {
@@ -284,6 +305,7 @@ impl Ch {
             Ch::State => (TOPIC_STATE, "ins.MotionState", "jsonschema", SCHEMA_STATE, "json"),
             Ch::Pose => (TOPIC_POSE, "foxglove.PoseInFrame", "jsonschema", SCHEMA_POSE_IN_FRAME, "json"),
             Ch::Tf => (TOPIC_TF, "foxglove.FrameTransform", "jsonschema", SCHEMA_FRAME_TRANSFORM, "json"),
+            Ch::Step => (TOPIC_STEP, "ins.Step", "jsonschema", SCHEMA_STEP, "json"),
         }
     }
 }
@@ -452,6 +474,7 @@ impl Encoder {
             _ => false,
         };
         self.calibrated(o, ns, out)?;
+        self.step(o, ns, out)?;
         let take = self.viz.take(o.time_s);
         if take {
             self.derived(o, ns, true, out)?;
@@ -490,6 +513,19 @@ impl Encoder {
             out.put(Ch::Mag, ns, &self.buf)?;
         }
         Ok(())
+    }
+
+    /// `/ins/step`: every output that took a step (not rate-limited: a
+    /// step is an event, and there are one or two a second).
+    fn step<P: Put>(&mut self, o: &Output, ns: u64, out: &mut P) -> Result<(), McapSinkError> {
+        let Some(s) = o.step else { return Ok(()) };
+        let azimuth = ins_core::attitude::azimuth_from_yaw(s.heading_rad).to_degrees();
+        let mut j = Obj::start(&mut self.buf);
+        j.u64("index", o.index).f64("time_s", o.time_s).f64("step_time_s", s.time_s);
+        j.f32("length_m", s.length_m).f32("heading_deg", azimuth).u64("steps", u64::from(s.steps));
+        j.f32("distance_m", s.distance_m).bool("bounded", s.bounded).str("mount", o.carried.name());
+        j.f32s("position_enu_m", &v3(&o.position_m)).end();
+        out.put(Ch::Step, ns, &self.buf)
     }
 
     /// `/ins/state`.
@@ -574,8 +610,8 @@ impl Encoder {
 /// (without summary) that loses at most the open chunk.
 struct ChannelWriter<W: Write + Seek> {
     writer: ::mcap::Writer<W>,
-    ids: [Option<u16>; 9],
-    counts: [u64; 9],
+    ids: [Option<u16>; Ch::ALL.len()],
+    counts: [u64; Ch::ALL.len()],
     sequence: u32,
     payload_bytes: u64,
     options: McapOptions,
@@ -633,8 +669,8 @@ impl<W: Write + Seek> ChannelWriter<W> {
         writer.flush()?;
         Ok(ChannelWriter {
             writer,
-            ids: [None; 9],
-            counts: [0; 9],
+            ids: [None; Ch::ALL.len()],
+            counts: [0; Ch::ALL.len()],
             sequence: 0,
             payload_bytes: 0,
             options,
@@ -1436,6 +1472,59 @@ mod tests {
         assert_eq!(h.pending.len(), 1, "t[3] waits for its output");
     }
 
+    /// `/ins/step`: one message per output that took a step, whatever the
+    /// visualization rate, at the output's log time, with what the step was.
+    #[test]
+    fn every_step_event_is_one_message() {
+        let step = |k: u64| {
+            (k % 7 == 3).then(|| ins_core::pdr::StepEvent {
+                time_s: output(k).time_s - 0.05,
+                length_m: 0.5 + 0.01 * k as f64,
+                heading_rad: std::f64::consts::FRAC_PI_2, // north
+                bounded: k == 10,
+                steps: if k == 3 { 4 } else { 1 },
+                distance_m: if k == 3 { 2.0 } else { 0.5 + 0.01 * k as f64 },
+            })
+        };
+        let opts = McapOptions { viz_rate_hz: 1.0, ..Default::default() };
+        let mut l = McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), opts).unwrap();
+        for k in 0..60 {
+            l.write_input(&record(k)).unwrap();
+            let carried =
+                if k < 30 { ins_core::mount::Carried::Hand } else { ins_core::mount::Carried::Foot };
+            l.write(&Output { step: step(k), carried, ..output(k) }).unwrap();
+        }
+        let (stats, w) = l.finish().unwrap();
+        let bytes = w.into_inner();
+        let want: Vec<u64> = (0..60).filter(|&k| step(k).is_some()).collect();
+        assert_eq!(stats.messages[TOPIC_STEP], want.len() as u64);
+        let mut got = Vec::new();
+        for m in ::mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            if m.channel.topic != TOPIC_STEP {
+                continue;
+            }
+            assert_eq!(m.channel.message_encoding, "json");
+            assert_eq!(m.channel.schema.as_ref().unwrap().name, "ins.Step");
+            let text = std::str::from_utf8(&m.data).unwrap();
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            let k = v["index"].as_u64().unwrap();
+            let (o, e) = (output(k), step(k).unwrap());
+            assert_eq!(m.log_time, nanos(o.time_s));
+            assert_eq!(exact(text, "time_s"), [o.time_s]);
+            assert_eq!(exact(text, "step_time_s"), [e.time_s], "step time in full precision");
+            assert_eq!(v["length_m"].as_f64().map(|x| x as f32), Some(e.length_m as f32));
+            assert_eq!(v["heading_deg"].as_f64(), Some(0.0), "north is azimuth 0: {text}");
+            assert_eq!(v["steps"], e.steps);
+            assert_eq!(v["distance_m"].as_f64().map(|x| x as f32), Some(e.distance_m as f32));
+            assert_eq!(v["bounded"], k == 10);
+            assert_eq!(v["mount"], if k < 30 { "hand" } else { "foot" });
+            assert_eq!(v["position_enu_m"][0].as_f64().map(|x| x as f32), Some(o.position_m.x as f32));
+            got.push(k);
+        }
+        assert_eq!(got, want);
+    }
+
     /// The JSON schemas are JSON, and every field the logger writes is one of
     /// their properties (and every required property is written).
     #[test]
@@ -1443,8 +1532,11 @@ mod tests {
         let mut l =
             McapLogger::new(Cursor::new(Vec::new()), &SinkMeta::default(), McapOptions::default()).unwrap();
         l.write_input(&record(1)).unwrap();
-        l.write(&output(1)).unwrap();
+        let step =
+            ins_core::pdr::StepEvent { steps: 1, length_m: 0.7, distance_m: 0.7, ..Default::default() };
+        l.write(&Output { step: Some(step), ..output(1) }).unwrap();
         let (_, w) = l.finish().unwrap();
+        let mut topics = std::collections::BTreeSet::new();
         let bytes = w.into_inner();
         for m in ::mcap::MessageStream::new(&bytes).unwrap() {
             let m = m.unwrap();
@@ -1452,6 +1544,7 @@ mod tests {
             if schema.encoding != "jsonschema" {
                 continue;
             }
+            topics.insert(m.channel.topic.clone());
             let s: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
             let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
             let props = s["properties"].as_object().unwrap();
@@ -1462,5 +1555,6 @@ mod tests {
                 assert!(v.get(k.as_str().unwrap()).is_some(), "{}: required {k} missing", m.channel.topic);
             }
         }
+        assert!(topics.contains(TOPIC_STEP), "{topics:?}");
     }
 }
