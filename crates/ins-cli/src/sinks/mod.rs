@@ -451,6 +451,8 @@ pub struct RerunStats {
     /// Rows of the rate-limited entities (`world/imu`, `world/heading`, the
     /// trajectory points) logged.
     pub viz_logged: u64,
+    /// Step events logged (`plots/step_length` rows, `world/steps` points).
+    pub steps_logged: u64,
     /// Column batches sent.
     pub batches: u64,
     /// `.rrd` file size, bytes (0 without a file).

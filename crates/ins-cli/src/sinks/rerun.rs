@@ -13,7 +13,10 @@
 //!   along the body x axis projected on the horizontal plane),
 //!   `world/trajectory` (one line strip, the path so far: it grows with every
 //!   batch; at most [`TRAJECTORY_POINTS`] points while the run goes on, every
-//!   point at the end);
+//!   point at the end), `world/steps` (a point at the position after every
+//!   step event of the dead reckoning, the steps so far, thinned alike);
+//! - `plots/step_length` (a row per step event, at its output's time: the
+//!   step's length);
 //! - `plots/raw/{acc,gyr,mag}` (input before calibration),
 //!   `plots/calibrated/{acc,gyr,mag}`, `plots/enu_acc/{before_kf,after_kf}`,
 //!   `plots/euler`, `plots/velocity`, `plots/position`, `plots/heading`,
@@ -94,6 +97,11 @@ const NN_FILTERED: usize = 15;
 const CALIBRATING: usize = 16;
 const DISTANCE: usize = 17;
 
+/// Entity of the step length series: one row per step event.
+pub const STEP_LENGTH: &str = "plots/step_length";
+/// Entity of the step positions.
+pub const STEPS: &str = "world/steps";
+
 /// One batch: the times and, per series of [`SERIES`], its values.
 struct Columns {
     t: Vec<f64>,
@@ -140,6 +148,13 @@ pub struct RerunSink {
     /// Whether the last strip logged was thinned (then `finish` logs it whole).
     thinned: bool,
     start: Option<[f64; 3]>,
+    /// Step events of this batch: output time and step length.
+    step_t: Vec<f64>,
+    step_len: Vec<f64>,
+    /// The position after every step so far.
+    step_points: Vec<[f32; 3]>,
+    /// Whether the last step points logged were thinned.
+    steps_thinned: bool,
 }
 
 fn uuid_for(name: &str) -> [u8; 16] {
@@ -320,6 +335,7 @@ fn send_blueprint(rec: &RecordingStream) -> anyhow::Result<()> {
         ("Velocity ENU [m/s]", "/plots/velocity"),
         ("Position ENU [m]", "/plots/position"),
         ("Heading [deg]", "/plots/heading"),
+        ("Step length [m]", "/plots/step_length"),
     ] {
         plots.push(view(name, "TimeSeries", origin)?);
     }
@@ -390,6 +406,13 @@ impl RerunSink {
                 .with_labels(["IMU"]),
         )?;
         rec.log_static("world/imu", &rerun::TransformAxes3D::new(0.3))?;
+        rec.log_static(
+            STEP_LENGTH,
+            &rerun::SeriesPoints::new()
+                .with_names(["step length"])
+                .with_colors([rerun::Color::from_u32(ORANGE)])
+                .with_marker_sizes([3.0]),
+        )?;
         for (path, names) in SERIES {
             let colors: Vec<rerun::Color> = match names.len() {
                 3 => [RED, GREEN, BLUE].into_iter().map(rerun::Color::from_u32).collect(),
@@ -421,6 +444,10 @@ impl RerunSink {
             trajectory: Vec::new(),
             thinned: false,
             start: None,
+            step_t: Vec::new(),
+            step_len: Vec::new(),
+            step_points: Vec::new(),
+            steps_thinned: false,
         })
     }
 
@@ -468,6 +495,7 @@ impl RerunSink {
             self.outputs.clear();
             self.stats.batches += 1;
         }
+        self.flush_steps()?;
         if self.viz_t.is_empty() {
             return Ok(());
         }
@@ -503,6 +531,31 @@ impl RerunSink {
         self.translations.clear();
         self.rotations.clear();
         self.heading_vec.clear();
+        Ok(())
+    }
+
+    /// The step events of the batch: their lengths as a series (every one),
+    /// and the points of every step so far (thinned while the run goes on).
+    fn flush_steps(&mut self) -> anyhow::Result<()> {
+        let Some(&t_last) = self.step_t.last() else { return Ok(()) };
+        let time = TimeColumn::new_duration_secs(TIMELINE, self.step_t.iter().copied());
+        let rows = self.step_t.len();
+        self.send_scalars(&time, rows, STEP_LENGTH, &self.step_len)?;
+        self.rec.set_duration_secs(TIMELINE, t_last);
+        let points = thin(&self.step_points, TRAJECTORY_POINTS);
+        self.steps_thinned = points.len() < self.step_points.len();
+        self.log_steps(points)?;
+        self.stats.steps_logged += rows as u64;
+        self.step_t.clear();
+        self.step_len.clear();
+        Ok(())
+    }
+
+    fn log_steps(&self, points: Vec<[f32; 3]>) -> anyhow::Result<()> {
+        self.rec.log(
+            STEPS,
+            &rerun::Points3D::new(points).with_colors([rerun::Color::from_u32(ORANGE)]).with_radii([0.04]),
+        )?;
         Ok(())
     }
 
@@ -599,6 +652,11 @@ impl FrameSink for RerunSink {
         let start = *self.start.get_or_insert(v3(&o.position_m));
         let d = o.position_m - nalgebra::Vector3::from(start);
         c.push(DISTANCE, &[d.norm()]);
+        if let Some(s) = o.step {
+            self.step_t.push(o.time_s);
+            self.step_len.push(s.length_m);
+            self.step_points.push(f32x3(&o.position_m));
+        }
         if self.viz.take(o.time_s) {
             self.push_viz(VizRow::of(o));
             self.skipped = None;
@@ -624,6 +682,10 @@ impl FrameSink for RerunSink {
         if self.thinned {
             let all = self.trajectory.clone();
             self.log_trajectory(all)?;
+        }
+        if self.steps_thinned {
+            let all = self.step_points.clone();
+            self.log_steps(all)?;
         }
         // Only a viewer can fail the flush (one that went away, say): that is
         // no error of the run, whose `.rrd` the writer thread still finishes
