@@ -73,6 +73,9 @@ pub struct Series {
     /// Samples of the run when the series hold fewer (an MCAP file whose
     /// output channels were logged at `--viz-rate`).
     pub samples: Option<u64>,
+    /// The step events of the dead reckoning: the time of the output that
+    /// took each, and the event (empty where the input has none).
+    pub steps: Vec<(f64, ins_core::pdr::StepEvent)>,
 }
 
 fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {

@@ -13,6 +13,7 @@ use super::EngineArgs;
 use crate::plots::{self, Series};
 use crate::trajectory::{ENU_HEADER, NED_HEADER, SummaryBuilder};
 use anyhow::Context;
+use ins_core::pdr::{PdrConfig, StepEvent, StepSummary};
 use ins_serial::Format;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::fmt::Write as _;
@@ -91,6 +92,19 @@ pub fn series_from_trajectory(path: &Path) -> anyhow::Result<Series> {
         s.velocity_mps.push(vel);
         s.euler_deg.push(euler(&q));
         s.still.push(v[11] != 0.0);
+        // a row with a step: its length and azimuth (one event per row)
+        if v.len() == 14 && v[12] != 0.0 {
+            let heading_rad = std::f64::consts::FRAC_PI_2 - v[13].to_radians();
+            let e = StepEvent {
+                time_s: v[0],
+                length_m: v[12],
+                heading_rad,
+                steps: 1,
+                distance_m: v[12],
+                bounded: false,
+            };
+            s.steps.push((v[0], e));
+        }
     }
     anyhow::ensure!(!s.time_s.is_empty(), "{}: no rows", path.display());
     Ok(s)
@@ -128,9 +142,20 @@ struct StateMsg {
     network_filtered: Option<f64>,
 }
 
+#[derive(serde::Deserialize)]
+struct StepMsg {
+    time_s: f64,
+    step_time_s: f64,
+    length_m: f64,
+    heading_deg: f64,
+    steps: u32,
+    distance_m: f64,
+    bounded: bool,
+}
+
 /// Series from the output channels of an MCAP file written by `--mcap`.
 pub fn series_from_mcap(path: &Path) -> anyhow::Result<Series> {
-    use crate::sinks::mcap::{TOPIC_ATTITUDE, TOPIC_NAVIGATION, TOPIC_STATE};
+    use crate::sinks::mcap::{TOPIC_ATTITUDE, TOPIC_NAVIGATION, TOPIC_STATE, TOPIC_STEP};
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     let stream = ::mcap::MessageStream::new(&bytes)
         .with_context(|| format!("{}: not a readable MCAP file", path.display()))?;
@@ -170,6 +195,18 @@ pub fn series_from_mcap(path: &Path) -> anyhow::Result<Series> {
             }
             TOPIC_STATE => {
                 states.push(serde_json::from_slice(&m.data).with_context(|| bad(TOPIC_STATE))?);
+            }
+            TOPIC_STEP => {
+                let v: StepMsg = serde_json::from_slice(&m.data).with_context(|| bad(TOPIC_STEP))?;
+                let e = StepEvent {
+                    time_s: v.step_time_s,
+                    length_m: v.length_m,
+                    heading_rad: std::f64::consts::FRAC_PI_2 - v.heading_deg.to_radians(),
+                    bounded: v.bounded,
+                    steps: v.steps,
+                    distance_m: v.distance_m,
+                };
+                s.steps.push((v.time_s, e));
             }
             _ => {}
         }
@@ -269,6 +306,9 @@ pub fn series_from_recording(path: &Path, engine: &EngineArgs) -> anyhow::Result
         if let Some(v) = s.acc_enu_kf.as_mut() {
             v.push(o.acc_nav_filtered_mps2.into());
         }
+        if let Some(e) = o.step {
+            s.steps.push((o.time_s, e));
+        }
     };
     for x in rec.samples() {
         if let Some(o) = e.step(x) {
@@ -340,6 +380,9 @@ pub fn summary_text(input: &Path, kind: ReportInput, plotted: &Series, full: &Se
     );
     let _ = writeln!(t, "still: {:.1} % of samples", 100.0 * still as f64 / s.still.len().max(1) as f64);
     let _ = writeln!(t, "highest speed: {max_speed:.2} m/s");
+    if !s.steps.is_empty() {
+        steps_text(&mut t, kind, &s.steps);
+    }
     if plotted.samples.is_some() {
         let _ = writeln!(
             t,
@@ -348,6 +391,38 @@ pub fn summary_text(input: &Path, kind: ReportInput, plotted: &Series, full: &Se
         );
     }
     t
+}
+
+/// The steps section: what the step events add up to ([`StepSummary`], walks
+/// split at the dead reckoning's default `max_interval_s`).
+fn steps_text(t: &mut String, kind: ReportInput, steps: &[(f64, StepEvent)]) {
+    let mut sum = StepSummary::new(PdrConfig::default().max_interval_s);
+    for (time_s, e) in steps {
+        sum.push(*time_s, e);
+    }
+    let _ = writeln!(
+        t,
+        "steps: {} in {} walks ({} step events), cadence {:.1} steps/min over {:.1} s of walking",
+        sum.steps,
+        sum.walks,
+        sum.events,
+        sum.cadence_per_min(),
+        sum.walking_s
+    );
+    let _ = writeln!(
+        t,
+        "step length: mean {:.3} m, min {:.3} m, max {:.3} m; distance by steps {:.2} m",
+        sum.mean_length_m(),
+        sum.min_length_m,
+        sum.max_length_m,
+        sum.distance_m
+    );
+    if kind == ReportInput::Trajectory {
+        let _ = writeln!(
+            t,
+            "(a trajectory CSV has a row per step event: the steps that confirm a walk share its first row and count as one here)"
+        );
+    }
 }
 
 /// Run the command.
