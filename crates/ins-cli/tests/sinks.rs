@@ -763,3 +763,83 @@ fn rrd_reads_back_with_every_entity() {
     let thin = ins_cli::sinks::rerun::thin(&[[0.0, 0.0, 0.0]; 10_000], 100);
     assert!(thin.len() <= 101, "{}", thin.len());
 }
+
+/// A hand-held walk (`simulate fluent`, `--mount hand`): every step event of
+/// the run is one `/ins/step` message at its output, with the output's
+/// position, and the `.rrd` has a row per step on `plots/step_length` and
+/// the step points on `world/steps`; `report` on the MCAP file sums them to
+/// the run's own step count and distance.
+#[test]
+fn hand_held_step_events_reach_mcap_rrd_and_report() {
+    let dir = TempDir::new("steps").unwrap();
+    let log = dir.path().join("fluent.log");
+    run(&[os("simulate"), os("fluent"), os("--seed"), os("2"), os("--out"), log.as_os_str(), os("--quiet")]);
+    let mcap_path = dir.path().join("walk.mcap");
+    let rrd = dir.path().join("walk.rrd");
+    let mut extra = vec![os("--mount"), os("hand"), os("--mcap"), mcap_path.as_os_str()];
+    if cfg!(feature = "rerun") {
+        extra.extend([os("--rrd"), rrd.as_os_str()]);
+    }
+    let traj = dir.path().join("traj.csv");
+    let s = replay(&log, &traj, &extra);
+    let (_, rows) = read_trajectory(&traj).unwrap();
+    let step_rows: Vec<usize> = (0..rows.len()).filter(|&k| rows[k][12] != 0.0).collect();
+    let steps = s["engine"]["steps"].as_u64().unwrap();
+    assert!(
+        step_rows.len() > 20 && steps > step_rows.len() as u64,
+        "{} events, {steps} steps",
+        step_rows.len()
+    );
+
+    let bytes = std::fs::read(&mcap_path).unwrap();
+    let mut logged = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic == "/ins/step" {
+            assert_eq!(m.channel.schema.as_ref().unwrap().name, "ins.Step");
+            logged.push(serde_json::from_slice::<serde_json::Value>(&m.data).unwrap());
+        }
+    }
+    let index: Vec<usize> = logged.iter().map(|v| v["index"].as_u64().unwrap() as usize).collect();
+    assert_eq!(index, step_rows, "one message per step event, at its output");
+    let (mut n, mut dist) = (0, 0.0);
+    for v in &logged {
+        let row = &rows[v["index"].as_u64().unwrap() as usize];
+        assert!((v["time_s"].as_f64().unwrap() - row[0]).abs() <= 5e-7);
+        // the CSV has 4 decimals of the length
+        assert!((v["length_m"].as_f64().unwrap() - row[12]).abs() < 1e-4, "{v} vs {row:?}");
+        for j in 0..3 {
+            assert!(close_f32(&v["position_enu_m"][j], row[1 + j]), "{v} vs {row:?}");
+        }
+        assert_eq!(v["mount"], "hand");
+        n += v["steps"].as_u64().unwrap();
+        dist += v["distance_m"].as_f64().unwrap();
+    }
+    assert_eq!(n, steps, "the events' steps are the run's");
+    let want = s["engine"]["step_distance_m"].as_f64().unwrap();
+    assert!((dist - want).abs() < 1e-4 * want, "{dist} vs {want}");
+
+    let out =
+        run(&[os("report"), mcap_path.as_os_str(), os("--out-dir"), dir.path().join("report").as_os_str()]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains(&format!("steps: {steps} in ")), "{text}");
+    assert!(text.contains(&format!("distance by steps {want:.2} m")), "{text}");
+    // a foot's step-and-stop trajectory has no steps: no steps section
+    let foot = simulated(&dir, "20");
+    let foot_traj = dir.path().join("foot.csv");
+    replay(&foot, &foot_traj, &[]);
+    let out = run(&[os("report"), foot_traj.as_os_str(), os("--out-dir"), dir.path().join("r2").as_os_str()]);
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("steps:"), "no steps, no section");
+
+    #[cfg(feature = "rerun")]
+    {
+        let r = &s["sinks"]["rerun"];
+        assert_eq!(r["steps_logged"].as_u64().unwrap(), step_rows.len() as u64);
+        let rows = ins_cli::sinks::rerun::rrd_rows(&rrd).unwrap();
+        let rows: BTreeMap<String, u64> =
+            rows.into_iter().map(|(k, v)| (k.trim_start_matches('/').to_string(), v)).collect();
+        // +1: the static SeriesPoints row
+        assert_eq!(rows.get("plots/step_length").copied(), Some(step_rows.len() as u64 + 1), "{rows:?}");
+        assert!(rows.get("world/steps").is_some_and(|&k| k >= 1), "{rows:?}");
+    }
+}

@@ -84,3 +84,40 @@ def test_the_pip_rerun_sdk_reads_every_frame_of_an_rrd(tmp_path: Path, ins_cli: 
     strip = column("/world/trajectory", "LineStrips3D:strips")[-1][0]
     assert len(strip) == stats["viz_logged"]
     np.testing.assert_allclose(strip[-1], last, atol=1e-4)
+
+
+def test_the_step_events_of_a_hand_held_walk_are_in_the_rrd(tmp_path: Path, ins_cli: Path) -> None:
+    try:
+        import pyarrow as pa
+        from rerun.experimental import RrdReader
+    except ImportError:
+        need(f"rerun-sdk=={sdk_version()} is not installed")
+    log, out, summary, rrd_path = (tmp_path / n for n in ("fluent.log", "traj.csv", "s.json", "walk.rrd"))
+    subprocess.run([str(ins_cli), "simulate", "fluent", "--out", str(log), "-q"], check=True, capture_output=True)
+    r = subprocess.run([str(ins_cli), "replay", str(log), "--mount", "hand", "--rrd", str(rrd_path),
+                        "--out", str(out), "--summary", str(summary), "-q"], capture_output=True, text=True)
+    if r.returncode != 0 and "--features rerun" in r.stderr:
+        need("this ins-cli was built without the rerun feature")
+    assert r.returncode == 0, r.stderr
+    rows = np.loadtxt(out, delimiter=",", skiprows=1)
+    steps = rows[rows[:, 12] != 0.0]
+    assert len(steps) > 20
+    assert json.loads(summary.read_text())["sinks"]["rerun"]["steps_logged"] == len(steps)
+
+    chunks: dict[str, list[pa.RecordBatch]] = {}
+    for chunk in RrdReader(rrd_path).stream():
+        chunks.setdefault(chunk.entity_path, []).append(chunk.to_record_batch())
+    assert "/world/steps" in chunks and "/plots/step_length" in chunks, sorted(chunks)
+    # a row per step event: its time and its length (the CSV has 4 decimals)
+    rows_t = sorted((t, v) for b in chunks["/plots/step_length"]
+                    if "sensor_time" in b.schema.names and "Scalars:scalars" in b.schema.names
+                    for t, v in zip(b.column("sensor_time").cast(pa.int64()).to_pylist(),
+                                    b.column("Scalars:scalars").to_pylist(), strict=True))
+    assert len(rows_t) == len(steps)
+    np.testing.assert_allclose([t * 1e-9 for t, _ in rows_t], steps[:, 0], atol=1e-6)
+    np.testing.assert_allclose([v[0] for _, v in rows_t], steps[:, 12], atol=1e-4)
+    # the last points logged are every step's position after it
+    points = [v for b in chunks["/world/steps"] if "Points3D:positions" in b.schema.names
+              for v in b.column("Points3D:positions").to_pylist()][-1]
+    assert len(points) == len(steps)
+    np.testing.assert_allclose(points, steps[:, 1:4], atol=1e-4)
