@@ -78,6 +78,7 @@ fn regenerates_the_chapter_8_tables_with_the_thesis_values_beside() {
         "table-8.7-square",
         "table-8.8-case-III-step-and-stop",
         "case-IV-positions",
+        "case-V-hand",
         "summary",
         "targets",
     ] {
@@ -118,6 +119,18 @@ fn regenerates_the_chapter_8_tables_with_the_thesis_values_beside() {
     let p2d_40 = rows.iter().find(|r| r[0].starts_with("AFTER 40 STEPS") && r[1] == "|p_2D| [m]").unwrap();
     assert!(p2d_40[truth].parse::<f64>().unwrap() < 0.02, "{p2d_40:?}");
     assert_eq!(p2d_40[ann], "0.21");
+
+    // case V in the hand: the steps close the loop within a few % of the
+    // path, the thesis' modes drift by hundreds of metres (a simple DR)
+    let (h, rows) = csv(&dir.path().join("case-V-hand.csv"));
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap_or_else(|| panic!("{name} not in {h:?}"));
+    let pct = rows.iter().find(|r| r[1] == "error 2D [% of the path]").unwrap();
+    let (hand, uog): (f64, f64) =
+        (pct[col("eskf, mount hand")].parse().unwrap(), pct[col("UOG")].parse().unwrap());
+    eprintln!("case V back at the start, 2D: hand {hand:.2} %, UOG {uog:.0} % of the path");
+    assert!(hand < 10.0 && uog > 100.0, "hand {hand} %, UOG {uog} %");
+    let err = rows.iter().find(|r| r[1] == "error 2D [m]").unwrap();
+    assert!(err[col("thesis")].contains("fails"), "{err:?}");
 }
 
 /// The targets are what `ins-cli replay` of `ins-cli simulate`'s recording gives.

@@ -27,6 +27,7 @@ pub use table::{Cell, Row, Table};
 use crate::attitude::wrap_pi;
 use crate::config::{Config, Mode};
 use crate::engine::{Engine, EngineError, run_all};
+use crate::mount::Mount;
 use crate::sim::{
     Scenario, SegmentInfo, SegmentKind, SensorErrors, SimConfig, SimError, SimSample, Simulator, Trajectory,
     Truth,
@@ -290,6 +291,10 @@ pub struct CaseRun {
     /// constraint off (`eskf.filter.stance_height.enabled = false`), when
     /// the configuration has it on: what the constraint changes on stairs.
     pub vertical_off: Option<ModeRun>,
+    /// Case V: the configuration's mode again with `mount = "hand"` and
+    /// `mount = "auto"` (the position from the steps; docs/handheld.md), in
+    /// that order, leaving out the configuration's own mount.
+    pub mounts: Vec<(Mount, ModeRun)>,
 }
 
 /// Everything the experiments produced.
@@ -403,6 +408,19 @@ pub fn run(settings: &Settings) -> Result<Experiments, ExperimentError> {
         } else {
             None
         };
+        let mut mounts = Vec::new();
+        if case == Case::V {
+            for mount in [Mount::Hand, Mount::Auto] {
+                if mount == settings.config.mount {
+                    continue;
+                }
+                let cfg = Config { mount, ..settings.config.clone() };
+                let mode = settings.config.mode;
+                let outputs = run_mode(&inputs, &cfg, mode, settings.model.as_ref())?;
+                let path_2d_m = cumulative_path(outputs.iter().map(|o| o.position_m));
+                mounts.push((mount, ModeRun { mode, outputs, path_2d_m }));
+            }
+        }
         let truth_path_2d_m = cumulative_path(truth.iter().map(|t| t.position));
         cases.push(CaseRun {
             case,
@@ -413,6 +431,7 @@ pub fn run(settings: &Settings) -> Result<Experiments, ExperimentError> {
             trajectory,
             runs,
             vertical_off,
+            mounts,
         });
     }
     Ok(Experiments { settings: settings.clone(), cases })
@@ -926,6 +945,134 @@ pub fn case_iv_table(cr: &CaseRun) -> Table {
     }
 }
 
+/// Case V scored as a closed loop: where a run is when the walker is back
+/// at the start (the end of the script), against the truth's path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopScore {
+    /// Error at the end of the script, 2D and 3D, m.
+    pub error_m: (f64, f64),
+    /// The same in % of the truth's horizontal path up to then.
+    pub error_percent: (f64, f64),
+    /// The truth's horizontal path up to then, m.
+    pub truth_path_2d_m: f64,
+    /// Error halfway, after half the script's steps (at the far end of an
+    /// out-and-back walk, where a wrong step length shows), 2D and 3D, m,
+    /// and the truth's path up to then.
+    pub halfway_m: Option<((f64, f64), f64)>,
+    /// Largest error up to the end of the script, 2D and 3D, m.
+    pub max_error_m: (f64, f64),
+    /// Horizontal path length of the estimate up to then, m.
+    pub path_2d_m: f64,
+    /// Steps the run took up to then (the dead reckoning's step events).
+    pub steps: u64,
+}
+
+impl CaseRun {
+    /// The closed-loop score of `run` at the end of the script (`None` when
+    /// the recording is shorter).
+    pub fn loop_score(&self, run: &ModeRun) -> Option<LoopScore> {
+        let k = self.index_at(self.scripted_end_s)?;
+        let (e2, e3) = position_error(&run.outputs[k], &self.truth[k]);
+        let path = self.truth_path_2d_m[k];
+        let steps = run.outputs[..=k].iter().filter_map(|o| o.step).map(|e| u64::from(e.steps)).sum();
+        let halfway = self
+            .after_steps_s(self.steps_by(self.scripted_end_s) / 2)
+            .and_then(|t| self.index_at(t))
+            .map(|h| (position_error(&run.outputs[h], &self.truth[h]), self.truth_path_2d_m[h]));
+        let max_error_m = run.outputs[..=k]
+            .iter()
+            .zip(&self.truth)
+            .map(|(o, t)| position_error(o, t))
+            .fold((0.0, 0.0), |m: (f64, f64), e| (m.0.max(e.0), m.1.max(e.1)));
+        Some(LoopScore {
+            error_m: (e2, e3),
+            error_percent: (100.0 * e2 / path, 100.0 * e3 / path),
+            truth_path_2d_m: path,
+            halfway_m: halfway,
+            max_error_m,
+            path_2d_m: run.path_2d_m[k],
+            steps,
+        })
+    }
+
+    /// Case V's run of the configuration's mode in the hand: the one of
+    /// [`CaseRun::mounts`], or the configuration's own when its mount is `hand`.
+    pub fn hand_run(&self, config: &Config) -> Option<&ModeRun> {
+        if self.case != Case::V {
+            return None;
+        }
+        if config.mount == Mount::Hand {
+            return self.mode(config.mode);
+        }
+        self.mounts.iter().find(|(m, _)| *m == Mount::Hand).map(|(_, r)| r)
+    }
+}
+
+/// Case V (8.5, continuous walking in the hand, out and back): the error when
+/// the walker is back at the start, in metres and in % of the path, 2D and
+/// 3D, for every mode, the configuration's mode with the hand's and `auto`'s
+/// mount, and what the thesis reports.
+pub fn case_v_table(cr: &CaseRun, config: &Config) -> Table {
+    let mut runs: Vec<(String, &ModeRun)> = cr
+        .runs
+        .iter()
+        .map(|r| {
+            let label = mode_label(r.mode);
+            let label =
+                if r.mode == config.mode { format!("{label}, mount {}", config.mount.name()) } else { label };
+            (label, r)
+        })
+        .collect();
+    for (m, r) in &cr.mounts {
+        runs.push((format!("{}, mount {}", mode_label(r.mode), m.name()), r));
+    }
+    let mut columns: Vec<String> = runs.iter().map(|(l, _)| l.clone()).collect();
+    columns.push("truth".into());
+    columns.push("thesis".into());
+    let scores: Vec<Option<LoopScore>> = runs.iter().map(|(_, r)| cr.loop_score(r)).collect();
+    let truth_path = scores.iter().flatten().next().map_or(f64::NAN, |s| s.truth_path_2d_m);
+    let truth_steps = f64::from(cr.steps_by(cr.scripted_end_s));
+    let group = format!("back at the start ({:.1} s)", cr.scripted_end_s);
+    let mut rows = Vec::new();
+    let mut push = |label: &str, f: &dyn Fn(&LoopScore) -> f64, truth: f64, thesis: Cell| {
+        let mut cells: Vec<Cell> =
+            scores.iter().map(|s| s.as_ref().map_or(Cell::Empty, |s| Cell::Num(f(s)))).collect();
+        cells.push(Cell::Num(truth));
+        cells.push(thesis);
+        rows.push(Row { group: Some(group.clone()), label: label.into(), cells });
+    };
+    let failed = || Cell::Text("fails: a simple DR".into());
+    push("error 2D [m]", &|s| s.error_m.0, 0.0, failed());
+    push("error 3D [m]", &|s| s.error_m.1, 0.0, failed());
+    push("error 2D [% of the path]", &|s| s.error_percent.0, 0.0, Cell::Empty);
+    push("error 3D [% of the path]", &|s| s.error_percent.1, 0.0, Cell::Empty);
+    let nan = f64::NAN;
+    push("halfway: error 2D [m]", &|s| s.halfway_m.map_or(nan, |h| h.0.0), 0.0, Cell::Empty);
+    push("halfway: error 3D [m]", &|s| s.halfway_m.map_or(nan, |h| h.0.1), 0.0, Cell::Empty);
+    push(
+        "halfway: error 2D [% of the path]",
+        &|s| s.halfway_m.map_or(nan, |h| 100.0 * h.0.0 / h.1),
+        0.0,
+        Cell::Empty,
+    );
+    push("largest error 2D [m]", &|s| s.max_error_m.0, 0.0, Cell::Empty);
+    push("largest error 3D [m]", &|s| s.max_error_m.1, 0.0, Cell::Empty);
+    push("path 2D [m]", &|s| s.path_2d_m, truth_path, Cell::Empty);
+    push("steps", &|s| s.steps as f64, truth_steps, Cell::Empty);
+    Table {
+        id: "case-V-hand".into(),
+        thesis_number: None,
+        title: "Case V (8.5, continuous walking in the hand, out and back): closed-loop error".into(),
+        label_header: "back at the start".into(),
+        columns,
+        rows,
+        notes: vec![
+            "The thesis prints no number for case V, only its Figures 8.17–8.19: \"the improvement is not achieved when the walking is present only\" (8.5); \"When the walking motion is present during the measurement only, this method fails and the INS works as a simple DR system\" (chapter 9).".into(),
+            "Halfway: after half the script's steps and the turn that follows (the far end of the walk). Path: the truth's horizontal path up to the end of the script (the hand's sway and the arcs it sweeps at the turns included). Steps: the dead reckoning's, which runs on every mount in the eskf mode (truth: the script's).".into(),
+        ],
+    }
+}
+
 /// The targets of issue 7 and the thesis' figures, measured in the
 /// configuration's mode.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -981,6 +1128,17 @@ impl Experiments {
                 value_m: position_error(&run.outputs[k], &cr.truth[k]).0,
                 target_m: 0.10,
                 thesis_m: thesis::CASE_III_ANN_P2D_40_STEPS_M,
+            });
+        }
+        if let Some(cr) = self.case(Case::V)
+            && let Some(score) = cr.hand_run(&self.settings.config).and_then(|r| cr.loop_score(r))
+        {
+            out.push(Target {
+                name: "case V, continuous walking, mount hand, 2D error back at the start (3 % of the path)",
+                mode,
+                value_m: score.error_m.0,
+                target_m: 0.03 * score.truth_path_2d_m,
+                thesis_m: f64::NAN,
             });
         }
         if let Some(cr) = self.case(Case::VI)
@@ -1099,6 +1257,7 @@ impl Experiments {
                     out.push(step_table(cr));
                 }
                 Case::IV => out.push(case_iv_table(cr)),
+                Case::V => out.push(case_v_table(cr, &self.settings.config)),
                 Case::VI => out.push(stairs_table(cr, self.settings.config.mode)),
                 _ => {}
             }

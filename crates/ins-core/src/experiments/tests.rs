@@ -183,3 +183,47 @@ fn the_staircase_keeps_its_climb_with_the_stance_height_constraint() {
     let (flat, _) = top(&high);
     assert!(flat < -0.9, "a gate above the riser flattens the stairs: {flat}");
 }
+
+/// Case V: the configuration's mode runs again with the hand's and `auto`'s
+/// mount; the table scores every run back at the start, in metres and in %
+/// of the truth's path, beside what the thesis says, and the targets gain the
+/// hand's closed loop.
+#[test]
+fn case_v_is_scored_as_a_closed_loop_with_the_hand_mount() {
+    let s = settings(&[Case::V], &[Mode::Uog], None);
+    let ex = run(&s).unwrap();
+    let cr = ex.case(Case::V).unwrap();
+    let mounts: Vec<Mount> = cr.mounts.iter().map(|(m, _)| *m).collect();
+    assert_eq!(mounts, [Mount::Hand, Mount::Auto]);
+    let hand = cr.hand_run(&s.config).unwrap();
+    assert!(hand.outputs.iter().skip(2000).all(|o| o.carried == crate::mount::Carried::Hand));
+    let score = cr.loop_score(hand).unwrap();
+    let k = cr.index_at(cr.scripted_end_s).unwrap();
+    assert_eq!(score.error_m, position_error(&hand.outputs[k], &cr.truth[k]));
+    // out and back: 2 x 24 m and the arcs of the turns; 60 steps
+    assert!((48.0..52.0).contains(&score.truth_path_2d_m), "{}", score.truth_path_2d_m);
+    assert_eq!(cr.steps_by(cr.scripted_end_s), 60);
+    assert!((50..=66).contains(&score.steps), "{} steps", score.steps);
+    assert!((score.error_percent.0 - 100.0 * score.error_m.0 / score.truth_path_2d_m).abs() < 1e-12);
+    // the strapdown alone (UOG) is a simple DR: far off
+    let uog = cr.loop_score(cr.mode(Mode::Uog).unwrap()).unwrap();
+    assert!(uog.error_m.0 > 10.0 * score.error_m.0, "{uog:?} vs {score:?}");
+
+    let t = case_v_table(cr, &s.config);
+    assert_eq!(
+        t.columns,
+        ["UOG", "eskf, mount foot", "eskf, mount hand", "eskf, mount auto", "truth", "thesis"]
+    );
+    assert_eq!(t.rows.len(), 11);
+    let (half, half_path) = score.halfway_m.unwrap();
+    let h = cr.index_at(cr.after_steps_s(30).unwrap()).unwrap();
+    assert_eq!(half, position_error(&hand.outputs[h], &cr.truth[h]));
+    assert!((23.0..27.0).contains(&half_path), "{half_path}");
+    assert!(score.max_error_m.0 >= half.0.max(score.error_m.0) && score.max_error_m.1 >= score.max_error_m.0);
+    assert_eq!(t.rows[0].cells[2].num(), Some(score.error_m.0));
+    assert_eq!(t.rows[3].cells[2].num(), Some(score.error_percent.1));
+    assert!(matches!(&t.rows[0].cells[5], Cell::Text(x) if x.contains("fails")));
+    assert!(ex.tables().iter().any(|t| t.id == "case-V-hand"));
+    let target = ex.targets().into_iter().find(|t| t.name.starts_with("case V")).unwrap();
+    assert_eq!((target.value_m, target.target_m), (score.error_m.0, 0.03 * score.truth_path_2d_m));
+}
