@@ -7,6 +7,9 @@
 //! - `pipeline_step`: the whole default chain from an Arduino text line: parse,
 //!   unit conversion, calibration, the TDNN (the committed 41-tap, 15-hidden,
 //!   6-channel MATLAB-layout fixture model), the filter and the integration.
+//! - `pipeline_step_hand`: the same chain with `mount = "hand"` (the filter
+//!   and the pedestrian dead reckoning, which gives the position) over
+//!   100 000 samples of a simulated hand-held walk (`simulate fluent`).
 //!
 //! - `stages/*`: the parts of `pipeline_step` alone, over the same samples:
 //!   `parse` (Arduino line → raw integers), `units` (raw → physical units),
@@ -69,6 +72,22 @@ fn bench(c: &mut Criterion) {
                 for (k, line) in lines.iter().enumerate() {
                     if let Ok(raw) = ins_serial::arduino::parse_line(black_box(line)) {
                         let t = raw.millis.map_or(k as f64 / 400.0, |m| f64::from(m) / 1000.0);
+                        black_box(e.step(&units.to_sample(&raw, t)));
+                    }
+                }
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    let hand_lines = ins_benches::arduino_lines(&ins_benches::hand_walk_samples(N));
+    let hand = Config { mount: ins_core::mount::Mount::Hand, ..Config::default() };
+    g.bench_function("pipeline_step_hand", |b| {
+        b.iter_batched_ref(
+            || ins_core::tdnn::engine_with_model(hand.clone(), model.clone()).expect("hand config"),
+            |e| {
+                for (k, line) in hand_lines.iter().enumerate() {
+                    if let Ok(raw) = ins_serial::arduino::parse_line(black_box(line)) {
+                        let t = raw.millis.map_or(k as f64 / 86.0, |m| f64::from(m) / 1000.0);
                         black_box(e.step(&units.to_sample(&raw, t)));
                     }
                 }

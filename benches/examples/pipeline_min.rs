@@ -7,7 +7,8 @@
 //!
 //!     cargo run --profile bench -p ins-benches --example pipeline_min [PASSES] [STAGE…]
 //!
-//! Stages: `pipeline`, `eskf`, `zupt`, `parse`, `units`, `tdnn`,
+//! Stages: `pipeline`, `pipeline_hand` (`pipeline_step_hand`),
+//! `pipeline_hand_as_foot` (its lines on the default foot mount), `eskf`, `zupt`, `parse`, `units`, `tdnn`,
 //! `eskf_predict`, `eskf_predict_update` (default: all).
 #![allow(clippy::expect_used, clippy::print_stdout)]
 
@@ -57,6 +58,28 @@ fn main() {
             },
         );
         report("pipeline", ns);
+    }
+    // the hand-held path (`pipeline_step_hand`), and the same lines on the
+    // default foot mount: what the mount and the dead reckoning's position cost
+    if want("pipeline_hand") || want("pipeline_hand_as_foot") {
+        let hand_lines = ins_benches::arduino_lines(&ins_benches::hand_walk_samples(N));
+        let hand = Config { mount: ins_core::mount::Mount::Hand, ..Config::default() };
+        for (name, cfg) in [("pipeline_hand", hand), ("pipeline_hand_as_foot", Config::default())] {
+            if !want(name) {
+                continue;
+            }
+            let ns = measure(
+                passes,
+                || ins_core::tdnn::engine_with_model(cfg.clone(), model.clone()).expect("config"),
+                |e, k| {
+                    if let Ok(raw) = ins_serial::arduino::parse_line(black_box(&hand_lines[k])) {
+                        let t = raw.millis.map_or(k as f64 / 86.0, |m| f64::from(m) / 1000.0);
+                        black_box(e.step(&units.to_sample(&raw, t)));
+                    }
+                },
+            );
+            report(name, ns);
+        }
     }
     if want("eskf") {
         let ns = measure(

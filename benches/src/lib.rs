@@ -54,6 +54,25 @@ pub fn walk_samples(n: usize) -> Vec<Sample> {
         .collect()
 }
 
+/// `n` samples of a simulated hand-held walk (`ins-cli simulate fluent`,
+/// seed 1, 86 Hz: 10 s still, 30 steps out, a turn, 30 steps back, a turn,
+/// still), as `replay` sees them, repeated with continuing time up to `n`.
+#[allow(clippy::expect_used)]
+pub fn hand_walk_samples(n: usize) -> Vec<Sample> {
+    let sim = ins_core::sim::Simulator::new(ins_core::sim::SimConfig::new(ins_core::sim::Scenario::Fluent))
+        .expect("the fluent scenario's defaults are valid");
+    let raw: Vec<_> = sim.collect();
+    let base = ins_core::experiments::replay_inputs(&raw, &Units::default());
+    let span = base.last().map_or(0.0, |s| s.time_s) + 1.0 / 86.0;
+    (0..n)
+        .map(|k| {
+            let mut s = base[k % base.len()];
+            s.time_s += (k / base.len()) as f64 * span;
+            s
+        })
+        .collect()
+}
+
 /// The same samples as Arduino lines (thesis firmware format, with millis).
 pub fn arduino_lines(samples: &[Sample]) -> Vec<String> {
     let units = Units::default();
