@@ -37,6 +37,7 @@
 //! - [`experiments`]: the experiments of chapter 8 (cases I–V, Tables 8.1–8.8) on simulated recordings.
 //! - [`batch`]: whole arrays (columns) through the engine, for analysis tools and bindings.
 //! - [`eval`]: accuracy metrics (closed-loop error, ARMSE, detector F1), as `../shared/tools/ins_eval.py`.
+//! - [`cv`]: cross-validation over whole recordings (seeded folds, a declared search space, selection without the held-out fold).
 
 pub mod attitude;
 pub mod batch;
@@ -44,6 +45,7 @@ pub mod calibration;
 pub mod calibration_file;
 pub mod calibration_fit;
 pub mod config;
+pub mod cv;
 pub mod engine;
 pub mod eval;
 pub mod experiments;
