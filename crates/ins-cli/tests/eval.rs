@@ -385,3 +385,166 @@ fn eval_reports_the_smoothed_armse_beside_the_causal_one() {
     assert!(smooth < 0.75 * causal, "smoothed {smooth} vs causal {causal}");
     assert_eq!(plain["totals"]["mean_armse_2d_smoothed_m"].as_f64(), Some(smooth));
 }
+
+/// `eval --folds 3` on 6 pyshoe trials with a 2-candidate space: three folds of
+/// two whole recordings; each fold's choice is the candidate of the lowest
+/// mean ARMSE-2D over the other four recordings, recomputed here from plain
+/// `eval --config` runs of each candidate; the cross-validated mean is the
+/// mean of the fold scores, printed and in the JSON.
+#[test]
+fn eval_folds_cross_validates_a_declared_space() {
+    let Some(data) = shared_data("eval_folds_cross_validates_a_declared_space") else { return };
+    let dir = TempDir::new("eval-cv").unwrap();
+    let trials = [
+        "2017-11-22-11-22-03",
+        "2017-11-27-11-12-44",
+        "2017-12-15-18-00-13",
+        "2018-02-22-10-08-52",
+        "2018-02-22-10-10-29",
+        "2018-02-22-10-10-56",
+    ];
+    copy_trials(&data, &trials, dir.path());
+    let space = dir.path().join("space.toml");
+    let sigmas = [0.005, 0.02];
+    std::fs::write(&space, "[[grid]]\nkey = \"eskf.filter.zupt_sigma\"\nvalues = [0.005, 0.02]\n").unwrap();
+    let json = dir.path().join("cv.json");
+    let args = ["--folds", "3", "--space", space.to_str().unwrap()];
+    let out = eval_to_json(dir.path(), &args, &json);
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let cv = &v["cv"];
+    assert_eq!(cv["folds"], 3);
+    assert_eq!(cv["fold_seed"], 18, "the documented default seed");
+    assert_eq!(cv["loss"], "2d");
+
+    // the per-recording ARMSE-2D of each candidate, from plain runs
+    let plain = |cfg: Option<&str>, name: &str| -> Vec<f64> {
+        let j = dir.path().join(format!("{name}.json"));
+        let mut a: Vec<String> = vec![];
+        if let Some(text) = cfg {
+            let c = dir.path().join(format!("{name}.toml"));
+            std::fs::write(&c, text).unwrap();
+            a = vec!["--config".into(), c.to_str().unwrap().into()];
+        }
+        eval_to_json(dir.path(), &a, &j);
+        trials.iter().map(|t| armse_2d(&j, t)).collect()
+    };
+    let mut loss = vec![plain(None, "default")];
+    for s in sigmas {
+        loss.push(plain(Some(&format!("[eskf.filter]\nzupt_sigma = {s}\n")), &format!("sigma-{s}")));
+    }
+    let names = ["default", "eskf.filter.zupt_sigma=0.005", "eskf.filter.zupt_sigma=0.02"];
+    let cands = cv["candidates"].as_array().unwrap();
+    assert_eq!(cands.iter().map(|c| c["name"].as_str().unwrap()).collect::<Vec<_>>(), names);
+    for (c, l) in cands.iter().zip(&loss) {
+        let m = l.iter().sum::<f64>() / l.len() as f64;
+        assert!((c["in_sample_2d_m"].as_f64().unwrap() - m).abs() < 1e-9, "{c}");
+    }
+    // the report beside is the default's, as without --folds
+    let base: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("default.json")).unwrap()).unwrap();
+    assert_eq!(v["results"], base["results"]);
+
+    let folds = cv["fold_results"].as_array().unwrap();
+    assert_eq!(folds.len(), 3);
+    let mut seen: Vec<&str> = vec![];
+    let mut scores = vec![];
+    for (k, f) in folds.iter().enumerate() {
+        assert_eq!(f["fold"], k + 1);
+        let test: Vec<&str> =
+            f["recordings"].as_array().unwrap().iter().map(|r| r.as_str().unwrap()).collect();
+        assert_eq!(test.len(), 2, "6 recordings in 3 folds: {f}");
+        seen.extend(&test);
+        let idx = |set: &dyn Fn(usize) -> bool| (0..trials.len()).filter(|&i| set(i)).collect::<Vec<_>>();
+        let held = idx(&|i| test.contains(&trials[i]));
+        let train = idx(&|i| !test.contains(&trials[i]));
+        let mean = |c: usize, on: &[usize]| on.iter().map(|&i| loss[c][i]).sum::<f64>() / on.len() as f64;
+        // the first of the lowest training means: chosen without the fold
+        let mut best = 0;
+        for c in 1..loss.len() {
+            if mean(c, &train) < mean(best, &train) {
+                best = c;
+            }
+        }
+        assert_eq!(f["chosen"], names[best], "fold {}", k + 1);
+        assert!((f["training_loss_m"].as_f64().unwrap() - mean(best, &train)).abs() < 1e-9);
+        let score = f["score_2d_m"].as_f64().unwrap();
+        assert!((score - mean(best, &held)).abs() < 1e-9, "fold {} scored on its own recordings", k + 1);
+        scores.push(score);
+        // printed: fold, its size, the choice, the score
+        let row = format!("{:>4} {:>10} {:<28}", k + 1, 2, names[best]);
+        assert!(stdout.contains(&row) && stdout.contains(&format!("{score:.4}")), "{row}\n{stdout}");
+    }
+    seen.sort();
+    assert_eq!(seen, trials, "every recording in exactly one fold");
+    let cv_mean = cv["cv_mean_2d_m"].as_f64().unwrap();
+    assert!((cv_mean - scores.iter().sum::<f64>() / 3.0).abs() < 1e-12);
+    let line =
+        stdout.lines().find(|l| l.starts_with("cross-validated mean:")).unwrap_or_else(|| panic!("{stdout}"));
+    assert_eq!(
+        line,
+        format!("cross-validated mean: 2D {cv_mean:.4} m, 3D {:.4} m", cv["cv_mean_3d_m"].as_f64().unwrap())
+    );
+    let d = cv["in_sample_default_2d_m"].as_f64().unwrap();
+    assert!(stdout.contains(&format!("in-sample mean (default): 2D {d:.4} m")), "{stdout}");
+    assert!(
+        stdout.contains(&format!(
+            "in-sample mean (best candidate, `{}`)",
+            cv["best_candidate"].as_str().unwrap()
+        ))
+    );
+    // each held-out loss is that of the fold's choice on the recording
+    for h in cv["held_out"].as_array().unwrap() {
+        let i = trials.iter().position(|t| h["recording"] == *t).unwrap();
+        let chosen = &folds[h["fold"].as_u64().unwrap() as usize - 1]["chosen"];
+        assert_eq!(&h["chosen"], chosen);
+        let c = names.iter().position(|n| chosen == n).unwrap();
+        assert!((h["loss_2d_m"].as_f64().unwrap() - loss[c][i]).abs() < 1e-9);
+        assert_eq!(h["kind"], "armse");
+    }
+}
+
+/// Fold counts outside 2..=recordings and bad search spaces are refused
+/// before anything runs, naming the flag, the file and the key (two copies of
+/// the repository's x-io excerpt as recordings: no `../shared` needed).
+#[test]
+fn eval_folds_refuses_bad_counts_and_spaces() {
+    let dir = TempDir::new("eval-cv-errors").unwrap();
+    let excerpt = ins_tests::repo_root().join("data/xio_short_walk_excerpt.csv");
+    for n in ["a.csv", "b.csv"] {
+        std::fs::copy(&excerpt, dir.path().join(n)).unwrap();
+    }
+    let run = |args: &[&str]| -> String {
+        let out = Command::new(BIN).arg("eval").arg(dir.path()).args(args).output().unwrap();
+        assert!(!out.status.success(), "{args:?} accepted");
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(!err.contains("panicked") && out.stdout.is_empty(), "{err}");
+        err
+    };
+    for k in ["0", "1"] {
+        assert!(run(&["--folds", k]).contains("--folds"), "{k}");
+    }
+    let e = run(&["--folds", "3"]);
+    assert!(e.contains("--folds") && e.contains("3 folds") && e.contains("2 recordings"), "{e}");
+    assert!(run(&["--folds"]).contains("5 folds"), "--folds alone is 5");
+    assert!(run(&["--fold-seed", "3"]).contains("--folds"));
+    assert!(run(&["--folds", "2", "--trajectories", "t"]).contains("cannot be used"));
+    let space = |name: &str, text: &str| -> String {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let p = space("typo.toml", "[[candidate]]\nname = \"t\"\nset = { \"detector.foot.acc_limt_g\" = 0.1 }\n");
+    let e = run(&["--folds", "2", "--space", &p]);
+    assert!(e.contains("typo.toml") && e.contains("detector.foot.acc_limt_g") && e.contains("`t`"), "{e}");
+    let p = space("range.toml", "[[grid]]\nkey = \"eskf.filter.zupt_sigma\"\nvalues = [0.01, -1.0]\n");
+    let e = run(&["--folds", "2", "--space", &p]);
+    assert!(e.contains("range.toml") && e.contains("zupt_sigma"), "{e}");
+    let p = space("field.toml", "[[grid]]\nkey = \"eskf.filter.zupt_sigma\"\nvalue = [0.01]\n");
+    let e = run(&["--folds", "2", "--space", &p]);
+    assert!(e.contains("field.toml") && e.contains("line 3") && e.contains("value"), "{e}");
+    let p = space("empty.toml", "loss = \"3d\"\n");
+    assert!(run(&["--folds", "2", "--space", &p]).contains("no candidate"));
+    let e = run(&["--folds", "2", "--space", "missing.toml"]);
+    assert!(e.contains("cannot read search space missing.toml"), "{e}");
+}

@@ -258,11 +258,13 @@ fn config_check_refuses_out_of_range_values_and_accepts_partial_tables() {
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(key) && !err.contains("panicked"), "{err}");
     }
-    // every configuration of the repository passes the ranges
+    // every configuration of the repository passes the ranges (a
+    // `*-space.toml` is a search space of `eval --folds`, tested there)
     let configs = ins_tests::repo_root().join("configs");
     for entry in std::fs::read_dir(&configs).unwrap() {
         let path = entry.unwrap().path();
-        if path.extension().is_some_and(|x| x == "toml") {
+        let space = path.file_name().is_some_and(|n| n.to_string_lossy().ends_with("-space.toml"));
+        if path.extension().is_some_and(|x| x == "toml") && !space {
             let out = Command::new(BIN).args(["config", "--check"]).arg(&path).output().unwrap();
             assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         }

@@ -86,4 +86,6 @@ def test_repo_configs_load():
     from conftest import REPO
 
     for path in sorted((REPO / "configs").glob("*.toml")):
+        if path.name.endswith("-space.toml"):  # a search space of `ins-cli eval --folds`
+            continue
         ins_py.Config.load(path)
