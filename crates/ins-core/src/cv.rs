@@ -131,16 +131,23 @@ pub struct Candidate {
 /// The file format (docs/navigation.md, "Cross-validation"; the shipped one
 /// is `configs/cv-space.toml`):
 ///
-/// ```toml
-/// loss = "2d"                 # or "3d"; default "2d"
+/// ```
+/// let space = ins_core::cv::Space::from_toml(r#"
+///     loss = "2d"                 # or "3d"; default "2d"
 ///
-/// [[candidate]]               # a named overlay; keys dotted or as tables
-/// name = "low zupt sigma"
-/// set = { "eskf.filter.zupt_sigma" = 0.005 }
+///     [[candidate]]               # a named overlay; keys dotted or as tables
+///     name = "low zupt sigma"
+///     set = { "eskf.filter.zupt_sigma" = 0.005 }
 ///
-/// [[grid]]                    # every combination of the grid's axes,
-/// key = "detector.adaptive.factor"   # the first axis the slowest
-/// values = [2.5, 3.5]
+///     [[grid]]                    # every combination of the grid's axes,
+///     key = "detector.adaptive.factor"   # the first axis the slowest
+///     values = [2.5, 3.5]
+/// "#).unwrap();
+/// let names: Vec<&str> = space.candidates.iter().map(|c| c.name.as_str()).collect();
+/// assert_eq!(names, ["low zupt sigma", "detector.adaptive.factor=2.5", "detector.adaptive.factor=3.5"]);
+/// let configs = space.configs(&ins_core::Config::default()).unwrap();
+/// assert_eq!(configs[0].0, "default"); // the base, candidate 0
+/// assert_eq!(configs[3].1.detector.adaptive.factor, 3.5);
 /// ```
 ///
 /// Named candidates come first, in the order written, then the grid's
