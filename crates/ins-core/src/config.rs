@@ -440,14 +440,15 @@ pub struct DetectorConfig {
     pub auto_foot_gyro_dps: f64,
     /// `auto` switches to `foot` once |a| exceeds this, g.
     pub auto_foot_acc_g: f64,
-    /// `mount = "auto"` goes back to the hand, for good, after this many steps
-    /// in a row without a sample above `auto_foot_gyro_dps` / `auto_foot_acc_g`
-    /// between them (a foot swings past them at nearly every stride); 0 =
-    /// never. See [`crate::mount`].
+    /// `mount = "auto"` takes the hand, for good, after this many steps in a
+    /// row without a foot's swing (above `auto_foot_gyro_dps` /
+    /// `auto_foot_acc_g`) or dead-still rest among them (a foot shows one at
+    /// every stride); 0 = never. See [`crate::mount`].
     pub auto_hand_steps: u32,
-    /// `mount = "auto"` hands a foot that has stood this long (no foot
-    /// dynamics, no step candidate), s, back to the hand until its next
-    /// swing; 0 = never. See [`crate::mount`].
+    /// `mount = "auto"` hands a unit that has stood this long (no foot
+    /// dynamics, no step candidate), s, undecided or on the foot before its
+    /// first stride, to the hand until a foot shows itself; 0 = never. See
+    /// [`crate::mount`].
     pub auto_hand_after_s: f64,
     /// Look-ahead delay of 6.3 step 2, samples: a sample counts as still only if
     /// the detector also says still for this many following samples, so the

@@ -6,28 +6,35 @@
 //! ([`crate::pdr`]): a hand that does not step does not translate.
 //!
 //! `auto` decides causally, from the dynamics:
-//! - it starts in the hand;
+//! - it starts *undecided*, and outputs the filter's position meanwhile: the
+//!   filter is the foot's on every mount, so a foot recording is navigated
+//!   exactly as with `mount = "foot"` before and after its first swing (the
+//!   hand held it until then before 2026-12-25, which cost the pyshoe walks
+//!   0.071 -> 0.086 m);
 //! - it takes the foot at the first sample with a foot's swing (the detector's
 //!   `auto_foot_gyro_dps` / `auto_foot_acc_g`, hundreds of °/s or several g:
-//!   the same switch that selects SillyStatus' foot thresholds, so a foot
-//!   recording is navigated exactly as with `mount = "foot"` once it is seen),
-//!   or at a foot's dead-still stances in a stride's rhythm ([`FootStance`]:
-//!   the slowest walks, whose swings never reach those limits);
-//! - it goes back to the hand, for good, when `auto_hand_steps` steps in a row
-//!   pass without a single sample of a foot's dynamics between them: a foot
-//!   swings past those limits at nearly every stride (the gentlest pyshoe
-//!   walks: at most 10 steps in a row below them), a hand walking does not,
-//!   but a phone waved through its calibration figure-eights can (all 24
-//!   `ipin_handheld` walks start so). The position then continues from where
-//!   the output was at the last sample of foot dynamics, plus the steps since;
-//! - and, as long as no stride has been seen (a swing, a stance within 1.5 s
-//!   of it — 50 ms with the rate below 20 °/s and the specific force within
-//!   0.05 g of 1 g — and another swing within 2 s of that; a phone waved through its calibration figure-eights and then held
-//!   still, as in every `ipin_handheld` walk, rarely shows one), it hands a unit that has stood (no foot dynamics,
-//!   no step candidate) for `auto_hand_after_s` back to the hand until the
-//!   next swing: a standing foot and a standing hand both stay where they
-//!   are, and a phone held still after its calibration walks on in the hand
-//!   from its first step.
+//!   the same switch that selects SillyStatus' foot thresholds), or at a
+//!   foot's dead-still stances in a stride's rhythm ([`FootStance`]: the
+//!   slowest walks, whose swings never reach those limits);
+//! - it takes the hand, for good, when `auto_hand_steps` steps in a row pass
+//!   without a foot's swing or a single dead-still rest between two motions
+//!   ([`FootStance::ended`]) among them, undecided or on the foot: a foot shows
+//!   one or the other at every stride, a walking hand neither. The position
+//!   then continues from the output at the last swing or rest (undecided: the
+//!   last still decision), plus the steps since. Taken for good, a simulated
+//!   hand that stands dead still at a turn (Case V) is not taken for a foot;
+//! - undecided, a unit that has stood (no foot dynamics, no step candidate)
+//!   for `auto_hand_after_s` does not translate: the output holds where it
+//!   was at the last walk or swing (a still hand's tremor or a table's noise
+//!   moves the filter; a standing foot's zero-velocity updates keep it where
+//!   it is) until it moves again, and a foot's first swing then returns to
+//!   the filter's own position;
+//! - and, on the foot, as long as no stride has been seen (a swing, a stance
+//!   within 1.5 s of it — 50 ms with the rate below 20 °/s and the specific
+//!   force within 0.05 g of 1 g — and another swing within 2 s of that; a
+//!   phone waved through its calibration figure-eights and then held still,
+//!   as in every `ipin_handheld` walk, rarely shows one), a unit that has
+//!   stood for `auto_hand_after_s` goes back to the hand until the next swing.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -65,15 +72,25 @@ pub enum Carried {
     Hand,
     /// On a foot: position from the strapdown filter.
     Foot,
+    /// `auto` before its first decision: the filter's position (a foot's
+    /// navigation, which a foot default would give) until a foot or a hand
+    /// shows itself.
+    Undecided,
 }
 
 impl Carried {
-    /// `"hand"` or `"foot"`.
+    /// `"hand"`, `"foot"` or `"undecided"`.
     pub fn name(self) -> &'static str {
         match self {
             Carried::Hand => "hand",
             Carried::Foot => "foot",
+            Carried::Undecided => "undecided",
         }
+    }
+
+    /// The position is the filter's (on the foot, or not decided yet).
+    pub fn filter_position(self) -> bool {
+        self != Carried::Hand
     }
 }
 
@@ -111,6 +128,8 @@ pub struct FootStance {
     since_stance_s: f64,
     /// Stances in a row, each within `STANCE_RHYTHM_S` of the one before.
     in_row: u32,
+    /// The last sample ended a stance (alone or in a row).
+    ended: bool,
 }
 
 /// Motion that bounds a stance: |ω| above this, deg/s, ...
@@ -131,11 +150,23 @@ const STANCES_IN_ROW: u32 = 2;
 
 impl Default for FootStance {
     fn default() -> Self {
-        FootStance { since_motion_s: f64::INFINITY, rested: false, since_stance_s: f64::INFINITY, in_row: 0 }
+        FootStance {
+            since_motion_s: f64::INFINITY,
+            rested: false,
+            since_stance_s: f64::INFINITY,
+            in_row: 0,
+            ended: false,
+        }
     }
 }
 
 impl FootStance {
+    /// The last sample ended one dead-still stance between two motions (in
+    /// a rhythm or alone): a foot's evidence for `auto`'s step count.
+    pub fn ended(&self) -> bool {
+        self.ended
+    }
+
     /// Feed one sample (bias-corrected rate, calibrated specific force) and
     /// whether it lies within the hand-held still limits. True at the first
     /// motion sample after a dead-still stance of at most `STANCE_MAX_S`, once
@@ -143,8 +174,10 @@ impl FootStance {
     pub fn push(&mut self, gyr_dps: &Vector3<f64>, acc_g: &Vector3<f64>, dead_still: bool, dt: f64) -> bool {
         let motion = gyr_dps.norm() > STANCE_MOTION_DPS || (acc_g.norm() - 1.0).abs() > STANCE_MOTION_G;
         self.since_stance_s += dt;
+        self.ended = false;
         if motion {
             let stance = self.rested && self.since_motion_s <= STANCE_MAX_S;
+            self.ended = stance;
             self.since_motion_s = 0.0;
             self.rested = false;
             if !stance {
@@ -162,6 +195,30 @@ impl FootStance {
     }
 }
 
+/// What [`MountDecider::push`] needs of one (delayed) sample.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Cues {
+    /// A foot's dynamics have been seen so far (the detector's switch, or a
+    /// foot's stances in a rhythm).
+    pub foot_seen: bool,
+    /// This sample shows a foot's dynamics: above `detector.auto_foot_*`, or
+    /// the end of a foot's stances in a rhythm ([`FootStance`]).
+    pub swing: bool,
+    /// This sample ends one dead-still stance between two motions
+    /// ([`FootStance::ended`]): with `swing`, what a foot shows at every stride.
+    pub rest: bool,
+    /// Part of a stance for the stride count: 50 ms with the rate below
+    /// 20 °/s and the specific force within 0.05 g of 1 g.
+    pub stance: bool,
+    /// Steps the dead reckoning took at this sample (a walk's confirmation
+    /// takes several at once).
+    pub steps: u32,
+    /// The steps stand (no walk, no candidate).
+    pub standing: bool,
+    /// Sample period, s.
+    pub dt: f64,
+}
+
 /// The causal mount decision of `auto` (fixed for `foot` and `hand`).
 #[derive(Debug, Clone)]
 pub struct MountDecider {
@@ -175,18 +232,23 @@ pub struct MountDecider {
     /// Time since a stance that followed a swing (∞: none pending).
     since_stance_s: f64,
     strides: u32,
-    steps_without_swing: u32,
+    /// Steps since the last swing or rest (a foot's evidence).
+    steps_without_foot: u32,
     decided_hand: bool,
     switches: u32,
 }
 
 impl MountDecider {
     /// A decider for the configured mount; `hand_steps` is
-    /// `detector.auto_hand_steps` (0: `auto` never goes back to the hand).
+    /// `detector.auto_hand_steps` (0: `auto` never goes to the hand by steps).
     pub fn new(mount: Mount, hand_steps: u32, hand_after_s: f64) -> Self {
         MountDecider {
             mount,
-            carried: if mount == Mount::Foot { Carried::Foot } else { Carried::Hand },
+            carried: match mount {
+                Mount::Foot => Carried::Foot,
+                Mount::Hand => Carried::Hand,
+                Mount::Auto => Carried::Undecided,
+            },
             hand_steps,
             hand_after_s,
             quiet_s: 0.0,
@@ -194,7 +256,7 @@ impl MountDecider {
             swung: false,
             since_stance_s: f64::INFINITY,
             strides: 0,
-            steps_without_swing: 0,
+            steps_without_foot: 0,
             decided_hand: false,
             switches: 0,
         }
@@ -205,7 +267,7 @@ impl MountDecider {
         self.carried
     }
 
-    /// How often `auto` changed its mind.
+    /// How often `auto` changed its mind (its first decision included).
     pub fn switches(&self) -> u32 {
         self.switches
     }
@@ -215,24 +277,28 @@ impl MountDecider {
         self.strides
     }
 
-    /// Feed one (delayed) sample: whether a foot's dynamics have been seen so
-    /// far (the detector's switch), whether this sample shows them, whether it
-    /// is part of a stance (see the module docs), whether a step was taken, whether the
-    /// steps stand (no walk, no candidate), and the sample period.
-    pub fn push(
-        &mut self,
-        foot_seen: bool,
-        swing: bool,
-        still: bool,
-        step: bool,
-        standing: bool,
-        dt: f64,
-    ) -> Change {
+    /// Undecided, the unit has stood (no foot dynamics, no step candidate)
+    /// for `auto_hand_after_s`: it does not translate, the output holds
+    /// where it was when it began to stand (a still hand's tremor or a
+    /// table's noise moves the filter, a standing foot's zero-velocity
+    /// updates keep it where it is).
+    pub fn holds(&self) -> bool {
+        self.carried == Carried::Undecided && self.hand_after_s > 0.0 && self.quiet_s >= self.hand_after_s
+    }
+
+    /// Whether the hand was taken for good.
+    pub fn decided_hand(&self) -> bool {
+        self.decided_hand
+    }
+
+    /// Feed one (delayed) sample.
+    pub fn push(&mut self, c: &Cues) -> Change {
         if self.mount != Mount::Auto {
             return Change::Keep;
         }
+        let dt = c.dt;
         self.since_stance_s += dt;
-        if swing {
+        if c.swing {
             if self.since_stance_s <= 2.0 {
                 self.strides = self.strides.saturating_add(1);
             }
@@ -242,40 +308,46 @@ impl MountDecider {
         } else {
             self.since_swing_s += dt;
         }
-        if still && self.swung {
+        if c.stance && self.swung {
             self.swung = false;
             if self.since_swing_s <= 1.5 {
                 self.since_stance_s = 0.0;
             }
         }
-        if swing {
-            self.steps_without_swing = 0;
-        } else if step {
-            self.steps_without_swing = self.steps_without_swing.saturating_add(1);
+        if c.swing || c.rest {
+            self.steps_without_foot = 0;
+        } else {
+            self.steps_without_foot = self.steps_without_foot.saturating_add(c.steps);
         }
-        self.quiet_s = if swing || !standing { 0.0 } else { self.quiet_s + dt };
-        match self.carried {
-            Carried::Hand if foot_seen && swing && !self.decided_hand => {
+        self.quiet_s = if c.swing || !c.standing { 0.0 } else { self.quiet_s + dt };
+        let by_steps = self.hand_steps > 0 && self.steps_without_foot >= self.hand_steps;
+        if by_steps && self.carried == Carried::Hand {
+            // a walk without a foot's evidence: a hand, for good
+            self.decided_hand = true;
+        }
+        let change = match self.carried {
+            Carried::Undecided | Carried::Hand if c.foot_seen && c.swing && !self.decided_hand => {
                 self.carried = Carried::Foot;
-                self.switches += 1;
-                self.steps_without_swing = 0;
+                self.steps_without_foot = 0;
                 Change::ToFoot
             }
-            Carried::Foot if self.hand_steps > 0 && self.steps_without_swing >= self.hand_steps => {
+            Carried::Undecided | Carried::Foot if by_steps => {
                 self.carried = Carried::Hand;
                 self.decided_hand = true;
-                self.switches += 1;
                 Change::ToHand
             }
             Carried::Foot
                 if self.strides == 0 && self.hand_after_s > 0.0 && self.quiet_s >= self.hand_after_s =>
             {
                 self.carried = Carried::Hand;
-                self.switches += 1;
                 Change::Stood
             }
             _ => Change::Keep,
+        };
+        if change != Change::Keep {
+            self.switches += 1;
         }
+        change
     }
 }
 
@@ -283,56 +355,108 @@ impl MountDecider {
 mod tests {
     use super::*;
 
+    /// Cues of a sample: foot seen, swing, rest, stance, steps, standing (10 ms).
+    fn cue(foot_seen: bool, swing: bool, rest: bool, still: bool, steps: u32, standing: bool) -> Cues {
+        Cues { foot_seen, swing, rest, stance: still, steps, standing, dt: 0.01 }
+    }
+
     #[test]
     fn fixed_mounts_never_change() {
         let mut f = MountDecider::new(Mount::Foot, 8, 5.0);
         let mut h = MountDecider::new(Mount::Hand, 8, 5.0);
-        for k in 0..100 {
-            assert_eq!(f.push(k > 10, k > 10, false, k % 3 == 0, true, 0.5), Change::Keep);
-            assert_eq!(h.push(k > 10, k > 10, false, k % 3 == 0, true, 0.5), Change::Keep);
+        for k in 0..1000 {
+            let c = cue(k > 10, k > 10, false, false, (k % 3 == 0) as u32, k > 500);
+            assert_eq!(f.push(&c), Change::Keep);
+            assert_eq!(h.push(&c), Change::Keep);
         }
         assert_eq!(f.carried(), Carried::Foot);
         assert_eq!(h.carried(), Carried::Hand);
     }
 
     #[test]
-    fn auto_takes_the_foot_at_its_swing_and_keeps_it_while_it_swings_now_and_then() {
+    fn auto_starts_undecided_on_the_filter_and_takes_the_foot_at_its_swing() {
         let mut d = MountDecider::new(Mount::Auto, 8, 5.0);
-        assert_eq!(d.push(false, false, false, false, true, 0.01), Change::Keep);
-        assert_eq!(d.carried(), Carried::Hand);
-        assert_eq!(d.push(true, true, false, false, true, 0.01), Change::ToFoot);
+        assert_eq!(d.carried(), Carried::Undecided);
+        assert!(d.carried().filter_position());
+        assert_eq!(d.push(&cue(false, false, false, true, 0, true)), Change::Keep);
+        assert_eq!(d.push(&cue(true, true, false, false, 0, false)), Change::ToFoot);
         for k in 0..200 {
             // a step every other sample, a swing every seventh step
-            assert_eq!(d.push(true, k % 14 == 1, false, k % 2 == 0, false, 0.01), Change::Keep);
+            assert_eq!(
+                d.push(&cue(true, k % 14 == 1, false, false, (k % 2 == 0) as u32, false)),
+                Change::Keep
+            );
         }
         assert_eq!(d.carried(), Carried::Foot);
+        assert_eq!(d.switches(), 1);
     }
 
     #[test]
-    fn auto_goes_back_to_the_hand_for_good_after_steps_without_a_swing() {
+    fn a_walk_without_a_foot_s_swing_or_rest_is_a_hand_for_good() {
         let mut d = MountDecider::new(Mount::Auto, 8, 5.0);
-        d.push(true, true, false, false, true, 0.01);
+        // a walk's confirmation takes four steps at once, then one at a time
+        assert_eq!(d.push(&cue(false, false, false, false, 4, false)), Change::Keep);
+        let mut change = None;
+        for k in 0..4 {
+            let c = d.push(&cue(false, false, false, false, 1, false));
+            if c != Change::Keep {
+                change = Some((k, c));
+            }
+        }
+        assert_eq!(change, Some((3, Change::ToHand)));
+        assert!(d.decided_hand());
+        // a foot's dynamics seen later do not undo it
+        assert_eq!(d.push(&cue(true, true, false, false, 0, false)), Change::Keep);
+        assert_eq!(d.carried(), Carried::Hand);
+    }
+
+    #[test]
+    fn a_foot_s_rests_keep_its_steps_from_counting_for_the_hand() {
+        let mut d = MountDecider::new(Mount::Auto, 8, 5.0);
+        d.push(&cue(true, true, false, false, 0, false));
+        for k in 0..100 {
+            // two steps between rests, never a swing
+            assert_eq!(
+                d.push(&cue(true, false, k % 3 == 0, false, (k % 3 != 0) as u32, false)),
+                Change::Keep
+            );
+        }
+        assert_eq!(d.carried(), Carried::Foot);
         let mut change = None;
         for k in 0..8 {
-            let c = d.push(true, false, false, true, false, 0.01);
+            let c = d.push(&cue(true, false, false, false, 1, false));
             if c != Change::Keep {
                 change = Some((k, c));
             }
         }
         assert_eq!(change, Some((7, Change::ToHand)));
-        // the foot's dynamics seen again do not undo it
-        assert_eq!(d.push(true, true, false, false, true, 0.01), Change::Keep);
-        assert_eq!(d.carried(), Carried::Hand);
-        assert_eq!(d.switches(), 2);
+    }
+
+    #[test]
+    fn a_unit_that_stands_undecided_holds_until_it_moves() {
+        let mut d = MountDecider::new(Mount::Auto, 20, 5.0);
+        let mut held = None;
+        for k in 0..600 {
+            assert_eq!(d.push(&cue(false, false, false, k % 2 == 0, 0, true)), Change::Keep);
+            if d.holds() && held.is_none() {
+                held = Some(k);
+            }
+        }
+        // 5 s of 10 ms samples (the sum of the periods reaches 5 s at the 500th or 501st)
+        assert!(matches!(held, Some(498..=500)), "{held:?}");
+        assert_eq!(d.carried(), Carried::Undecided);
+        // a step candidate: it moves, the filter's position again
+        d.push(&cue(false, false, false, false, 0, false));
+        assert!(!d.holds());
     }
 
     #[test]
     fn a_phone_waved_then_held_still_has_not_strode() {
         let mut d = MountDecider::new(Mount::Auto, 20, 5.0);
-        d.push(true, true, false, false, true, 0.01);
+        d.push(&cue(true, true, false, false, 0, true));
         for k in 0..1000 {
             // swings every 0.2 s for 4 s, then held still
-            d.push(true, k < 400 && k % 20 == 0, k >= 420, false, true, 0.01);
+            d.push(&cue(true, k < 400 && k % 20 == 0, false, k >= 420, 0, true));
         }
         assert_eq!(d.strides(), 0);
         assert_eq!(d.carried(), Carried::Hand, "handed back after 5 s held still");
@@ -341,30 +465,29 @@ mod tests {
     #[test]
     fn a_foot_that_stands_is_handed_to_the_hand_until_it_swings_again() {
         let mut d = MountDecider::new(Mount::Auto, 20, 5.0);
-        assert_eq!(d.push(true, true, false, false, true, 0.01), Change::ToFoot);
+        assert_eq!(d.push(&cue(true, true, false, false, 0, true)), Change::ToFoot);
         let mut stood = None;
         for k in 0..600 {
-            if d.push(true, false, false, false, true, 0.01) == Change::Stood {
+            if d.push(&cue(true, false, false, false, 0, true)) == Change::Stood {
                 stood = Some(k);
             }
         }
-        // 5 s of 10 ms samples (the sum of the periods reaches 5 s at the 500th or 501st)
         assert!(matches!(stood, Some(498..=500)), "{stood:?}");
         assert_eq!(d.carried(), Carried::Hand);
-        assert_eq!(d.push(true, true, false, false, true, 0.01), Change::ToFoot);
+        assert_eq!(d.push(&cue(true, true, false, false, 0, true)), Change::ToFoot);
     }
 
     #[test]
     fn a_foot_that_has_strode_is_not_handed_back_when_it_stands() {
         let mut d = MountDecider::new(Mount::Auto, 20, 5.0);
-        assert_eq!(d.push(true, true, false, false, true, 0.01), Change::ToFoot);
+        assert_eq!(d.push(&cue(true, true, false, false, 0, true)), Change::ToFoot);
         // the stance 0.3 s after the swing, the next swing 0.5 s later
         for k in 0..80 {
-            d.push(true, k == 79, k == 29, false, true, 0.01);
+            d.push(&cue(true, k == 79, false, k == 29, 0, true));
         }
         assert_eq!(d.strides(), 1);
         for _ in 0..1000 {
-            assert_eq!(d.push(true, false, true, false, true, 0.01), Change::Keep);
+            assert_eq!(d.push(&cue(true, false, false, true, 0, true)), Change::Keep);
         }
         assert_eq!(d.carried(), Carried::Foot);
     }
@@ -382,6 +505,7 @@ mod tests {
                 assert!(!f.push(&rest, &g, true, 0.01));
             }
             assert_eq!(f.push(&swing, &g, false, 0.01), k >= 1);
+            assert!(f.ended(), "each rest ends a stance");
         }
         // a hand's rest: not dead still (tremor), or longer than a stance
         for _ in 0..60 {

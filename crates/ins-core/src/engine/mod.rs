@@ -36,7 +36,7 @@ use crate::motion::{
     Handover, HandoverCues, LookAhead, MotionDetector, NetworkDetector, SillyStatus, SlowGaitGate,
     StanceMinimum, WindowDetector,
 };
-use crate::mount::{Carried, Change, FootStance, Mount, MountDecider};
+use crate::mount::{Carried, Change, Cues, FootStance, Mount, MountDecider};
 use crate::pdr::{Pdr, PdrStats};
 use crate::smoother::{Smoother, SmootherStats};
 use crate::strapdown::{Strapdown, linear_acceleration};
@@ -158,8 +158,11 @@ struct Pending {
     /// This sample shows a foot's dynamics (above `detector.auto_foot_*`, or
     /// the end of a foot's dead-still stance, [`FootStance`]).
     swing: bool,
-    /// This sample ends a foot's dead-still stance ([`FootStance`]).
+    /// This sample ends a foot's dead-still stances in a rhythm ([`FootStance`]).
     foot_stance: bool,
+    /// This sample ends one dead-still stance, alone or in a rhythm
+    /// ([`FootStance::ended`]).
+    foot_rest: bool,
     /// The run latch of the hand-over held at this sample (a running heel
     /// strike or a missed stance recognised a run; `detector.auto_replay_on_run`).
     run_latched: bool,
@@ -234,14 +237,23 @@ pub struct Engine {
     hand_offset: Vector3<f64>,
     /// Output position = navigation position + this, on the foot.
     foot_offset: Vector3<f64>,
-    /// Output and PDR positions at the last sample of a foot's dynamics
-    /// (`auto`'s return to the hand).
+    /// Output and PDR positions at the last sample of a foot's dynamics or
+    /// rest, or, while `auto` is undecided, of a still decision (where
+    /// `auto`'s hand takes over).
     at_last_swing: (Vector3<f64>, Vector2<f64>),
     last_position: Vector3<f64>,
+    /// Output position at the last sample of a walk or a swing (a
+    /// step candidate that starts no walk is a fidget, which does not
+    /// translate).
+    at_stand: Vector3<f64>,
     /// The filter's velocity was bounded in this stage B.
     bounded_now: bool,
     /// How long the rate and specific force have been a stance's, s.
     quiet_s: f64,
+    /// The dead reckoning's step count at the previous sample.
+    pdr_steps_seen: u64,
+    /// `auto` has taken the foot once.
+    foot_taken: bool,
 }
 
 impl Engine {
@@ -362,8 +374,11 @@ impl Engine {
             foot_offset: Vector3::zeros(),
             at_last_swing: (Vector3::zeros(), Vector2::zeros()),
             last_position: Vector3::zeros(),
+            at_stand: Vector3::zeros(),
             bounded_now: false,
             quiet_s: 0.0,
+            pdr_steps_seen: 0,
+            foot_taken: false,
             cfg,
         })
     }
@@ -727,6 +742,7 @@ impl Engine {
                 || acc.norm() > self.cfg.detector.auto_foot_acc_g
                 || foot_stance,
             foot_stance,
+            foot_rest: self.foot_stance.ended(),
             external_still: None,
             run_latched: self.handover.running(),
         };
@@ -769,6 +785,7 @@ impl Engine {
             self.hand_offset = Vector3::zeros();
             self.foot_offset = Vector3::zeros();
             self.at_last_swing = (Vector3::zeros(), Vector2::zeros());
+            self.at_stand = Vector3::zeros();
             self.nav.reset();
             if let Some(f) = self.eskf.as_mut() {
                 f.reset_position();
@@ -994,28 +1011,32 @@ impl Engine {
         let quiet = p.gyr_unfiltered.norm() < 20.0 && (p.acc.norm() - 1.0).abs() < 0.05;
         self.quiet_s = if quiet { self.quiet_s + p.dt } else { 0.0 };
         let stance = self.quiet_s >= 0.05;
-        match self.mount.push(
-            p.foot || p.foot_stance,
-            p.swing,
+        let steps_before = self.pdr_steps_seen;
+        self.pdr_steps_seen = self.pdr.stats().steps;
+        let cues = Cues {
+            foot_seen: p.foot || p.foot_stance,
+            swing: p.swing,
+            rest: p.foot_rest,
             stance,
-            step.is_some(),
-            self.pdr.standing(),
-            p.dt,
-        ) {
+            steps: (self.pdr_steps_seen - steps_before) as u32,
+            standing: self.pdr.standing(),
+            dt: p.dt,
+        };
+        match self.mount.push(&cues) {
             Change::Keep => {}
             Change::ToFoot => {
                 // the first time, the filter's own position (it integrated all
                 // along, and the pre-walk replay recovers the stances before
-                // the switch); after a stand in the hand, continuous
-                self.foot_offset = if self.mount.switches() == 1 {
-                    Vector3::zeros()
-                } else {
-                    self.last_position - out.position_m
-                };
+                // the switch; from `undecided` it is the output already);
+                // after a foot that stood in the hand, continuous
+                self.foot_offset =
+                    if !self.foot_taken { Vector3::zeros() } else { self.last_position - out.position_m };
+                self.foot_taken = true;
                 self.stats.mount_since = Some(p.index);
             }
             Change::ToHand => {
-                // from the output at the last swing, plus the steps since
+                // from the output at the last swing or rest (or, undecided,
+                // the last still decision), plus the steps since
                 let (out_at, pdr_at) = self.at_last_swing;
                 let pdr_at = Vector3::new(pdr_at.x, pdr_at.y, 0.0);
                 self.hand_offset = out_at - pdr_at;
@@ -1028,8 +1049,12 @@ impl Engine {
             }
         }
         let bounded_step = step.is_some_and(|s| s.bounded);
+        if self.mount.holds() {
+            // a unit that stands does not translate: held where it began to stand
+            self.foot_offset = self.at_stand - out.position_m;
+        }
         match self.mount.carried() {
-            Carried::Foot => {
+            Carried::Foot | Carried::Undecided => {
                 out.position_m += self.foot_offset;
                 out.speed_bounded = self.bounded_now;
             }
@@ -1046,7 +1071,10 @@ impl Engine {
         if out.speed_bounded {
             self.stats.speed_bounded += 1;
         }
-        if p.swing {
+        if self.pdr.walking() || p.swing {
+            self.at_stand = out.position_m;
+        }
+        if p.swing || p.foot_rest || (self.mount.carried() == Carried::Undecided && out.still) {
             self.at_last_swing = (out.position_m, self.pdr.position());
         }
         out.carried = self.mount.carried();

@@ -327,6 +327,7 @@ mod tests {
             foot: false,
             swing: false,
             foot_stance: false,
+            foot_rest: false,
             external_still: None,
             run_latched: false,
         }
