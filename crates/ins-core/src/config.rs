@@ -445,9 +445,9 @@ pub struct DetectorConfig {
     /// `auto_foot_acc_g`) or dead-still rest among them (a foot shows one at
     /// every stride); 0 = never. See [`crate::mount`].
     pub auto_hand_steps: u32,
-    /// `mount = "auto"` hands a unit that has stood this long (no foot
-    /// dynamics, no step candidate), s, undecided or on the foot before its
-    /// first stride, to the hand until a foot shows itself; 0 = never. See
+    /// `mount = "auto"` holds a unit that has stood this long (no foot
+    /// dynamics, no step candidate), s, where it is while undecided before any
+    /// foot, and makes a foot that stood so undecided again; 0 = never. See
     /// [`crate::mount`].
     pub auto_hand_after_s: f64,
     /// Look-ahead delay of 6.3 step 2, samples: a sample counts as still only if

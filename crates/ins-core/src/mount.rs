@@ -5,36 +5,37 @@
 //! no stance ever comes, so the position is the sum of the steps
 //! ([`crate::pdr`]): a hand that does not step does not translate.
 //!
-//! `auto` decides causally, from the dynamics:
+//! `auto` decides causally, from the dynamics (docs/handheld.md):
 //! - it starts *undecided*, and outputs the filter's position meanwhile: the
 //!   filter is the foot's on every mount, so a foot recording is navigated
-//!   exactly as with `mount = "foot"` before and after its first swing (the
-//!   hand held it until then before 2026-12-25, which cost the pyshoe walks
-//!   0.071 -> 0.086 m);
-//! - it takes the foot at the first sample with a foot's swing (the detector's
-//!   `auto_foot_gyro_dps` / `auto_foot_acc_g`, hundreds of °/s or several g:
-//!   the same switch that selects SillyStatus' foot thresholds), or at a
-//!   foot's dead-still stances in a stride's rhythm ([`FootStance`]: the
-//!   slowest walks, whose swings never reach those limits);
-//! - it takes the hand, for good, when `auto_hand_steps` steps in a row pass
-//!   without a foot's swing or a single dead-still rest between two motions
-//!   ([`FootStance::ended`]) among them, undecided or on the foot: a foot shows
-//!   one or the other at every stride, a walking hand neither. The position
-//!   then continues from the output at the last swing or rest (undecided: the
-//!   last still decision), plus the steps since. Taken for good, a simulated
-//!   hand that stands dead still at a turn (Case V) is not taken for a foot;
-//! - undecided, a unit that has stood (no foot dynamics, no step candidate)
-//!   for `auto_hand_after_s` does not translate: the output holds where it
-//!   was at the last walk or swing (a still hand's tremor or a table's noise
-//!   moves the filter; a standing foot's zero-velocity updates keep it where
-//!   it is) until it moves again, and a foot's first swing then returns to
+//!   as with `mount = "foot"` before and after its first swing;
+//! - undecided, it takes the foot at the first sample with a foot's swing (the
+//!   detector's `auto_foot_gyro_dps` / `auto_foot_acc_g`, hundreds of °/s or
+//!   several g: the same switch that selects SillyStatus' foot thresholds), or
+//!   at a foot's dead-still stances in a stride's rhythm ([`FootStance`]: the
+//!   slowest walks, whose swings never reach those limits), and returns to
 //!   the filter's own position;
-//! - and, on the foot, as long as no stride has been seen (a swing, a stance
-//!   within 1.5 s of it — 50 ms with the rate below 20 °/s and the specific
-//!   force within 0.05 g of 1 g — and another swing within 2 s of that; a
-//!   phone waved through its calibration figure-eights and then held still,
-//!   as in every `ipin_handheld` walk, rarely shows one), a unit that has
-//!   stood for `auto_hand_after_s` goes back to the hand until the next swing.
+//! - undecided (or open, below), in a walk of the steps begun without a
+//!   foot's swing or rest,
+//!   the steps give the position (from the output at the last still decision
+//!   before it); once the walk ends, the filter's again, continuous;
+//! - undecided or on the foot, it takes the hand, for good, when
+//!   `auto_hand_steps` steps in a row pass without a foot's swing or a single
+//!   dead-still rest between two motions ([`FootStance::ended`]) among them:
+//!   a foot shows one or the other at every stride (the pyshoe and x-io walks:
+//!   at most 9 steps in a row without), a walking hand neither (the
+//!   simulator's hand stands dead still at the turn of Case V, two rests in a
+//!   rhythm: for good, it is not taken for a foot there);
+//! - undecided before any foot, a unit that has stood (no foot dynamics, no
+//!   step candidate) for `auto_hand_after_s` does not translate: the output
+//!   holds where it was at the last walk or swing (a still hand's tremor or a
+//!   table's noise moves the filter; a standing foot's zero-velocity updates
+//!   keep it nearly where it is);
+//! - on the foot, a unit that has stood for `auto_hand_after_s` stays the
+//!   foot (the filter's position goes on) but is open to a walk of the steps,
+//!   as undecided, until its next swing: a phone waved through its
+//!   calibration figure-eights, then held still, as every `ipin_handheld`
+//!   walk starts, walks on the steps from its first confirmed step.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -46,7 +47,7 @@ pub enum Mount {
     /// Decide from the dynamics (see the module docs).
     Auto,
     /// On a foot: strapdown with zero-velocity updates (the default: `auto`
-    /// costs the foot recordings too much yet, docs/handheld.md).
+    /// costs the simulator's discontinuous walk and staircase, docs/handheld.md).
     #[default]
     Foot,
     /// In the hand: pedestrian dead reckoning.
@@ -103,8 +104,8 @@ pub enum Change {
     ToFoot,
     /// Switch back to the hand, for good, from the output at the last swing.
     ToHand,
-    /// A foot that stood: to the hand, from where the output is, until the
-    /// next swing.
+    /// A foot that stood: still the foot (the filter's position goes on), but
+    /// open to a walk of the steps, as undecided, until its next swing.
     Stood,
 }
 
@@ -207,9 +208,6 @@ pub struct Cues {
     /// This sample ends one dead-still stance between two motions
     /// ([`FootStance::ended`]): with `swing`, what a foot shows at every stride.
     pub rest: bool,
-    /// Part of a stance for the stride count: 50 ms with the rate below
-    /// 20 °/s and the specific force within 0.05 g of 1 g.
-    pub stance: bool,
     /// Steps the dead reckoning took at this sample (a walk's confirmation
     /// takes several at once).
     pub steps: u32,
@@ -226,15 +224,15 @@ pub struct MountDecider {
     carried: Carried,
     hand_steps: u32,
     hand_after_s: f64,
+    /// How long the steps have stood without a foot's swing, s.
     quiet_s: f64,
-    since_swing_s: f64,
-    swung: bool,
-    /// Time since a stance that followed a swing (∞: none pending).
-    since_stance_s: f64,
-    strides: u32,
     /// Steps since the last swing or rest (a foot's evidence).
     steps_without_foot: u32,
-    decided_hand: bool,
+    /// The foot was taken once.
+    footed: bool,
+    /// On the foot, it has stood for `hand_after_s` since its last swing:
+    /// open to a walk of the steps, as undecided.
+    stood: bool,
     switches: u32,
 }
 
@@ -252,12 +250,9 @@ impl MountDecider {
             hand_steps,
             hand_after_s,
             quiet_s: 0.0,
-            since_swing_s: f64::INFINITY,
-            swung: false,
-            since_stance_s: f64::INFINITY,
-            strides: 0,
             steps_without_foot: 0,
-            decided_hand: false,
+            footed: false,
+            stood: false,
             switches: 0,
         }
     }
@@ -272,23 +267,27 @@ impl MountDecider {
         self.switches
     }
 
-    /// Strides seen: swing, stance within 1.5 s, swing within 2 s.
-    pub fn strides(&self) -> u32 {
-        self.strides
-    }
-
-    /// Undecided, the unit has stood (no foot dynamics, no step candidate)
-    /// for `auto_hand_after_s`: it does not translate, the output holds
+    /// Undecided before any foot, the unit has stood (no foot dynamics, no
+    /// step candidate) for `auto_hand_after_s`: it does not translate, the output holds
     /// where it was when it began to stand (a still hand's tremor or a
     /// table's noise moves the filter, a standing foot's zero-velocity
     /// updates keep it where it is).
     pub fn holds(&self) -> bool {
-        self.carried == Carried::Undecided && self.hand_after_s > 0.0 && self.quiet_s >= self.hand_after_s
+        self.carried == Carried::Undecided
+            && !self.footed
+            && self.hand_after_s > 0.0
+            && self.quiet_s >= self.hand_after_s
+    }
+
+    /// Undecided, or on a foot that has stood since its last swing: a walk of
+    /// the steps begun without a foot's swing or rest walks on the steps.
+    pub fn open(&self) -> bool {
+        self.carried == Carried::Undecided || (self.carried == Carried::Foot && self.stood)
     }
 
     /// Whether the hand was taken for good.
     pub fn decided_hand(&self) -> bool {
-        self.decided_hand
+        self.carried == Carried::Hand
     }
 
     /// Feed one (delayed) sample.
@@ -296,55 +295,37 @@ impl MountDecider {
         if self.mount != Mount::Auto {
             return Change::Keep;
         }
-        let dt = c.dt;
-        self.since_stance_s += dt;
-        if c.swing {
-            if self.since_stance_s <= 2.0 {
-                self.strides = self.strides.saturating_add(1);
-            }
-            self.since_stance_s = f64::INFINITY;
-            self.since_swing_s = 0.0;
-            self.swung = true;
-        } else {
-            self.since_swing_s += dt;
-        }
-        if c.stance && self.swung {
-            self.swung = false;
-            if self.since_swing_s <= 1.5 {
-                self.since_stance_s = 0.0;
-            }
-        }
         if c.swing || c.rest {
             self.steps_without_foot = 0;
         } else {
             self.steps_without_foot = self.steps_without_foot.saturating_add(c.steps);
         }
-        self.quiet_s = if c.swing || !c.standing { 0.0 } else { self.quiet_s + dt };
+        self.quiet_s = if c.swing || !c.standing { 0.0 } else { self.quiet_s + c.dt };
         let by_steps = self.hand_steps > 0 && self.steps_without_foot >= self.hand_steps;
-        if by_steps && self.carried == Carried::Hand {
-            // a walk without a foot's evidence: a hand, for good
-            self.decided_hand = true;
-        }
+        let was = self.carried;
         let change = match self.carried {
-            Carried::Undecided | Carried::Hand if c.foot_seen && c.swing && !self.decided_hand => {
+            Carried::Undecided if c.foot_seen && c.swing => {
                 self.carried = Carried::Foot;
+                self.footed = true;
                 self.steps_without_foot = 0;
+                Change::ToFoot
+            }
+            Carried::Foot if self.stood && c.swing => {
+                self.stood = false;
                 Change::ToFoot
             }
             Carried::Undecided | Carried::Foot if by_steps => {
                 self.carried = Carried::Hand;
-                self.decided_hand = true;
+                self.stood = false;
                 Change::ToHand
             }
-            Carried::Foot
-                if self.strides == 0 && self.hand_after_s > 0.0 && self.quiet_s >= self.hand_after_s =>
-            {
-                self.carried = Carried::Hand;
+            Carried::Foot if !self.stood && self.hand_after_s > 0.0 && self.quiet_s >= self.hand_after_s => {
+                self.stood = true;
                 Change::Stood
             }
             _ => Change::Keep,
         };
-        if change != Change::Keep {
+        if self.carried != was {
             self.switches += 1;
         }
         change
@@ -355,9 +336,9 @@ impl MountDecider {
 mod tests {
     use super::*;
 
-    /// Cues of a sample: foot seen, swing, rest, stance, steps, standing (10 ms).
-    fn cue(foot_seen: bool, swing: bool, rest: bool, still: bool, steps: u32, standing: bool) -> Cues {
-        Cues { foot_seen, swing, rest, stance: still, steps, standing, dt: 0.01 }
+    /// Cues of a sample: foot seen, swing, rest, (unused), steps, standing (10 ms).
+    fn cue(foot_seen: bool, swing: bool, rest: bool, _still: bool, steps: u32, standing: bool) -> Cues {
+        Cues { foot_seen, swing, rest, steps, standing, dt: 0.01 }
     }
 
     #[test]
@@ -451,45 +432,26 @@ mod tests {
     }
 
     #[test]
-    fn a_phone_waved_then_held_still_has_not_strode() {
-        let mut d = MountDecider::new(Mount::Auto, 20, 5.0);
-        d.push(&cue(true, true, false, false, 0, true));
-        for k in 0..1000 {
-            // swings every 0.2 s for 4 s, then held still
-            d.push(&cue(true, k < 400 && k % 20 == 0, false, k >= 420, 0, true));
-        }
-        assert_eq!(d.strides(), 0);
-        assert_eq!(d.carried(), Carried::Hand, "handed back after 5 s held still");
-    }
-
-    #[test]
-    fn a_foot_that_stands_is_handed_to_the_hand_until_it_swings_again() {
+    fn a_foot_that_stands_is_open_to_a_walk_of_the_steps_until_it_swings() {
         let mut d = MountDecider::new(Mount::Auto, 20, 5.0);
         assert_eq!(d.push(&cue(true, true, false, false, 0, true)), Change::ToFoot);
+        // strides: a swing every 0.8 s
+        for k in 0..80 {
+            d.push(&cue(true, k % 80 == 79, false, false, 0, true));
+        }
         let mut stood = None;
         for k in 0..600 {
-            if d.push(&cue(true, false, false, false, 0, true)) == Change::Stood {
+            if d.push(&cue(true, false, false, true, 0, true)) == Change::Stood {
                 stood = Some(k);
             }
         }
         assert!(matches!(stood, Some(498..=500)), "{stood:?}");
-        assert_eq!(d.carried(), Carried::Hand);
-        assert_eq!(d.push(&cue(true, true, false, false, 0, true)), Change::ToFoot);
-    }
-
-    #[test]
-    fn a_foot_that_has_strode_is_not_handed_back_when_it_stands() {
-        let mut d = MountDecider::new(Mount::Auto, 20, 5.0);
-        assert_eq!(d.push(&cue(true, true, false, false, 0, true)), Change::ToFoot);
-        // the stance 0.3 s after the swing, the next swing 0.5 s later
-        for k in 0..80 {
-            d.push(&cue(true, k == 79, false, k == 29, 0, true));
-        }
-        assert_eq!(d.strides(), 1);
-        for _ in 0..1000 {
-            assert_eq!(d.push(&cue(true, false, false, true, 0, true)), Change::Keep);
-        }
         assert_eq!(d.carried(), Carried::Foot);
+        assert!(d.open());
+        assert!(!d.holds(), "a foot once taken is not held: its filter stands");
+        assert_eq!(d.push(&cue(true, true, false, false, 0, true)), Change::ToFoot);
+        assert!(!d.open());
+        assert_eq!(d.switches(), 1);
     }
 
     #[test]

@@ -358,6 +358,8 @@ pub struct Pdr {
     pending: [(Candidate, f64); MAX_CONFIRM],
     pending_n: usize,
     walking: bool,
+    /// Time of the first step of the walk under way (or the last one).
+    walk_start_t: f64,
     last_step_t: f64,
     last_step: Option<StepEvent>,
     /// Velocity of the last step (length / interval along its heading).
@@ -377,6 +379,7 @@ impl Pdr {
             pending: [(Candidate::default(), 0.0); MAX_CONFIRM],
             pending_n: 0,
             walking: false,
+            walk_start_t: f64::NEG_INFINITY,
             last_step_t: f64::NEG_INFINITY,
             last_step: None,
             velocity: Vector2::zeros(),
@@ -403,6 +406,11 @@ impl Pdr {
     /// Whether a walk is under way (confirmed and not paused for `max_interval_s`).
     pub fn walking(&self) -> bool {
         self.walking
+    }
+
+    /// Time of the first step of the walk under way (or of the last walk), s.
+    pub fn walk_start_s(&self) -> f64 {
+        self.walk_start_t
     }
 
     /// Neither a walk nor a candidate that might start one.
@@ -475,6 +483,7 @@ impl Pdr {
             return None;
         }
         self.walking = true;
+        self.walk_start_t = self.pending[0].0.time_s;
         let mut last = None;
         for k in 0..self.pending_n {
             let (c, hd) = self.pending[k];

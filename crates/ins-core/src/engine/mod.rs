@@ -248,12 +248,13 @@ pub struct Engine {
     at_stand: Vector3<f64>,
     /// The filter's velocity was bounded in this stage B.
     bounded_now: bool,
-    /// How long the rate and specific force have been a stance's, s.
-    quiet_s: f64,
     /// The dead reckoning's step count at the previous sample.
     pdr_steps_seen: u64,
-    /// `auto` has taken the foot once.
-    foot_taken: bool,
+    /// Output = PDR position + this while `auto` is undecided in a walk of
+    /// the steps.
+    walk_offset: Option<Vector3<f64>>,
+    /// Time of the last swing or rest, s.
+    last_evidence_s: f64,
 }
 
 impl Engine {
@@ -376,9 +377,9 @@ impl Engine {
             last_position: Vector3::zeros(),
             at_stand: Vector3::zeros(),
             bounded_now: false,
-            quiet_s: 0.0,
             pdr_steps_seen: 0,
-            foot_taken: false,
+            walk_offset: None,
+            last_evidence_s: f64::NEG_INFINITY,
             cfg,
         })
     }
@@ -786,6 +787,7 @@ impl Engine {
             self.foot_offset = Vector3::zeros();
             self.at_last_swing = (Vector3::zeros(), Vector2::zeros());
             self.at_stand = Vector3::zeros();
+            self.walk_offset = None;
             self.nav.reset();
             if let Some(f) = self.eskf.as_mut() {
                 f.reset_position();
@@ -1006,46 +1008,59 @@ impl Engine {
             let q = pdr.position();
             Vector3::new(q.x, q.y, 0.0)
         };
-        // a foot's stance: 50 ms with the rate below 20 deg/s and the specific
-        // force within 0.05 g of 1 g (the mount's stride test)
-        let quiet = p.gyr_unfiltered.norm() < 20.0 && (p.acc.norm() - 1.0).abs() < 0.05;
-        self.quiet_s = if quiet { self.quiet_s + p.dt } else { 0.0 };
-        let stance = self.quiet_s >= 0.05;
         let steps_before = self.pdr_steps_seen;
         self.pdr_steps_seen = self.pdr.stats().steps;
         let cues = Cues {
             foot_seen: p.foot || p.foot_stance,
             swing: p.swing,
             rest: p.foot_rest,
-            stance,
             steps: (self.pdr_steps_seen - steps_before) as u32,
             standing: self.pdr.standing(),
             dt: p.dt,
         };
+        let switches = self.mount.switches();
         match self.mount.push(&cues) {
             Change::Keep => {}
             Change::ToFoot => {
-                // the first time, the filter's own position (it integrated all
-                // along, and the pre-walk replay recovers the stances before
-                // the switch; from `undecided` it is the output already);
-                // after a foot that stood in the hand, continuous
-                self.foot_offset =
-                    if !self.foot_taken { Vector3::zeros() } else { self.last_position - out.position_m };
-                self.foot_taken = true;
-                self.stats.mount_since = Some(p.index);
+                // the filter's own position: it is the foot's navigation (it
+                // integrated all along, and the pre-walk replay recovers the
+                // stances before the switch)
+                self.foot_offset = Vector3::zeros();
+                self.walk_offset = None;
+                if self.mount.switches() != switches {
+                    self.stats.mount_since = Some(p.index);
+                }
             }
             Change::ToHand => {
-                // from the output at the last swing or rest (or, undecided,
-                // the last still decision), plus the steps since
-                let (out_at, pdr_at) = self.at_last_swing;
-                let pdr_at = Vector3::new(pdr_at.x, pdr_at.y, 0.0);
-                self.hand_offset = out_at - pdr_at;
+                // undecided in a walk, continuous; else from the output at the
+                // last swing or rest (or, undecided, the last still decision),
+                // plus the steps since
+                self.hand_offset = match self.walk_offset.take() {
+                    Some(o) => o,
+                    None => {
+                        let (out_at, pdr_at) = self.at_last_swing;
+                        out_at - Vector3::new(pdr_at.x, pdr_at.y, 0.0)
+                    }
+                };
                 self.stats.mount_since = Some(p.index);
             }
             Change::Stood => {
-                // from where the output is
-                self.hand_offset = self.last_position - pdr_3(&self.pdr);
-                self.stats.mount_since = Some(p.index);
+                // still the foot, open to a walk of the steps
+            }
+        }
+        if self.mount.open() {
+            // undecided (or open) in a walk of the steps: the steps give the position
+            // (a foot's first swing comes before a walk is confirmed)
+            if self.pdr.walking() {
+                // a walk begun without a foot's swing or rest
+                if self.walk_offset.is_none() && self.last_evidence_s < self.pdr.walk_start_s() {
+                    // from the output at the last still decision (or swing, or
+                    // rest) before it, plus the steps since
+                    let (out_at, pdr_at) = self.at_last_swing;
+                    self.walk_offset = Some(out_at - Vector3::new(pdr_at.x, pdr_at.y, 0.0));
+                }
+            } else if self.walk_offset.take().is_some() {
+                self.foot_offset = self.last_position - out.position_m;
             }
         }
         let bounded_step = step.is_some_and(|s| s.bounded);
@@ -1053,13 +1068,18 @@ impl Engine {
             // a unit that stands does not translate: held where it began to stand
             self.foot_offset = self.at_stand - out.position_m;
         }
-        match self.mount.carried() {
-            Carried::Foot | Carried::Undecided => {
+        let hand_offset = match (self.mount.carried(), self.walk_offset) {
+            (Carried::Hand, _) => Some(self.hand_offset),
+            (Carried::Undecided | Carried::Foot, Some(o)) => Some(o),
+            _ => None,
+        };
+        match hand_offset {
+            None => {
                 out.position_m += self.foot_offset;
                 out.speed_bounded = self.bounded_now;
             }
-            Carried::Hand => {
-                out.position_m = pdr_3(&self.pdr) + self.hand_offset;
+            Some(o) => {
+                out.position_m = pdr_3(&self.pdr) + o;
                 let v = self.pdr.velocity();
                 out.velocity_mps = Vector3::new(v.x, v.y, 0.0);
                 out.speed_bounded = bounded_step;
@@ -1074,7 +1094,10 @@ impl Engine {
         if self.pdr.walking() || p.swing {
             self.at_stand = out.position_m;
         }
-        if p.swing || p.foot_rest || (self.mount.carried() == Carried::Undecided && out.still) {
+        if p.swing || p.foot_rest {
+            self.last_evidence_s = p.time_s;
+        }
+        if p.swing || p.foot_rest || (self.mount.open() && out.still) {
             self.at_last_swing = (out.position_m, self.pdr.position());
         }
         out.carried = self.mount.carried();
