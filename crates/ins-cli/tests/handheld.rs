@@ -1,7 +1,8 @@
 //! The hand mount end to end (docs/handheld.md): the real binary on a real
 //! hand-held walk (`../shared/data/ipin_handheld`), scored at the surveyed
 //! landmarks after a 2D rigid fit as `../shared/tools/ins_eval.py points`
-//! does, and a simulated standstill in the hand with a strong tremor.
+//! does, a simulated standstill in the hand with a strong tremor, and a real
+//! foot-mounted walk that `auto` must navigate as the foot default does.
 
 // Test helpers outside #[test] functions may unwrap too.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -107,6 +108,29 @@ fn a_standstill_in_the_hand_with_a_strong_tremor_does_not_move() {
     let s = replay(&log, &traj, &summary, &["--mount", "auto"]);
     let d = s["navigation"]["final_error_3d_m"].as_f64().unwrap();
     assert!(d <= 0.05, "{d} m from the start after 120 s still in the hand: {}", s["engine"]);
-    assert_eq!(s["engine"]["mount"], "hand");
+    // a still hand and a standing foot cannot be told apart, and neither moves
+    assert_eq!(s["engine"]["mount"], "undecided");
     assert_eq!(s["engine"]["steps"], 0);
+    // the foot's filter alone drifts in that tremor
+    let s = replay(&log, &traj, &summary, &["--mount", "foot"]);
+    let foot = s["navigation"]["final_error_3d_m"].as_f64().unwrap();
+    assert!(foot > 1.0, "{foot} m with the foot's filter: the test premise (a drifting filter) is gone");
+}
+
+#[test]
+fn auto_navigates_a_foot_as_the_foot_default_does() {
+    let Some(data) = shared_data("auto_navigates_a_foot_as_the_foot_default_does") else { return };
+    let dir = TempDir::new("handheld-foot").unwrap();
+    // its first swing comes 5 s in: auto held the hand until then before 2026-12-25
+    let imu = data.join("pyshoe_vicon/2017-11-22-11-27-30_imu.csv");
+    let run = |mount: &str| {
+        let (traj, summary) =
+            (dir.path().join(format!("{mount}.csv")), dir.path().join(format!("{mount}.json")));
+        let s = replay(&imu, &traj, &summary, &["--mount", mount]);
+        (s, std::fs::read_to_string(&traj).unwrap())
+    };
+    let (s, auto) = run("auto");
+    let (_, foot) = run("foot");
+    assert_eq!(s["engine"]["mount"], "foot", "{}", s["engine"]);
+    assert!(auto == foot, "auto's trajectory differs from the foot default's on a foot-mounted walk");
 }

@@ -355,8 +355,10 @@ impl Output {
     fn calibrating(&self) -> bool {
         self.0.calibrating
     }
-    /// The mount that formed the position: ``"hand"`` (the sum of the steps)
-    /// or ``"foot"`` (the strapdown filter).
+    /// The mount that formed the position: ``"hand"`` (the sum of the steps),
+    /// ``"foot"`` (the strapdown filter) or ``"undecided"`` (``mount = "auto"``
+    /// before its first decision: the filter's position, held while the unit
+    /// stands, or the steps' in a walk).
     #[getter]
     fn mount(&self) -> &'static str {
         self.0.carried.name()
