@@ -36,7 +36,7 @@ use crate::motion::{
     Handover, HandoverCues, LookAhead, MotionDetector, NetworkDetector, SillyStatus, SlowGaitGate,
     WindowDetector,
 };
-use crate::mount::{Carried, Change, FootStance, Mount, MountDecider};
+use crate::mount::{Carried, Change, Cues, FootStance, Mount, MountDecider};
 use crate::pdr::{Pdr, PdrStats};
 use crate::smoother::{Smoother, SmootherStats};
 use crate::strapdown::{Strapdown, linear_acceleration};
@@ -158,8 +158,11 @@ struct Pending {
     /// This sample shows a foot's dynamics (above `detector.auto_foot_*`, or
     /// the end of a foot's dead-still stance, [`FootStance`]).
     swing: bool,
-    /// This sample ends a foot's dead-still stance ([`FootStance`]).
+    /// This sample ends a foot's dead-still stances in a rhythm ([`FootStance`]).
     foot_stance: bool,
+    /// This sample ends one dead-still stance, alone or in a rhythm
+    /// ([`FootStance::ended`]).
+    foot_rest: bool,
     /// The run latch of the hand-over held at this sample (a running heel
     /// strike or a missed stance recognised a run; `detector.auto_replay_on_run`).
     run_latched: bool,
@@ -231,14 +234,24 @@ pub struct Engine {
     hand_offset: Vector3<f64>,
     /// Output position = navigation position + this, on the foot.
     foot_offset: Vector3<f64>,
-    /// Output and PDR positions at the last sample of a foot's dynamics
-    /// (`auto`'s return to the hand).
+    /// Output and PDR positions at the last sample of a foot's dynamics or
+    /// rest, or, while `auto` is undecided, of a still decision (where
+    /// `auto`'s hand takes over).
     at_last_swing: (Vector3<f64>, Vector2<f64>),
     last_position: Vector3<f64>,
+    /// Output position at the last sample of a walk or a swing (a
+    /// step candidate that starts no walk is a fidget, which does not
+    /// translate).
+    at_stand: Vector3<f64>,
     /// The filter's velocity was bounded in this stage B.
     bounded_now: bool,
-    /// How long the rate and specific force have been a stance's, s.
-    quiet_s: f64,
+    /// The dead reckoning's step count at the previous sample.
+    pdr_steps_seen: u64,
+    /// Output = PDR position + this while `auto` is undecided in a walk of
+    /// the steps.
+    walk_offset: Option<Vector3<f64>>,
+    /// Time of the last swing or rest, s.
+    last_evidence_s: f64,
 }
 
 impl Engine {
@@ -348,8 +361,11 @@ impl Engine {
             foot_offset: Vector3::zeros(),
             at_last_swing: (Vector3::zeros(), Vector2::zeros()),
             last_position: Vector3::zeros(),
+            at_stand: Vector3::zeros(),
             bounded_now: false,
-            quiet_s: 0.0,
+            pdr_steps_seen: 0,
+            walk_offset: None,
+            last_evidence_s: f64::NEG_INFINITY,
             cfg,
         })
     }
@@ -700,6 +716,7 @@ impl Engine {
                 || acc.norm() > self.cfg.detector.auto_foot_acc_g
                 || foot_stance,
             foot_stance,
+            foot_rest: self.foot_stance.ended(),
             external_still: None,
             run_latched: self.handover.running(),
         };
@@ -742,6 +759,8 @@ impl Engine {
             self.hand_offset = Vector3::zeros();
             self.foot_offset = Vector3::zeros();
             self.at_last_swing = (Vector3::zeros(), Vector2::zeros());
+            self.at_stand = Vector3::zeros();
+            self.walk_offset = None;
             self.nav.reset();
             if let Some(f) = self.eskf.as_mut() {
                 f.reset_position();
@@ -962,52 +981,78 @@ impl Engine {
             let q = pdr.position();
             Vector3::new(q.x, q.y, 0.0)
         };
-        // a foot's stance: 50 ms with the rate below 20 deg/s and the specific
-        // force within 0.05 g of 1 g (the mount's stride test)
-        let quiet = p.gyr_unfiltered.norm() < 20.0 && (p.acc.norm() - 1.0).abs() < 0.05;
-        self.quiet_s = if quiet { self.quiet_s + p.dt } else { 0.0 };
-        let stance = self.quiet_s >= 0.05;
-        match self.mount.push(
-            p.foot || p.foot_stance,
-            p.swing,
-            stance,
-            step.is_some(),
-            self.pdr.standing(),
-            p.dt,
-        ) {
+        let steps_before = self.pdr_steps_seen;
+        self.pdr_steps_seen = self.pdr.stats().steps;
+        let cues = Cues {
+            foot_seen: p.foot || p.foot_stance,
+            swing: p.swing,
+            rest: p.foot_rest,
+            steps: (self.pdr_steps_seen - steps_before) as u32,
+            standing: self.pdr.standing(),
+            dt: p.dt,
+        };
+        let switches = self.mount.switches();
+        match self.mount.push(&cues) {
             Change::Keep => {}
             Change::ToFoot => {
-                // the first time, the filter's own position (it integrated all
-                // along, and the pre-walk replay recovers the stances before
-                // the switch); after a stand in the hand, continuous
-                self.foot_offset = if self.mount.switches() == 1 {
-                    Vector3::zeros()
-                } else {
-                    self.last_position - out.position_m
+                // the filter's own position: it is the foot's navigation (it
+                // integrated all along, and the pre-walk replay recovers the
+                // stances before the switch)
+                self.foot_offset = Vector3::zeros();
+                self.walk_offset = None;
+                if self.mount.switches() != switches {
+                    self.stats.mount_since = Some(p.index);
+                }
+            }
+            Change::ToHand => {
+                // undecided in a walk, continuous; else from the output at the
+                // last swing or rest (or, undecided, the last still decision),
+                // plus the steps since
+                self.hand_offset = match self.walk_offset.take() {
+                    Some(o) => o,
+                    None => {
+                        let (out_at, pdr_at) = self.at_last_swing;
+                        out_at - Vector3::new(pdr_at.x, pdr_at.y, 0.0)
+                    }
                 };
                 self.stats.mount_since = Some(p.index);
             }
-            Change::ToHand => {
-                // from the output at the last swing, plus the steps since
-                let (out_at, pdr_at) = self.at_last_swing;
-                let pdr_at = Vector3::new(pdr_at.x, pdr_at.y, 0.0);
-                self.hand_offset = out_at - pdr_at;
-                self.stats.mount_since = Some(p.index);
-            }
             Change::Stood => {
-                // from where the output is
-                self.hand_offset = self.last_position - pdr_3(&self.pdr);
-                self.stats.mount_since = Some(p.index);
+                // still the foot, open to a walk of the steps
+            }
+        }
+        if self.mount.open() {
+            // undecided (or open) in a walk of the steps: the steps give the position
+            // (a foot's first swing comes before a walk is confirmed)
+            if self.pdr.walking() {
+                // a walk begun without a foot's swing or rest
+                if self.walk_offset.is_none() && self.last_evidence_s < self.pdr.walk_start_s() {
+                    // from the output at the last still decision (or swing, or
+                    // rest) before it, plus the steps since
+                    let (out_at, pdr_at) = self.at_last_swing;
+                    self.walk_offset = Some(out_at - Vector3::new(pdr_at.x, pdr_at.y, 0.0));
+                }
+            } else if self.walk_offset.take().is_some() {
+                self.foot_offset = self.last_position - out.position_m;
             }
         }
         let bounded_step = step.is_some_and(|s| s.bounded);
-        match self.mount.carried() {
-            Carried::Foot => {
+        if self.mount.holds() {
+            // a unit that stands does not translate: held where it began to stand
+            self.foot_offset = self.at_stand - out.position_m;
+        }
+        let hand_offset = match (self.mount.carried(), self.walk_offset) {
+            (Carried::Hand, _) => Some(self.hand_offset),
+            (Carried::Undecided | Carried::Foot, Some(o)) => Some(o),
+            _ => None,
+        };
+        match hand_offset {
+            None => {
                 out.position_m += self.foot_offset;
                 out.speed_bounded = self.bounded_now;
             }
-            Carried::Hand => {
-                out.position_m = pdr_3(&self.pdr) + self.hand_offset;
+            Some(o) => {
+                out.position_m = pdr_3(&self.pdr) + o;
                 let v = self.pdr.velocity();
                 out.velocity_mps = Vector3::new(v.x, v.y, 0.0);
                 out.speed_bounded = bounded_step;
@@ -1019,7 +1064,13 @@ impl Engine {
         if out.speed_bounded {
             self.stats.speed_bounded += 1;
         }
-        if p.swing {
+        if self.pdr.walking() || p.swing {
+            self.at_stand = out.position_m;
+        }
+        if p.swing || p.foot_rest {
+            self.last_evidence_s = p.time_s;
+        }
+        if p.swing || p.foot_rest || (self.mount.open() && out.still) {
             self.at_last_swing = (out.position_m, self.pdr.position());
         }
         out.carried = self.mount.carried();

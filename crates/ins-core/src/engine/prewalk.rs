@@ -323,6 +323,7 @@ mod tests {
             foot: false,
             swing: false,
             foot_stance: false,
+            foot_rest: false,
             external_still: None,
             run_latched: false,
         }
