@@ -49,7 +49,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         cfg = os.path.join(tmp, "k1.toml")
         with open(cfg, "w") as fh:
-            fh.write('mount = "hand"\n[pdr]\nweinberg_k = 1.0\nmax_speed_mps = 1000.0\n')
+            fh.write('mount = "hand"\n[pdr]\nweinberg_k = 1.0\n')
         for imu in sorted(glob.glob(os.path.join(a.data, "*_imu.csv"))):
             t = truth(imu.replace("_imu.csv", "_truth.csv"))
             route = sum(math.dist(p[1:], q[1:]) for p, q in zip(t, t[1:]))

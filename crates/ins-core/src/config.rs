@@ -436,18 +436,22 @@ pub struct DetectorConfig {
     /// Foot-mounted values.
     pub foot: SillyThresholds,
     /// `auto` switches to `foot` once |ω| exceeds this, deg/s.
+    #[serde(skip)]
     pub auto_foot_gyro_dps: f64,
     /// `auto` switches to `foot` once |a| exceeds this, g.
+    #[serde(skip)]
     pub auto_foot_acc_g: f64,
     /// `mount = "auto"` takes the hand, for good, after this many steps in a
     /// row without a foot's swing (above `auto_foot_gyro_dps` /
     /// `auto_foot_acc_g`) or dead-still rest among them (a foot shows one at
     /// every stride); 0 = never. See [`crate::mount`].
+    #[serde(skip)]
     pub auto_hand_steps: u32,
     /// `mount = "auto"` holds a unit that has stood this long (no foot
     /// dynamics, no step candidate), s, where it is while undecided before any
     /// foot, and makes a foot that stood so undecided again; 0 = never. See
     /// [`crate::mount`].
+    #[serde(skip)]
     pub auto_hand_after_s: f64,
     /// Look-ahead delay of 6.3 step 2, samples: a sample counts as still only if
     /// the detector also says still for this many following samples, so the
@@ -1195,6 +1199,20 @@ pub const FIXED_KEYS: &[(&str, &str)] = &[
     ("eskf.smoother.max_samples", "4096"),
     ("detector.lookahead_rule", "erode"),
     ("filters.gyro_lowpass.alpha_moving", "0.0"),
+    ("detector.auto_foot_gyro_dps", "250.0"),
+    ("detector.auto_foot_acc_g", "2.5"),
+    ("detector.auto_hand_steps", "20"),
+    ("detector.auto_hand_after_s", "5.0"),
+    ("pdr.lowpass_hz", "3.0"),
+    ("pdr.mean_tau_s", "1.0"),
+    ("pdr.peak_min_g", "0.07"),
+    ("pdr.min_interval_s", "0.3"),
+    ("pdr.max_interval_s", "1.0"),
+    ("pdr.confirm_steps", "4"),
+    ("pdr.max_speed_mps", "2.5"),
+    ("pdr.vertical_tau_s", "0.5"),
+    ("pdr.bias_tau_s", "10.0"),
+    ("pdr.bias_gate_dps", "10.0"),
 ];
 
 const STANCE_MIN: &str =

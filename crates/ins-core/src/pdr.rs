@@ -42,32 +42,42 @@ pub const MAX_CONFIRM: usize = 8;
 #[serde(deny_unknown_fields, default)]
 pub struct PdrConfig {
     /// Cut-off of the low-pass on the specific-force norm, Hz.
+    #[serde(skip)]
     pub lowpass_hz: f64,
     /// Time constant of the slow mean removed from it, s.
+    #[serde(skip)]
     pub mean_tau_s: f64,
     /// A step's peak must rise this far above the mean, g.
+    #[serde(skip)]
     pub peak_min_g: f64,
     /// Shortest time between two steps, s.
+    #[serde(skip)]
     pub min_interval_s: f64,
     /// Longest time between two steps of one walk, s; a longer pause ends the walk.
+    #[serde(skip)]
     pub max_interval_s: f64,
     /// Candidates in a rhythm that start a walk (1 = every candidate is a step).
+    #[serde(skip)]
     pub confirm_steps: u32,
     /// Weinberg's constant K, metres per g^¼.
     pub weinberg_k: f64,
     /// Speed bound of a walking hand, m/s: a step is at most this times its interval.
+    #[serde(skip)]
     pub max_speed_mps: f64,
     /// The walking direction relative to the body x axis, degrees about the
     /// vertical, counter-clockwise seen from above.
     pub heading_offset_deg: f64,
     /// Time constant of the vertical (the low-passed specific force) the
     /// heading filter turns about, s.
+    #[serde(skip)]
     pub vertical_tau_s: f64,
     /// Time constant of the gyro-bias estimate, s, updated while no walk is
     /// under way, the specific force is within 0.05 g of 1 g and the rate
     /// within `bias_gate_dps` of the estimate.
+    #[serde(skip)]
     pub bias_tau_s: f64,
     /// See `bias_tau_s`, deg/s.
+    #[serde(skip)]
     pub bias_gate_dps: f64,
     /// Time constant with which the magnetometer's heading pulls the heading,
     /// s, where the field passes the strength gate (`calibration.field_gate`);

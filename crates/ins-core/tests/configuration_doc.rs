@@ -75,7 +75,8 @@ fn every_key_is_documented_with_its_real_default() {
     let real: toml::Table = ins_core::Config::default().to_toml().parse().unwrap();
     let mut keys = BTreeMap::new();
     leaves("", &toml::Value::Table(real), &mut keys);
-    assert!(keys.len() > 50, "the default configuration has {} keys", keys.len());
+    // issue 18: at most 60 keys (the rest are fixed values, FIXED_KEYS)
+    assert!((50..=60).contains(&keys.len()), "the default configuration has {} keys", keys.len());
     for (k, v) in &keys {
         match documented.get(k) {
             None => problems.push(format!("`{k}` (default {v}) is not documented")),
