@@ -69,6 +69,16 @@ def run(binary, scenario, seed, sim_args, extra, tmp):
     return d2, d3, eng.get("mount"), eng.get("steps"), path_length(rec + ".truth.csv"), o2, o3
 
 
+def standstill(label, seeds, rows, target_m):
+    """Per seed and at worst: the distance from the start and from the truth's end."""
+    for s, r in zip(seeds, rows):
+        print(f"{label} seed {s:2d}: from the start {r[5]:.4f} m 2D, {r[6]:.4f} m 3D; "
+              f"from the truth {r[0]:.4f} m 2D, {r[1]:.4f} m 3D; mount {r[2]}, steps {r[3]}", flush=True)
+    print(f"{label}: largest from the start {max(r[5] for r in rows):.4f} m 2D, "
+          f"{max(r[6] for r in rows):.4f} m 3D; from the truth {max(r[0] for r in rows):.4f} m 2D, "
+          f"{max(r[1] for r in rows):.4f} m 3D (target <= {target_m} m)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=os.path.join(ROOT, "target", "debug", "ins-cli"))
@@ -82,20 +92,10 @@ def main():
             for tremor in (1, 3, 10):
                 rows = [run(a.bin, "hand", s, ["--duration", "120", "--tremor", str(tremor)], a.extra, tmp)
                         for s in seeds]
-                for s, r in zip(seeds, rows):
-                    print(f"hand tremor {tremor:2d} seed {s:2d}: from the start {r[5]:.4f} m 2D, {r[6]:.4f} m 3D; "
-                          f"from the truth {r[0]:.4f} m 2D, {r[1]:.4f} m 3D; mount {r[2]}, steps {r[3]}", flush=True)
-                print(f"hand tremor {tremor}: largest from the start {max(r[5] for r in rows):.4f} m 2D, "
-                      f"{max(r[6] for r in rows):.4f} m 3D; from the truth {max(r[0] for r in rows):.4f} m 2D, "
-                      f"{max(r[1] for r in rows):.4f} m 3D (target <= 0.05 m)")
+                standstill(f"hand tremor {tremor:2d}", seeds, rows, 0.05)
         if a.only in (None, "table"):
             rows = [run(a.bin, "table", s, ["--duration", "120"], a.extra, tmp) for s in seeds]
-            for s, r in zip(seeds, rows):
-                print(f"table seed {s:2d}: from the start {r[5]:.4f} m 2D, {r[6]:.4f} m 3D; "
-                      f"from the truth {r[0]:.4f} m 2D, {r[1]:.4f} m 3D; mount {r[2]}", flush=True)
-            print(f"table: largest from the start {max(r[5] for r in rows):.4f} m 2D, "
-                  f"{max(r[6] for r in rows):.4f} m 3D; from the truth {max(r[0] for r in rows):.4f} m 2D, "
-                  f"{max(r[1] for r in rows):.4f} m 3D (target <= 0.005 m)")
+            standstill("table", seeds, rows, 0.005)
         if a.only in (None, "fluent"):
             rows = [run(a.bin, "fluent", s, [], a.extra, tmp) for s in seeds]
             for s, r in zip(seeds, rows):
