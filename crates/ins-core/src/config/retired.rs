@@ -125,28 +125,31 @@ const STANCE_MIN: &str =
 /// The first retired or fixed key ([`RETIRED_KEYS`], [`FIXED_KEYS`]) that
 /// `table` (the section at dotted path `prefix`) names.
 pub(super) fn check_retired(prefix: &str, table: &toml::Table) -> Result<(), ConfigError> {
-    let fixed = FIXED_KEYS
-        .iter()
-        .map(|(k, v)| (*k, format!("it is fixed at {v} (docs/configuration.md, \"Fixed values\")")));
-    let retired = RETIRED_KEYS.iter().map(|(k, w)| (*k, w.to_string()));
-    for (key, what) in retired.chain(fixed) {
-        let rest = if prefix.is_empty() {
-            Some(key)
-        } else {
-            key.strip_prefix(prefix).and_then(|r| r.strip_prefix('.'))
-        };
-        let Some(rest) = rest else { continue };
-        let mut t = table;
-        let mut parts = rest.split('.').peekable();
-        while let Some(part) = parts.next() {
-            match t.get(part) {
-                Some(toml::Value::Table(sub)) if parts.peek().is_some() => t = sub,
-                Some(_) if parts.peek().is_none() => {
-                    return Err(ConfigError::Retired { key: key.to_string(), what });
-                }
-                _ => break,
-            }
-        }
+    let retired = |key: &str, what: String| Err(ConfigError::Retired { key: key.to_string(), what });
+    if let Some((key, what)) = RETIRED_KEYS.iter().find(|(k, _)| names(prefix, table, k)) {
+        return retired(key, what.to_string());
+    }
+    if let Some((key, value)) = FIXED_KEYS.iter().find(|(k, _)| names(prefix, table, k)) {
+        return retired(key, format!("it is fixed at {value} (docs/configuration.md, \"Fixed values\")"));
     }
     Ok(())
+}
+
+/// Whether `table`, the section at dotted path `prefix`, sets the dotted `key`.
+fn names(prefix: &str, table: &toml::Table, key: &str) -> bool {
+    let rest = if prefix.is_empty() {
+        Some(key)
+    } else {
+        key.strip_prefix(prefix).and_then(|r| r.strip_prefix('.'))
+    };
+    let Some(rest) = rest else { return false };
+    let (path, leaf) = rest.rsplit_once('.').unwrap_or(("", rest));
+    let mut t = table;
+    for part in path.split('.').filter(|p| !p.is_empty()) {
+        match t.get(part) {
+            Some(toml::Value::Table(sub)) => t = sub,
+            _ => return false,
+        }
+    }
+    t.contains_key(leaf)
 }
