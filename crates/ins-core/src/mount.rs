@@ -28,7 +28,10 @@
 //!   rhythm: for good, it is not taken for a foot there);
 //! - undecided before any foot, a unit that has stood (no foot dynamics, no
 //!   step candidate) for `auto_hand_after_s` does not translate: the output
-//!   holds where it was at the last walk or swing (a still hand's tremor or a
+//!   holds where it began to stand, at its last walk or swing or the start of
+//!   its last real stop after a step's move ([`STOP_S`], [`STOP_STEP_M`]),
+//!   and goes on from the filter's last still position when it moves again
+//!   (docs/handheld.md, rule 5; a still hand's tremor or a
 //!   table's noise moves the filter; a standing foot's zero-velocity updates
 //!   keep it nearly where it is);
 //! - on the foot, a unit that has stood for `auto_hand_after_s` stays the
@@ -44,11 +47,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Mount {
-    /// Decide from the dynamics (see the module docs).
-    Auto,
-    /// On a foot: strapdown with zero-velocity updates (the default: `auto`
-    /// costs the simulator's discontinuous walk and staircase, docs/handheld.md).
+    /// Decide from the dynamics (see the module docs); the default.
     #[default]
+    Auto,
+    /// On a foot: strapdown with zero-velocity updates.
     Foot,
     /// In the hand: pedestrian dead reckoning.
     Hand,
@@ -195,6 +197,17 @@ impl FootStance {
         }
     }
 }
+
+/// A still decision that lasts this long is a real stop of the unit, s
+/// (where a unit that stands began to stand): longer than the detector's
+/// still decisions inside a hand's walk, shorter than the stops of the
+/// thesis' step and stop (1.2 s) and of a foot's stances at rest.
+pub const STOP_S: f64 = 0.5;
+
+/// Between two real stops the filter moved by a step if it moved this far, m:
+/// a quarter of the thesis' 0.8 m step, more than a trembling hand's filter
+/// drifts between its stops (centimetres on the simulator's still hand).
+pub const STOP_STEP_M: f64 = 0.2;
 
 /// What [`MountDecider::push`] needs of one (delayed) sample.
 #[derive(Debug, Clone, Copy, Default)]

@@ -257,6 +257,16 @@ pub struct Engine {
     walk_offset: Option<Vector3<f64>>,
     /// Time of the last swing or rest, s.
     last_evidence_s: f64,
+    /// Length of the current still run, s, and the output and the filter's
+    /// position at its start.
+    stop_run_s: f64,
+    stop_start: (Vector3<f64>, Vector3<f64>),
+    /// The filter's position at the start of the last real stop.
+    last_stop: Vector3<f64>,
+    /// `auto` held the output at the previous sample.
+    held: bool,
+    /// Time and filter position of the last still decision.
+    last_still: (f64, Vector3<f64>),
 }
 
 impl Engine {
@@ -370,6 +380,11 @@ impl Engine {
             bounded_now: false,
             pdr_steps_seen: 0,
             walk_offset: None,
+            held: false,
+            stop_run_s: 0.0,
+            stop_start: (Vector3::zeros(), Vector3::zeros()),
+            last_stop: Vector3::zeros(),
+            last_still: (f64::NEG_INFINITY, Vector3::zeros()),
             last_evidence_s: f64::NEG_INFINITY,
             cfg,
         })

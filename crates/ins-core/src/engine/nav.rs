@@ -1,6 +1,7 @@
 //! The `eskf` mode's step, the mount's position and the pre-walk replay.
 
 use super::*;
+use crate::mount::{STOP_S, STOP_STEP_M};
 
 impl Engine {
     /// The mount's position: on the foot the navigation's, in the hand the sum
@@ -12,6 +13,7 @@ impl Engine {
         if self.cfg.mode != Mode::Eskf {
             return;
         }
+        let filter_position = out.position_m;
         let step = if out.calibrating {
             None
         } else {
@@ -97,9 +99,19 @@ impl Engine {
             }
         }
         let bounded_step = step.is_some_and(|s| s.bounded);
-        if self.mount.holds() {
+        let holds = self.mount.holds();
+        if holds {
             // a unit that stands does not translate: held where it began to stand
             self.foot_offset = self.at_stand - out.position_m;
+        } else if self.held && p.time_s - self.last_still.0 <= self.cfg.pdr.max_interval_s {
+            // it moves again (a step candidate, at the step's peak): the step
+            // began where the filter last stood still, at most a step's
+            // longest interval ago; from there on the filter's displacement
+            self.foot_offset = self.at_stand - self.last_still.1;
+        }
+        self.held = holds;
+        if out.still {
+            self.last_still = (p.time_s, filter_position);
         }
         let hand_offset = match (self.mount.carried(), self.walk_offset) {
             (Carried::Hand, _) => Some(self.hand_offset),
@@ -124,8 +136,29 @@ impl Engine {
         if out.speed_bounded {
             self.stats.speed_bounded += 1;
         }
+        // where the unit began to stand: the output at its last step
+        // candidate, walk or swing, or at the start of a real stop after them
+        // (a step the steps missed still ends in a stop)
         if self.pdr.walking() || p.swing {
             self.at_stand = out.position_m;
+        }
+        if out.still {
+            if self.stop_run_s == 0.0 {
+                self.stop_start = (out.position_m, filter_position);
+            }
+            let was = self.stop_run_s;
+            self.stop_run_s += p.dt;
+            if was < STOP_S && self.stop_run_s >= STOP_S {
+                // a real stop: where the unit began to stand, if it moved
+                // by a step since the last one (a trembling hand's filter
+                // drifts by centimetres between its stops)
+                if (self.stop_start.1 - self.last_stop).norm() >= STOP_STEP_M && !holds {
+                    self.at_stand = self.stop_start.0;
+                }
+                self.last_stop = self.stop_start.1;
+            }
+        } else {
+            self.stop_run_s = 0.0;
         }
         if p.swing || p.foot_rest {
             self.last_evidence_s = p.time_s;

@@ -224,6 +224,7 @@ impl Engine {
             self.at_last_swing = (Vector3::zeros(), Vector2::zeros());
             self.at_stand = Vector3::zeros();
             self.walk_offset = None;
+            self.last_still = (f64::NEG_INFINITY, Vector3::zeros());
             self.nav.reset();
             if let Some(f) = self.eskf.as_mut() {
                 f.reset_position();

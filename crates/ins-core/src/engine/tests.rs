@@ -862,7 +862,9 @@ fn a_glide_in_a_slow_step_is_no_stance() {
         let mut e = Engine::new(c).unwrap();
         run_all(&mut e, &samples)
     };
-    let mut c = Config::default();
+    // the foot's filter (`auto` would hold this synthetic unit, which never
+    // swings, while it stands)
+    let mut c = Config { mount: crate::mount::Mount::Foot, ..Config::default() };
     c.detector.profile = Profile::Foot;
     let mut off = c.clone();
     off.eskf.slow_gait_speed_mps = 0.0;
@@ -883,7 +885,9 @@ fn a_glide_in_a_slow_step_is_no_stance() {
 fn the_slow_gait_gate_leaves_a_normal_walk_alone() {
     // 300 °/s swings: every stride passes the slow-gait speed
     let samples = strides(200.0, 8);
-    let mut c = Config::default();
+    // the foot's filter (`auto` would hold this synthetic unit, which never
+    // swings, while it stands)
+    let mut c = Config { mount: crate::mount::Mount::Foot, ..Config::default() };
     c.detector.profile = Profile::Foot;
     let mut off = c.clone();
     off.eskf.slow_gait_speed_mps = 0.0;
