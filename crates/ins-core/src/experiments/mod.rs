@@ -410,7 +410,7 @@ pub fn run(settings: &Settings) -> Result<Experiments, ExperimentError> {
         };
         let mut mounts = Vec::new();
         if case == Case::V {
-            for mount in [Mount::Hand, Mount::Auto] {
+            for mount in [Mount::Foot, Mount::Hand, Mount::Auto] {
                 if mount == settings.config.mount {
                     continue;
                 }
@@ -1010,8 +1010,8 @@ impl CaseRun {
 
 /// Case V (8.5, continuous walking in the hand, out and back): the error when
 /// the walker is back at the start, in metres and in % of the path, 2D and
-/// 3D, for every mode, the configuration's mode with the hand's and `auto`'s
-/// mount, and what the thesis reports.
+/// 3D, for every mode, the configuration's mode with each other mount, and
+/// what the thesis reports.
 pub fn case_v_table(cr: &CaseRun, config: &Config) -> Table {
     let mut runs: Vec<(String, &ModeRun)> = cr
         .runs

@@ -184,8 +184,8 @@ fn the_staircase_keeps_its_climb_with_the_stance_height_constraint() {
     assert!(flat < -0.9, "a gate above the riser flattens the stairs: {flat}");
 }
 
-/// Case V: the configuration's mode runs again with the hand's and `auto`'s
-/// mount; the table scores every run back at the start, in metres and in %
+/// Case V: the configuration's mode runs again with the other mounts (the
+/// default's `auto`: the foot's and the hand's); the table scores every run back at the start, in metres and in %
 /// of the truth's path, beside what the thesis says, and the targets gain the
 /// hand's closed loop.
 #[test]
@@ -194,7 +194,7 @@ fn case_v_is_scored_as_a_closed_loop_with_the_hand_mount() {
     let ex = run(&s).unwrap();
     let cr = ex.case(Case::V).unwrap();
     let mounts: Vec<Mount> = cr.mounts.iter().map(|(m, _)| *m).collect();
-    assert_eq!(mounts, [Mount::Hand, Mount::Auto]);
+    assert_eq!(mounts, [Mount::Foot, Mount::Hand]);
     let hand = cr.hand_run(&s.config).unwrap();
     assert!(hand.outputs.iter().skip(2000).all(|o| o.carried == crate::mount::Carried::Hand));
     let score = cr.loop_score(hand).unwrap();
@@ -212,7 +212,7 @@ fn case_v_is_scored_as_a_closed_loop_with_the_hand_mount() {
     let t = case_v_table(cr, &s.config);
     assert_eq!(
         t.columns,
-        ["UOG", "eskf, mount foot", "eskf, mount hand", "eskf, mount auto", "truth", "thesis"]
+        ["UOG", "eskf, mount auto", "eskf, mount foot", "eskf, mount hand", "truth", "thesis"]
     );
     assert_eq!(t.rows.len(), 11);
     let (half, half_path) = score.halfway_m.unwrap();
@@ -220,10 +220,28 @@ fn case_v_is_scored_as_a_closed_loop_with_the_hand_mount() {
     assert_eq!(half, position_error(&hand.outputs[h], &cr.truth[h]));
     assert!((23.0..27.0).contains(&half_path), "{half_path}");
     assert!(score.max_error_m.0 >= half.0.max(score.error_m.0) && score.max_error_m.1 >= score.max_error_m.0);
-    assert_eq!(t.rows[0].cells[2].num(), Some(score.error_m.0));
-    assert_eq!(t.rows[3].cells[2].num(), Some(score.error_percent.1));
+    assert_eq!(t.rows[0].cells[3].num(), Some(score.error_m.0));
+    assert_eq!(t.rows[3].cells[3].num(), Some(score.error_percent.1));
     assert!(matches!(&t.rows[0].cells[5], Cell::Text(x) if x.contains("fails")));
     assert!(ex.tables().iter().any(|t| t.id == "case-V-hand"));
     let target = ex.targets().into_iter().find(|t| t.name.starts_with("case V")).unwrap();
     assert_eq!((target.value_m, target.target_m), (score.error_m.0, 0.03 * score.truth_path_2d_m));
+}
+
+/// A hand that steps and stops up the stairs stays `undecided` with the
+/// default `mount = "auto"` (its steps, one at a time, confirm no walk), and
+/// the filter navigates it between its stops; when it stands, the output
+/// holds where it stopped, not where it last walked or swung, which was the
+/// start of the recording (7.36 m off at the end before 2026-12-25).
+#[test]
+fn a_hand_that_steps_and_stops_holds_where_it_stopped() {
+    let s = settings(&[Case::VI], &[Mode::Eskf], None);
+    let ex = run(&s).unwrap();
+    let cr = ex.case(Case::VI).unwrap();
+    let out = &cr.mode(Mode::Eskf).unwrap().outputs;
+    assert!(out.iter().all(|o| o.carried == crate::mount::Carried::Undecided));
+    let k = out.len() - 1;
+    assert!(cr.truth[k].position.xy().norm() > 5.0, "the walk ends away from its start");
+    let (e2, e3) = position_error(&out[k], &cr.truth[k]);
+    assert!(e2 < 0.2 && e3 < 0.2, "end error {e2} / {e3} m");
 }
