@@ -33,8 +33,7 @@ use crate::config::{
 use crate::filters::{LowPass, VectorKalman};
 use crate::kalman::Eskf;
 use crate::motion::{
-    Handover, HandoverCues, LookAhead, MotionDetector, NetworkDetector, SillyStatus, SlowGaitGate,
-    WindowDetector,
+    ChainInput, LookAhead, MotionDetector, NetworkDetector, SlowGaitGate, StillChain, WindowDetector,
 };
 use crate::mount::{Carried, Change, Cues, FootStance, Mount, MountDecider};
 use crate::pdr::{Pdr, PdrStats};
@@ -171,6 +170,9 @@ struct Pending {
     /// The run latch of the hand-over held at this sample (a running heel
     /// strike or a missed stance recognised a run; `detector.auto_replay_on_run`).
     run_latched: bool,
+    /// The classical chain's fallback decision at this sample (the window
+    /// detector's, or the network's with `eskf.detector = "ann-fallback"`).
+    fallback_still: Option<bool>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -193,15 +195,14 @@ pub struct Engine {
     gyro_lpf: LowPass,
     mag_kf: Option<VectorKalman>,
     acc_kf: Option<VectorKalman>,
-    silly: SillyStatus,
+    /// SillyStatus with its fallback and run latch: the classical still decision.
+    chain: StillChain,
     window: Option<WindowDetector>,
     network: Option<NetworkDetector>,
     lookahead: LookAhead<Pending>,
     last_detector_still: bool,
     /// `cos(attitude.singular_limit_deg)`, once per run rather than per sample.
     singular_cos: f64,
-    /// SillyStatus and the window detector combined (`detector.fallback_after_s`).
-    handover: Handover,
     /// Stance confirmation in a slow gait (`eskf.slow_gait_*`).
     slow_gait: SlowGaitGate,
     /// How long the current run of still decisions has lasted, s (for
@@ -323,7 +324,7 @@ impl Engine {
             gyro_lpf: LowPass::new(),
             mag_kf: kf(cfg.filters.mag_kf),
             acc_kf: kf(cfg.filters.acc_kf),
-            silly: SillyStatus::new(&cfg.detector),
+            chain: StillChain::new(&cfg.detector),
             window: (cfg.detector.kind != DetectorKind::Sillystatus).then(|| {
                 WindowDetector::with_adaptive(
                     cfg.detector.kind,
@@ -336,7 +337,6 @@ impl Engine {
             lookahead: LookAhead::with_rule(cfg.detector.lookahead as usize, cfg.detector.lookahead_rule),
             last_detector_still: false,
             singular_cos: cfg.attitude.singular_limit_deg.to_radians().cos(),
-            handover: Handover::from_config(&cfg.detector),
             slow_gait: SlowGaitGate::new(
                 cfg.eskf.slow_gait_speed_mps,
                 cfg.eskf.slow_gait_window_s,
@@ -406,7 +406,7 @@ impl Engine {
         s.startup_restarts += self.startup.restarts();
         s.soft_updates = self.soft.updates();
         s.soft_rejected = self.soft.rejected();
-        s.foot_profile_since = self.silly.switched_to_foot_at();
+        s.foot_profile_since = self.chain.switched_to_foot_at();
         s.rate_hz = self.timing.rate_hz().unwrap_or(0.0);
         s.carried = self.mount.carried();
         s.mount_switches = self.mount.switches();
@@ -473,8 +473,7 @@ impl Engine {
             c.startup_timeout_s,
         );
         self.startup_done = false;
-        self.silly.reset();
-        self.handover.reset();
+        self.chain.reset();
         self.slow_gait.reset();
         self.still_run_s = 0.0;
         if let Some(w) = self.window.as_mut() {

@@ -13,7 +13,8 @@
 //! still hand-held, the samples since the end of the last still period and
 //! the filter as it was then; at the switch the engine restores that filter
 //! and runs the samples once more with the decisions a foot mounting gives
-//! them ([`foot_decisions`]). Outputs already given are not changed: the
+//! them ([`foot_decisions`]: the engine's [`StillChain`] on the foot's thresholds,
+//! the one composition of the still decision). Outputs already given are not changed: the
 //! replay corrects the state from which the first step is tracked.
 //!
 //! Two conditions, either of which replays: the hand-held run contradicts a
@@ -35,7 +36,7 @@ use super::Pending;
 use crate::config::{DetectorConfig, GyroLowPassConfig};
 use crate::filters::LowPass;
 use crate::kalman::Eskf;
-use crate::motion::{Handover, HandoverCues, LookAhead, SillyStatus};
+use crate::motion::{ChainInput, LookAhead, StillChain};
 use nalgebra::Vector3;
 
 /// A replayed sample's decisions.
@@ -214,8 +215,7 @@ pub(super) fn foot_decisions(
     lowpass: &GyroLowPassConfig,
     run: bool,
 ) -> Vec<Replayed> {
-    let mut silly_status = SillyStatus::foot_after_still(d);
-    let mut handover = Handover::from_config(d);
+    let mut chain = StillChain::foot(d);
     let mut ahead = LookAhead::with_rule(d.lookahead as usize, d.lookahead_rule);
     let mut lpf = LowPass::new();
     let mut prev_still = true;
@@ -235,28 +235,24 @@ pub(super) fn foot_decisions(
             lpf.update(&p.gyr_unfiltered, alpha)
         };
         gyr.push(g);
-        let silly = silly_status.push_vectors(&p.gyr_unfiltered, &p.acc);
-        let t = p.window_statistic.unwrap_or(f64::NAN);
-        let cues = HandoverCues {
-            statistic: t,
-            foot: true,
-            acc_norm_g: p.acc.norm(),
-            gyr_norm_dps: p.gyr_unfiltered.norm(),
+        // the engine's chain, on the foot's thresholds
+        let c = chain.push(&ChainInput {
+            gyr_dps: &p.gyr_unfiltered,
+            acc_g: &p.acc,
+            fallback: p.fallback_still,
+            statistic: p.window_statistic.unwrap_or(f64::NAN),
             dt: p.dt,
-        };
-        let handed = handover.decide(silly, p.window_still, &cues);
-        let run_stance = handover.run_stance(p.gyr_unfiltered.amax(), &cues);
+        });
+        // a run (`run`): its stances on the wider limits and the window
+        // detector's whether or not the latch holds, and a loaded run's
         let within = loaded
             && p.gyr_unfiltered.amax() <= d.run_still_gyro_dps
             && (p.acc.norm() - 1.0).abs() <= d.run_replay_acc_g;
         loaded_count = if within { loaded_count.saturating_add(1) } else { 0 };
         let loaded_stance = loaded_count >= d.foot.still_limit;
-        let still = handed
-            || ((run || handover.running()) && run_stance)
-            || (run && p.window_still == Some(true))
-            || loaded_stance;
+        let still = c.still || (run && (c.run_stance || p.window_still == Some(true))) || loaded_stance;
         prev_still = still;
-        delayed.extend(ahead.push(i, [still, silly]));
+        delayed.extend(ahead.push(i, [still, c.silly]));
     }
     delayed.extend(std::iter::from_fn(|| ahead.finish()));
     delayed
@@ -326,6 +322,7 @@ mod tests {
             foot_rest: false,
             external_still: None,
             run_latched: false,
+            fallback_still: window_still,
         }
     }
 

@@ -100,21 +100,12 @@ impl Engine {
         let dead_still =
             (acc.norm() - 1.0).abs() <= h.acc_limit_g && gyr_corrected.norm() <= h.gyro_limit_dps;
         let foot_stance = self.foot_stance.push(&gyr_corrected, &acc, dead_still, dt);
-        let was_foot = self.silly.is_foot();
-        let silly = self.silly.push_vectors(&gyr_corrected, &acc);
-        if !was_foot && self.silly.is_foot() {
-            // the fallback's clock starts with the foot dynamics: motion before
-            // the first step (weight shift, heel lift) does not count
-            self.handover.restart_clock();
-            // the motion since the last still was a foot's: replay it as one
-            self.prewalk_due = self.prewalk.is_some();
-        }
         let (nn_raw, nn_filtered, nn_still) = match self.network.as_mut() {
             Some(n) => {
                 let d = n.push(&detector_input);
-                (d.raw, d.filtered, d.still)
+                (d.raw, d.filtered, Some(d.still))
             }
-            None => (None, None, silly),
+            None => (None, None, None),
         };
         let (window_still, window_statistic) = match self.window.as_mut() {
             Some(w) => {
@@ -125,26 +116,22 @@ impl Engine {
         };
         // SillyStatus' fallback for runs: the window detector, or the network
         // with `eskf.detector = "ann-fallback"`
-        let fallback = if self.cfg.mode == Mode::Eskf && self.cfg.eskf.detector == EskfDetector::AnnFallback {
-            Some(nn_still)
-        } else {
-            window_still
-        };
-        // The window detector's "still" counts only for a foot mounting (the
-        // `foot` profile, or `auto` once it has seen foot dynamics): SHOE is a
-        // stance detector, and in a hand it calls fluent motion still (case V:
-        // 2.9 % of moving samples instead of 0.2 %).
-        let cues = HandoverCues {
+        let ann_fallback = self.cfg.mode == Mode::Eskf && self.cfg.eskf.detector == EskfDetector::AnnFallback;
+        let chain = self.chain.push(&ChainInput {
+            gyr_dps: &gyr_corrected,
+            acc_g: &acc,
+            fallback: if ann_fallback { Some(nn_still.unwrap_or(false)) } else { window_still },
             statistic: window_statistic.unwrap_or(f64::NAN),
-            foot: self.silly.is_foot(),
-            acc_norm_g: acc.norm(),
-            gyr_norm_dps: gyr_corrected.norm(),
             dt,
-        };
-        let classical = self.handover.decide(silly, fallback, &cues);
-        // a running foot's stance (the run latch holds): wider limits
-        let run_stance = self.handover.run_stance(gyr_corrected.amax(), &cues);
-        let classical = classical || (run_stance && self.handover.running() && self.silly.is_foot());
+        });
+        let silly = chain.silly;
+        // without a network its decision is SillyStatus'
+        let nn_still = nn_still.unwrap_or(silly);
+        if chain.became_foot {
+            // the motion since the last still was a foot's: replay it as one
+            self.prewalk_due = self.prewalk.is_some();
+        }
+        let classical = chain.still;
         self.last_detector_still = match self.cfg.mode {
             Mode::Ann | Mode::AnnSillystatus => nn_still,
             Mode::Uog | Mode::Sillystatus => silly,
@@ -174,14 +161,15 @@ impl Engine {
             window_still,
             reset_position,
             zero_velocity,
-            foot: self.silly.is_foot(),
+            foot: self.chain.is_foot(),
             swing: gyr_corrected.norm() > self.cfg.detector.auto_foot_gyro_dps
                 || acc.norm() > self.cfg.detector.auto_foot_acc_g
                 || foot_stance,
             foot_stance,
             foot_rest: self.foot_stance.ended(),
             external_still: None,
-            run_latched: self.handover.running(),
+            fallback_still: if ann_fallback { Some(nn_still) } else { window_still },
+            run_latched: self.chain.running(),
         };
         (pending, silly)
     }

@@ -4,6 +4,7 @@
 
 use crate::types::Sample;
 
+mod chain;
 mod handover;
 mod lookahead;
 mod network;
@@ -11,6 +12,7 @@ mod sillystatus;
 mod slow_gait;
 mod window;
 
+pub use chain::{ChainDecision, ChainInput, StillChain};
 pub use handover::{Handover, HandoverCues};
 pub use lookahead::LookAhead;
 pub use network::NetworkDetector;
