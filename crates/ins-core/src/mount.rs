@@ -198,11 +198,16 @@ impl FootStance {
     }
 }
 
-/// A still decision that lasts this long is a real stop of the unit, s
+/// A stop (still decisions at most [`STOP_GAP_S`] apart) that lasts this long
+/// is a real stop of the unit, s
 /// (where a unit that stands began to stand): longer than the detector's
 /// still decisions inside a hand's walk, shorter than the stops of the
 /// thesis' step and stop (1.2 s) and of a foot's stances at rest.
 pub const STOP_S: f64 = 0.5;
+
+/// Still decisions at most this far apart belong to one stop, s: a trembling
+/// hand's decisions flicker within a stop; a step takes a second.
+pub const STOP_GAP_S: f64 = 0.3;
 
 /// Between two real stops the filter moved by a step if it moved this far, m:
 /// a quarter of the thesis' 0.8 m step, more than a trembling hand's filter

@@ -258,12 +258,19 @@ pub struct Engine {
     walk_offset: Option<Vector3<f64>>,
     /// Time of the last swing or rest, s.
     last_evidence_s: f64,
-    /// Length of the current still run, s, and the output and the filter's
-    /// position at its start.
-    stop_run_s: f64,
+    /// The current (or last) stop: the time of its first and of its latest
+    /// still decision, s; the output and the filter's position at its start;
+    /// whether it has lasted `mount::STOP_S`.
+    stop_t0: f64,
+    stop_prev_t: f64,
     stop_start: (Vector3<f64>, Vector3<f64>),
+    stop_real: bool,
     /// The filter's position at the start of the last real stop.
     last_stop: Vector3<f64>,
+    /// Time of the last real stop after a step's move (`mount::STOP_STEP_M`), s.
+    stop_move_s: f64,
+    /// The current (or last) real stop came after a step's move.
+    stop_after_move: bool,
     /// `auto` held the output at the previous sample.
     held: bool,
     /// Time and filter position of the last still decision.
@@ -381,9 +388,13 @@ impl Engine {
             pdr_steps_seen: 0,
             walk_offset: None,
             held: false,
-            stop_run_s: 0.0,
+            stop_t0: f64::NEG_INFINITY,
+            stop_prev_t: f64::NEG_INFINITY,
+            stop_real: false,
             stop_start: (Vector3::zeros(), Vector3::zeros()),
             last_stop: Vector3::zeros(),
+            stop_move_s: f64::NEG_INFINITY,
+            stop_after_move: false,
             last_still: (f64::NEG_INFINITY, Vector3::zeros()),
             last_evidence_s: f64::NEG_INFINITY,
             cfg,

@@ -1,7 +1,7 @@
 //! The `eskf` mode's step, the mount's position and the pre-walk replay.
 
 use super::*;
-use crate::mount::{STOP_S, STOP_STEP_M};
+use crate::mount::{STOP_GAP_S, STOP_S, STOP_STEP_M};
 
 impl Engine {
     /// The mount's position: on the foot the navigation's, in the hand the sum
@@ -99,7 +99,9 @@ impl Engine {
             }
         }
         let bounded_step = step.is_some_and(|s| s.bounded);
-        let holds = self.mount.holds();
+        // a unit that steps and stops (a real stop after a step's move within
+        // `auto_hand_after_s`) is walking, whether or not its steps are seen
+        let holds = self.mount.holds() && p.time_s - self.stop_move_s >= self.cfg.detector.auto_hand_after_s;
         if holds {
             // a unit that stands does not translate: held where it began to stand
             self.foot_offset = self.at_stand - out.position_m;
@@ -137,28 +139,38 @@ impl Engine {
             self.stats.speed_bounded += 1;
         }
         // where the unit began to stand: the output at its last step
-        // candidate, walk or swing, or at the start of a real stop after them
+        // walk or swing, or at the start of a real stop after them
         // (a step the steps missed still ends in a stop)
         if self.pdr.walking() || p.swing {
             self.at_stand = out.position_m;
         }
         if out.still {
-            if self.stop_run_s == 0.0 {
+            // a stop lasts while the still decisions come at most
+            // `STOP_GAP_S` apart (a trembling hand's decisions flicker)
+            if p.time_s - self.stop_prev_t > STOP_GAP_S {
+                self.stop_t0 = p.time_s;
                 self.stop_start = (out.position_m, filter_position);
+                self.stop_real = false;
             }
-            let was = self.stop_run_s;
-            self.stop_run_s += p.dt;
-            if was < STOP_S && self.stop_run_s >= STOP_S {
+            self.stop_prev_t = p.time_s;
+            if !self.stop_real && p.time_s - self.stop_t0 >= STOP_S {
                 // a real stop: where the unit began to stand, if it moved
                 // by a step since the last one (a trembling hand's filter
                 // drifts by centimetres between its stops)
-                if (self.stop_start.1 - self.last_stop).norm() >= STOP_STEP_M && !holds {
-                    self.at_stand = self.stop_start.0;
+                self.stop_real = true;
+                self.stop_after_move = (self.stop_start.1 - self.last_stop).norm() >= STOP_STEP_M;
+                if self.stop_after_move {
+                    self.stop_move_s = p.time_s;
+                    if !holds {
+                        self.at_stand = self.stop_start.0;
+                    }
                 }
                 self.last_stop = self.stop_start.1;
+            } else if self.stop_real && self.stop_after_move && !holds {
+                // standing after a step: the filter's zero-velocity updates go
+                // on correcting its position until the hold begins
+                self.at_stand = out.position_m;
             }
-        } else {
-            self.stop_run_s = 0.0;
         }
         if p.swing || p.foot_rest {
             self.last_evidence_s = p.time_s;
