@@ -1,5 +1,6 @@
 //! The `eskf` mode's step, the mount's position and the pre-walk replay.
 
+use super::stages::Navigated;
 use super::*;
 use crate::mount::{STOP_GAP_S, STOP_S, STOP_STEP_M};
 
@@ -328,30 +329,18 @@ impl Engine {
         if mag_heading_used {
             self.stats.mag_heading_updates += 1;
         }
-        self.stats.outputs += 1;
-        if still {
-            self.stats.still_outputs += 1;
-        }
-        Output {
-            index: p.index,
-            time_s: p.time_s,
-            position_m: pos,
-            velocity_mps: vel,
-            acc_nav_mps2: a,
-            acc_nav_filtered_mps2: if still { Vector3::zeros() } else { a },
-            attitude: q,
-            gyr_dps: p.gyr,
-            acc_g: p.acc,
-            mag_ut: p.mag_filtered,
-            still,
-            silly_still,
-            nn_raw: p.nn_raw,
-            nn_filtered: p.nn_filtered,
-            mag_heading_used,
-            calibrating: false,
-            carried: self.mount.carried(),
-            step: None,
-            speed_bounded: false,
-        }
+        self.navigated_output(
+            p,
+            Navigated {
+                position_m: pos,
+                velocity_mps: vel,
+                acc_nav_mps2: a,
+                acc_nav_filtered_mps2: if still { Vector3::zeros() } else { a },
+                attitude: q,
+                still,
+                silly_still,
+                mag_heading_used,
+            },
+        )
     }
 }

@@ -366,30 +366,61 @@ impl Engine {
             self.nav.step(&a_used, p.dt);
         }
 
+        self.navigated_output(
+            p,
+            Navigated {
+                position_m: self.nav.position,
+                velocity_mps: self.nav.velocity,
+                acc_nav_mps2: a_nav,
+                acc_nav_filtered_mps2: a_used,
+                attitude: self.q,
+                still: state_still,
+                silly_still,
+                mag_heading_used,
+            },
+        )
+    }
+
+    /// The output of a navigated sample (past the start-up calibration),
+    /// counted in the stats; the mount's position comes after
+    /// ([`Engine::compose_mount`]).
+    pub(super) fn navigated_output(&mut self, p: &Pending, n: Navigated) -> Output {
         self.stats.outputs += 1;
-        if state_still {
+        if n.still {
             self.stats.still_outputs += 1;
         }
         Output {
             index: p.index,
             time_s: p.time_s,
-            position_m: self.nav.position,
-            velocity_mps: self.nav.velocity,
-            acc_nav_mps2: a_nav,
-            acc_nav_filtered_mps2: a_used,
-            attitude: self.q,
+            position_m: n.position_m,
+            velocity_mps: n.velocity_mps,
+            acc_nav_mps2: n.acc_nav_mps2,
+            acc_nav_filtered_mps2: n.acc_nav_filtered_mps2,
+            attitude: n.attitude,
             gyr_dps: p.gyr,
             acc_g: p.acc,
             mag_ut: p.mag_filtered,
-            still: state_still,
-            silly_still,
+            still: n.still,
+            silly_still: n.silly_still,
             nn_raw: p.nn_raw,
             nn_filtered: p.nn_filtered,
-            mag_heading_used,
+            mag_heading_used: n.mag_heading_used,
             calibrating: false,
             carried: self.mount.carried(),
             step: None,
             speed_bounded: false,
         }
     }
+}
+
+/// What a navigated sample's output takes from its stage B.
+pub(super) struct Navigated {
+    pub position_m: Vector3<f64>,
+    pub velocity_mps: Vector3<f64>,
+    pub acc_nav_mps2: Vector3<f64>,
+    pub acc_nav_filtered_mps2: Vector3<f64>,
+    pub attitude: UnitQuaternion<f64>,
+    pub still: bool,
+    pub silly_still: bool,
+    pub mag_heading_used: bool,
 }
