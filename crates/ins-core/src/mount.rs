@@ -350,6 +350,118 @@ impl MountDecider {
     }
 }
 
+/// Where a unit that stands began to stand, for `auto`'s hold
+/// (docs/handheld.md, rule 5), from the output, the filter's position and
+/// its still decisions.
+///
+/// - A stop is a run of still decisions at most [`STOP_GAP_S`] apart; it is
+///   real once it has lasted [`STOP_S`].
+/// - A real stop after the filter moved [`STOP_STEP_M`] since the last one is
+///   a stop after a step: the anchor is the output at its start, and follows
+///   the output through it while no hold acts (the filter's zero-velocity
+///   updates go on correcting it).
+/// - A walk or a swing anchors at the output of that sample.
+#[derive(Debug, Clone)]
+pub struct StandAnchor {
+    at: Vector3<f64>,
+    /// The current (or last) stop: first and latest still decision, s.
+    t0: f64,
+    prev_t: f64,
+    /// Output and filter position at the stop's start.
+    start: (Vector3<f64>, Vector3<f64>),
+    real: bool,
+    after_step: bool,
+    /// The filter's position at the start of the last real stop.
+    last_stop: Vector3<f64>,
+    /// Time of the last stop after a step, s.
+    step_stop_s: f64,
+    /// The filter's position at the latest still decision.
+    still_filter: Vector3<f64>,
+}
+
+/// What [`StandAnchor::push`] needs of one sample.
+#[derive(Debug, Clone, Copy)]
+pub struct StandInput {
+    /// Time, s.
+    pub time_s: f64,
+    /// The filter's still decision.
+    pub still: bool,
+    /// The output's position (the mount's), m.
+    pub output: Vector3<f64>,
+    /// The filter's position, m.
+    pub filter: Vector3<f64>,
+    /// A walk of the steps or a foot's swing at this sample.
+    pub moving: bool,
+    /// The hold acts at this sample (the anchor stays).
+    pub holding: bool,
+}
+
+impl Default for StandAnchor {
+    fn default() -> Self {
+        StandAnchor {
+            at: Vector3::zeros(),
+            t0: f64::NEG_INFINITY,
+            prev_t: f64::NEG_INFINITY,
+            start: (Vector3::zeros(), Vector3::zeros()),
+            real: false,
+            after_step: false,
+            last_stop: Vector3::zeros(),
+            step_stop_s: f64::NEG_INFINITY,
+            still_filter: Vector3::zeros(),
+        }
+    }
+}
+
+impl StandAnchor {
+    /// The output where the unit began to stand, m.
+    pub fn anchor(&self) -> Vector3<f64> {
+        self.at
+    }
+
+    /// A stop after a step came less than `s` before `time_s`: the unit is
+    /// walking, whether or not its steps are seen.
+    pub fn stepped_within(&self, time_s: f64, s: f64) -> bool {
+        time_s - self.step_stop_s < s
+    }
+
+    /// The filter's position at its latest still decision, if that was at
+    /// most `s` before `time_s` (where a step that begins now began).
+    pub fn still_within(&self, time_s: f64, s: f64) -> Option<Vector3<f64>> {
+        (time_s - self.prev_t <= s).then_some(self.still_filter)
+    }
+
+    /// Feed one sample (after the output is formed).
+    pub fn push(&mut self, x: &StandInput) {
+        if x.moving {
+            self.at = x.output;
+        }
+        if !x.still {
+            return;
+        }
+        if x.time_s - self.prev_t > STOP_GAP_S {
+            self.t0 = x.time_s;
+            self.start = (x.output, x.filter);
+            self.real = false;
+        }
+        self.prev_t = x.time_s;
+        self.still_filter = x.filter;
+        if !self.real && x.time_s - self.t0 >= STOP_S {
+            self.real = true;
+            // a trembling hand's filter drifts by centimetres between its stops
+            self.after_step = (self.start.1 - self.last_stop).norm() >= STOP_STEP_M;
+            if self.after_step {
+                self.step_stop_s = x.time_s;
+                if !x.holding {
+                    self.at = self.start.0;
+                }
+            }
+            self.last_stop = self.start.1;
+        } else if self.real && self.after_step && !x.holding {
+            self.at = x.output;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -496,5 +608,81 @@ mod tests {
             assert!(!f.push(&rest, &g, true, 0.01));
         }
         assert!(!f.push(&swing, &g, false, 0.01), "1.5 s is a stand, not a stance");
+    }
+
+    /// 100 Hz: `moving_s` of motion (the filter moves by `step`), then
+    /// `still_s` of still decisions, every `every`-th sample of them still.
+    fn stand_run(
+        a: &mut StandAnchor,
+        t: &mut f64,
+        filter: &mut Vector3<f64>,
+        step: Vector3<f64>,
+        moving_s: f64,
+        still_s: f64,
+        every: usize,
+    ) {
+        let n = (moving_s / 0.01).round() as usize;
+        for _ in 0..n {
+            *t += 0.01;
+            *filter += step / n as f64;
+            a.push(&StandInput {
+                time_s: *t,
+                still: false,
+                output: *filter,
+                filter: *filter,
+                moving: false,
+                holding: false,
+            });
+        }
+        for k in 0..(still_s / 0.01).round() as usize {
+            *t += 0.01;
+            let still = k % every == 0;
+            a.push(&StandInput {
+                time_s: *t,
+                still,
+                output: *filter,
+                filter: *filter,
+                moving: false,
+                holding: false,
+            });
+        }
+    }
+
+    #[test]
+    fn a_stop_after_a_step_anchors_even_when_its_still_decisions_flicker() {
+        let mut a = StandAnchor::default();
+        let (mut t, mut f) = (0.0, Vector3::zeros());
+        // a stop of 1.2 s whose decisions come every 0.2 s, after a 0.8 m step
+        stand_run(&mut a, &mut t, &mut f, Vector3::new(0.8, 0.0, 0.0), 1.0, 1.2, 20);
+        let first = a.anchor();
+        assert!((first - Vector3::new(0.8, 0.0, 0.0)).norm() < 1e-9, "{first}");
+        assert!(a.stepped_within(t, 5.0));
+        assert!(!a.stepped_within(t + 5.0, 5.0));
+        assert_eq!(a.still_within(t, 1.0), Some(f));
+        // decisions 0.4 s apart are no stop: the next step's stop does not anchor
+        stand_run(&mut a, &mut t, &mut f, Vector3::new(0.8, 0.0, 0.0), 1.0, 1.2, 40);
+        assert_eq!(a.anchor(), first);
+    }
+
+    #[test]
+    fn a_trembling_filter_between_its_stops_is_no_step() {
+        let mut a = StandAnchor::default();
+        let (mut t, mut f) = (0.0, Vector3::zeros());
+        for _ in 0..20 {
+            stand_run(&mut a, &mut t, &mut f, Vector3::new(0.05, 0.0, 0.0), 0.5, 1.0, 1);
+        }
+        // 1 m of drift in 20 stops of 5 cm: the anchor stays at the start
+        assert_eq!(a.anchor(), Vector3::zeros());
+        assert!(!a.stepped_within(t, 5.0));
+        // a walk anchors where it is
+        a.push(&StandInput {
+            time_s: t + 0.01,
+            still: false,
+            output: f,
+            filter: f,
+            moving: true,
+            holding: false,
+        });
+        assert_eq!(a.anchor(), f);
     }
 }

@@ -35,7 +35,7 @@ use crate::kalman::Eskf;
 use crate::motion::{
     ChainInput, LookAhead, MotionDetector, NetworkDetector, SlowGaitGate, StillChain, WindowDetector,
 };
-use crate::mount::{Carried, Change, Cues, FootStance, Mount, MountDecider};
+use crate::mount::{Carried, Change, Cues, FootStance, Mount, MountDecider, StandAnchor};
 use crate::pdr::{Pdr, PdrStats};
 use crate::smoother::{Smoother, SmootherStats};
 use crate::strapdown::{Strapdown, linear_acceleration};
@@ -245,10 +245,8 @@ pub struct Engine {
     /// `auto`'s hand takes over).
     at_last_swing: (Vector3<f64>, Vector2<f64>),
     last_position: Vector3<f64>,
-    /// Output position at the last sample of a walk or a swing (a
-    /// step candidate that starts no walk is a fidget, which does not
-    /// translate).
-    at_stand: Vector3<f64>,
+    /// Where a unit that stands began to stand (`auto`'s hold).
+    stand: StandAnchor,
     /// The filter's velocity was bounded in this stage B.
     bounded_now: bool,
     /// The dead reckoning's step count at the previous sample.
@@ -258,23 +256,8 @@ pub struct Engine {
     walk_offset: Option<Vector3<f64>>,
     /// Time of the last swing or rest, s.
     last_evidence_s: f64,
-    /// The current (or last) stop: the time of its first and of its latest
-    /// still decision, s; the output and the filter's position at its start;
-    /// whether it has lasted `mount::STOP_S`.
-    stop_t0: f64,
-    stop_prev_t: f64,
-    stop_start: (Vector3<f64>, Vector3<f64>),
-    stop_real: bool,
-    /// The filter's position at the start of the last real stop.
-    last_stop: Vector3<f64>,
-    /// Time of the last real stop after a step's move (`mount::STOP_STEP_M`), s.
-    stop_move_s: f64,
-    /// The current (or last) real stop came after a step's move.
-    stop_after_move: bool,
     /// `auto` held the output at the previous sample.
     held: bool,
-    /// Time and filter position of the last still decision.
-    last_still: (f64, Vector3<f64>),
 }
 
 impl Engine {
@@ -383,19 +366,11 @@ impl Engine {
             foot_offset: Vector3::zeros(),
             at_last_swing: (Vector3::zeros(), Vector2::zeros()),
             last_position: Vector3::zeros(),
-            at_stand: Vector3::zeros(),
+            stand: StandAnchor::default(),
             bounded_now: false,
             pdr_steps_seen: 0,
             walk_offset: None,
             held: false,
-            stop_t0: f64::NEG_INFINITY,
-            stop_prev_t: f64::NEG_INFINITY,
-            stop_real: false,
-            stop_start: (Vector3::zeros(), Vector3::zeros()),
-            last_stop: Vector3::zeros(),
-            stop_move_s: f64::NEG_INFINITY,
-            stop_after_move: false,
-            last_still: (f64::NEG_INFINITY, Vector3::zeros()),
             last_evidence_s: f64::NEG_INFINITY,
             cfg,
         })

@@ -2,7 +2,7 @@
 
 use super::stages::Navigated;
 use super::*;
-use crate::mount::{STOP_GAP_S, STOP_S, STOP_STEP_M};
+use crate::mount::StandInput;
 
 impl Engine {
     /// The mount's position: on the foot the navigation's, in the hand the sum
@@ -100,22 +100,22 @@ impl Engine {
             }
         }
         let bounded_step = step.is_some_and(|s| s.bounded);
-        // a unit that steps and stops (a real stop after a step's move within
+        // a unit that steps and stops (a stop after a step within
         // `auto_hand_after_s`) is walking, whether or not its steps are seen
-        let holds = self.mount.holds() && p.time_s - self.stop_move_s >= self.cfg.detector.auto_hand_after_s;
+        let holds =
+            self.mount.holds() && !self.stand.stepped_within(p.time_s, self.cfg.detector.auto_hand_after_s);
         if holds {
             // a unit that stands does not translate: held where it began to stand
-            self.foot_offset = self.at_stand - out.position_m;
-        } else if self.held && p.time_s - self.last_still.0 <= self.cfg.pdr.max_interval_s {
+            self.foot_offset = self.stand.anchor() - out.position_m;
+        } else if self.held
+            && let Some(f) = self.stand.still_within(p.time_s, self.cfg.pdr.max_interval_s)
+        {
             // it moves again (a step candidate, at the step's peak): the step
             // began where the filter last stood still, at most a step's
             // longest interval ago; from there on the filter's displacement
-            self.foot_offset = self.at_stand - self.last_still.1;
+            self.foot_offset = self.stand.anchor() - f;
         }
         self.held = holds;
-        if out.still {
-            self.last_still = (p.time_s, filter_position);
-        }
         let hand_offset = match (self.mount.carried(), self.walk_offset) {
             (Carried::Hand, _) => Some(self.hand_offset),
             (Carried::Undecided | Carried::Foot, Some(o)) => Some(o),
@@ -139,40 +139,14 @@ impl Engine {
         if out.speed_bounded {
             self.stats.speed_bounded += 1;
         }
-        // where the unit began to stand: the output at its last step
-        // walk or swing, or at the start of a real stop after them
-        // (a step the steps missed still ends in a stop)
-        if self.pdr.walking() || p.swing {
-            self.at_stand = out.position_m;
-        }
-        if out.still {
-            // a stop lasts while the still decisions come at most
-            // `STOP_GAP_S` apart (a trembling hand's decisions flicker)
-            if p.time_s - self.stop_prev_t > STOP_GAP_S {
-                self.stop_t0 = p.time_s;
-                self.stop_start = (out.position_m, filter_position);
-                self.stop_real = false;
-            }
-            self.stop_prev_t = p.time_s;
-            if !self.stop_real && p.time_s - self.stop_t0 >= STOP_S {
-                // a real stop: where the unit began to stand, if it moved
-                // by a step since the last one (a trembling hand's filter
-                // drifts by centimetres between its stops)
-                self.stop_real = true;
-                self.stop_after_move = (self.stop_start.1 - self.last_stop).norm() >= STOP_STEP_M;
-                if self.stop_after_move {
-                    self.stop_move_s = p.time_s;
-                    if !holds {
-                        self.at_stand = self.stop_start.0;
-                    }
-                }
-                self.last_stop = self.stop_start.1;
-            } else if self.stop_real && self.stop_after_move && !holds {
-                // standing after a step: the filter's zero-velocity updates go
-                // on correcting its position until the hold begins
-                self.at_stand = out.position_m;
-            }
-        }
+        self.stand.push(&StandInput {
+            time_s: p.time_s,
+            still: out.still,
+            output: out.position_m,
+            filter: filter_position,
+            moving: self.pdr.walking() || p.swing,
+            holding: holds,
+        });
         if p.swing || p.foot_rest {
             self.last_evidence_s = p.time_s;
         }

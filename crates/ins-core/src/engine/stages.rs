@@ -210,9 +210,8 @@ impl Engine {
             self.hand_offset = Vector3::zeros();
             self.foot_offset = Vector3::zeros();
             self.at_last_swing = (Vector3::zeros(), Vector2::zeros());
-            self.at_stand = Vector3::zeros();
+            self.stand = StandAnchor::default();
             self.walk_offset = None;
-            self.last_still = (f64::NEG_INFINITY, Vector3::zeros());
             self.nav.reset();
             if let Some(f) = self.eskf.as_mut() {
                 f.reset_position();
