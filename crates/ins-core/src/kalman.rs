@@ -410,7 +410,7 @@ impl UpdateBatch {
     }
 
     /// Column `j` of the covariance with the held terms applied.
-    #[inline]
+    #[inline(always)]
     fn column(&self, cov: &PackedCov, j: usize) -> [f64; 15] {
         // padded to 16 and summed term by term: independent lanes that vectorise
         let mut c = [0.0; 16];
@@ -427,7 +427,7 @@ impl UpdateBatch {
     }
 
     /// Hold one update: gain `k` and the column `c` it was computed from.
-    #[inline]
+    #[inline(always)]
     fn push(&mut self, k: &[f64; 15], c: &[f64; 15]) {
         let m = self.n;
         for (u, ki) in self.u[m].iter_mut().zip(k) {
@@ -444,13 +444,40 @@ impl UpdateBatch {
         self.n = 0;
     }
 
-    /// Apply the held terms to `cov`, keeping them.
+    /// Apply the held terms to `cov`, keeping them, on the fastest code path
+    /// this CPU has: the same source compiled for AVX2 (four lanes per
+    /// instruction instead of two) where the CPU has it, with the same order
+    /// of operations and no fused multiply-add, so both paths give the same
+    /// bits (tested).
     #[inline]
     fn apply_to(&self, cov: &mut PackedCov) {
-        let n = self.n;
+        if self.n == 0 {
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: `apply_avx2` needs AVX2, which was just detected.
+            #[allow(unsafe_code)]
+            unsafe {
+                self.apply_avx2(cov)
+            };
+            return;
+        }
+        self.apply_body(cov);
+    }
+
+    /// [`UpdateBatch::apply_body`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn apply_avx2(&self, cov: &mut PackedCov) {
+        self.apply_body(cov);
+    }
+
+    #[inline(always)]
+    fn apply_body(&self, cov: &mut PackedCov) {
         macro_rules! go {
             ($($m:literal)*) => {
-                match n {
+                match self.n {
                     0 => {}
                     $($m => apply_terms::<$m>(cov, &self.u, &self.v),)*
                     _ => apply_terms::<MAX_BATCH>(cov, &self.u, &self.v),
@@ -668,6 +695,29 @@ impl Eskf {
     /// predicted), noise variance `var`. Accumulates the error estimate; call
     /// [`Eskf::inject`] after the last update of a batch.
     pub fn update_scalar(&mut self, j: usize, y: f64, var: f64) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: `update_scalar_avx2` needs AVX2, which was just detected.
+            #[allow(unsafe_code)]
+            unsafe {
+                self.update_scalar_avx2(j, y, var)
+            };
+            return;
+        }
+        self.update_scalar_body(j, y, var);
+    }
+
+    /// [`Eskf::update_scalar_body`] compiled for AVX2: the same operations in
+    /// the same order, four lanes at a time (the same bits, as
+    /// [`UpdateBatch::apply_to`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn update_scalar_avx2(&mut self, j: usize, y: f64, var: f64) {
+        self.update_scalar_body(j, y, var);
+    }
+
+    #[inline(always)]
+    fn update_scalar_body(&mut self, j: usize, y: f64, var: f64) {
         if self.batch.n == MAX_BATCH {
             self.flush();
         }
@@ -803,6 +853,27 @@ impl Eskf {
     /// `P − k cᵀ` changes column `j + a` by `−k c[j + a]`), so a row costs
     /// little more than a scalar update on one state.
     fn update_rows(&mut self, j: usize, rows: &[(Vector3<f64>, f64, f64)]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: `update_rows_avx2` needs AVX2, which was just detected.
+            #[allow(unsafe_code)]
+            unsafe {
+                self.update_rows_avx2(j, rows)
+            };
+            return;
+        }
+        self.update_rows_body(j, rows);
+    }
+
+    /// [`Eskf::update_rows_body`] compiled for AVX2 (the same bits).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn update_rows_avx2(&mut self, j: usize, rows: &[(Vector3<f64>, f64, f64)]) {
+        self.update_rows_body(j, rows);
+    }
+
+    #[inline(always)]
+    fn update_rows_body(&mut self, j: usize, rows: &[(Vector3<f64>, f64, f64)]) {
         let mut cols = [0, 1, 2].map(|i| self.batch.column(&self.cov, j + i));
         for (h, y, var) in rows {
             if self.batch.n == MAX_BATCH {
@@ -990,6 +1061,50 @@ mod tests {
         }
         let got = f.covariance();
         assert!((got - want).amax() < 1e-12, "{}", (got - want).amax());
+    }
+
+    /// The AVX2 builds of the scalar updates, the row updates and the batched
+    /// covariance change give the bits of the baseline build.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    #[allow(unsafe_code)]
+    fn avx_updates_are_bit_identical_to_the_baseline() {
+        if !std::is_x86_feature_detected!("avx2") {
+            eprintln!("no AVX2 on this CPU: only the baseline path exists here");
+            return;
+        }
+        let mut f = Eskf::new(EskfConfig::default(), UnitQuaternion::identity(), 9.80665);
+        for k in 0..200 {
+            let s = f64::from(k) * 0.1;
+            f.predict(&Vector3::new(s.sin(), 0.5, 9.8), &Vector3::new(0.2, -0.1 * s.cos(), 0.3), 0.01);
+        }
+        let (mut a, mut b) = (f.clone(), f);
+        let rows = [
+            (Vector3::new(0.6, 0.8, 0.0), 0.01, 1e-4),
+            (Vector3::new(-0.8, 0.6, 0.1), -0.02, 2e-4),
+            (Vector3::new(0.0, 0.1, 1.0), 0.003, 1e-4),
+        ];
+        for round in 0..3 {
+            for (j, y) in [(idx::V, 0.01), (idx::V + 1, -0.02), (idx::V + 2, 0.005), (idx::TH + 2, 0.1)] {
+                let y = y * f64::from(round + 1);
+                a.update_scalar_body(j, y, 1e-4);
+                // SAFETY: AVX2 was detected above.
+                unsafe { b.update_scalar_avx2(j, y, 1e-4) };
+            }
+            a.update_rows_body(idx::BG, &rows);
+            // SAFETY: as above.
+            unsafe { b.update_rows_avx2(idx::BG, &rows) };
+            let (mut ca, mut cb) = (a.cov, b.cov);
+            a.batch.apply_body(&mut ca);
+            // SAFETY: as above.
+            unsafe { b.batch.apply_avx2(&mut cb) };
+            assert_eq!(ca.0.map(f64::to_bits), cb.0.map(f64::to_bits));
+            assert_eq!(a.dx.map(f64::to_bits), b.dx.map(f64::to_bits));
+            a.cov = ca;
+            b.cov = cb;
+            a.batch.n = 0;
+            b.batch.n = 0;
+        }
     }
 
     #[test]

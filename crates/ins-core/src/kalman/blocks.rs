@@ -205,11 +205,15 @@ mod avx2 {
     fn store(v: &V3, p: &mut PackedCov, i: usize, j: usize) {
         for (c, vc) in v.iter().enumerate() {
             let k = tri(3 * j + c) + 3 * i;
-            let mut lanes = [0.0; 4];
-            // SAFETY: writes the 4 numbers of `lanes`.
-            unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), *vc) };
             let rows = if i < j { 3 } else { c + 1 };
-            p.0[k..k + rows].copy_from_slice(&lanes[..rows]);
+            // the lanes below `rows` (sign bit set) are written, the others not
+            const MASKS: [[i64; 4]; 4] = [[0, 0, 0, 0], [-1, 0, 0, 0], [-1, -1, 0, 0], [-1, -1, -1, 0]];
+            // SAFETY: reads the 4 numbers of one row of `MASKS`.
+            let mask = unsafe { _mm256_loadu_si256(MASKS[rows].as_ptr().cast()) };
+            let x = &mut p.0[k..k + rows];
+            // SAFETY: writes the first `rows` numbers at `x`, whose length the
+            // slicing checked; the masked lanes are neither read nor written.
+            unsafe { _mm256_maskstore_pd(x.as_mut_ptr(), mask, *vc) };
         }
     }
 
