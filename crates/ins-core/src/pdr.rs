@@ -20,8 +20,9 @@
 //!    by what a walking hand can do (`max_speed_mps` times the step interval);
 //!    every step so bounded is counted.
 //! 3. Heading ([`HeadingFilter`]): the gyroscope's rate about the vertical
-//!    (the low-passed specific force, so it does not matter how the unit is
-//!    held) less a bias re-learnt whenever the hand stands, integrated from
+//!    (so it does not matter how the unit is held; the vertical is turned
+//!    with the gyroscope and pulled towards the specific force, a
+//!    complementary filter that follows a tilting hand without lag) less a bias re-learnt whenever the hand stands, integrated from
 //!    the attitude filter's yaw at the first sample, pulled towards the
 //!    magnetometer's heading where the field passes the ±8 % gate
 //!    (`mag_tau_s`); the step's heading is its mean over the step, turned by
@@ -67,8 +68,9 @@ pub struct PdrConfig {
     /// The walking direction relative to the body x axis, degrees about the
     /// vertical, counter-clockwise seen from above.
     pub heading_offset_deg: f64,
-    /// Time constant of the vertical (the low-passed specific force) the
-    /// heading filter turns about, s.
+    /// Time constant with which the specific force pulls the vertical the
+    /// heading filter turns about (between samples the vertical turns with
+    /// the gyroscope), s.
     #[serde(skip)]
     pub vertical_tau_s: f64,
     /// Time constant of the gyro-bias estimate, s, updated while no walk is
@@ -314,8 +316,9 @@ pub struct PdrInput<'a> {
     pub attitude: &'a UnitQuaternion<f64>,
 }
 
-/// The walking heading: the gyroscope's rate about the vertical (the
-/// low-passed specific force, whichever way the unit is held), less a bias
+/// The walking heading: the gyroscope's rate about the vertical (whichever
+/// way the unit is held: the vertical turned by the gyroscope and pulled
+/// towards the specific force with `vertical_tau_s`), less a bias
 /// re-estimated whenever the hand stands, integrated from the attitude
 /// filter's yaw at the first sample; the magnetometer pulls it where the
 /// field is plausible (`mag_tau_s`).
@@ -345,10 +348,12 @@ impl HeadingFilter {
     /// One sample; `standing`: no walk is under way.
     pub fn push(&mut self, cfg: &PdrConfig, x: &PdrInput<'_>, standing: bool) -> f64 {
         let n = x.acc_g.norm();
+        let w = x.gyr_dps - self.bias;
         let up = self.up.get_or_insert(*x.acc_g);
+        // the vertical seen from the body turns by −ω dt as the body turns
+        *up -= w.map(f64::to_radians).cross(up) * x.dt;
         *up += (x.dt / cfg.vertical_tau_s).min(1.0) * (x.acc_g - *up);
         let up_n = up.norm();
-        let w = x.gyr_dps - self.bias;
         if standing && (n - 1.0).abs() < 0.05 && w.norm() < cfg.bias_gate_dps {
             self.bias += (x.dt / cfg.bias_tau_s).min(1.0) * w;
         }
@@ -823,6 +828,38 @@ mod tests {
         assert!((h.bias_dps() - b).norm() < 0.01, "{:?}", h.bias_dps());
         // 120 s at 0.5 deg/s would be 60 deg; learnt in ~10 s it is about 5
         assert!(yaw.to_degrees().abs() < 6.0, "{}", yaw.to_degrees());
+    }
+
+    #[test]
+    fn a_hand_that_tilts_in_a_turn_turns_by_the_turn() {
+        // the walker turns 90 deg about the vertical in 1 s while the hand
+        // rolls 60 deg and back; attitude Rz(psi) Rx(phi): the body rate is
+        // psi' (0, sin phi, cos phi) + (phi', 0, 0), gravity in the body
+        // (0, sin phi, cos phi). A vertical that only low-passed the specific
+        // force would lag the roll and read psi' cos(lag): part of the turn lost
+        let cfg = PdrConfig::default();
+        let q = UnitQuaternion::identity();
+        let mut h = HeadingFilter::new();
+        let dt = 0.01;
+        let (mut psi, mut phi): (f64, f64) = (0.0, 0.0);
+        let mut yaw = 0.0;
+        for k in 0..300 {
+            let psi_rate = if (50..150).contains(&k) { 90.0_f64.to_radians() } else { 0.0 };
+            let phi_rate = match k {
+                50..100 => 120.0_f64.to_radians(),
+                100..150 => -120.0_f64.to_radians(),
+                _ => 0.0,
+            };
+            let acc = Vector3::new(0.0, phi.sin(), phi.cos());
+            let w = (Vector3::new(0.0, phi.sin(), phi.cos()) * psi_rate + Vector3::new(phi_rate, 0.0, 0.0))
+                .map(f64::to_degrees);
+            let x =
+                PdrInput { time_s: k as f64 * dt, dt, acc_g: &acc, gyr_dps: &w, mag_yaw: None, attitude: &q };
+            yaw = h.push(&cfg, &x, false);
+            psi += psi_rate * dt;
+            phi += phi_rate * dt;
+        }
+        assert!((yaw - psi).to_degrees().abs() < 1.0, "{} against {}", yaw.to_degrees(), psi.to_degrees());
     }
 
     #[test]
