@@ -11,7 +11,11 @@
 Every run: `ins-cli simulate SCENARIO ... -o REC`, `ins-cli replay REC --out TRAJ --summary S
 [EXTRA...]`; the mount the run chose is read from the summary. Prints each run, then the figures.
 
-Usage: tools/sim_handheld.py [--bin target/debug/ins-cli] [--seeds 10] [--only still|table|fluent]
+Seeds 1-10 were looked at while the hand-held rules were built; `--first-seed 11` scores seeds that
+were not (11-20 with the default `--seeds 10`).
+
+Usage: tools/sim_handheld.py [--bin target/debug/ins-cli] [--seeds 10] [--first-seed 1]
+                             [--only still|table|fluent]
                              [-- EXTRA...]
 """
 import argparse
@@ -82,11 +86,12 @@ def standstill(label, seeds, rows, target_m):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bin", default=os.path.join(ROOT, "target", "debug", "ins-cli"))
-    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--seeds", type=int, default=10, help="how many seeds")
+    ap.add_argument("--first-seed", type=int, default=1, help="the first seed")
     ap.add_argument("--only", choices=["still", "table", "fluent"])
     ap.add_argument("extra", nargs="*", help="extra arguments for ins-cli replay (after --)")
     a = ap.parse_args()
-    seeds = range(1, a.seeds + 1)
+    seeds = range(a.first_seed, a.first_seed + a.seeds)
     with tempfile.TemporaryDirectory() as tmp:
         if a.only in (None, "still"):
             for tremor in (1, 3, 10):

@@ -28,7 +28,8 @@
 //!   rhythm: for good, it is not taken for a foot there);
 //! - undecided before any foot, a unit that has stood (no foot dynamics, no
 //!   step candidate) for `auto_hand_after_s` does not translate: the output
-//!   holds where it began to stand, at its last walk or swing or the start of
+//!   holds where it began to stand, at its last walk or swing, its last step
+//!   candidate while the filter was aided ([`STEP_AIDED_S`]) or the start of
 //!   its last real stop after a step's move ([`STOP_S`], [`STOP_STEP_M`]),
 //!   and goes on from the filter's last still position when it moves again
 //!   (docs/handheld.md, rule 5; a still hand's tremor or a
@@ -214,6 +215,15 @@ pub const STOP_GAP_S: f64 = 0.3;
 /// drifts between its stops (centimetres on the simulator's still hand).
 pub const STOP_STEP_M: f64 = 0.2;
 
+/// A step candidate moves the hold's anchor with the output only while the
+/// filter had a still decision at most this long before, s. Without still
+/// decisions the filter is unaided and its drift grows with the square of
+/// the time: from a tilt of a few tenths of a degree (the specific force then
+/// leaks 0.03–0.09 m/s² of gravity) it passes [`STOP_STEP_M`] after about
+/// 2–4 s, while the thesis' steps come with a stop every 1–2.4 s. A hand
+/// trembling hard enough to make step candidates rarely makes still decisions.
+pub const STEP_AIDED_S: f64 = 3.0;
+
 /// What [`MountDecider::push`] needs of one (delayed) sample.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Cues {
@@ -360,7 +370,9 @@ impl MountDecider {
 ///   a stop after a step: the anchor is the output at its start, and follows
 ///   the output through it while no hold acts (the filter's zero-velocity
 ///   updates go on correcting it).
-/// - A walk or a swing anchors at the output of that sample.
+/// - A walk or a swing anchors at the output of that sample, and so does a
+///   pending step candidate while the filter had a still decision within
+///   [`STEP_AIDED_S`].
 #[derive(Debug, Clone)]
 pub struct StandAnchor {
     at: Vector3<f64>,
@@ -392,6 +404,9 @@ pub struct StandInput {
     pub filter: Vector3<f64>,
     /// A walk of the steps or a foot's swing at this sample.
     pub moving: bool,
+    /// A step candidate of the dead reckoning is pending (a step that did not
+    /// become a walk) or a walk is under way.
+    pub stepping: bool,
     /// The hold acts at this sample (the anchor stays).
     pub holding: bool,
 }
@@ -432,7 +447,10 @@ impl StandAnchor {
 
     /// Feed one sample (after the output is formed).
     pub fn push(&mut self, x: &StandInput) {
-        if x.moving {
+        // a step seen by the accelerometer moves the anchor with the output
+        // where the filter is aided (a still decision within STEP_AIDED_S):
+        // a trembling hand's filter without still decisions drifts by metres
+        if x.moving || (x.stepping && x.time_s - self.prev_t <= STEP_AIDED_S) {
             self.at = x.output;
         }
         if !x.still {
@@ -631,6 +649,7 @@ mod tests {
                 output: *filter,
                 filter: *filter,
                 moving: false,
+                stepping: false,
                 holding: false,
             });
         }
@@ -643,6 +662,7 @@ mod tests {
                 output: *filter,
                 filter: *filter,
                 moving: false,
+                stepping: false,
                 holding: false,
             });
         }
@@ -681,8 +701,34 @@ mod tests {
             output: f,
             filter: f,
             moving: true,
+            stepping: false,
             holding: false,
         });
         assert_eq!(a.anchor(), f);
+    }
+
+    #[test]
+    fn a_step_moves_the_anchor_with_the_output_while_the_filter_is_aided() {
+        let input = |time_s: f64, still: bool, x: f64, stepping: bool| StandInput {
+            time_s,
+            still,
+            output: Vector3::new(x, 0.0, 0.0),
+            filter: Vector3::new(x, 0.0, 0.0),
+            moving: false,
+            stepping,
+            holding: false,
+        };
+        let mut a = StandAnchor::default();
+        a.push(&input(0.0, true, 0.0, false));
+        // a step candidate 1 s after the last still decision, the output 0.5 m on
+        a.push(&input(1.0, false, 0.5, true));
+        assert_eq!(a.anchor(), Vector3::new(0.5, 0.0, 0.0));
+        // without a candidate the anchor stays
+        a.push(&input(1.5, false, 0.9, false));
+        assert_eq!(a.anchor(), Vector3::new(0.5, 0.0, 0.0));
+        // a candidate 5 s after the last still decision: the unaided filter's
+        // drift, not a step
+        a.push(&input(5.0, false, 3.0, true));
+        assert_eq!(a.anchor(), Vector3::new(0.5, 0.0, 0.0));
     }
 }

@@ -145,6 +145,7 @@ impl Engine {
             output: out.position_m,
             filter: filter_position,
             moving: self.pdr.walking() || p.swing,
+            stepping: !self.pdr.standing(),
             holding: holds,
         });
         if p.swing || p.foot_rest {
