@@ -22,8 +22,9 @@
 //! 3. Heading ([`HeadingFilter`]): the gyroscope's rate about the vertical
 //!    (so it does not matter how the unit is held; the vertical is turned
 //!    with the gyroscope and pulled towards the specific force, a
-//!    complementary filter that follows a tilting hand without lag) less a bias re-learnt whenever the hand stands, integrated from
-//!    the attitude filter's yaw at the first sample, pulled towards the
+//!    complementary filter that follows a tilting hand without lag) less a
+//!    bias re-learnt whenever the hand stands, integrated from the attitude
+//!    filter's yaw at the first sample, pulled towards the
 //!    magnetometer's heading where the field passes the ±8 % gate
 //!    (`mag_tau_s`); the step's heading is its mean over the step, turned by
 //!    `heading_offset_deg` (the walking direction against the body x axis).
